@@ -1,0 +1,162 @@
+"""Parameter schema shared by the pure cores (no ROS import).
+
+Every core parameter is a field of a frozen dataclass declared with :func:`param`, which
+records its unit, valid range and a one-sentence meaning next to its default. The ROS
+adapters declare their ``ParameterDescriptor``s from this metadata, the CLIs print it, and
+:func:`validate` checks a whole instance, naming the bad field, its value and what is
+allowed.
+
+This module lives in ``cpg_controller`` because ``walker_sim`` depends on
+``cpg_controller`` and not the other way round, so both cores can share it.
+"""
+
+import dataclasses
+import math
+from typing import Any, Dict, Iterator, Optional, Tuple
+
+
+def param(default: Any, unit: str, meaning: str, low: Optional[float] = None,
+          high: Optional[float] = None, low_open: bool = False, high_open: bool = False,
+          live: bool = False, choices: Optional[Tuple[str, ...]] = None):
+    """Declare a dataclass field with its unit, range and meaning.
+
+    :param default: default value (its Python type is the parameter's type).
+    :param unit: SI unit, '-' for dimensionless.
+    :param meaning: one sentence.
+    :param low: smallest allowed value (None: unbounded).
+    :param high: largest allowed value (None: unbounded).
+    :param low_open: True when ``low`` itself is not allowed.
+    :param high_open: True when ``high`` itself is not allowed.
+    :param live: True when a running node may change it.
+    :param choices: allowed values of a string parameter.
+    """
+    meta = {'unit': unit, 'meaning': meaning, 'low': low, 'high': high,
+            'low_open': low_open, 'high_open': high_open, 'live': live, 'choices': choices}
+    return dataclasses.field(default=default, metadata=meta)
+
+
+@dataclasses.dataclass(frozen=True)
+class FieldSpec:
+    """What :func:`param` recorded about one field, plus its name and type."""
+
+    name: str
+    type: type
+    default: Any
+    unit: str
+    meaning: str
+    low: Optional[float]
+    high: Optional[float]
+    low_open: bool
+    high_open: bool
+    live: bool
+    choices: Optional[Tuple[str, ...]]
+
+    def allowed(self) -> str:
+        """Describe the allowed values in words, e.g. '0 < x <= 10'."""
+        if self.choices:
+            return 'one of ' + ', '.join(repr(c) for c in self.choices)
+        if self.type is bool:
+            return 'true or false'
+        parts = []
+        if self.low is not None:
+            parts.append('%g %s' % (self.low, '<' if self.low_open else '<='))
+        parts.append(self.name)
+        if self.high is not None:
+            parts.append('%s %g' % ('<' if self.high_open else '<=', self.high))
+        rng = ' '.join(parts) if len(parts) > 1 else 'any finite value'
+        return 'a finite %s, %s' % (self.type.__name__, rng)
+
+    def describe(self) -> str:
+        """One line for a ParameterDescriptor or a --help text."""
+        return '%s [%s]; allowed: %s' % (self.meaning, self.unit, self.allowed())
+
+
+def specs(cls_or_obj) -> Iterator[FieldSpec]:
+    """Yield the :class:`FieldSpec` of every field of a :func:`param` dataclass."""
+    for f in dataclasses.fields(cls_or_obj):
+        m = f.metadata
+        typ = type(f.default)
+        yield FieldSpec(f.name, typ, f.default, m.get('unit', '-'), m.get('meaning', ''),
+                        m.get('low'), m.get('high'), m.get('low_open', False),
+                        m.get('high_open', False), m.get('live', False), m.get('choices'))
+
+
+def spec_map(cls_or_obj) -> Dict[str, FieldSpec]:
+    """Map field name to :class:`FieldSpec`."""
+    return {s.name: s for s in specs(cls_or_obj)}
+
+
+def check_value(spec: FieldSpec, value: Any, owner: str = '') -> Any:
+    """Return ``value`` converted to the field's type, or raise ValueError saying why.
+
+    An int is accepted for a float field when it converts exactly; a bool is never taken
+    for a number; NaN and infinities are rejected.
+    """
+    where = '%s.%s' % (owner, spec.name) if owner else spec.name
+    if spec.type is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError('%s = %r is not a number; allowed: %s'
+                             % (where, value, spec.allowed()))
+        if isinstance(value, int) and float(value) != value:
+            raise ValueError('%s = %r cannot be represented exactly as a float; allowed: %s'
+                             % (where, value, spec.allowed()))
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError('%s = %r is not finite; allowed: %s'
+                             % (where, value, spec.allowed()))
+    elif spec.type is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)
+            else:
+                raise ValueError('%s = %r is not an integer; allowed: %s'
+                                 % (where, value, spec.allowed()))
+    elif spec.type is bool:
+        if not isinstance(value, bool):
+            raise ValueError('%s = %r is not a bool; allowed: %s'
+                             % (where, value, spec.allowed()))
+        return value
+    elif spec.type is str:
+        if not isinstance(value, str):
+            raise ValueError('%s = %r is not a string; allowed: %s'
+                             % (where, value, spec.allowed()))
+        if spec.choices and value not in spec.choices:
+            raise ValueError('%s = %r is not allowed; allowed: %s'
+                             % (where, value, spec.allowed()))
+        return value
+    if spec.low is not None:
+        if value < spec.low or (spec.low_open and value == spec.low):
+            raise ValueError('%s = %r is out of range; allowed: %s'
+                             % (where, value, spec.allowed()))
+    if spec.high is not None:
+        if value > spec.high or (spec.high_open and value == spec.high):
+            raise ValueError('%s = %r is out of range; allowed: %s'
+                             % (where, value, spec.allowed()))
+    return value
+
+
+def validate(obj) -> None:
+    """Check every field of a :func:`param` dataclass instance; raise ValueError if bad.
+
+    Converts exact ints in float fields in place (frozen dataclasses included), so that
+    ``WalkerParams(hip_stiffness=10)`` holds the float 10.0.
+    """
+    owner = type(obj).__name__
+    for spec in specs(obj):
+        value = check_value(spec, getattr(obj, spec.name), owner)
+        object.__setattr__(obj, spec.name, value)
+
+
+def replace(obj, **changes):
+    """Return a validated copy of ``obj`` with ``changes``; unknown names raise ValueError."""
+    names = spec_map(obj)
+    for k in changes:
+        if k not in names:
+            raise ValueError('%s has no parameter %r; known: %s'
+                             % (type(obj).__name__, k, ', '.join(sorted(names))))
+    return dataclasses.replace(obj, **changes)
+
+
+def as_dict(obj) -> Dict[str, Any]:
+    """The fields of ``obj`` as a plain dict (for JSON and parameter files)."""
+    return {s.name: getattr(obj, s.name) for s in specs(obj)}

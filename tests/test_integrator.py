@@ -1,0 +1,169 @@
+"""The Radau IIA integrator on problems with known solutions: order, stiffness, switches."""
+
+import numpy as np
+import pytest
+from numba import njit
+
+from walker_sim.core.radau import Radau
+from walker_sim.core.radau_kernels import EVENTS_SIG, KEY_SIG, RHS_SIG
+
+
+# --- test models -------------------------------------------------------------------------
+@njit(RHS_SIG, cache=True)
+def osc_rhs(t, y, p, s, out):
+    # harmonic oscillator y'' = -w^2 y, plus a quadrature of y^2; p[0] = w
+    out[0] = y[1]
+    out[1] = -p[0] * p[0] * y[0]
+    out[2] = y[0] * y[0]
+
+
+@njit(EVENTS_SIG, cache=True)
+def osc_events(t, y, p, g):
+    g[0] = y[0]          # a recorded event: zero crossings of the position
+
+
+@njit(KEY_SIG, cache=True)
+def no_modes(s):
+    return 0
+
+
+class Oscillator:
+    rhs, events, mode_key = osc_rhs, osc_events, no_modes
+    n_state, n_dyn, n_err = 3, 2, 2
+    event_kind = np.array([1])
+    event_dir = np.array([0])
+    atol = np.ones(3)
+
+
+@njit(RHS_SIG, cache=True)
+def pr_rhs(t, y, p, s, out):
+    # Prothero-Robinson: y' = lam (y - sin t) + cos t, solution sin t for y(0) = 0
+    out[0] = p[0] * (y[0] - np.sin(t)) + np.cos(t)
+
+
+@njit(EVENTS_SIG, cache=True)
+def pr_events(t, y, p, g):
+    g[0] = 1.0
+
+
+class ProtheroRobinson:
+    rhs, events, mode_key = pr_rhs, pr_events, no_modes
+    n_state, n_dyn, n_err = 1, 1, 1
+    event_kind = np.array([0])
+    event_dir = np.array([0])
+    atol = np.ones(1)
+
+
+@njit(RHS_SIG, cache=True)
+def sw_rhs(t, y, p, s, out):
+    # y' = +1 while s[0] < 0 (y below 1), y' = -2 above: a discontinuous right-hand side
+    out[0] = 1.0 if s[0] < 0.0 else -2.0
+    out[1] = 1.0
+
+
+@njit(EVENTS_SIG, cache=True)
+def sw_events(t, y, p, g):
+    g[0] = y[0] - 1.0
+
+
+@njit(KEY_SIG, cache=True)
+def sw_key(s):
+    return 1 if s[0] > 0 else 0
+
+
+class Switched:
+    rhs, events, mode_key = sw_rhs, sw_events, sw_key
+    n_state, n_dyn, n_err = 2, 2, 2
+    event_kind = np.array([0])
+    event_dir = np.array([0])
+    atol = np.ones(2)
+
+
+# --- tests -------------------------------------------------------------------------------
+def _osc_error(h):
+    integ = Radau(Oscillator, rtol=1e-3, fixed_step=h, hmax=1.0)
+    p = np.array([2.0])
+    integ.reset(0.0, [1.0, 0.0, 0.0], p)
+    res = integ.advance(3.0, p)
+    assert res.status == 0
+    t = 3.0
+    exact = np.array([np.cos(2 * t), -2 * np.sin(2 * t), t / 2 + np.sin(4 * t) / 8])
+    return np.max(np.abs(integ.y - exact))
+
+
+def test_fifth_order_at_step_ends():
+    hs = [0.1, 0.05, 0.025]
+    errs = [_osc_error(h) for h in hs]
+    orders = [np.log2(errs[i] / errs[i + 1]) for i in range(len(errs) - 1)]
+    # Radau IIA with 3 stages has classical order 5 (quadrature included)
+    assert min(orders) > 4.6, (errs, orders)
+    assert errs[-1] < 1e-7
+
+
+def test_adaptive_error_follows_tolerance():
+    errs = []
+    for rtol in (1e-5, 1e-7, 1e-9):
+        integ = Radau(Oscillator, rtol=rtol, hmax=1.0)
+        p = np.array([2.0])
+        integ.reset(0.0, [1.0, 0.0, 0.0], p)
+        integ.advance(10.0, p)
+        errs.append(abs(integ.y[0] - np.cos(20.0)))
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 1e-7
+
+
+def test_records_zero_crossings_at_exact_times():
+    integ = Radau(Oscillator, rtol=1e-8, hmax=1.0)
+    p = np.array([2.0])
+    integ.reset(0.0, [1.0, 0.0, 0.0], p)
+    res = integ.advance(5.0, p)
+    expected = (np.pi / 2 + np.pi * np.arange(10)) / 2.0
+    expected = expected[expected < 5.0]
+    assert len(res.event_t) == len(expected)
+    assert np.max(np.abs(res.event_t - expected)) < 1e-9
+    assert list(res.event_dir[:3]) == [-1, 1, -1]
+    # the logged state is the exact step end: position zero to integrator accuracy
+    assert np.max(np.abs(res.event_y[:, 0])) < 1e-9
+
+
+def test_stiff_prothero_robinson_large_steps():
+    # lam = -1e7: an explicit method would need h < 2e-7; Radau takes h = 0.05 stably
+    integ = Radau(ProtheroRobinson, rtol=1e-3, fixed_step=0.05, hmax=1.0)
+    p = np.array([-1e7])
+    integ.reset(0.0, [0.0], p)
+    integ.advance(2.0, p)
+    assert abs(integ.y[0] - np.sin(2.0)) < 1e-9
+    # and an off-solution start decays at once: the stability function R(h lam) = O(1/(h
+    # lam)) of an L-stable method shrinks the offset of 1 below 1e-4 in one step
+    integ.reset(0.0, [1.0], p)
+    integ.advance(0.05, p)
+    assert abs(integ.y[0] - np.sin(0.05)) < 1e-4
+    integ.advance(0.2, p)
+    assert abs(integ.y[0] - np.sin(0.2)) < 1e-9
+
+
+def test_switch_is_located_and_dynamics_change_there():
+    # y rises at slope 1 from 0 to 1 (t = 1), then the right-hand side becomes -2 until
+    # y < 1 again, which flips back at once: the solution slides along y = 1 by chattering,
+    # which the Zeno guard must catch; with one switch only (start above), exact.
+    integ = Radau(Switched, rtol=1e-8, hmax=0.3)
+    p = np.zeros(1)
+    integ.reset(0.0, [1.5, 0.0], p)
+    res = integ.advance(0.2, p)
+    assert res.status == 0
+    assert integ.y[0] == pytest.approx(1.5 - 0.4, abs=1e-12)
+    res = integ.advance(0.3, p)     # reaches y = 1 at t = 0.25 and starts chattering
+    assert res.status == -4
+    assert res.message.startswith('chattering')
+    assert abs(res.t - 0.25) < 1e-6
+    assert integ.stats()['events'] >= 200
+
+
+def test_bad_inputs_are_refused():
+    with pytest.raises(ValueError, match='rtol'):
+        Radau(Oscillator, rtol=0.0)
+    integ = Radau(Oscillator)
+    with pytest.raises(ValueError, match='not finite'):
+        integ.reset(0.0, [np.nan, 0.0, 0.0], np.array([1.0]))
+    with pytest.raises(ValueError, match='shape'):
+        integ.reset(0.0, [0.0, 0.0], np.array([1.0]))

@@ -1,0 +1,193 @@
+"""`cpgwalk`: one entry point for the offline analyses (and, later, the node graph).
+
+Run through ``scripts/cpgwalk SUBCOMMAND ...`` which sets up the workspace environment.
+Subcommands:
+
+* ``passive``: find the stable passive gait for a slope and hip stiffness.
+* ``demo``: the main job for now: walk passively, print each stride, write a PNG.
+* ``bench``: integrator speed and accuracy against scipy's Radau.
+* ``python``: run a Python script or module with the workspace environment.
+"""
+
+import argparse
+import json
+import math
+import runpy
+import sys
+import time
+
+import numpy as np
+
+
+def _finite_float(name):
+    def conv(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError('%s must be a number, got %r' % (name, text))
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError('%s must be finite, got %r' % (name, text))
+        return v
+    return conv
+
+
+def _walker_params(args):
+    from walker_sim.core.walker_params import WalkerParams
+    try:
+        return WalkerParams(slope=args.slope, hip_stiffness=args.hip_stiffness)
+    except ValueError as e:
+        raise SystemExit('cpgwalk: error: %s' % e)
+
+
+def _print_stride(st):
+    print('stride %3d  t=%8.3f s  S=%.5f m  T=%.5f s  v=%.5f m/s' % (st.index, st.t_start,
+                                                                   st.S, st.T, st.v),
+          flush=True)
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.bool_):
+        return bool(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
+
+
+def cmd_passive(args):
+    from walker_sim.analysis import passive
+    params = _walker_params(args)
+    t0 = time.perf_counter()
+    res = passive.find_passive_gait(params, max_strides=args.strides,
+                                    on_stride=None if args.json else _print_stride,
+                                    sample_dt=0.002 if args.plot else None)
+    wall = time.perf_counter() - t0
+    d = res.as_dict()
+    d.update({'slope': params.slope, 'hip_stiffness': params.hip_stiffness,
+              'pendulum_frequency': params.pendulum_frequency(), 'wall_seconds': wall})
+    if args.plot and res.samples is not None:
+        from walker_sim.analysis.plots import plot_passive
+        plot_passive(args.plot, res.sample_times, res.samples, res.strides,
+                     'passive walker, slope %g rad, K_h %g N m/rad' % (params.slope,
+                                                                       params.hip_stiffness),
+                     last_seconds=max(6.0, 3 * (res.gait.T if res.gait else 2.0)))
+        d['plot'] = args.plot
+    if args.json:
+        if not args.transient:
+            d.pop('transient')
+        print(json.dumps(d, default=_json_default))
+    else:
+        print()
+        if not res.walks and res.gait is None:
+            print('no stable gait: %s' % res.reason)
+        else:
+            g = res.gait
+            print('periodic gait (period %d stride%s, from the %s):'
+                  % (g.period, 's' if g.period > 1 else '', res.initial_state))
+            print('  T = %.6f s   S = %.6f m   v = %.6f m/s   f = 1/T = %.6f 1/s'
+                  % (g.T, g.S, g.v, 1.0 / g.T))
+            print('  free swing-leg pendulum frequency f_pend = %.4f 1/s'
+                  % params.pendulum_frequency())
+            for i, s in enumerate(g.strides):
+                print('  half-strides of stride %d: (T %.6f s, S %.6f m) and (T %.6f s, S %.6f m)'
+                      % (i + 1, s.T1, s.S1, s.T - s.T1, s.S - s.S1))
+            print('  Floquet multipliers |mu|: %s'
+                  % ', '.join('%.4g' % m for m in d['multipliers']))
+            print('  %s; transient: %s strides'
+                  % ('stable' if g.stable else 'UNSTABLE: ' + res.reason,
+                     res.strides_to_converge))
+        if args.plot:
+            print('plot written to %s' % args.plot)
+    return 0 if res.walks else 1
+
+
+def cmd_demo(args):
+    """Walk passively for a number of strides, printing each, then write the gait PNG."""
+    from walker_sim.analysis import gait, passive
+    from walker_sim.analysis.plots import plot_passive
+    params = _walker_params(args)
+    y0, on_section, desc = passive.default_initial_state(params)
+    print('passive walker: slope %g rad, K_h %g N m/rad, %d strides from the %s'
+          % (params.slope, params.hip_stiffness, args.strides, desc), flush=True)
+    sim = gait.StrideSimulator(params, rtol=1e-9)
+    ts = np.arange(0.0, args.strides * sim.max_stride_time, 0.002)
+    wr = sim.walk(y0, args.strides, on_section=on_section, sample_times=ts,
+                  callback=_print_stride)
+    if not wr.walks:
+        print('the walker stopped: %s' % wr.reason)
+    if wr.samples is not None:
+        times = np.arange(len(wr.samples)) * 0.002
+        plot_passive(args.plot, times, wr.samples, wr.strides,
+                     'passive walker, slope %g rad, K_h %g N m/rad'
+                     % (params.slope, params.hip_stiffness), last_seconds=6.0)
+        print('gait plot written to %s' % args.plot)
+    if wr.strides:
+        last = wr.strides[-1]
+        print('last stride: S = %.5f m, T = %.5f s, v = %.5f m/s, f = %.5f 1/s'
+              % (last.S, last.T, last.v, last.f))
+    return 0 if wr.walks else 1
+
+
+def cmd_bench(args):
+    from walker_sim.analysis import bench
+    return bench.main(args)
+
+
+def cmd_python(args):
+    sys.argv = [args.script] + args.args
+    if args.script == '-m':
+        if not args.args:
+            raise SystemExit('cpgwalk python -m MODULE [ARGS]')
+        sys.argv = args.args
+        runpy.run_module(args.args[0], run_name='__main__', alter_sys=True)
+    else:
+        runpy.run_path(args.script, run_name='__main__')
+    return 0
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog='cpgwalk', description=__doc__.split('\n\n')[0])
+    sub = ap.add_subparsers(dest='command', required=True)
+
+    p = sub.add_parser('passive', help='find the stable passive gait')
+    p.add_argument('--slope', type=_finite_float('--slope'), default=2.6e-3,
+                   help='ground slope alpha [rad], positive downhill (default 2.6e-3)')
+    p.add_argument('--hip-stiffness', type=_finite_float('--hip-stiffness'), default=0.0,
+                   help='hip spring K_h [N m/rad] (default 0)')
+    p.add_argument('--strides', type=int, default=150,
+                   help='most strides simulated for the transient (default 150)')
+    p.add_argument('--plot', metavar='FILE.png', help='write a PNG of the gait')
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    p.add_argument('--transient', action='store_true',
+                   help='with --json: include the per-stride transient list')
+    p.set_defaults(func=cmd_passive)
+
+    p = sub.add_parser('demo', help='the main job: walk, print strides, write a PNG')
+    p.add_argument('--slope', type=_finite_float('--slope'), default=2.6e-3)
+    p.add_argument('--hip-stiffness', type=_finite_float('--hip-stiffness'), default=10.0)
+    p.add_argument('--strides', type=int, default=30)
+    p.add_argument('--plot', default='passive_gait.png', metavar='FILE.png')
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser('bench', help='integrator speed and accuracy against scipy Radau')
+    p.add_argument('--quick', action='store_true', help='short runs (for tests)')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser('python', help='run a script with the workspace environment')
+    p.add_argument('script')
+    p.add_argument('args', nargs=argparse.REMAINDER)
+    p.set_defaults(func=cmd_python)
+    return ap
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    if getattr(args, 'strides', 1) is not None and getattr(args, 'strides', 1) < 1:
+        raise SystemExit('cpgwalk: error: --strides must be at least 1')
+    return args.func(args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,158 @@
+"""A model-agnostic Radau IIA (order 5) integrator with located switches and dense output.
+
+Pure Python front end over the compiled kernels in ``radau_kernels.py`` (imported on first
+use, so importing this module compiles nothing). The reasons for the method are in that
+module's docstring and in the README's design section.
+
+Usage::
+
+    integ = Radau(model, rtol=1e-8)
+    integ.reset(0.0, y0, p)
+    res = integ.advance(t_end, p, max_records=1)
+
+``model`` is any object with the attributes ``rhs``, ``events``, ``mode_key`` (compiled
+functions with the signatures in ``radau_kernels``), ``n_state``, ``n_dyn`` (states that
+feed back into the dynamics; the rest are quadratures), ``n_err`` (states in the error
+norm), ``event_kind`` and ``event_dir`` (int arrays, see :func:`radau_kernels.integrate`)
+and ``atol`` (absolute tolerance per state, scaled by ``rtol``).
+"""
+
+import dataclasses
+from typing import Optional
+
+import numpy as np
+
+STATUS_TEXT = {
+    0: 'reached the end time',
+    1: 'a terminal event fired',
+    2: 'the requested number of recorded events was reached',
+    -1: 'the step size fell below its minimum',
+    -2: 'the step budget of the call was used up',
+    -3: 'the state became non-finite (NaN or inf)',
+    -4: 'chattering: too many switching events in a short time',
+}
+
+
+def kernels():
+    """The compiled kernel module (first call compiles or loads the on-disk cache)."""
+    from walker_sim.core import radau_kernels
+    return radau_kernels
+
+
+@dataclasses.dataclass
+class AdvanceResult:
+    """What one :meth:`Radau.advance` call did."""
+
+    status: int
+    t: float
+    event_t: np.ndarray          # times of recorded/terminal events [s]
+    event_index: np.ndarray      # which switching function
+    event_dir: np.ndarray        # +1 upward, -1 downward crossing
+    event_y: np.ndarray          # state at each event (exact step end)
+    samples: Optional[np.ndarray]  # dense-output states at the requested sample times
+
+    @property
+    def ok(self) -> bool:
+        return self.status >= 0
+
+    @property
+    def message(self) -> str:
+        return STATUS_TEXT.get(self.status, 'unknown status %d' % self.status)
+
+
+class Radau:
+    """Radau IIA integrator state for one model: time, state, switch signs, step memory."""
+
+    def __init__(self, model, rtol: float = 1e-8, atol_scale: float = 1.0,
+                 hmax: float = 0.02, hmin: float = 1e-14, h_init: float = 1e-5,
+                 h_event: float = 1e-5, max_steps: int = 10_000_000,
+                 max_events: int = 10_000_000, newton_maxit: int = 7,
+                 zeno_events: int = 200, zeno_window: float = 0.01,
+                 fixed_step: float = 0.0,
+                 log_capacity: int = 4096):
+        if not (0.0 < rtol < 1e-2):
+            raise ValueError('rtol = %r out of range; allowed: 0 < rtol < 1e-2' % (rtol,))
+        if not (hmax > 0.0):
+            raise ValueError('hmax = %r must be positive' % (hmax,))
+        k = kernels()
+        self.model = model
+        self.k = k
+        self.rtol = float(rtol)
+        self.atol = np.ascontiguousarray(np.asarray(model.atol, float) * rtol * atol_scale)
+        self.opt = np.zeros(k.N_OPT)
+        self.opt[k.O_RTOL] = rtol
+        self.opt[k.O_HMAX] = hmax
+        self.opt[k.O_HMIN] = hmin
+        self.opt[k.O_HINIT] = h_init
+        self.opt[k.O_HEVENT] = h_event
+        self.opt[k.O_NERR] = model.n_err
+        self.opt[k.O_NDYN] = model.n_dyn
+        self.opt[k.O_MAXSTEPS] = max_steps
+        self.opt[k.O_MAXEVENTS] = max_events
+        self.opt[k.O_MAXIT] = newton_maxit
+        self.opt[k.O_ZENO_N] = zeno_events
+        self.opt[k.O_ZENO_DT] = zeno_window
+        self.opt[k.O_FIXED] = fixed_step
+        self.mem = np.zeros(k.N_MEM)
+        self.counters = np.zeros(k.N_CNT, dtype=np.int64)
+        self.ev_kind = np.ascontiguousarray(model.event_kind, dtype=np.int64)
+        self.ev_dir = np.ascontiguousarray(model.event_dir, dtype=np.int64)
+        n, m = model.n_state, len(self.ev_kind)
+        self._ev_t = np.zeros(log_capacity)
+        self._ev_i = np.zeros(log_capacity, dtype=np.int64)
+        self._ev_d = np.zeros(log_capacity, dtype=np.int64)
+        self._ev_y = np.zeros((log_capacity, n))
+        self._no_ts = np.zeros(0)
+        self._no_ys = np.zeros((0, n))
+        self.t = 0.0
+        self.y = np.zeros(n)
+        self.s = np.ones(m)
+
+    def reset(self, t: float, y, p, signs=None) -> None:
+        """Start at time t in state y; the switch signs default to those of the state."""
+        self.t = float(t)
+        self.y = np.ascontiguousarray(np.array(y, dtype=float))
+        if self.y.shape != (self.model.n_state,):
+            raise ValueError('state has shape %s, expected (%d,)'
+                             % (self.y.shape, self.model.n_state))
+        if not np.all(np.isfinite(self.y)):
+            raise ValueError('initial state is not finite: %s' % (self.y,))
+        if signs is None:
+            g = np.zeros(len(self.ev_kind))
+            self.model.events(self.t, self.y, np.ascontiguousarray(p, dtype=float), g)
+            signs = np.where(g < 0.0, -1.0, 1.0)
+        self.s = np.ascontiguousarray(np.array(signs, dtype=float))
+        self.mem[:] = 0.0
+
+    def advance(self, t_end: float, p, sample_times=None, max_records: int = 0
+                ) -> AdvanceResult:
+        """Integrate to t_end (or to a terminal event / the max_records-th record)."""
+        k = self.k
+        p = np.ascontiguousarray(p, dtype=float)
+        if sample_times is None:
+            ts, ys = self._no_ts, self._no_ys
+        else:
+            ts = np.ascontiguousarray(sample_times, dtype=float)
+            ys = np.full((len(ts), self.model.n_state), np.nan)
+        self.opt[k.O_MAXREC] = max_records
+        io = np.zeros(2, dtype=np.int64)
+        tv = np.array([self.t])
+        status = k.integrate(self.model.rhs, self.model.events, self.model.mode_key, tv,
+                             self.y, p, self.s, self.atol, self.ev_kind, self.ev_dir,
+                             float(t_end), self.opt, self.mem, self.counters, self._ev_t,
+                             self._ev_i, self._ev_d, self._ev_y, ts, ys, io)
+        self.t = float(tv[0])
+        ne = int(min(io[0], len(self._ev_t)))
+        if io[0] > len(self._ev_t):
+            raise RuntimeError('event log overflow: %d events, capacity %d; advance in '
+                               'shorter pieces' % (io[0], len(self._ev_t)))
+        samples = None if sample_times is None else ys[:io[1]]
+        return AdvanceResult(int(status), self.t, self._ev_t[:ne].copy(),
+                             self._ev_i[:ne].copy(), self._ev_d[:ne].copy(),
+                             self._ev_y[:ne].copy(), samples)
+
+    def stats(self) -> dict:
+        """Counters since construction: steps, rejections, evaluations, events."""
+        names = ['steps', 'rejected', 'rhs_evals', 'jacobians', 'lu', 'events',
+                 'newton_failures', 'unlocated', 'dense_fallbacks']
+        return {nm: int(v) for nm, v in zip(names, self.counters)}

@@ -1,0 +1,171 @@
+"""Compiled equations of the passive dynamic walker (paper Appendices A and B), numba.
+
+Imported lazily (compilation is cached on disk; see ``walker_model.py`` for the Python
+side and the meaning of every index below). No ROS import, no integrator knowledge: these
+are the three model functions the Radau integrator takes (right-hand side, switching
+functions, mode key) plus the energy of a state.
+
+Coordinates (Eq. B.1): q = [x_h, y_h, theta_r, theta_l]; x along the ground, positive
+downhill (walking direction), y perpendicular to it; theta_j is leg j's angle to the ground
+perpendicular, positive with the foot ahead of the hip (Eq. B.2:
+x_fj = x_h + l sin theta_j, y_fj = y_h - l cos theta_j).
+"""
+
+import numpy as np
+from numba import njit
+
+from walker_sim.core.radau_kernels import EVENTS_SIG, KEY_SIG, RHS_SIG
+
+from walker_sim.core.walker_model import (  # noqa: E402  (layout lives with the model)
+    OM_R, P_ALPHA, P_BX, P_BY, P_FALL, P_G, P_KH, P_KY, P_L, P_MF, P_MH, P_OMG, P_TAU_L,
+    P_TAU_R, TH_L, TH_R, VX_H, VY_H, W_GROUND, W_HIP_L, W_HIP_R, E_ABS_L, E_ABS_R, X_H,
+    Y_H, OM_L, G_SECTION, G_FALL)
+
+
+@njit(cache=True, inline='always')
+def stance(s, leg):
+    """Stance rule of Appendix A for leg 0 (right) / 1 (left): y_f < 0 and omega < omega_G."""
+    return s[3 * leg] < 0.0 and s[3 * leg + 1] < 0.0
+
+
+@njit(cache=True, inline='always')
+def damper_active(s, leg):
+    """The one-sided damper B_y of Eq. A.1 acts while a stance foot moves down."""
+    return stance(s, leg) and s[3 * leg + 2] < 0.0
+
+
+@njit(cache=True)
+def contact_forces(y, p, s, out):
+    """Ground reaction on each foot, Eqs. A.1-A.2: out = [Fx_r, Fy_r, Fx_l, Fy_l] [N].
+
+    Also returns the ground power sum F . v_f [W].
+    """
+    l = p[P_L]
+    power = 0.0
+    for leg in range(2):
+        th = y[TH_R + leg]
+        om = y[OM_R + leg]
+        fx = 0.0
+        fy = 0.0
+        if stance(s, leg):
+            vxf = y[VX_H] + l * np.cos(th) * om
+            vyf = y[VY_H] + l * np.sin(th) * om
+            yf = y[Y_H] - l * np.cos(th)
+            fx = -p[P_BX] * vxf
+            fy = -p[P_KY] * yf
+            if damper_active(s, leg):
+                fy -= p[P_BY] * vyf
+            power += fx * vxf + fy * vyf
+        out[2 * leg] = fx
+        out[2 * leg + 1] = fy
+    return power
+
+
+@njit(RHS_SIG, cache=True)
+def walker_rhs(t, y, p, s, out):
+    """Lagrange's equations B.6 solved for the accelerations, plus the energy quadratures."""
+    mh = p[P_MH]
+    mf = p[P_MF]
+    l = p[P_L]
+    g = p[P_G]
+    alpha = p[P_ALPHA]
+    kh = p[P_KH]
+    mt = mh + 2.0 * mf
+    f = np.empty(4)
+    contact_power = contact_forces(y, p, s, f)
+    # right-hand sides: generalized forces (B.5 + hip moments) - dV/dq + velocity terms
+    r1 = f[0] + f[2] + mt * g * np.sin(alpha)
+    r2 = f[1] + f[3] - mt * g * np.cos(alpha)
+    rj = np.empty(2)
+    cs = np.empty(2)
+    sn = np.empty(2)
+    for leg in range(2):
+        th = y[TH_R + leg]
+        om = y[OM_R + leg]
+        c = np.cos(th)
+        sgn = np.sin(th)
+        cs[leg] = c
+        sn[leg] = sgn
+        r1 += mf * l * sgn * om * om
+        r2 -= mf * l * c * om * om
+        rj[leg] = (l * c * f[2 * leg] + l * sgn * f[2 * leg + 1] + p[P_TAU_R + leg]
+                   - kh * th - mf * g * l * np.sin(th - alpha))
+    # mass matrix M = [[mt, 0, a_r, a_l], [0, mt, b_r, b_l], [a_j, b_j, c, 0], ...] with
+    # a_j = mf l cos, b_j = mf l sin, c = mf l^2: eliminate the leg rows (Schur complement)
+    m11 = mt - mf * (cs[0] * cs[0] + cs[1] * cs[1])
+    m22 = mt - mf * (sn[0] * sn[0] + sn[1] * sn[1])
+    m12 = -mf * (cs[0] * sn[0] + cs[1] * sn[1])
+    b1 = r1 - (cs[0] * rj[0] + cs[1] * rj[1]) / l
+    b2 = r2 - (sn[0] * rj[0] + sn[1] * rj[1]) / l
+    det = m11 * m22 - m12 * m12
+    ax = (m22 * b1 - m12 * b2) / det
+    ay = (m11 * b2 - m12 * b1) / det
+    out[X_H] = y[VX_H]
+    out[Y_H] = y[VY_H]
+    out[TH_R] = y[OM_R]
+    out[TH_L] = y[OM_L]
+    out[VX_H] = ax
+    out[VY_H] = ay
+    for leg in range(2):
+        out[OM_R + leg] = (rj[leg] / (mf * l) - cs[leg] * ax - sn[leg] * ay) / l
+    out[W_GROUND] = contact_power
+    pr = p[P_TAU_R] * y[OM_R]
+    pl = p[P_TAU_L] * y[OM_L]
+    out[W_HIP_R] = pr
+    out[W_HIP_L] = pl
+    out[E_ABS_R] = abs(pr)
+    out[E_ABS_L] = abs(pl)
+
+
+@njit(EVENTS_SIG, cache=True)
+def walker_events(t, y, p, g):
+    """Switching functions: foot height, omega - omega_G and foot vertical speed per leg
+    (the three conditions of Eq. A.1 and A.2), the Poincare section theta_r - theta_l, and
+    the hip height above the fall threshold."""
+    l = p[P_L]
+    for leg in range(2):
+        th = y[TH_R + leg]
+        om = y[OM_R + leg]
+        g[3 * leg] = y[Y_H] - l * np.cos(th)
+        g[3 * leg + 1] = om - p[P_OMG]
+        g[3 * leg + 2] = y[VY_H] + l * np.sin(th) * om
+    g[G_SECTION] = y[TH_R] - y[TH_L]
+    g[G_FALL] = y[Y_H] - p[P_FALL]
+
+
+@njit(KEY_SIG, cache=True)
+def walker_mode_key(s):
+    """The discrete mode: stance and damper flags of both legs as a 4-bit integer."""
+    key = 0
+    for leg in range(2):
+        if stance(s, leg):
+            key |= 1 << (2 * leg)
+            if s[3 * leg + 2] < 0.0:
+                key |= 2 << (2 * leg)
+    return key
+
+
+@njit(cache=True)
+def walker_energy(y, p, out):
+    """out = [kinetic T (Eq. B.3), gravity potential, hip-spring potential] [J]."""
+    mh = p[P_MH]
+    mf = p[P_MF]
+    l = p[P_L]
+    g = p[P_G]
+    alpha = p[P_ALPHA]
+    ke = 0.5 * mh * (y[VX_H] ** 2 + y[VY_H] ** 2)
+    vg = mh * g * (-np.sin(alpha) * y[X_H] + np.cos(alpha) * y[Y_H])
+    vs = 0.0
+    for leg in range(2):
+        th = y[TH_R + leg]
+        om = y[OM_R + leg]
+        vxf = y[VX_H] + l * np.cos(th) * om
+        vyf = y[VY_H] + l * np.sin(th) * om
+        ke += 0.5 * mf * (vxf * vxf + vyf * vyf)
+        xf = y[X_H] + l * np.sin(th)
+        yf = y[Y_H] - l * np.cos(th)
+        vg += mf * g * (-np.sin(alpha) * xf + np.cos(alpha) * yf)
+        vs += 0.5 * p[P_KH] * th * th
+    out[0] = ke
+    out[1] = vg
+    out[2] = vs
