@@ -1,0 +1,82 @@
+"""Smoke tests of the workspace itself: the built overlay, the ROS client library, DDS.
+
+These fail first when scripts/setup or scripts/env.sh is broken, so a red run here means
+'fix the environment', not 'fix the physics'.
+"""
+
+import os
+import pathlib
+
+import pytest
+
+REPO = pathlib.Path(__file__).resolve().parent.parent
+INSTALL = REPO / 'install'
+
+# Console scripts declared in the setup.py files: what `ros2 run <pkg> <exe>` runs.
+CONSOLE_SCRIPTS = {
+    'cpg_controller': ['cpg'],
+    'walker_sim': ['walker_sim', 'monitor'],
+}
+
+
+def test_cpg_msgs_import_from_the_built_overlay():
+    from cpg_msgs import msg
+
+    module_file = pathlib.Path(msg.__file__).resolve()
+    assert (INSTALL / 'cpg_msgs').resolve() in module_file.parents or \
+        (REPO / 'build' / 'cpg_msgs').resolve() in module_file.parents, module_file
+
+
+def test_cpg_msgs_construct_with_units_and_types():
+    from builtin_interfaces.msg import Time
+    from cpg_msgs.msg import CpgState, GaitMetrics, HipEffortCommand, WalkerState
+
+    state = WalkerState(step=7, x_hip=0.25, theta_right=0.1, stance_left=True)
+    assert (state.step, state.x_hip, state.stance_left) == (7, 0.25, True)
+
+    command = HipEffortCommand(
+        joint_name='left_hip', step=57, effort=-1.5,
+        feedback_stamp=Time(sec=0, nanosec=7_000_000), feedback_step=7)
+    assert command.step - command.feedback_step == 50
+
+    cpg = CpgState(leg='right', u_flexor=0.3, phi=0.01)
+    assert cpg.leg == 'right'
+
+    metrics = GaitMetrics(stride_index=3, stride_length=0.5, stride_period=1.25,
+                          deadline_misses=0, converged=True)
+    assert metrics.stride_index == 3
+
+
+def test_rclpy_context_on_a_private_domain(monkeypatch):
+    # A domain of its own, on this host only: parallel runs and other graphs stay apart.
+    domain_id = os.getpid() % 100 + 1
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain_id))
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+    import rclpy
+    from cpg_msgs.msg import WalkerState
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        assert context.ok()
+        assert context.get_domain_id() == domain_id
+        node = rclpy.create_node('workspace_smoke', context=context)
+        try:
+            # Loads the generated type support of cpg_msgs through the rmw.
+            publisher = node.create_publisher(WalkerState, 'smoke/walker_state', 1)
+            publisher.publish(WalkerState(step=1))
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+    assert not context.ok()
+
+
+@pytest.mark.parametrize('package', sorted(CONSOLE_SCRIPTS))
+def test_console_scripts_install_where_ros2_run_looks(package):
+    lib_dir = INSTALL / package / 'lib' / package
+    assert lib_dir.is_dir(), lib_dir
+    for exe in CONSOLE_SCRIPTS[package]:
+        path = lib_dir / exe
+        assert path.is_file() and os.access(path, os.X_OK), path

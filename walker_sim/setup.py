@@ -1,0 +1,28 @@
+"""Install rules of the walker_sim package (ament_python)."""
+
+from setuptools import find_packages, setup
+
+package_name = 'walker_sim'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    # Every subpackage (walker_sim.core, walker_sim.analysis, ...) is picked up here.
+    packages=find_packages(exclude=['test', 'test.*', 'tests', 'tests.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='CPG walker maintainers',
+    maintainer_email='maintainers@cpgwalker.invalid',
+    description='Simulated walker node, gait monitor node and offline analyses.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'walker_sim = walker_sim.walker_sim_node:main',
+            'monitor = walker_sim.monitor_node:main',
+        ],
+    },
+)
