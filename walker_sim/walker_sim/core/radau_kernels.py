@@ -75,6 +75,7 @@ E = (_bhat - A[2]) @ _AINV
 PD = np.linalg.inv(np.vander(C, 4, increasing=True)[:, 1:])
 
 UROUND = np.finfo(float).eps
+THETA_JAC = 1e-3   # recompute the Jacobian after a step whose Newton contracted slower
 
 # Status codes returned by integrate().
 ST_DONE = 0          # reached t_end
@@ -160,6 +161,21 @@ def lu_solve(a, piv, b):
 
 
 @njit(cache=True)
+def block_solve(a, piv, jac, lam_h, b):
+    """Solve (lam_h I - J) x = b in place, with J = [[J_dd, 0], [J_qd, 0]]: the states past
+    ndyn = a.shape[0] are quadratures that feed nothing back, so only the J_dd block is
+    factored (in a) and the quadrature rows follow by substitution."""
+    nd = a.shape[0]
+    n = b.shape[0]
+    lu_solve(a, piv, b[:nd])
+    for i in range(nd, n):
+        acc = b[i]
+        for j in range(nd):
+            acc += jac[i, j] * b[j]
+        b[i] = acc / lam_h
+
+
+@njit(cache=True)
 def rms_scaled(v, scale, nerr):
     acc = 0.0
     for i in range(nerr):
@@ -207,7 +223,7 @@ def fd_jacobian(rhs, t, y, p, s, f0, jac, ndyn, ytmp, ftmp):
 
 @njit(cache=True)
 def build_lu(jac, h, ar, pr, ac, pc):
-    n = jac.shape[0]
+    n = ar.shape[0]
     fr = LAM_R / h
     fc = LAM_C / h
     for i in range(n):
@@ -222,7 +238,7 @@ def build_lu(jac, h, ar, pr, ac, pc):
 
 
 @njit(cache=True)
-def newton(rhs, t, y0, h, p, s, z, ar, pr, ac, pc, scale, nerr, maxit, fnewt, eta_in,
+def newton(rhs, t, y0, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnewt, eta_in,
            ftmp, ytmp, w0, w1, r0, r1, fst, cnt):
     """Simplified Newton on the stage equations. z (3 x n) holds the guess and the result.
 
@@ -250,8 +266,8 @@ def newton(rhs, t, y0, h, p, s, z, ar, pr, ac, pc, scale, nerr, maxit, fnewt, et
                 return False, it + 1, 2.0, eta
             r0[i] = -fr * w0[i] + VI0[0] * fst[0, i] + VI0[1] * fst[1, i] + VI0[2] * fst[2, i]
             r1[i] = -fc * w1[i] + VI1[0] * fst[0, i] + VI1[1] * fst[1, i] + VI1[2] * fst[2, i]
-        lu_solve(ar, pr, r0)
-        lu_solve(ac, pc, r1)
+        block_solve(ar, pr, jac, fr, r0)
+        block_solve(ac, pc, jac, fc, r1)
         acc = 0.0
         for i in range(n):
             w0[i] += r0[i]
@@ -279,7 +295,7 @@ def newton(rhs, t, y0, h, p, s, z, ar, pr, ac, pc, scale, nerr, maxit, fnewt, et
 
 
 @njit(cache=True)
-def error_norm(rhs, t, y0, y1, h, p, s, z, f0, ar, pr, scale_a, rtol, nerr, refine,
+def error_norm(rhs, t, y0, y1, h, p, s, z, f0, jac, ar, pr, scale_a, rtol, nerr, refine,
                ftmp, ytmp, err, cnt):
     """Hairer's filtered error estimate (I - h gamma0 J)^-1 (gamma0 h f0 + sum E_j Z_j)."""
     n = y0.shape[0]
@@ -287,7 +303,7 @@ def error_norm(rhs, t, y0, y1, h, p, s, z, f0, ar, pr, scale_a, rtol, nerr, refi
     for i in range(n):
         ytmp[i] = (E[0] * z[0, i] + E[1] * z[1, i] + E[2] * z[2, i]) * inv
         err[i] = f0[i] + ytmp[i]
-    lu_solve(ar, pr, err)
+    block_solve(ar, pr, jac, LAM_R / h, err)
     acc = 0.0
     for i in range(nerr):
         sc = scale_a[i] + rtol * max(abs(y0[i]), abs(y1[i]))
@@ -301,7 +317,7 @@ def error_norm(rhs, t, y0, y1, h, p, s, z, f0, ar, pr, scale_a, rtol, nerr, refi
         cnt[C_FEV] += 1
         for i in range(n):
             err[i] += ytmp[i]
-        lu_solve(ar, pr, err)
+        block_solve(ar, pr, jac, LAM_R / h, err)
         acc = 0.0
         for i in range(nerr):
             sc = scale_a[i] + rtol * max(abs(y0[i]), abs(y1[i]))
@@ -370,7 +386,7 @@ def step_core(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fn
     cnt[C_LU] += 1
     if not ok:
         return False, 0, 2.0, eta
-    return newton(rhs, t, y, h, p, s, z, ar, pr, ac, pc, scale, nerr, maxit, fnewt, eta,
+    return newton(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnewt, eta,
                   ftmp, ytmp, w0, w1, r0, r1, fst, cnt)
 
 
@@ -406,10 +422,10 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
     tol_t = 1e-12
 
     jac = np.zeros((n, n))
-    ar = np.empty((n, n))
-    ac = np.empty((n, n), dtype=np.complex128)
-    pr = np.empty(n, dtype=np.int64)
-    pc = np.empty(n, dtype=np.int64)
+    ar = np.empty((ndyn, ndyn))
+    ac = np.empty((ndyn, ndyn), dtype=np.complex128)
+    pr = np.empty(ndyn, dtype=np.int64)
+    pc = np.empty(ndyn, dtype=np.int64)
     z = np.zeros((3, n))
     z_keep = np.zeros((3, n))
     q = np.zeros((3, n))
@@ -452,6 +468,8 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
     cnt[C_FEV] += 1
     jac_fresh = False
     need_jac = True
+    h_cap = np.inf        # step size at which Newton last failed, kept for a while
+    cap_left = 0
     while True:
         if t >= t_end:
             status = ST_DONE
@@ -463,6 +481,8 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
             status = ST_EVENTS
             break
         h = min(h, hmax)
+        if cap_left > 0:
+            h = min(h, 0.8 * h_cap)
         last = False
         if t + h >= t_end or t + 1.0001 * h >= t_end:
             h = t_end - t
@@ -489,6 +509,9 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
         cnt[C_STEPS] += 1
         if not ok:
             cnt[C_NFAIL] += 1
+            # Newton failed at this h: do not come back to it for the next 20 steps
+            h_cap = h
+            cap_left = 20
             h *= 0.5
             if not jac_fresh:
                 need_jac = True
@@ -499,7 +522,7 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
             continue
         for i in range(n):
             y1[i] = y[i] + z[2, i]
-        en = error_norm(rhs, t, y, y1, h, p, s, z, f0, ar, pr, atol, rtol, nerr,
+        en = error_norm(rhs, t, y, y1, h, p, s, z, f0, jac, ar, pr, atol, rtol, nerr,
                         last_rej or steps == 1, ftmp, ytmp, err, cnt)
         fac = 0.9 * (2 * maxit + 1) / (2 * maxit + nit)
         if not np.isfinite(en):
@@ -514,6 +537,8 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
             last_rej = True
             continue
         # ---- tentatively accepted: look for switches inside [t, t + h]
+        if cap_left > 0:
+            cap_left -= 1
         h_new = h * min(4.0 if not last_rej else 1.0, max(0.2, hfac))
         if fixed > 0.0:
             h_new = fixed
@@ -589,7 +614,7 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
             cnt[C_FEV] += 1
             eta = eta_new
             jac_fresh = False
-            if theta > 1e-3:
+            if theta > THETA_JAC:
                 need_jac = True
             last_rej = False
             h = h_new

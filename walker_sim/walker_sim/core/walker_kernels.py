@@ -34,83 +34,81 @@ def damper_active(s, leg):
     return stance(s, leg) and s[3 * leg + 2] < 0.0
 
 
-@njit(cache=True)
-def contact_forces(y, p, s, out):
-    """Ground reaction on each foot, Eqs. A.1-A.2: out = [Fx_r, Fy_r, Fx_l, Fy_l] [N].
+@njit(cache=True, inline='always')
+def foot_force(y, p, s, leg):
+    """Ground reaction on one foot, Eqs. A.1-A.2: (F_x, F_y) [N] and its power F . v_f [W].
 
-    Also returns the ground power sum F . v_f [W].
+    Zero unless the leg is in stance (Appendix A); B_y only acts while the foot moves down.
     """
+    if not stance(s, leg):
+        return 0.0, 0.0, 0.0
     l = p[P_L]
-    power = 0.0
-    for leg in range(2):
-        th = y[TH_R + leg]
-        om = y[OM_R + leg]
-        fx = 0.0
-        fy = 0.0
-        if stance(s, leg):
-            vxf = y[VX_H] + l * np.cos(th) * om
-            vyf = y[VY_H] + l * np.sin(th) * om
-            yf = y[Y_H] - l * np.cos(th)
-            fx = -p[P_BX] * vxf
-            fy = -p[P_KY] * yf
-            if damper_active(s, leg):
-                fy -= p[P_BY] * vyf
-            power += fx * vxf + fy * vyf
-        out[2 * leg] = fx
-        out[2 * leg + 1] = fy
-    return power
+    th = y[TH_R + leg]
+    om = y[OM_R + leg]
+    c = np.cos(th)
+    sn = np.sin(th)
+    vxf = y[VX_H] + l * c * om
+    vyf = y[VY_H] + l * sn * om
+    fx = -p[P_BX] * vxf
+    fy = -p[P_KY] * (y[Y_H] - l * c)
+    if s[3 * leg + 2] < 0.0:
+        fy -= p[P_BY] * vyf
+    return fx, fy, fx * vxf + fy * vyf
+
+
+@njit(cache=True, inline='always')
+def leg_rhs(y, p, leg, fx, fy):
+    """Right-hand side R_j of leg j's Lagrange equation (B.6): generalized force of the
+    foot contact (B.5) and the hip input, minus dV/dtheta_j (hip spring and gravity)."""
+    l = p[P_L]
+    th = y[TH_R + leg]
+    return (l * np.cos(th) * fx + l * np.sin(th) * fy + p[P_TAU_R + leg]
+            - p[P_KH] * th - p[P_MF] * p[P_G] * l * np.sin(th - p[P_ALPHA]))
 
 
 @njit(RHS_SIG, cache=True)
 def walker_rhs(t, y, p, s, out):
     """Lagrange's equations B.6 solved for the accelerations, plus the energy quadratures."""
-    mh = p[P_MH]
     mf = p[P_MF]
     l = p[P_L]
     g = p[P_G]
-    alpha = p[P_ALPHA]
-    kh = p[P_KH]
-    mt = mh + 2.0 * mf
-    f = np.empty(4)
-    contact_power = contact_forces(y, p, s, f)
-    # right-hand sides: generalized forces (B.5 + hip moments) - dV/dq + velocity terms
-    r1 = f[0] + f[2] + mt * g * np.sin(alpha)
-    r2 = f[1] + f[3] - mt * g * np.cos(alpha)
-    rj = np.empty(2)
-    cs = np.empty(2)
-    sn = np.empty(2)
-    for leg in range(2):
-        th = y[TH_R + leg]
-        om = y[OM_R + leg]
-        c = np.cos(th)
-        sgn = np.sin(th)
-        cs[leg] = c
-        sn[leg] = sgn
-        r1 += mf * l * sgn * om * om
-        r2 -= mf * l * c * om * om
-        rj[leg] = (l * c * f[2 * leg] + l * sgn * f[2 * leg + 1] + p[P_TAU_R + leg]
-                   - kh * th - mf * g * l * np.sin(th - alpha))
-    # mass matrix M = [[mt, 0, a_r, a_l], [0, mt, b_r, b_l], [a_j, b_j, c, 0], ...] with
+    mt = p[P_MH] + 2.0 * mf
+    fxr, fyr, pwr_r = foot_force(y, p, s, 0)
+    fxl, fyl, pwr_l = foot_force(y, p, s, 1)
+    c_r = np.cos(y[TH_R])
+    s_r = np.sin(y[TH_R])
+    c_l = np.cos(y[TH_L])
+    s_l = np.sin(y[TH_L])
+    om_r = y[OM_R]
+    om_l = y[OM_L]
+    # hip rows: generalized forces - dV/dq + velocity terms moved to the right-hand side
+    r1 = (fxr + fxl + mt * g * np.sin(p[P_ALPHA])
+          + mf * l * (s_r * om_r * om_r + s_l * om_l * om_l))
+    r2 = (fyr + fyl - mt * g * np.cos(p[P_ALPHA])
+          - mf * l * (c_r * om_r * om_r + c_l * om_l * om_l))
+    rr = leg_rhs(y, p, 0, fxr, fyr)
+    rl = leg_rhs(y, p, 1, fxl, fyl)
+    # mass matrix [[mt, 0, a_r, a_l], [0, mt, b_r, b_l], [a_j, b_j, c, 0], ...] with
     # a_j = mf l cos, b_j = mf l sin, c = mf l^2: eliminate the leg rows (Schur complement)
-    m11 = mt - mf * (cs[0] * cs[0] + cs[1] * cs[1])
-    m22 = mt - mf * (sn[0] * sn[0] + sn[1] * sn[1])
-    m12 = -mf * (cs[0] * sn[0] + cs[1] * sn[1])
-    b1 = r1 - (cs[0] * rj[0] + cs[1] * rj[1]) / l
-    b2 = r2 - (sn[0] * rj[0] + sn[1] * rj[1]) / l
+    m11 = mt - mf * (c_r * c_r + c_l * c_l)
+    m22 = mt - mf * (s_r * s_r + s_l * s_l)
+    m12 = -mf * (c_r * s_r + c_l * s_l)
+    b1 = r1 - (c_r * rr + c_l * rl) / l
+    b2 = r2 - (s_r * rr + s_l * rl) / l
     det = m11 * m22 - m12 * m12
     ax = (m22 * b1 - m12 * b2) / det
     ay = (m11 * b2 - m12 * b1) / det
     out[X_H] = y[VX_H]
     out[Y_H] = y[VY_H]
-    out[TH_R] = y[OM_R]
-    out[TH_L] = y[OM_L]
+    out[TH_R] = om_r
+    out[TH_L] = om_l
     out[VX_H] = ax
     out[VY_H] = ay
-    for leg in range(2):
-        out[OM_R + leg] = (rj[leg] / (mf * l) - cs[leg] * ax - sn[leg] * ay) / l
-    out[W_GROUND] = contact_power
-    pr = p[P_TAU_R] * y[OM_R]
-    pl = p[P_TAU_L] * y[OM_L]
+    out[OM_R] = (rr / (mf * l) - c_r * ax - s_r * ay) / l
+    out[OM_L] = (rl / (mf * l) - c_l * ax - s_l * ay) / l
+    out[W_GROUND] = pwr_r + pwr_l
+    pr = p[P_TAU_R] * om_r
+    pl = p[P_TAU_L] * om_l
     out[W_HIP_R] = pr
     out[W_HIP_L] = pl
     out[E_ABS_R] = abs(pr)
