@@ -193,6 +193,17 @@ def dense_eval(y0, q, th, out):
 
 
 @njit(cache=True)
+def emit_samples(t0, h, y0, q, ts, ys, io, ytmp):
+    """Dense-output states for the sample times in (t0, t0 + h]; io[1] is the next one."""
+    n = y0.shape[0]
+    while io[1] < ts.shape[0] and ts[io[1]] <= t0 + h:
+        dense_eval(y0, q, (ts[io[1]] - t0) / h, ytmp)
+        for i in range(n):
+            ys[io[1], i] = ytmp[i]
+        io[1] += 1
+
+
+@njit(cache=True)
 def poly_coeffs(z, q):
     n = z.shape[1]
     for k in range(3):
@@ -427,7 +438,6 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
     pr = np.empty(ndyn, dtype=np.int64)
     pc = np.empty(ndyn, dtype=np.int64)
     z = np.zeros((3, n))
-    z_keep = np.zeros((3, n))
     q = np.zeros((3, n))
     fst = np.zeros((3, n))
     f0 = np.empty(n)
@@ -596,13 +606,7 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
             t_new = t + h
             if ncross == 0:
                 poly_coeffs(z, q)
-            # samples
-            while io[1] < ts.shape[0] and ts[io[1]] <= t_new:
-                th = (ts[io[1]] - t) / h
-                dense_eval(y, q, th, ytmp)
-                for i in range(n):
-                    ys[io[1], i] = ytmp[i]
-                io[1] += 1
+            emit_samples(t, h, y, q, ts, ys, io, ytmp)
             for i in range(n):
                 y[i] = y1[i]
             for i in range(m):
@@ -633,9 +637,6 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
         if hs > 0.0:
             if th_stop < 1.0:
                 for k in range(3):
-                    for i in range(n):
-                        z_keep[k, i] = z[k, i]
-                for k in range(3):
                     dense_eval(y, q, C[k] * th_stop, ytmp)
                     for i in range(n):
                         z[k, i] = ytmp[i] - y[i]
@@ -647,31 +648,19 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
                     for i in range(n):
                         y1[i] = y[i] + z[2, i]
                 else:
-                    # keep the dense value of the original step
+                    # the re-step failed: keep the original step's dense value at the
+                    # switch, and its polynomial rescaled to [t, t + hs] for the samples
                     cnt[C_DENSE_FALLBACK] += 1
-                    for k in range(3):
-                        for i in range(n):
-                            z[k, i] = z_keep[k, i]
                     dense_eval(y, q, th_stop, y1)
-                    for k in range(3):
-                        for i in range(n):
-                            z[k, i] = 0.0
-                    # polynomial for samples: rescale by evaluating old q at th*theta
                     for k in range(3):
                         dense_eval(y, q, C[k] * th_stop, ytmp)
                         for i in range(n):
                             z[k, i] = ytmp[i] - y[i]
                     poly_coeffs(z, q)
-            t_new = t + hs
-            while io[1] < ts.shape[0] and ts[io[1]] <= t_new:
-                th = (ts[io[1]] - t) / hs
-                dense_eval(y, q, th, ytmp)
-                for i in range(n):
-                    ys[io[1], i] = ytmp[i]
-                io[1] += 1
+            emit_samples(t, hs, y, q, ts, ys, io, ytmp)
             for i in range(n):
                 y[i] = y1[i]
-            t = t_new
+            t = t + hs
         # apply all crossings up to and including the stopping one
         for i in range(m):
             s[i] = s_trial[i]
