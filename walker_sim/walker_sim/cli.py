@@ -5,6 +5,7 @@ Subcommands:
 
 * ``passive``: find the stable passive gait for a slope and hip stiffness.
 * ``demo``: the main job for now: walk passively, print each stride, write a PNG.
+* ``cpg-frequency``: the endogenous frequency of the uncoupled CPG (Appendix C).
 * ``bench``: integrator speed and accuracy against scipy's Radau.
 * ``python``: run a Python script or module with the workspace environment.
 """
@@ -129,6 +130,21 @@ def cmd_demo(args):
     return 0 if wr.walks else 1
 
 
+def cmd_cpg_frequency(args):
+    from cpg_controller.core.cpg_core import endogenous_frequency
+    from cpg_controller.core.cpg_params import CpgParams
+    try:
+        p = CpgParams(u0=args.u0)
+    except ValueError as e:
+        raise SystemExit('cpgwalk: error: %s' % e)
+    f = endogenous_frequency(p)
+    if args.json:
+        print(json.dumps({'f_cpg': f, 'u0': p.u0}))
+    else:
+        print('endogenous frequency of the uncoupled CPG: f_CPG = %.4f 1/s (paper: 0.62)' % f)
+    return 0
+
+
 def cmd_bench(args):
     from walker_sim.analysis import bench
     return bench.main(args)
@@ -169,6 +185,12 @@ def build_parser():
     p.add_argument('--strides', type=int, default=30)
     p.add_argument('--plot', default='passive_gait.png', metavar='FILE.png')
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser('cpg-frequency', help="the uncoupled CPG's endogenous frequency")
+    p.add_argument('--u0', type=_finite_float('--u0'), default=1.0,
+                   help='tonic input u0 (the frequency does not depend on it)')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=cmd_cpg_frequency)
 
     p = sub.add_parser('bench', help='integrator speed and accuracy against scipy Radau')
     p.add_argument('--quick', action='store_true', help='short runs (for tests)')

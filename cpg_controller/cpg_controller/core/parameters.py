@@ -17,7 +17,8 @@ from typing import Any, Dict, Iterator, Optional, Tuple
 
 def param(default: Any, unit: str, meaning: str, low: Optional[float] = None,
           high: Optional[float] = None, low_open: bool = False, high_open: bool = False,
-          live: bool = False, choices: Optional[Tuple[str, ...]] = None):
+          live: bool = False, choices: Optional[Tuple[str, ...]] = None,
+          nan_ok: bool = False):
     """Declare a dataclass field with its unit, range and meaning.
 
     :param default: default value (its Python type is the parameter's type).
@@ -29,9 +30,11 @@ def param(default: Any, unit: str, meaning: str, low: Optional[float] = None,
     :param high_open: True when ``high`` itself is not allowed.
     :param live: True when a running node may change it.
     :param choices: allowed values of a string parameter.
+    :param nan_ok: NaN is allowed and means "derived from other fields" (see its meaning).
     """
     meta = {'unit': unit, 'meaning': meaning, 'low': low, 'high': high,
-            'low_open': low_open, 'high_open': high_open, 'live': live, 'choices': choices}
+            'low_open': low_open, 'high_open': high_open, 'live': live, 'choices': choices,
+            'nan_ok': nan_ok}
     return dataclasses.field(default=default, metadata=meta)
 
 
@@ -50,6 +53,7 @@ class FieldSpec:
     high_open: bool
     live: bool
     choices: Optional[Tuple[str, ...]]
+    nan_ok: bool = False
 
     def allowed(self) -> str:
         """Describe the allowed values in words, e.g. '0 < x <= 10'."""
@@ -64,7 +68,8 @@ class FieldSpec:
         if self.high is not None:
             parts.append('%s %g' % ('<' if self.high_open else '<=', self.high))
         rng = ' '.join(parts) if len(parts) > 1 else 'any finite value'
-        return 'a finite %s, %s' % (self.type.__name__, rng)
+        text = 'a finite %s, %s' % (self.type.__name__, rng)
+        return text + ', or NaN (derived)' if self.nan_ok else text
 
     def describe(self) -> str:
         """One line for a ParameterDescriptor or a --help text."""
@@ -78,7 +83,8 @@ def specs(cls_or_obj) -> Iterator[FieldSpec]:
         typ = type(f.default)
         yield FieldSpec(f.name, typ, f.default, m.get('unit', '-'), m.get('meaning', ''),
                         m.get('low'), m.get('high'), m.get('low_open', False),
-                        m.get('high_open', False), m.get('live', False), m.get('choices'))
+                        m.get('high_open', False), m.get('live', False), m.get('choices'),
+                        m.get('nan_ok', False))
 
 
 def spec_map(cls_or_obj) -> Dict[str, FieldSpec]:
@@ -101,6 +107,8 @@ def check_value(spec: FieldSpec, value: Any, owner: str = '') -> Any:
             raise ValueError('%s = %r cannot be represented exactly as a float; allowed: %s'
                              % (where, value, spec.allowed()))
         value = float(value)
+        if spec.nan_ok and math.isnan(value):
+            return value
         if not math.isfinite(value):
             raise ValueError('%s = %r is not finite; allowed: %s'
                              % (where, value, spec.allowed()))
