@@ -39,7 +39,9 @@ def test_bad_values_give_a_clear_error_and_no_traceback(cpgwalk):
     r = cpgwalk('passive', '--slope', 'nan')
     assert r.returncode == 2 and '--slope must be finite' in r.stderr
     r = cpgwalk('passive', '--slope', '0.5')
-    assert r.returncode != 0 and 'slope = 0.5 is out of range' in r.stderr
+    assert r.returncode == 2 and 'slope = 0.5 is out of range' in r.stderr
+    r = cpgwalk('passive', '--strides', '0')
+    assert r.returncode == 2 and '--strides must be at least 1' in r.stderr
     assert 'Traceback' not in r.stderr
 
 

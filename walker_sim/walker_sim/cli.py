@@ -32,12 +32,18 @@ def _finite_float(name):
     return conv
 
 
+def _usage_error(message):
+    """Exit 2 with one line on stderr, as argparse does for bad arguments."""
+    print('cpgwalk: error: %s' % message, file=sys.stderr)
+    raise SystemExit(2)
+
+
 def _walker_params(args):
     from walker_sim.core.walker_params import WalkerParams
     try:
         return WalkerParams(slope=args.slope, hip_stiffness=args.hip_stiffness)
     except ValueError as e:
-        raise SystemExit('cpgwalk: error: %s' % e)
+        _usage_error(e)
 
 
 def _print_stride(st):
@@ -136,7 +142,7 @@ def cmd_cpg_frequency(args):
     try:
         p = CpgParams(u0=args.u0)
     except ValueError as e:
-        raise SystemExit('cpgwalk: error: %s' % e)
+        _usage_error(e)
     f = endogenous_frequency(p)
     if args.json:
         print(json.dumps({'f_cpg': f, 'u0': p.u0}))
@@ -207,7 +213,7 @@ def build_parser():
 def main(argv=None):
     args = build_parser().parse_args(argv)
     if getattr(args, 'strides', 1) is not None and getattr(args, 'strides', 1) < 1:
-        raise SystemExit('cpgwalk: error: --strides must be at least 1')
+        _usage_error('--strides must be at least 1, got %d' % args.strides)
     return args.func(args)
 
 
