@@ -286,7 +286,7 @@ def continue_gait(params_from: WalkerParams, params_to: WalkerParams, z0, steps:
     """Follow a period-1 gait from params_from (where z0 is near its fixed point) to
     params_to by Newton steps along the straight line between the two parameter sets,
     halving the step where Newton fails."""
-    names = [n for n in ('slope', 'hip_stiffness')]
+    names = ('slope', 'hip_stiffness')
     a = np.array([getattr(params_from, n) for n in names])
     b = np.array([getattr(params_to, n) for n in names])
     lam, dlam = 0.0, 1.0 / steps
@@ -295,9 +295,7 @@ def continue_gait(params_from: WalkerParams, params_to: WalkerParams, z0, steps:
     while lam < 1.0:
         trial = min(1.0, lam + dlam)
         vals = a + trial * (b - a)
-        pr = params_to.__class__(**{**{f: getattr(params_to, f) for f in
-                                       params_to.__dataclass_fields__},
-                                    **dict(zip(names, map(float, vals)))})
+        pr = dataclasses.replace(params_to, **dict(zip(names, map(float, vals))))
         try:
             gait = find_fixed_point(StrideMap(pr, rtol=rtol), z)
         except GaitError:

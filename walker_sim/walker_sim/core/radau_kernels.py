@@ -176,15 +176,6 @@ def block_solve(a, piv, jac, lam_h, b):
 
 
 @njit(cache=True)
-def rms_scaled(v, scale, nerr):
-    acc = 0.0
-    for i in range(nerr):
-        x = v[i] / scale[i]
-        acc += x * x
-    return np.sqrt(acc / nerr)
-
-
-@njit(cache=True)
 def dense_eval(y0, q, th, out):
     """u(t0 + th h) from the coefficients q (3 x n) of the collocation polynomial."""
     n = y0.shape[0]
