@@ -21,7 +21,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'cpg = cpg_controller.cpg_node:main',
+            'cpg = cpg_controller.nodes.cpg_node:main',
         ],
     },
 )

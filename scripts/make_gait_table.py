@@ -12,8 +12,8 @@ import sys
 
 import numpy as np
 
-from walker_sim.analysis import gait
-from walker_sim.analysis.passive import heel_strike_state
+from walker_sim.loop import stride_map as gait
+from walker_sim.loop.passive_gait import heel_strike_state
 from walker_sim.core.walker_params import WalkerParams
 
 KH = [0.0, 2.5, 5.0, 10.0, 20.0, 35.0, 61.05]

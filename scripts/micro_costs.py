@@ -22,7 +22,7 @@ def per_call(fn, n):
 
 
 def walker_costs():
-    from walker_sim.analysis.passive import default_initial_state
+    from walker_sim.loop.passive_gait import default_initial_state
     from walker_sim.core.radau import Radau
     from walker_sim.core.walker_params import WalkerParams
     from walker_sim.core.walker_stepper import WalkerStepper
@@ -41,7 +41,7 @@ def subscriber(seconds):
     from rclpy.experimental import EventsExecutor
     from rclpy.task import Future
     from sensor_msgs.msg import JointState
-    from cpg_controller.qos import sample_qos
+    from cpg_controller.ros.qos import sample_qos
     rclpy.init()
     node = rclpy.create_node('micro_sub')
     node.create_subscription(JointState, 'micro_js', lambda m: None, sample_qos(10000))
@@ -58,7 +58,7 @@ def ros_costs():
     from rclpy.experimental import EventsExecutor
     from rclpy.task import Future
     from sensor_msgs.msg import JointState
-    from cpg_controller.qos import sample_qos
+    from cpg_controller.ros.qos import sample_qos
     rclpy.init()
     node = rclpy.create_node('micro_pub')
     ex = EventsExecutor()

@@ -12,7 +12,7 @@ import sys
 import numpy as np
 
 from cpg_controller.core.cpg_params import CpgParams
-from walker_sim.analysis import closed_loop as cl
+from walker_sim.loop import closed_loop as cl
 from walker_sim.core.walker_params import WalkerParams
 
 CASES = [

@@ -15,7 +15,7 @@ import time
 import pytest
 
 from cpg_controller.core.cpg_params import CpgParams
-from walker_sim.analysis import closed_loop as cl
+from walker_sim.loop import closed_loop as cl
 from walker_sim.core.walker_params import WalkerParams
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -87,7 +87,7 @@ class Probe:
 
     def __init__(self, domain):
         import rclpy
-        from cpg_controller.qos import latched_qos
+        from cpg_controller.ros.qos import latched_qos
         from cpg_msgs.msg import GaitMetrics
         self.rclpy = rclpy
         self.ctx = rclpy.Context()

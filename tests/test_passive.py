@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from walker_sim.analysis import gait
-from walker_sim.analysis.passive import default_initial_state, find_passive_gait
+from walker_sim.loop import stride_map as gait
+from walker_sim.loop.passive_gait import default_initial_state, find_passive_gait
 from walker_sim.core.walker_params import WalkerParams
 
 

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from walker_sim.analysis import gait
-from walker_sim.analysis.passive import default_initial_state
+from walker_sim.loop import stride_map as gait
+from walker_sim.loop.passive_gait import default_initial_state
 from walker_sim.core import walker_model as wm
 from walker_sim.core.radau import Radau
 from walker_sim.core.walker_model import WalkerModel

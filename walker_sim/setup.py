@@ -21,9 +21,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'walker_sim = walker_sim.walker_sim_node:main',
-            'monitor = walker_sim.monitor_node:main',
-            'recorder = walker_sim.recorder_node:main',
+            'walker_sim = walker_sim.nodes.walker_sim_node:main',
+            'monitor = walker_sim.nodes.monitor_node:main',
+            'recorder = walker_sim.nodes.recorder_node:main',
         ],
     },
 )

@@ -15,7 +15,7 @@ import subprocess
 import time
 
 from walker_sim.analysis import bench_loop
-from walker_sim.analysis import closed_loop as cl
+from walker_sim.loop import closed_loop as cl
 
 
 def _cpgwalk():

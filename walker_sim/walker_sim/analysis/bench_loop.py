@@ -17,10 +17,10 @@ import time
 import numpy as np
 
 from cpg_controller.core.cpg_params import CpgParams
-from walker_sim.analysis import closed_loop as cl
-from walker_sim.core import coupled_model as cm
+from walker_sim.loop import closed_loop as cl
+from walker_sim.loop import coupled_model as cm
 from walker_sim.core import walker_model as wm
-from walker_sim.core.coupled_model import CoupledModel
+from walker_sim.loop.coupled_model import CoupledModel
 from walker_sim.core.gait_metrics import Crossing, StrideTracker
 from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams

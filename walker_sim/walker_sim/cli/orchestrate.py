@@ -345,7 +345,7 @@ def run(args) -> int:
                 if level >= 1 and not args.json:
                     say('diagnostics: %s: %s' % (st.name, st.message))
 
-    from cpg_controller.qos import latched_qos
+    from cpg_controller.ros.qos import latched_qos
     latched = latched_qos()
     node.create_subscription(GaitMetrics, '/gait/metrics', on_metrics, latched)
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)

@@ -4,7 +4,7 @@ Computes exactly what :class:`cpg_controller.core.cpg_core.CpgStepper` and a wal
 integrates period by period compute (the node graph), without a Python round trip per
 period: the CPG step is ``cpg_core.rk4_advance`` compiled from the same source, the walker
 period is the same ``radau_kernels.integrate``. Driven by
-``walker_sim.analysis.closed_loop.run_sampled``; ``tests/test_closed_loop.py`` checks it
+``walker_sim.loop.closed_loop.run_sampled``; ``tests/test_closed_loop.py`` checks it
 against the per-period Python path bit for bit.
 """
 

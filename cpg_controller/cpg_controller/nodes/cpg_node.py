@@ -15,12 +15,12 @@ import time
 
 from rclpy.node import Node
 
-from cpg_controller import ros_params
+from cpg_controller.ros import params as ros_params
 from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import CpgParams
 from cpg_controller.core.parameters import param, validate
-from cpg_controller.node_main import run_node
-from cpg_controller.qos import latched_qos, sample_qos
+from cpg_controller.ros.node_main import run_node
+from cpg_controller.ros.qos import latched_qos, sample_qos
 
 
 @dataclasses.dataclass(frozen=True)

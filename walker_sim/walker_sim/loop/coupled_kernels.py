@@ -7,7 +7,7 @@ here, so the sampled and the continuous coupling share one source of Eqs. C.1 to
 from numba import njit, types
 
 from cpg_controller.core import cpg_core
-from walker_sim.core.coupled_model import (CPG_L, CPG_R, P_CLOSED, P_CPG_L, P_CPG_R, P_HIST,
+from walker_sim.loop.coupled_model import (CPG_L, CPG_R, P_CLOSED, P_CPG_L, P_CPG_R, P_HIST,
                                            P_NSEG, P_SEG, P_SIGN, P_TAU_C, Q0, SEG_LEN)
 from walker_sim.core.radau_kernels import EVENTS_T, F8A, KEY_T, RHS_SIG, RHS_T, integrate
 from walker_sim.core.walker_kernels import walker_rhs_core

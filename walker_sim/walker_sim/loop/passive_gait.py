@@ -20,7 +20,7 @@ from typing import Callable, List, Optional
 
 import numpy as np
 
-from walker_sim.analysis import gait
+from walker_sim.loop import stride_map as gait
 from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams
 
@@ -41,7 +41,7 @@ def heel_strike_state(params: WalkerParams, theta0: float = 0.13,
 def default_initial_state(params: WalkerParams):
     """(state, on_section, description) to start the passive search from."""
     try:
-        from walker_sim.analysis.gait_table import TABLE
+        from walker_sim.loop.gait_table import TABLE
     except ImportError:
         TABLE = []
     if TABLE:

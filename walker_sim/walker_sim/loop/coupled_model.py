@@ -4,7 +4,7 @@ The state joins the walker's dynamic states, the two CPGs (Appendix C) and the e
 quadratures; the integrator (``radau.Radau``) treats it as one stiff system. The feedback
 delay is exact: the right-hand side reads theta_j(t - tau_c), omega_j(t - tau_c) from the
 collocation polynomials of the integrator's own past steps (its step log), packed into the
-parameter vector by the driver (``walker_sim.analysis.closed_loop``). Before the first
+parameter vector by the driver (``walker_sim.loop.closed_loop``). Before the first
 logged step the leg is at the defined history (theta, omega) per leg, the same history
 :class:`cpg_controller.core.cpg_core.CpgStepper` uses.
 
@@ -44,7 +44,7 @@ HIST_COLUMNS = (wm.TH_R, wm.TH_L, wm.OM_R, wm.OM_L)
 
 
 def _kernels():
-    from walker_sim.core import coupled_kernels
+    from walker_sim.loop import coupled_kernels
     return coupled_kernels
 
 

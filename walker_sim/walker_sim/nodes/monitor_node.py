@@ -17,10 +17,10 @@ import sys
 import numpy as np
 from rclpy.node import Node
 
-from cpg_controller import ros_params
+from cpg_controller.ros import params as ros_params
 from cpg_controller.core.parameters import param, validate
-from cpg_controller.node_main import run_node
-from cpg_controller.qos import best_effort_qos, latched_qos
+from cpg_controller.ros.node_main import run_node
+from cpg_controller.ros.qos import best_effort_qos, latched_qos
 from walker_sim.core.gait_metrics import Crossing, StrideTracker, converged
 
 

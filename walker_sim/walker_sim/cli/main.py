@@ -69,7 +69,7 @@ def _json_default(o):
 
 
 def cmd_passive(args):
-    from walker_sim.analysis import passive
+    from walker_sim.loop import passive_gait as passive
     params = _walker_params(args)
     t0 = time.perf_counter()
     res = passive.find_passive_gait(params, max_strides=args.strides,
@@ -117,7 +117,7 @@ def cmd_passive(args):
 
 def cmd_demo(args):
     """Walk passively for a number of strides, printing each, then write the gait PNG."""
-    from walker_sim.analysis import gait, passive
+    from walker_sim.loop import passive_gait as passive, stride_map as gait
     from walker_sim.analysis.plots import plot_passive
     params = _walker_params(args)
     y0, on_section, desc = passive.default_initial_state(params)
@@ -166,7 +166,7 @@ def _print_loop_stride(st):
 def cmd_closed_loop(args):
     """The CPG-driven walker offline: warm start, then the closed loop for --duration."""
     from cpg_controller.core.cpg_params import CpgParams
-    from walker_sim.analysis import closed_loop as cl
+    from walker_sim.loop import closed_loop as cl
     nan = float('nan')
     try:
         walker = _walker_params(args)
@@ -228,20 +228,20 @@ def cmd_closed_loop(args):
 
 
 def cmd_run(args):
-    from walker_sim import orchestrate
+    from walker_sim.cli import orchestrate
     if args.duration is not None and not args.duration > 0.0:
         _usage_error('--duration must be positive, got %g' % args.duration)
     return orchestrate.run(args)
 
 
 def cmd_param(args):
-    from walker_sim import param_tool
+    from walker_sim.cli import param_tool
     return param_tool.run(args)
 
 
 def cmd_record(args):
     import os
-    from walker_sim import orchestrate
+    from walker_sim.cli import orchestrate
     path = orchestrate.executable('walker_sim', 'recorder')
     target = os.path.abspath(args.directory)
     if os.path.exists(target) and (not os.path.isdir(target) or os.listdir(target)):
@@ -432,6 +432,3 @@ def main(argv=None):
         _usage_error('--strides must be at least 1, got %d' % args.strides)
     return args.func(args)
 
-
-if __name__ == '__main__':
-    sys.exit(main())

@@ -22,9 +22,9 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
-from cpg_controller import ros_params
+from cpg_controller.ros import params as ros_params
 from cpg_controller.core.parameters import param, validate
-from cpg_controller.node_main import run_node
+from cpg_controller.ros.node_main import run_node
 from walker_sim.bag import writer as bw
 
 

@@ -29,9 +29,9 @@ import numpy as np
 
 from cpg_controller.core.cpg_core import HIP_MOMENT_SIGN, CpgStepper
 from cpg_controller.core.cpg_params import CpgParams
-from walker_sim.core import coupled_model as cm
+from walker_sim.loop import coupled_model as cm
 from walker_sim.core import walker_model as wm
-from walker_sim.core.coupled_model import CoupledModel
+from walker_sim.loop.coupled_model import CoupledModel
 from walker_sim.core.gait_metrics import Crossing, StrideMetrics, StrideTracker, converged
 from walker_sim.core.radau import Radau
 from walker_sim.core.walker_model import WalkerModel
@@ -99,8 +99,8 @@ class LoopResult:
 def initial_walker_state(cfg: LoopConfig):
     """The passive gait for the warm start (K_h of the run, slope warmup_slope) on the
     section, or the stored state nearest to it when the search fails."""
-    from walker_sim.analysis.passive import default_initial_state, find_passive_gait
-    from walker_sim.analysis import gait
+    from walker_sim.loop.passive_gait import default_initial_state, find_passive_gait
+    from walker_sim.loop import stride_map as gait
     res = find_passive_gait(cfg.warmup_walker, max_strides=60, conv_tol=1e-6)
     if res.gait is not None:
         return gait.full_state(res.gait.z), 'passive gait at K_h = %g, slope = %g' % (
@@ -249,7 +249,7 @@ def _sampled_python(cfg, integ, p, steppers, run, n_warm, n_total):
 
 
 def _sampled_kernel(cfg, integ, p, steppers, run, n_warm, n_total, batch, changes=()):
-    from walker_sim.core import sampled_kernels as sk
+    from walker_sim.loop import sampled_kernels as sk
     from cpg_controller.core.cpg_core import param_tuple
     from walker_sim.core.radau import AdvanceResult
     h = cfg.control_period
@@ -324,7 +324,7 @@ def run_continuous(cfg: LoopConfig, duration: float, y0=None, on_stride: Callabl
     keeps the integrator's step polynomials of the last tau_c in p, where the right-hand
     side reads the delayed leg state from; Python sees it every ``batch_seconds``.
     """
-    from walker_sim.core import coupled_kernels as ck
+    from walker_sim.loop import coupled_kernels as ck
     from walker_sim.core.radau import AdvanceResult
     h = cfg.control_period
     if y0 is None:

@@ -27,11 +27,11 @@ import time
 import numpy as np
 from rclpy.node import Node
 
-from cpg_controller import ros_params
+from cpg_controller.ros import params as ros_params
 from cpg_controller.core.cpg_core import HIP_MOMENT_SIGN
 from cpg_controller.core.parameters import param, validate
-from cpg_controller.node_main import run_node
-from cpg_controller.qos import latched_qos, sample_qos
+from cpg_controller.ros.node_main import run_node
+from cpg_controller.ros.qos import latched_qos, sample_qos
 from walker_sim.core import walker_model as wm
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.core.walker_stepper import WalkerStepper
@@ -168,8 +168,8 @@ class WalkerSimNode(Node):
 
     # -- start-up -------------------------------------------------------------------------
     def _initial_state(self):
-        from walker_sim.analysis import closed_loop as cl
-        from walker_sim.analysis.passive import default_initial_state
+        from walker_sim.loop import closed_loop as cl
+        from walker_sim.loop.passive_gait import default_initial_state
         cfg = cl.LoopConfig(walker=self.walker_params, warmup=self.opts.warmup,
                             warmup_slope=self.opts.warmup_slope,
                             control_period=self.opts.control_period)
