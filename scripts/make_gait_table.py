@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Regenerate walker_sim/analysis/gait_table.py: passive fixed points on a (K_h, slope) grid.
+"""Regenerate walker_sim/loop/gait_table.py: passive fixed points on a (K_h, slope) grid.
 
 The table only provides starting states for `cpgwalk passive` (the nearest entry's
 section state); every reported gait is recomputed from it by simulation and Newton.
@@ -12,7 +12,8 @@ import sys
 
 import numpy as np
 
-from walker_sim.loop import stride_map as gait
+from walker_sim.analysis.continuation import continue_gait
+from walker_sim.loop import stride_map
 from walker_sim.loop.passive_gait import heel_strike_state
 from walker_sim.core.walker_params import WalkerParams
 
@@ -22,18 +23,18 @@ SLOPES = [1.0e-3, 2.6e-3, 5.0e-3]
 
 def main():
     base = WalkerParams(slope=2.6e-3, hip_stiffness=0.0)
-    sim = gait.StrideSimulator(base, rtol=1e-9)
+    sim = stride_map.StrideSimulator(base, rtol=1e-9)
     wr = sim.walk(heel_strike_state(base), 60)
     if not wr.walks:
         sys.exit('the base gait does not walk: ' + wr.reason)
-    g0 = gait.find_fixed_point(gait.StrideMap(base), wr.strides[-1].z_end)
+    g0 = stride_map.find_fixed_point(stride_map.StrideMap(base), wr.strides[-1].z_end)
     rows = []
     prev_kh = (base, g0)
     for kh in KH:
         pk = WalkerParams(slope=2.6e-3, hip_stiffness=kh)
         try:
-            gk = gait.continue_gait(prev_kh[0], pk, prev_kh[1].z, rtol=1e-9)
-        except gait.GaitError as e:
+            gk = continue_gait(prev_kh[0], pk, prev_kh[1].z, rtol=1e-9)
+        except stride_map.GaitError as e:
             print('K_h %g: %s' % (kh, e), file=sys.stderr)
             continue
         prev_kh = (pk, gk)
@@ -43,15 +44,15 @@ def main():
                 prev = (pk, gk)
             ps = WalkerParams(slope=sl, hip_stiffness=kh)
             try:
-                gs = gait.continue_gait(prev[0], ps, prev[1].z, rtol=1e-9)
-            except gait.GaitError as e:
+                gs = continue_gait(prev[0], ps, prev[1].z, rtol=1e-9)
+            except stride_map.GaitError as e:
                 print('K_h %g slope %g: %s' % (kh, sl, e), file=sys.stderr)
                 continue
             prev = (ps, gs)
             rows.append((kh, sl, gs.z, gs.T, gs.S, float(np.max(np.abs(gs.multipliers)))))
             print('K_h %6.2f slope %.4f T %.5f S %.5f |mu|max %.4f'
                   % (kh, sl, gs.T, gs.S, rows[-1][-1]), file=sys.stderr)
-    out = os.path.join(os.path.dirname(os.path.abspath(gait.__file__)), 'gait_table.py')
+    out = os.path.join(os.path.dirname(os.path.abspath(stride_map.__file__)), 'gait_table.py')
     if len(sys.argv) > 1:
         out = sys.argv[1]
     with open(out, 'w') as f:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from walker_sim.loop import stride_map as gait
+from walker_sim.loop import stride_map
 from walker_sim.loop.passive_gait import default_initial_state, find_passive_gait
 from walker_sim.core.walker_params import WalkerParams
 
@@ -23,7 +23,7 @@ def gaits():
 def test_default_gait_walks_100_strides():
     params = WalkerParams(slope=2.6e-3, hip_stiffness=0.0)
     y0, on_section, _ = default_initial_state(params)
-    wr = gait.StrideSimulator(params, rtol=1e-8).walk(y0, 100, on_section=on_section)
+    wr = stride_map.StrideSimulator(params, rtol=1e-8).walk(y0, 100, on_section=on_section)
     assert wr.walks, wr.reason
     assert len(wr.strides) == 100
     T = np.array([s.T for s in wr.strides])

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from walker_sim.loop import stride_map as gait
+from walker_sim.loop import stride_map
 from walker_sim.loop.passive_gait import default_initial_state
 from walker_sim.core import walker_model as wm
 from walker_sim.core.radau import Radau
@@ -87,11 +87,11 @@ def test_standing_still_feet_sink_by_mg_over_ky():
 def test_stride_metrics_converge_with_tolerance():
     params = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
     y0, _, _ = default_initial_state(params)
-    z0 = gait.reduce_state(y0)
-    ref_z, ref = gait.StrideMap(params, rtol=1e-12)(z0, 3)
+    z0 = stride_map.reduce_state(y0)
+    ref_z, ref = stride_map.StrideMap(params, rtol=1e-12)(z0, 3)
     errs = []
     for rtol in (1e-5, 1e-7, 1e-9):
-        _, st = gait.StrideMap(params, rtol=rtol)(z0, 3)
+        _, st = stride_map.StrideMap(params, rtol=rtol)(z0, 3)
         errs.append(max(abs(st[-1].T - ref[-1].T) / ref[-1].T,
                         abs(st[-1].S - ref[-1].S) / ref[-1].S))
     assert errs[0] > errs[2]

@@ -39,16 +39,24 @@ STATE_NAMES = ('u_F', 'v_F', 'u_E', 'v_E', 'phi')
 #: reading of Eq. B.6 (+1) makes the muscles brake the legs; see the README.
 HIP_MOMENT_SIGN = -1.0
 
-# Order of the numbers in a parameter tuple (see :func:`param_tuple`).
+# Order of the numbers in a parameter tuple (see :func:`param_tuple`); the P_* indices
+# below are derived from it, so a kernel reading prm[P_U0] cannot drift from the tuple.
 PARAM_NAMES = ('tau_r', 'tau_a', 'tau_i', 'beta', 'w', 'k_ee', 'k_ef', 'u0', 'g_p', 'g_d',
                'g_i')
 N_PARAM = len(PARAM_NAMES)
+_INDEX = {name: i for i, name in enumerate(PARAM_NAMES)}
+P_TAU_R, P_TAU_A, P_TAU_I, P_BETA, P_W = (_INDEX[n] for n in ('tau_r', 'tau_a', 'tau_i',
+                                                                'beta', 'w'))
+P_K_EE, P_K_EF, P_U0, P_G_P, P_G_D, P_G_I = (_INDEX[n] for n in ('k_ee', 'k_ef', 'u0', 'g_p',
+                                                                   'g_d', 'g_i'))
+# the CpgParams attribute behind each entry (g_d and g_i resolved: NaN follows g_p)
+_SOURCE = {'g_d': 'g_d_effective', 'g_i': 'g_i_effective'}
 
 
 def param_tuple(p: CpgParams) -> tuple:
-    """The numbers :func:`rates` and :func:`moment` need, with g_d, g_i resolved."""
-    return (p.tau_r, p.tau_a, p.tau_i, p.beta, p.w, p.k_ee, p.k_ef, p.u0, p.g_p,
-            p.g_d_effective, p.g_i_effective)
+    """The numbers :func:`rates` and :func:`moment` need, in PARAM_NAMES order, with g_d
+    and g_i resolved."""
+    return tuple(float(getattr(p, _SOURCE.get(n, n))) for n in PARAM_NAMES)
 
 
 @_jitable
@@ -120,9 +128,9 @@ def rk4_advance(uf, vf, ue, ve, phi, th0, om0, th1, om1, dt, tau_r, tau_a, tau_i
 
 def advance_prm(x, th0, om0, th1, om1, dt, prm):
     """:func:`rk4_advance` for a state sequence x and a :func:`param_tuple`."""
-    tau_r, tau_a, tau_i, beta, w, _, _, u0, g_p, g_d, g_i = prm
-    return rk4_advance(x[0], x[1], x[2], x[3], x[4], th0, om0, th1, om1, dt, tau_r, tau_a,
-                       tau_i, beta, w, u0, g_p, g_d, g_i)
+    return rk4_advance(x[U_F], x[V_F], x[U_E], x[V_E], x[PHI], th0, om0, th1, om1, dt,
+                       prm[P_TAU_R], prm[P_TAU_A], prm[P_TAU_I], prm[P_BETA], prm[P_W],
+                       prm[P_U0], prm[P_G_P], prm[P_G_D], prm[P_G_I])
 
 
 def delay_samples(tau_c: float, control_period: float) -> int:
@@ -186,7 +194,7 @@ class CpgStepper:
                 raise FloatingPointError('CPG state became non-finite: %r' % (x,))
             self.x = x
         self.prev = sample
-        return moment(self.x[U_F], self.x[U_E], self._prm[5], self._prm[6])
+        return moment(self.x[U_F], self.x[U_E], self._prm[P_K_EE], self._prm[P_K_EF])
 
     def step(self, theta: float, omega: float, k: int = None):
         """Feed the leg sample of period k (theta [rad], omega [rad/s] at t_k); returns
@@ -226,7 +234,8 @@ def endogenous_frequency(p: CpgParams = CpgParams(), dt: float = 1e-3,
     Integrates from a slightly unbalanced start, drops the first ``settle`` seconds and
     averages the period between upward zero crossings of u_F - u_E (linear interpolation).
     """
-    prm = param_tuple(p)[:8] + (0.0, 0.0, 0.0)
+    prm = list(param_tuple(p))
+    prm[P_G_P] = prm[P_G_D] = prm[P_G_I] = 0.0
     x = (0.1, 0.0, 0.0, 0.0, 0.0)
     n_settle = int(round(settle / dt))
     n = n_settle + int(round(measure / dt))

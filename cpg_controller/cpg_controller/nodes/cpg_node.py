@@ -13,14 +13,18 @@ import dataclasses
 import sys
 import time
 
+from cpg_msgs.msg import CpgState, HipEffortCommand
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
-from cpg_controller.ros import params as ros_params
+from cpg_controller.core import cpg_core
 from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import CpgParams
 from cpg_controller.core.parameters import param, validate
+from cpg_controller.ros import params as ros_params
 from cpg_controller.ros.node_main import run_node
 from cpg_controller.ros.qos import latched_qos, sample_qos
+from cpg_controller.ros.stamps import period_ns, set_stamp, stamp_ns
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,17 +49,11 @@ class CpgNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('cpg', **kwargs)
-        from cpg_msgs.msg import CpgState, HipEffortCommand
-        from sensor_msgs.msg import JointState
-        self._state_type = CpgState
         self._cmd_msg = HipEffortCommand()
         self.opts = ros_params.declare(self, CpgNodeOptions)
         self.params = ros_params.declare(self, CpgParams)
         self.stepper = CpgStepper(self.params, self.opts.control_period)
-        self.h_ns = int(round(self.opts.control_period * 1e9))
-        if abs(self.h_ns - self.opts.control_period * 1e9) > 1e-3:
-            raise ValueError('control_period = %r s is not a whole number of nanoseconds'
-                             % self.opts.control_period)
+        self.h_ns = period_ns(self.opts.control_period)
         self.joint = '%s_hip' % self.opts.leg
         self.samples_missed = 0
         self.samples_seen = 0
@@ -91,17 +89,14 @@ class CpgNode(Node):
     # -- commands -------------------------------------------------------------------------
     def _command(self, step, effort, feedback_step, received_ns):
         msg = self._cmd_msg       # one message object, refilled (publish serialises it)
-        t_ns = step * self.h_ns
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        set_stamp(msg.header.stamp, step * self.h_ns)
         msg.joint_name = self.joint
         msg.step = step
         msg.effort = effort
-        f_ns = max(feedback_step, 0) * self.h_ns
-        msg.feedback_stamp.sec, msg.feedback_stamp.nanosec = divmod(f_ns, 1_000_000_000)
+        set_stamp(msg.feedback_stamp, max(feedback_step, 0) * self.h_ns)
         msg.feedback_step = max(feedback_step, 0)
-        msg.sample_received.sec, msg.sample_received.nanosec = divmod(
-            max(received_ns, 0), 1_000_000_000)
-        msg.published.sec, msg.published.nanosec = divmod(time.time_ns(), 1_000_000_000)
+        set_stamp(msg.sample_received, max(received_ns, 0))
+        set_stamp(msg.published, time.time_ns())
         try:
             self.pub_cmd.publish(msg)
         except Exception:
@@ -128,8 +123,7 @@ class CpgNode(Node):
             self.get_logger().error('a /joint_states message without position and velocity '
                                     'of %s: ignored' % self.joint, throttle_duration_sec=1.0)
             return
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        k = (stamp_ns + self.h_ns // 2) // self.h_ns
+        k = (stamp_ns(msg.header.stamp) + self.h_ns // 2) // self.h_ns
         if k < self.stepper.next_sample:
             if k + self.opts.qos_depth < self.stepper.next_sample:
                 self.get_logger().error(
@@ -166,9 +160,8 @@ class CpgNode(Node):
             self._publish_state(msg.header.stamp, m)
 
     def _publish_state(self, stamp, m):
-        from cpg_controller.core import cpg_core
         x = self.stepper.x
-        s = self._state_type()
+        s = CpgState()
         s.header.stamp = stamp
         s.leg = self.opts.leg
         s.u_flexor, s.v_flexor, s.u_extensor, s.v_extensor, s.phi = x

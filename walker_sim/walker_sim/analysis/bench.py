@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from walker_sim.loop import stride_map as gait
+from walker_sim.loop import stride_map
 from walker_sim.loop.passive_gait import default_initial_state
 from walker_sim.core import walker_model as wm
 from walker_sim.core.radau import Radau
@@ -121,11 +121,11 @@ def bench_case(kh, duration, our_tols, scipy_tols):
     if not on_section:
         raise RuntimeError('bench needs the stored gait table (scripts/make_gait_table.py)')
     # settle onto the attractor first so every run starts on the same section state
-    smap = gait.StrideMap(params, rtol=1e-11)
-    z = gait.reduce_state(y0)
+    smap = stride_map.StrideMap(params, rtol=1e-11)
+    z = stride_map.reduce_state(y0)
     for _ in range(3):
         z, _ = smap(z)
-    y0 = gait.full_state(z)
+    y0 = stride_map.full_state(z)
     ref = run_ours(params, y0, duration, 1e-12, repeats=1)
     rows = []
     for tol in our_tols:

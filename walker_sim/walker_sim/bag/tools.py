@@ -13,10 +13,15 @@ from typing import List
 
 import numpy as np
 
+from cpg_controller.ros.stamps import split_ns, stamp_ns, stamp_seconds
 from walker_sim.bag.reader import BagReader, flatten
 from walker_sim.bag.writer import BagError
 from walker_sim.core.gait_metrics import Crossing, StrideTracker
+from walker_sim.core.walker_params import WalkerParams
 from walker_sim.json_util import json_safe as _json_safe
+
+#: the walker's mass 2 m_f + m_h for E_m (Eq. 3) when not given: the WalkerParams default
+DEFAULT_TOTAL_MASS = WalkerParams().total_mass
 
 METRIC_KEYS = (('S', 'stride_length'), ('T', 'stride_period'), ('v', 'speed'),
                ('W', 'work'), ('E_exp', 'energy_expenditure'), ('eta', 'efficiency'),
@@ -24,7 +29,17 @@ METRIC_KEYS = (('S', 'stride_length'), ('T', 'stride_period'), ('v', 'speed'),
 
 
 def _stamp(m) -> float:
-    return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+    return stamp_seconds(m.header.stamp)
+
+
+def _feedback_delay(reader):
+    """tau_c [s] as the CPG nodes ran it: (step - feedback_step) h of a recorded command
+    (h from its stamp), or None when the bag has no command made from a sample."""
+    for topic in ('/cpg_right/command', '/cpg_left/command'):
+        for _, _, _, m in reader.messages([topic]):
+            if m.step > 0 and (m.sample_received.sec or m.sample_received.nanosec):
+                return (m.step - m.feedback_step) * stamp_ns(m.header.stamp) / m.step * 1e-9
+    return None
 
 
 def _warn(reader):
@@ -43,8 +58,9 @@ def info(path, as_json=False) -> int:
     def when(ns):
         if ns is None:
             return '-'
-        return '%s.%09d (%d ns)' % (time.strftime('%Y-%m-%d %H:%M:%S', time.gmtime(
-            ns // 1_000_000_000)), ns % 1_000_000_000, ns)
+        sec, nsec = split_ns(ns)
+        return '%s.%09d (%d ns)' % (time.strftime('%Y-%m-%d %H:%M:%S', time.gmtime(sec)),
+                                    nsec, ns)
     print('Files:             %s' % ', '.join(d['files']))
     print('Bag size:          %.1f KiB' % (d['file_bytes'] / 1024.0))
     print('Storage id:        mcap')
@@ -92,7 +108,7 @@ def export(path, topic, out=None) -> int:
     return 0
 
 
-def recompute(path, total_mass=1.08) -> dict:
+def recompute(path, total_mass=DEFAULT_TOTAL_MASS) -> dict:
     """Stride metrics from the bag: exact (from /gait/crossings, as the monitor) and
     sampled (crossings interpolated between /walker/state samples), and the recorded
     /gait/metrics, compared stride by stride."""
@@ -151,7 +167,7 @@ def recompute(path, total_mass=1.08) -> dict:
             'restarts': restarts}
 
 
-def metrics(path, as_json=False, total_mass=1.08) -> int:
+def metrics(path, as_json=False, total_mass=DEFAULT_TOTAL_MASS) -> int:
     d = recompute(path, total_mass)
     if as_json:
         print(json.dumps(_json_safe(d), default=lambda o: None))
@@ -220,8 +236,9 @@ def plot(path, out) -> int:
                      ('latency_command_p99', 'CPG->walker p99'),
                      ('round_trip_p99', 'round trip p99')):
         a.plot(idx, [1e3 * getattr(m, key) for m in gm], '.-', label=lab)
-    if gm:
-        a.axhline(1e3 * 0.05, color='0.5', ls='--', lw=0.8, label='tau_c')
+    tau_c = _feedback_delay(r) if gm else None
+    if tau_c:
+        a.axhline(1e3 * tau_c, color='0.5', ls='--', lw=0.8, label='tau_c')
     a.set_yscale('log')
     a.set_ylabel('latency [ms]')
     a.set_xlabel('stride')

@@ -1,4 +1,4 @@
-"""`cpgwalk`: one entry point for the offline analyses (and, later, the node graph).
+"""`cpgwalk`: one entry point for the offline analyses, the node graph and its bags.
 
 Run through ``scripts/cpgwalk SUBCOMMAND ...`` which sets up the workspace environment.
 Subcommands:
@@ -23,7 +23,13 @@ import sys
 import time
 
 import numpy as np
+
+from cpg_controller.core.cpg_params import CpgParams
+from walker_sim.core.walker_params import WalkerParams
 from walker_sim.json_util import json_safe as _json_safe
+
+_CPG = CpgParams()                                  # Appendix C defaults
+DEFAULT_TOTAL_MASS = WalkerParams().total_mass      # 2 m_f + m_h [kg]
 
 
 def _finite_float(name):
@@ -69,10 +75,10 @@ def _json_default(o):
 
 
 def cmd_passive(args):
-    from walker_sim.loop import passive_gait as passive
+    from walker_sim.loop import passive_gait
     params = _walker_params(args)
     t0 = time.perf_counter()
-    res = passive.find_passive_gait(params, max_strides=args.strides,
+    res = passive_gait.find_passive_gait(params, max_strides=args.strides,
                                     on_stride=None if args.json else _print_stride,
                                     sample_dt=0.002 if args.plot else None)
     wall = time.perf_counter() - t0
@@ -117,13 +123,13 @@ def cmd_passive(args):
 
 def cmd_demo(args):
     """Walk passively for a number of strides, printing each, then write the gait PNG."""
-    from walker_sim.loop import passive_gait as passive, stride_map as gait
+    from walker_sim.loop import passive_gait, stride_map
     from walker_sim.analysis.plots import plot_passive
     params = _walker_params(args)
-    y0, on_section, desc = passive.default_initial_state(params)
+    y0, on_section, desc = passive_gait.default_initial_state(params)
     print('passive walker: slope %g rad, K_h %g N m/rad, %d strides from the %s'
           % (params.slope, params.hip_stiffness, args.strides, desc), flush=True)
-    sim = gait.StrideSimulator(params, rtol=1e-9)
+    sim = stride_map.StrideSimulator(params, rtol=1e-9)
     ts = np.arange(0.0, args.strides * sim.max_stride_time, 0.002)
     wr = sim.walk(y0, args.strides, on_section=on_section, sample_times=ts,
                   callback=_print_stride)
@@ -329,10 +335,10 @@ def build_parser():
                    help='afferent gain g_p [1/rad] (default 19); g_d, g_i follow it')
     p.add_argument('--u0', type=_finite_float('--u0'), default=1.0,
                    help='tonic supra-spinal input u0 (default 1)')
-    p.add_argument('--k-ee', type=_finite_float('--k-ee'), default=0.04,
+    p.add_argument('--k-ee', type=_finite_float('--k-ee'), default=_CPG.k_ee,
                    help='efferent gain k_eE [N m] (default 0.04; k_eF = 0.1 k_eE)')
-    p.add_argument('--tau-c', type=_finite_float('--tau-c'), default=0.05,
-                   help='feedback delay tau_c [s] (default 0.05)')
+    p.add_argument('--tau-c', type=_finite_float('--tau-c'), default=_CPG.tau_c,
+                   help='feedback delay tau_c [s] (default %g)' % _CPG.tau_c)
     p.add_argument('--g-d', type=_finite_float('--g-d'), default=None,
                    help='velocity gain g_d [s/rad] (default: 0.08 g_p)')
     p.add_argument('--g-i', type=_finite_float('--g-i'), default=None,
@@ -409,8 +415,10 @@ def build_parser():
                                         '/gait/metrics')
     q.add_argument('path')
     q.add_argument('--json', action='store_true')
-    q.add_argument('--total-mass', type=_finite_float('--total-mass'), default=1.08,
-                   help='2 m_f + m_h [kg] for E_m (default 1.08)')
+    q.add_argument('--total-mass', type=_finite_float('--total-mass'),
+                   default=DEFAULT_TOTAL_MASS,
+                   help='2 m_f + m_h [kg] for E_m (default %g, the WalkerParams default)'
+                   % DEFAULT_TOTAL_MASS)
     p.set_defaults(func=cmd_bag)
 
     p = sub.add_parser('bench', help='integrator speed and accuracy against scipy Radau')

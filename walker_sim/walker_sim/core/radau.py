@@ -15,6 +15,12 @@ functions with the signatures in ``radau_kernels``), ``n_state``, ``n_dyn`` (sta
 feed back into the dynamics; the rest are quadratures), ``n_err`` (states in the error
 norm), ``event_kind`` and ``event_dir`` (int arrays, see :func:`radau_kernels.integrate`)
 and ``atol`` (absolute tolerance per state, scaled by ``rtol``).
+
+Compiled drivers that run many periods or chunks without returning to Python (the closed
+loop's ``sampled_kernels.run_periods`` and ``coupled_kernels.run_chunks``) call the same
+``radau_kernels.integrate`` on this object's arrays; they get them from the public
+:meth:`Radau.kernel_args` and :meth:`Radau.log_args`, and read what happened back through
+:meth:`Radau.recorded_events`. Status codes are in ``radau_status``.
 """
 
 import dataclasses
@@ -22,17 +28,8 @@ from typing import Optional
 
 import numpy as np
 
-STATUS_TEXT = {
-    0: 'reached the end time',
-    1: 'a terminal event fired',
-    2: 'the requested number of recorded events was reached',
-    3: 'the step log is full',
-    -1: 'the step size fell below its minimum',
-    -2: 'the step budget of the call was used up',
-    -3: 'the state became non-finite (NaN or inf)',
-    -4: 'chattering: too many switching events in a short time',
-}
-
+from walker_sim.core import radau_status
+from walker_sim.core.radau_status import STATUS_TEXT  # noqa: F401  (re-exported)
 
 def kernels():
     """The compiled kernel module (first call compiles or loads the on-disk cache)."""
@@ -59,7 +56,7 @@ class AdvanceResult:
 
     @property
     def message(self) -> str:
-        return STATUS_TEXT.get(self.status, 'unknown status %d' % self.status)
+        return radau_status.message(self.status)
 
 
 class Radau:
@@ -113,9 +110,18 @@ class Radau:
         self._no_ys = np.zeros((0, n))
         # step log (for delay models): rows [t0, h, y0 (n), q (3 n)]; 0 rows = off
         self._hl = np.zeros((int(step_log), 2 + 4 * n))
-        self.t = 0.0
+        self.tv = np.zeros(1)        # the time, as the 1-array the kernels update in place
         self.y = np.zeros(n)
         self.s = np.ones(m)
+
+    @property
+    def t(self) -> float:
+        """The integrator's time [s]."""
+        return float(self.tv[0])
+
+    @t.setter
+    def t(self, value: float) -> None:
+        self.tv[0] = value
 
     def reset(self, t: float, y, p, signs=None) -> None:
         """Start at time t in state y; the switch signs default to those of the state."""
@@ -143,18 +149,16 @@ class Radau:
         else:
             ts = np.ascontiguousarray(sample_times, dtype=float)
             ys = np.full((len(ts), self.model.n_state), np.nan)
-        self.opt[k.O_MAXREC] = max_records
+        self.set_max_records(max_records)
         io = np.zeros(3, dtype=np.int64)
-        tv = np.array([self.t])
-        args = (tv, self.y, p, self.s, self.atol, self.ev_kind, self.ev_dir, float(t_end),
-                self.opt, self.mem, self.counters, self._ev_t, self._ev_i, self._ev_d,
-                self._ev_y, ts, ys, self._hl, io)
+        tv, y, p, s, atol, ev_kind, ev_dir = self.kernel_args(p)
+        args = ((tv, y, p, s, atol, ev_kind, ev_dir, float(t_end)) + self.log_args()
+                + (ts, ys, self._hl, io))
         if self._bound is not None:
             status = self._bound(*args)
         else:
             status = k.integrate(self.model.rhs, self.model.events, self.model.mode_key,
                                  *args)
-        self.t = float(tv[0])
         ne = int(min(io[0], len(self._ev_t)))
         if io[0] > len(self._ev_t):
             raise RuntimeError('event log overflow: %d events, capacity %d; advance in '
@@ -164,6 +168,44 @@ class Radau:
         return AdvanceResult(int(status), self.t, self._ev_t[:ne].copy(),
                              self._ev_i[:ne].copy(), self._ev_d[:ne].copy(),
                              self._ev_y[:ne].copy(), samples, log)
+
+    # -- the public interface of compiled drivers ---------------------------------------
+    def kernel_args(self, p) -> tuple:
+        """(tv, y, p, s, atol, ev_kind, ev_dir): the arrays ``radau_kernels.integrate``
+        takes before t_end, updated in place by it (tv[0] is :attr:`t`)."""
+        return (self.tv, self.y, p, self.s, self.atol, self.ev_kind, self.ev_dir)
+
+    def log_args(self) -> tuple:
+        """(opt, mem, counters, ev_t, ev_i, ev_d, ev_y): the options, the step memory
+        carried between calls, the counters and the event log, in integrate's order after
+        t_end. The event log holds :attr:`event_capacity` events; a driver passes
+        io[0] = 0 and reads io[0] events back with :meth:`recorded_events`."""
+        return (self.opt, self.mem, self.counters, self._ev_t, self._ev_i, self._ev_d,
+                self._ev_y)
+
+    @property
+    def event_capacity(self) -> int:
+        return len(self._ev_t)
+
+    @property
+    def step_log(self) -> np.ndarray:
+        """The step-log rows [t0, h, y0 (n), q (3 n)] (0 rows: off), see
+        ``radau_kernels.integrate``."""
+        return self._hl
+
+    def set_max_records(self, n: int) -> None:
+        """Stop with ST_RECORDS after n recorded events in one call (0: never)."""
+        self.opt[self.k.O_MAXREC] = n
+
+    def recorded_events(self, count: int, index: int = None):
+        """The first ``count`` events of the log as (t, function index, direction, state
+        copy), only those of switching function ``index`` when given."""
+        if count > len(self._ev_t):
+            raise RuntimeError('event log overflow: %d events, capacity %d'
+                               % (count, len(self._ev_t)))
+        return [(float(self._ev_t[i]), int(self._ev_i[i]), int(self._ev_d[i]),
+                 self._ev_y[i].copy()) for i in range(int(count))
+                if index is None or self._ev_i[i] == index]
 
     def stats(self) -> dict:
         """Counters since construction: steps, rejections, evaluations, events."""

@@ -24,9 +24,19 @@ N_DYN = 8
 N_STATE = 13
 G_YF_R, G_OM_R, G_VY_R, G_YF_L, G_OM_L, G_VY_L, G_SECTION, G_FALL = range(8)
 N_EVENTS = 8
-P_MH, P_MF, P_L, P_G, P_KY, P_BY, P_BX, P_OMG, P_ALPHA, P_KH, P_TAU_R, P_TAU_L, P_FALL = \
-    range(13)
-N_PARAM = 13
+# The kernel's parameter vector p: the WalkerParams fields below, in this order, then the
+# two hip inputs and the fall height. The P_* indices are derived from this one tuple, and
+# param_vector() fills p from it, so the order cannot be written twice.
+PARAM_FIELDS = ('hip_mass', 'foot_mass', 'leg_length', 'gravity', 'ground_stiffness',
+                'ground_damping_y', 'ground_damping_x', 'omega_ground', 'slope',
+                'hip_stiffness')
+PARAM_NAMES = PARAM_FIELDS + ('tau_r', 'tau_l', 'fall_height')
+N_PARAM = len(PARAM_NAMES)
+(P_MH, P_MF, P_L, P_G, P_KY, P_BY, P_BX, P_OMG, P_ALPHA, P_KH, P_TAU_R, P_TAU_L,
+ P_FALL) = (PARAM_NAMES.index(name) for name in (
+     'hip_mass', 'foot_mass', 'leg_length', 'gravity', 'ground_stiffness',
+     'ground_damping_y', 'ground_damping_x', 'omega_ground', 'slope', 'hip_stiffness',
+     'tau_r', 'tau_l', 'fall_height'))
 
 EVENT_NAMES = ('foot_height_right', 'omega_minus_omegaG_right', 'foot_vy_right',
                'foot_height_left', 'omega_minus_omegaG_left', 'foot_vy_left',
@@ -67,10 +77,8 @@ class WalkerModel:
     def param_vector(self, tau_r: float = 0.0, tau_l: float = 0.0) -> np.ndarray:
         """The kernel's parameter vector p, with the hip inputs tau_r, tau_l [N m]."""
         pr = self.params
-        return np.array([pr.hip_mass, pr.foot_mass, pr.leg_length, pr.gravity,
-                         pr.ground_stiffness, pr.ground_damping_y, pr.ground_damping_x,
-                         pr.omega_ground, pr.slope, pr.hip_stiffness, float(tau_r),
-                         float(tau_l), self.fall_height])
+        return np.array([getattr(pr, name) for name in PARAM_FIELDS]
+                        + [float(tau_r), float(tau_l), self.fall_height])
 
     @staticmethod
     def state(x_h=0.0, y_h=1.0, theta_r=0.0, theta_l=0.0, vx_h=0.0, vy_h=0.0, omega_r=0.0,

@@ -1,7 +1,7 @@
 """The walker advanced one control period at a time: what the walker_sim node runs.
 
 Pure (no ROS). The offline sampled closed loop's per-period path
-(``closed_loop.run_sampled(..., reference=True)``) uses this same class, so the node graph
+(``loop.sampled.run_sampled(..., reference=True)``) uses this same class, so the node graph
 in lockstep and the offline model compute the same numbers.
 """
 
@@ -12,6 +12,7 @@ import numpy as np
 
 from walker_sim.core import walker_model as wm
 from walker_sim.core.radau import Radau
+from walker_sim.core.radau_status import ST_DONE
 from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams
 
@@ -20,13 +21,13 @@ from walker_sim.core.walker_params import WalkerParams
 class PeriodResult:
     """What one control period did."""
 
-    status: int                 # integrator status (0: reached the period end)
+    status: int                 # integrator status (radau_status; ST_DONE: period end)
     message: str
     crossings: List[Tuple[float, int, np.ndarray]]   # (t, direction, state) on the section
 
     @property
     def ok(self) -> bool:
-        return self.status == 0
+        return self.status == ST_DONE
 
 
 class WalkerStepper:
@@ -76,6 +77,6 @@ class WalkerStepper:
         crossings = [(float(te), int(de), ye) for te, ie, de, ye in
                      zip(res.event_t, res.event_index, res.event_dir, res.event_y)
                      if ie == wm.G_SECTION]
-        if res.status == 0:
+        if res.status == ST_DONE:
             self.k += 1
         return PeriodResult(res.status, res.message, crossings)

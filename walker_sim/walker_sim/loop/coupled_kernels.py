@@ -10,11 +10,22 @@ from cpg_controller.core import cpg_core
 from walker_sim.loop.coupled_model import (CPG_L, CPG_R, P_CLOSED, P_CPG_L, P_CPG_R, P_HIST,
                                            P_NSEG, P_SEG, P_SIGN, P_TAU_C, Q0, SEG_LEN)
 from walker_sim.core.radau_kernels import EVENTS_T, F8A, KEY_T, RHS_SIG, RHS_T, integrate
+from walker_sim.core.radau_status import ST_DONE, ST_LOGFULL
+
+#: run_chunks' status when p has no room for more history (beyond the integrator's ST_*)
+HISTORY_FULL = 4
 from walker_sim.core.walker_kernels import walker_rhs_core
 from walker_sim.core.walker_model import OM_L, OM_R, TH_L, TH_R
 
 rates = cpg_core.rates
 moment = cpg_core.moment
+# offsets inside one CPG's parameter block (cpg_core.PARAM_NAMES order)
+TAU_R, TAU_A, TAU_I, BETA, W = (cpg_core.P_TAU_R, cpg_core.P_TAU_A, cpg_core.P_TAU_I,
+                                cpg_core.P_BETA, cpg_core.P_W)
+K_EE, K_EF, U0, G_P, G_D, G_I = (cpg_core.P_K_EE, cpg_core.P_K_EF, cpg_core.P_U0,
+                                 cpg_core.P_G_P, cpg_core.P_G_D, cpg_core.P_G_I)
+U_F, V_F, U_E, V_E, PHI = (cpg_core.U_F, cpg_core.V_F, cpg_core.U_E, cpg_core.V_E,
+                           cpg_core.PHI)
 
 
 @njit(cache=True)
@@ -59,15 +70,13 @@ def coupled_rhs(t, y, p, s, out):
     for leg in range(2):
         c = CPG_R if leg == 0 else CPG_L
         b = P_CPG_R if leg == 0 else P_CPG_L
-        r = rates(y[c], y[c + 1], y[c + 2], y[c + 3], y[c + 4], d[leg], d[2 + leg],
-                  p[b], p[b + 1], p[b + 2], p[b + 3], p[b + 4], p[b + 7], p[b + 8],
-                  p[b + 9], p[b + 10])
-        out[c] = r[0]
-        out[c + 1] = r[1]
-        out[c + 2] = r[2]
-        out[c + 3] = r[3]
-        out[c + 4] = r[4]
-        tau = p[P_CLOSED] * p[P_SIGN] * moment(y[c], y[c + 2], p[b + 5], p[b + 6])
+        r = rates(y[c + U_F], y[c + V_F], y[c + U_E], y[c + V_E], y[c + PHI], d[leg],
+                  d[2 + leg], p[b + TAU_R], p[b + TAU_A], p[b + TAU_I], p[b + BETA],
+                  p[b + W], p[b + U0], p[b + G_P], p[b + G_D], p[b + G_I])
+        for i in range(5):
+            out[c + i] = r[i]
+        tau = p[P_CLOSED] * p[P_SIGN] * moment(y[c + U_F], y[c + U_E], p[b + K_EE],
+                                               p[b + K_EF])
         if leg == 0:
             tau_r = tau
         else:
@@ -127,12 +136,12 @@ def run_chunks(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_stop
                cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io, cols, cap):
     """Integrate the coupled model to t_stop in chunks of at most tau_c, appending every
     accepted step to the history segments in p (capacity ``cap`` segments) and dropping
-    those older than t - tau_c. Returns the integrator status (0 at t_stop), 4 when p's
+    those older than t - tau_c. Returns the integrator status (ST_DONE at t_stop), HISTORY_FULL when p's
     history is full, or stops early (status 0, tv[0] < t_stop) when the event log is
     nearly full."""
     tau_c = p[P_TAU_C]
     chunk = tau_c if tau_c > 0.0 else 0.05
-    status = 0
+    status = ST_DONE
     while tv[0] < t_stop:
         t = tv[0]
         t_next = min(t + chunk, t_stop)
@@ -144,11 +153,11 @@ def run_chunks(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_stop
                                t_next, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io)
             if tau_c > 0.0 and io[2] > 0:
                 if not append_segments(p, hl, io[2], cols, cap):
-                    return 4
-            if status != 3:
+                    return HISTORY_FULL
+            if status != ST_LOGFULL:
                 break
-        if status != 0:
+        if status != ST_DONE:
             return status
         if io[0] > ev_t.shape[0] - 64:
-            return 0
+            return ST_DONE
     return status

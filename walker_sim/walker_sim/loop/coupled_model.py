@@ -4,7 +4,7 @@ The state joins the walker's dynamic states, the two CPGs (Appendix C) and the e
 quadratures; the integrator (``radau.Radau``) treats it as one stiff system. The feedback
 delay is exact: the right-hand side reads theta_j(t - tau_c), omega_j(t - tau_c) from the
 collocation polynomials of the integrator's own past steps (its step log), packed into the
-parameter vector by the driver (``walker_sim.loop.closed_loop``). Before the first
+parameter vector by the driver (``walker_sim.loop.continuous``). Before the first
 logged step the leg is at the defined history (theta, omega) per leg, the same history
 :class:`cpg_controller.core.cpg_core.CpgStepper` uses.
 
@@ -43,7 +43,8 @@ SEG_LEN = 18                   # t0, h, [th_r, th_l, om_r, om_l] at t0, q0, q1, 
 HIST_COLUMNS = (wm.TH_R, wm.TH_L, wm.OM_R, wm.OM_L)
 
 
-def _kernels():
+def kernels():
+    """The compiled module ``coupled_kernels`` (imported on first use)."""
     from walker_sim.loop import coupled_kernels
     return coupled_kernels
 
@@ -60,7 +61,7 @@ class CoupledModel:
                            WalkerModel.atol[wm.N_DYN:]])
 
     def __init__(self, params: WalkerParams, fall_height: float = None):
-        k = _kernels()
+        k = kernels()
         self.walker = WalkerModel(params, fall_height)
         self.params = params
         self.rhs = k.coupled_rhs

@@ -20,7 +20,7 @@ from typing import Callable, List, Optional
 
 import numpy as np
 
-from walker_sim.loop import stride_map as gait
+from walker_sim.loop import stride_map
 from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams
 
@@ -49,7 +49,7 @@ def default_initial_state(params: WalkerParams):
             return (abs(row[0] - params.hip_stiffness) / 10.0
                     + abs(row[1] - params.slope) / 2.6e-3)
         row = min(TABLE, key=dist)
-        return (gait.full_state(np.array(row[2])), True,
+        return (stride_map.full_state(np.array(row[2])), True,
                 'stored passive gait at K_h = %g N m/rad, slope = %g rad' % (row[0], row[1]))
     return heel_strike_state(params), False, 'heel-strike state (theta0 = 0.13 rad)'
 
@@ -58,9 +58,9 @@ def default_initial_state(params: WalkerParams):
 class PassiveResult:
     walks: bool
     reason: str
-    strides: List[gait.Stride]
+    strides: List[stride_map.Stride]
     strides_to_converge: Optional[int]
-    gait: Optional[gait.PeriodicGait]
+    gait: Optional[stride_map.PeriodicGait]
     initial_state: str
     samples: Optional[np.ndarray] = None
     sample_times: Optional[np.ndarray] = None
@@ -79,7 +79,7 @@ class PassiveResult:
                       'multipliers': [float(abs(mu[i])) for i in order],
                       'multipliers_complex': [[float(mu[i].real), float(mu[i].imag)]
                                               for i in order],
-                      'fixed_point': dict(zip(gait.Z_NAMES, map(float, g.z))),
+                      'fixed_point': dict(zip(stride_map.Z_NAMES, map(float, g.z))),
                       'half_strides': [{'T': s.T1, 'S': s.S1, 'T2': s.T - s.T1,
                                         'S2': s.S - s.S1} for s in g.strides],
                       'newton_residual': g.residual})
@@ -94,18 +94,18 @@ def find_passive_gait(params: WalkerParams, max_strides: int = 100, conv_tol: fl
                       y0=None) -> PassiveResult:
     """Simulate the transient from the default initial state, then Newton-polish the gait.
 
-    :param on_stride: called with each transient :class:`gait.Stride` as it completes.
+    :param on_stride: called with each transient :class:`stride_map.Stride` as it completes.
     :param sample_dt: also return the dense trajectory at this spacing [s] (for plots).
     """
     if y0 is None:
         y0, on_section, desc = default_initial_state(params)
     else:
         on_section, desc = False, 'given state'
-    sim = gait.StrideSimulator(params, rtol=rtol)
+    sim = stride_map.StrideSimulator(params, rtol=rtol)
     ts = None
     if sample_dt is not None:
         ts = np.arange(0.0, max_strides * sim.max_stride_time, sample_dt)
-    strides: List[gait.Stride] = []
+    strides: List[stride_map.Stride] = []
     zs = []
     converged_at = None
     period = 0
@@ -129,7 +129,7 @@ def find_passive_gait(params: WalkerParams, max_strides: int = 100, conv_tol: fl
         zs.append(st.z_end)
         if on_stride is not None:
             on_stride(st)
-        k = gait.detect_period(zs, conv_tol)
+        k = stride_map.detect_period(zs, conv_tol)
         if k:
             period = k
             converged_at = len(strides)
@@ -141,10 +141,10 @@ def find_passive_gait(params: WalkerParams, max_strides: int = 100, conv_tol: fl
         return PassiveResult(False, 'no periodic gait from the %s: %s' % (desc, reason),
                              strides, None, None, desc, samples, sample_times)
     if not period:
-        period = gait.detect_period(zs, 1e3 * conv_tol) or 1
+        period = stride_map.detect_period(zs, 1e3 * conv_tol) or 1
     try:
-        g = gait.find_fixed_point(gait.StrideMap(params), zs[-1], k=period)
-    except gait.GaitError as e:
+        g = stride_map.find_fixed_point(stride_map.StrideMap(params), zs[-1], k=period)
+    except stride_map.GaitError as e:
         return PassiveResult(False, 'the walk did not settle into a periodic gait in %d '
                              'strides and Newton failed: %s' % (len(strides), e), strides,
                              None, None, desc, samples, sample_times)

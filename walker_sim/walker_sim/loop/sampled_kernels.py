@@ -4,7 +4,7 @@ Computes exactly what :class:`cpg_controller.core.cpg_core.CpgStepper` and a wal
 integrates period by period compute (the node graph), without a Python round trip per
 period: the CPG step is ``cpg_core.rk4_advance`` compiled from the same source, the walker
 period is the same ``radau_kernels.integrate``. Driven by
-``walker_sim.loop.closed_loop.run_sampled``; ``tests/test_closed_loop.py`` checks it
+``walker_sim.loop.sampled.run_sampled``; ``tests/test_closed_loop.py`` checks it
 against the per-period Python path bit for bit.
 """
 
@@ -13,10 +13,17 @@ from numba import njit, types
 
 from cpg_controller.core import cpg_core
 from walker_sim.core.radau_kernels import EVENTS_T, F8A, KEY_T, RHS_T, integrate
+from walker_sim.core.radau_status import ST_DONE
 from walker_sim.core.walker_model import OM_R, P_TAU_L, P_TAU_R, TH_R
 
 rk4_advance = cpg_core.rk4_advance
 moment = cpg_core.moment
+TAU_R, TAU_A, TAU_I, BETA, W = (cpg_core.P_TAU_R, cpg_core.P_TAU_A, cpg_core.P_TAU_I,
+                                cpg_core.P_BETA, cpg_core.P_W)
+K_EE, K_EF, U0, G_P, G_D, G_I = (cpg_core.P_K_EE, cpg_core.P_K_EF, cpg_core.P_U0,
+                                 cpg_core.P_G_P, cpg_core.P_G_D, cpg_core.P_G_I)
+U_F, V_F, U_E, V_E, PHI = (cpg_core.U_F, cpg_core.V_F, cpg_core.U_E, cpg_core.V_E,
+                           cpg_core.PHI)
 
 
 @njit(cache=True)
@@ -27,14 +34,14 @@ def cpg_emit(cx, cprev, cfirst, cprm, leg, th, om, h):
         cfirst[leg] = 0
     else:
         q = cprm[leg]
-        r = rk4_advance(cx[leg, 0], cx[leg, 1], cx[leg, 2], cx[leg, 3], cx[leg, 4],
-                        cprev[leg, 0], cprev[leg, 1], th, om, h, q[0], q[1], q[2], q[3],
-                        q[4], q[7], q[8], q[9], q[10])
+        r = rk4_advance(cx[leg, U_F], cx[leg, V_F], cx[leg, U_E], cx[leg, V_E], cx[leg, PHI],
+                        cprev[leg, 0], cprev[leg, 1], th, om, h, q[TAU_R], q[TAU_A],
+                        q[TAU_I], q[BETA], q[W], q[U0], q[G_P], q[G_D], q[G_I])
         for i in range(5):
             cx[leg, i] = r[i]
-    cprev[leg, 0] = th
+    cprev[leg, 0] = th           # the sample (theta, omega) the next advance starts from
     cprev[leg, 1] = om
-    return moment(cx[leg, 0], cx[leg, 2], cprm[leg, 5], cprm[leg, 6])
+    return moment(cx[leg, U_F], cx[leg, U_E], cprm[leg, K_EE], cprm[leg, K_EF])
 
 
 I8A = types.int64[::1]
@@ -57,7 +64,7 @@ def run_periods(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, opt, 
     ys = np.zeros((0, y.shape[0]))
     hl = np.zeros((0, 1))
     nr = n_delay + 1
-    status = 0
+    status = ST_DONE
     k = k0
     while k < k1:
         for leg in range(2):
@@ -81,7 +88,7 @@ def run_periods(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, opt, 
         status = integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir,
                            (k + 1) * h, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io)
         k += 1
-        if status != 0 or io[0] > ev_t.shape[0] - 64:
+        if status != ST_DONE or io[0] > ev_t.shape[0] - 64:
             break
     out[0] = k
     out[1] = status

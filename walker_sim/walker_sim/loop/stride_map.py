@@ -19,7 +19,9 @@ from typing import List, Optional
 import numpy as np
 
 from walker_sim.core import walker_model as wm
+from walker_sim.core.gait_watchdog import DEFAULT_MAX_STRIDE_TIME, GaitWatchdog
 from walker_sim.core.radau import Radau
+from walker_sim.core.radau_status import ST_RECORDS
 from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams
 
@@ -83,7 +85,7 @@ class StrideSimulator:
     """Simulate the passive walker stride by stride (from any state)."""
 
     def __init__(self, params: WalkerParams, rtol: float = 1e-9,
-                 max_stride_time: float = 10.0, **integrator_options):
+                 max_stride_time: float = DEFAULT_MAX_STRIDE_TIME, **integrator_options):
         self.params = params
         self.model = WalkerModel(params)
         self.p = self.model.param_vector()
@@ -103,53 +105,41 @@ class StrideSimulator:
         Returns (stride or None, kind, reason, samples). Strides start at the previous
         upward crossing, so the first call after :meth:`start` from a state off the
         section returns the partial stride to the first crossing (flagged by the caller).
+        Falls and stalls are the :class:`GaitWatchdog`'s verdicts.
         """
         integ = self.integ
         t0 = integ.t
         y0 = integ.y.copy()
+        watchdog = GaitWatchdog(self.model.fall_height, self.max_stride_time)
+        watchdog.arm(t0, y0[wm.X_H])
         t_half, x_half = None, None
-        t_limit = t0 + self.max_stride_time
         pieces = []
         while True:
-            res = integ.advance(t_limit, self.p, sample_times=sample_times, max_records=1)
+            res = integ.advance(t0 + self.max_stride_time, self.p, sample_times=sample_times,
+                                max_records=1)
             if res.samples is not None and len(res.samples):
                 pieces.append(res.samples)
                 sample_times = sample_times[len(res.samples):]
-            if res.status == 1:
-                return None, 'fall', ('fall: the hip dropped below %.2f m at t = %.3f s'
-                                      % (self.model.fall_height, res.t)), pieces
-            if res.status == -4:
-                stance = self.model.stance_flags(integ.s)
-                return None, 'stall', ('stall: chattering contact at t = %.3f s (the walker '
-                                       'came to rest or rolled back; stance flags right=%s '
-                                       'left=%s, hip speed %.3f m/s)'
-                                       % (res.t, stance[0], stance[1], integ.y[wm.VX_H])), \
-                    pieces
-            if res.status < 0:
-                return None, 'stall', ('integration stopped at t = %.3f s: %s'
-                                       % (res.t, res.message)), pieces
-            if res.status == 0:
-                return None, 'stall', ('stall: no stride completed within %.1f s (t = %.3f s,'
-                                       ' hip speed %.3f m/s)'
-                                       % (self.max_stride_time, res.t, integ.y[wm.VX_H])), \
-                    pieces
-            # a section crossing
-            if res.event_dir[-1] < 0:
+            if res.status != ST_RECORDS:
+                v = watchdog.status(res.status, res.t, integ.y, integ.s)
+                if v is None:       # cannot happen: the call ends at t0 + max_stride_time
+                    raise RuntimeError('integrator returned %d without a verdict' % res.status)
+                return None, v.kind, v.reason, pieces
+            if res.event_dir[-1] < 0:          # the left leg passes: half a stride
                 t_half = res.t
                 x_half = res.event_y[-1][wm.X_H]
                 continue
             y1 = res.event_y[-1]
-            S = y1[wm.X_H] - y0[wm.X_H]
-            T = res.t - t0
             if t_half is None:
                 t_half, x_half = res.t, y1[wm.X_H]
-            st = Stride(index, t0, T, S, t_half - t0, x_half - y0[wm.X_H], reduce_state(y1),
-                        y1.copy(),
+            st = Stride(index, t0, res.t - t0, y1[wm.X_H] - y0[wm.X_H], t_half - t0,
+                        x_half - y0[wm.X_H], reduce_state(y1), y1.copy(),
                         (y1[wm.W_HIP_R] - y0[wm.W_HIP_R], y1[wm.W_HIP_L] - y0[wm.W_HIP_L]),
                         (y1[wm.E_ABS_R] - y0[wm.E_ABS_R], y1[wm.E_ABS_L] - y0[wm.E_ABS_L]),
                         y1[wm.W_GROUND] - y0[wm.W_GROUND])
-            if S <= 0.0:
-                return st, 'stall', 'stall: the stride went backwards (S = %.4f m)' % S, pieces
+            v = watchdog.crossing(res.t, +1, y1[wm.X_H])
+            if v is not None:
+                return st, v.kind, v.reason, pieces
             return st, 'walking', '', pieces
 
     def walk(self, y0, n_strides: int, on_section: bool = False, sample_times=None,
@@ -279,32 +269,3 @@ def detect_period(zs: List[np.ndarray], tol: float, periods=(1, 2, 4, 8)) -> int
         if ok:
             return k
     return 0
-
-
-def continue_gait(params_from: WalkerParams, params_to: WalkerParams, z0, steps: int = 8,
-                  rtol: float = 1e-10, min_fraction: float = 1.0 / 256) -> PeriodicGait:
-    """Follow a period-1 gait from params_from (where z0 is near its fixed point) to
-    params_to by Newton steps along the straight line between the two parameter sets,
-    halving the step where Newton fails."""
-    names = ('slope', 'hip_stiffness')
-    a = np.array([getattr(params_from, n) for n in names])
-    b = np.array([getattr(params_to, n) for n in names])
-    lam, dlam = 0.0, 1.0 / steps
-    z = np.asarray(z0, float)
-    gait = None
-    while lam < 1.0:
-        trial = min(1.0, lam + dlam)
-        vals = a + trial * (b - a)
-        pr = dataclasses.replace(params_to, **dict(zip(names, map(float, vals))))
-        try:
-            gait = find_fixed_point(StrideMap(pr, rtol=rtol), z)
-        except GaitError:
-            dlam *= 0.5
-            if dlam < min_fraction:
-                raise GaitError('continuation lost the gait at slope %.4g, K_h %.4g'
-                                % tuple(vals))
-            continue
-        z = gait.z
-        lam = trial
-        dlam = min(1.0 / steps, dlam * 1.5)
-    return gait

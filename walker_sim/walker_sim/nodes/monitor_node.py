@@ -14,23 +14,27 @@ import dataclasses
 import math
 import sys
 
+from cpg_msgs.msg import GaitMetrics, SectionCrossing, WalkerState
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.node import Node
 
-from cpg_controller.ros import params as ros_params
+from cpg_controller.core.cpg_params import CpgParams
 from cpg_controller.core.parameters import param, validate
+from cpg_controller.ros import params as ros_params
 from cpg_controller.ros.node_main import run_node
 from cpg_controller.ros.qos import best_effort_qos, latched_qos
 from walker_sim.core.gait_metrics import Crossing, StrideTracker, converged
+from walker_sim.core.walker_params import WalkerParams
 
 
 @dataclasses.dataclass(frozen=True)
 class MonitorOptions:
     """Parameters of the monitor node."""
 
-    tau_c: float = param(0.05, 's', 'Feedback delay of the loop, the budget the slack is '
+    tau_c: float = param(CpgParams().tau_c, 's', 'Feedback delay of the loop, the budget the slack is '
                          'measured against.', 0.0, 1.0)
-    total_mass: float = param(1.08, 'kg', 'Walker mass 2 m_f + m_h for E_m (Eq. 3).', 0.0,
+    total_mass: float = param(WalkerParams().total_mass, 'kg', 'Walker mass 2 m_f + m_h for E_m (Eq. 3).', 0.0,
                               1e3, low_open=True)
     convergence_tol: float = param(1e-4, '-', 'Relative tolerance of the converged flag.',
                                    0.0, 1.0, low_open=True)
@@ -50,10 +54,6 @@ class MonitorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('monitor', **kwargs)
-        from cpg_msgs.msg import GaitMetrics, SectionCrossing, WalkerState
-        from diagnostic_msgs.msg import DiagnosticArray
-        self._metrics_type = GaitMetrics
-        self._diag_type = DiagnosticArray
         self.opts = ros_params.declare(self, MonitorOptions)
         self.tracker = StrideTracker(self.opts.total_mass)
         self.lat_state, self.lat_cmd, self.round_trip = [], [], []
@@ -94,7 +94,7 @@ class MonitorNode(Node):
                                        m.work_left, m.energy_right, m.energy_left))
         if st is None:
             return
-        out = self._metrics_type()
+        out = GaitMetrics()
         out.header.stamp = m.header.stamp
         out.stride_index = st.index
         out.t_start, out.t_end = st.t_start, st.t_end
@@ -121,7 +121,6 @@ class MonitorNode(Node):
         self._diagnose(out)
 
     def _diagnose(self, out):
-        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
         level = DiagnosticStatus.OK
         msg = 'stride %d: S %.4f m, T %.4f s, eta %.2f %%' % (
             out.stride_index, out.stride_length, out.stride_period, out.efficiency)
@@ -131,7 +130,7 @@ class MonitorNode(Node):
             level = DiagnosticStatus.WARN
             msg += '; %d deadline misses, slack %.2f ms' % (out.deadline_misses,
                                                              1e3 * out.slack_min)
-        arr = self._diag_type()
+        arr = DiagnosticArray()
         arr.header.stamp = out.header.stamp
         st = DiagnosticStatus(level=level, name='monitor', message=msg, hardware_id='monitor')
         st.values = [KeyValue(key='deadline_misses', value=str(out.deadline_misses)),

@@ -1,11 +1,14 @@
 """The simulated walker node: a thin ROS adapter over ``core.walker_stepper.WalkerStepper``.
 
 Owns sim time. Each control period k it publishes the sample of t_k = k h on
-``/joint_states`` (theta, omega, and the M applied over the period that ended at t_k), ``/walker/state`` (the full state and
-the loop's measured latencies) and ``/clock``; it then applies, over [t_k, t_{k+1}), the
-commands stamped t_k from ``/cpg_left/command`` and ``/cpg_right/command`` (zero-order
-hold, tau_j = -M_j: see the README on the sign of M_j) and reports every Poincare-section
-crossing on ``/gait/crossings``. DESIGN section 3 is the timing model.
+``/joint_states`` (theta, omega, and the M applied over the period that ended at t_k),
+``/walker/state`` (the full state and the loop's measured latencies) and ``/clock``; it
+then applies, over [t_k, t_{k+1}), the commands stamped t_k from ``/cpg_left/command`` and
+``/cpg_right/command`` (zero-order hold, tau_j = -M_j: see the README on the sign of M_j)
+and reports every Poincare-section crossing on ``/gait/crossings``. DESIGN section 3 is
+the timing model. The commands wait in a ``core.command_buffer.CommandBuffer``; whether
+the walker still walks is the ``core.gait_watchdog.GaitWatchdog``'s verdict, the same as
+offline.
 
 Modes: ``lockstep`` never steps past a command it lacks (it waits; after ``stale_timeout``
 seconds of steady-clock waiting it reports a stale command on ``/diagnostics`` and holds
@@ -14,30 +17,46 @@ the previous one, counted as a deadline miss); ``realtime`` is paced by the wall
 
 Start-up: the passive gait with the run's K_h on ``warmup_slope`` and ``warmup`` seconds
 of open loop (the CPGs are driven, their moments not applied), then the loop closes on
-``slope``: the same warm start as ``cpgwalk closed-loop``. Exit codes: 0 when
-``duration`` (closed-loop seconds, 0 = run until stopped) is done, 2 bad parameters,
-3 the walker fell or stalled, 4 the graph did not connect.
+``slope``: the same warm start as ``cpgwalk closed-loop`` (``loop.warm_start``). Exit codes
+(``cpg_controller.ros.exit_codes``): OK when ``duration`` (closed-loop seconds, 0 = run
+until stopped) is done, BAD_ARGUMENTS for bad parameters, NO_GAIT when the walker fell or
+stalled (a final ERROR status on /diagnostics carries ``outcome`` and ``reason``),
+NOT_CONNECTED when the graph did not connect.
 """
 
 import dataclasses
-import math
 import sys
 import time
 
+from cpg_msgs.msg import HipEffortCommand, SectionCrossing, WalkerState
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
+from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
 
-from cpg_controller.ros import params as ros_params
 from cpg_controller.core.cpg_core import HIP_MOMENT_SIGN
 from cpg_controller.core.parameters import param, validate
+from cpg_controller.ros import exit_codes
+from cpg_controller.ros import params as ros_params
 from cpg_controller.ros.node_main import run_node
 from cpg_controller.ros.qos import latched_qos, sample_qos
+from cpg_controller.ros.stamps import period_ns, seconds_ns, set_stamp, stamp_ns
 from walker_sim.core import walker_model as wm
+from walker_sim.core.command_buffer import CommandBuffer, LEGS
+from walker_sim.core.gait_watchdog import GaitWatchdog
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.core.walker_stepper import WalkerStepper
+from walker_sim.loop.config import LoopConfig
+from walker_sim.loop.warm_start import initial_walker_state, stored_walker_state
+from walker_sim.nodes.markers import stick_figure
 
-LEGS = ('right', 'left')
-NAN = float('nan')
+#: a reliable reader may be seconds behind at the end (a recorder): wait this long for
+#: the acknowledgement of the last messages before exiting [s]
+ACK_TIMEOUT = 10.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,40 +109,44 @@ class SimNodeOptions:
         validate(self)
 
 
-def _stamp(msg_stamp, ns):
-    msg_stamp.sec, msg_stamp.nanosec = divmod(ns, 1_000_000_000)
-
-
-def _ns(t):
-    return t.sec * 1_000_000_000 + t.nanosec
-
-
 class WalkerSimNode(Node):
     """The walker plant over real transport (see the module docstring)."""
 
     def __init__(self, **kwargs):
         super().__init__('walker_sim', **kwargs)
-        from cpg_msgs.msg import HipEffortCommand, SectionCrossing, WalkerState
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rosgraph_msgs.msg import Clock
-        from sensor_msgs.msg import JointState
         self.opts = ros_params.declare(self, SimNodeOptions)
         self.walker_params = ros_params.declare(self, WalkerParams)
         o = self.opts
         self.h = o.control_period
-        self.h_ns = int(round(o.control_period * 1e9))
-        if abs(self.h_ns - o.control_period * 1e9) > 1e-3:
-            raise ValueError('control_period = %r s is not a whole number of nanoseconds'
-                             % o.control_period)
+        self.h_ns = period_ns(o.control_period)
         n = o.warmup / self.h
         if abs(n - round(n)) > 1e-9 * max(n, 1.0):
             raise ValueError('warmup = %g s is not a whole number of control periods'
                              % o.warmup)
-        self.n_warm = int(round(n)) if o.control == 'cpg' else -1
+        self.use_cpg = o.control == 'cpg'
+        self.realtime = o.mode == 'realtime'
+        self.pace = self.h / o.speed_factor          # wall seconds per period (realtime)
+        self.n_warm = int(round(n)) if self.use_cpg else -1
         self.n_end = (int(round((o.warmup + o.duration) / self.h)) if o.duration > 0
                       else None)
         self.closed = False
-        self._msg = {'cross': SectionCrossing, 'diag': DiagnosticArray}
+        self.commands = CommandBuffer(LEGS, ring=max(min(o.qos_depth, 100000), 16))
+        self._miss_report = -1e9    # steady-clock time of the last miss report
+        self._pending_walker = None
+        self._wake = None           # future completed when period _want's commands are in
+        self._want = 0
+        self.wait_seconds = 0.0     # steady-clock time spent in the executor (waiting)
+        self._make_topics(o)
+        y0 = self._initial_state()
+        start = (dataclasses.replace(self.walker_params, slope=o.warmup_slope)
+                 if self.n_warm > 0 else self.walker_params)
+        self.walker = WalkerStepper(start, self.h, y0, rtol=o.rtol)
+        self.watchdog = GaitWatchdog(self.walker.model.fall_height)
+        # compile the bound integrator now (about 1.5 s), not inside the paced loop
+        WalkerStepper(start, self.h, y0, rtol=o.rtol).step(0.0, 0.0)
+        self.add_on_set_parameters_callback(self._on_set)
+
+    def _make_topics(self, o):
         self._js = JointState(name=['left_hip', 'right_hip'])
         self._ws = WalkerState()
         self._energy = np.zeros(3)
@@ -139,46 +162,24 @@ class WalkerSimNode(Node):
                              else 0)
         self.pub_markers = None
         if self.marker_every:
-            from visualization_msgs.msg import MarkerArray
-            self.pub_markers = self.create_publisher(MarkerArray, '/walker/markers', 10)
-        self.cmds = {leg: {} for leg in LEGS}
+            # as deep as the other sample topics: a recorder seconds behind loses nothing
+            self.pub_markers = self.create_publisher(MarkerArray, '/walker/markers',
+                                                     sample_qos(depth))
         self.subs = [self.create_subscription(
             HipEffortCommand, '/cpg_%s/command' % leg,
             lambda m, leg=leg: self._on_command(leg, m), latched_qos(depth)) for leg in LEGS]
-        self.held = {leg: 0.0 for leg in LEGS}
-        self.applied = {leg: (0.0, 0, NAN, NAN, NAN) for leg in LEGS}
-        self.misses = 0
-        self.late = 0
-        self._miss_report = -1e9
-        self._pub_wall = np.zeros(max(min(depth, 100000), 16), dtype=np.int64)
-        self._pending_walker = None
-        self.lookahead = 1          # N, learnt from the commands (step - feedback_step)
-        self._last_up = None        # (t, x_hip) of the last upward section crossing
-        self.max_stride_time = 10.0  # [s] as the offline loop: longer without a stride: stall
-        self._wake = None           # future completed when period _want's commands are in
-        self.wait_seconds = 0.0     # steady-clock time spent in the executor (waiting)
-        self._want = 0
-        y0 = self._initial_state()
-        start = (dataclasses.replace(self.walker_params, slope=o.warmup_slope)
-                 if self.n_warm > 0 else self.walker_params)
-        self.walker = WalkerStepper(start, self.h, y0, rtol=o.rtol)
-        # compile the bound integrator now (about 1.5 s), not inside the paced loop
-        WalkerStepper(start, self.h, y0, rtol=o.rtol).step(0.0, 0.0)
-        self.add_on_set_parameters_callback(self._on_set)
 
     # -- start-up -------------------------------------------------------------------------
     def _initial_state(self):
-        from walker_sim.loop import closed_loop as cl
-        from walker_sim.loop.passive_gait import default_initial_state
-        cfg = cl.LoopConfig(walker=self.walker_params, warmup=self.opts.warmup,
-                            warmup_slope=self.opts.warmup_slope,
-                            control_period=self.opts.control_period)
-        if self.opts.control == 'none':
+        cfg = LoopConfig(walker=self.walker_params, warmup=self.opts.warmup,
+                         warmup_slope=self.opts.warmup_slope,
+                         control_period=self.opts.control_period)
+        if not self.use_cpg:
             cfg = dataclasses.replace(cfg, warmup_slope=self.walker_params.slope)
         if self.opts.initial_state == 'stored':
-            y0, _, desc = default_initial_state(cfg.warmup_walker)
+            y0, desc = stored_walker_state(cfg)
         else:
-            y0, desc = cl.initial_walker_state(cfg)
+            y0, desc = initial_walker_state(cfg)
         self.get_logger().info('initial state: %s' % desc)
         return y0
 
@@ -207,71 +208,46 @@ class WalkerSimNode(Node):
     def _on_command(self, leg, m):
         if not self.context.ok():
             return                  # shutting down
-        now = time.time_ns()
-        k = self.walker.k
-        if m.step < k:
-            self.late += 1          # it arrived after its period was applied (held)
-            return
-        self.cmds[leg][m.step] = (m.effort, _ns(m.sample_received), _ns(m.published), now,
-                                  m.feedback_step)
-        if m.sample_received.sec or m.sample_received.nanosec:
-            self.lookahead = max(1, int(m.step - m.feedback_step))
-        if self._wake is not None and not self._wake.done() and self._have(self._want):
+        self.commands.put(leg, m.step, m.effort, m.feedback_step, stamp_ns(m.sample_received),
+                          stamp_ns(m.published), time.time_ns(), self.walker.k)
+        if self._wake is not None and not self._wake.done() \
+                and self.commands.have(self._want):
             self._wake.set_result(True)
-
-    def _take(self, leg, k):
-        """The command for period k (and its latencies), or the held one (a miss)."""
-        c = self.cmds[leg].pop(k, None)
-        if c is None:
-            self.misses += 1
-            self.applied[leg] = (self.held[leg], self.applied[leg][1], NAN, NAN, NAN)
-            return self.held[leg], False
-        effort, received, published, here, fb = c
-        if received > 0:
-            sent = self._pub_wall[fb % len(self._pub_wall)]
-            lat = ((received - sent) * 1e-9, (here - published) * 1e-9, (here - sent) * 1e-9)
-        else:
-            lat = (NAN, (here - published) * 1e-9, NAN)
-        self.held[leg] = effort
-        self.applied[leg] = (effort, k) + lat
-        return effort, True
-
-    def _have(self, k):
-        return all(k in self.cmds[leg] for leg in LEGS)
 
     # -- publishing -----------------------------------------------------------------------
     def _publish_sample(self):
         k = self.walker.k
         t_ns = k * self.h_ns
         y = self.walker.y
+        applied = self.commands.applied
         js = self._js            # message objects are refilled: publish serialises them
-        _stamp(js.header.stamp, t_ns)
+        set_stamp(js.header.stamp, t_ns)
         js.position = [float(y[wm.TH_L]), float(y[wm.TH_R])]
         js.velocity = [float(y[wm.OM_L]), float(y[wm.OM_R])]
-        js.effort = [self.applied['left'][0] if self.closed else 0.0,
-                     self.applied['right'][0] if self.closed else 0.0]
-        self._pub_wall[k % len(self._pub_wall)] = time.time_ns()
+        js.effort = ([applied['left'].effort, applied['right'].effort] if self.closed
+                     else [0.0, 0.0])
+        self.commands.sample_published(k, time.time_ns())
         self.pub_js.publish(js)
         ws = self._walker_state(k, t_ns, y)
         self.pub_ws.publish(ws)
-        _stamp(self._clock_msg.clock, t_ns)
+        set_stamp(self._clock_msg.clock, t_ns)
         self.pub_clock.publish(self._clock_msg)
         if self.marker_every and k % self.marker_every == 0:
-            self.pub_markers.publish(self._markers(t_ns, y, ws))
+            self.pub_markers.publish(stick_figure(
+                t_ns, self.walker.params.slope, (ws.x_hip, ws.y_hip),
+                (ws.foot_x_right, ws.foot_y_right, ws.foot_x_left, ws.foot_y_left),
+                (ws.stance_right, ws.stance_left)))
 
     def _walker_state(self, k, t_ns, y):
         ws = self._ws
-        _stamp(ws.header.stamp, t_ns)
+        set_stamp(ws.header.stamp, t_ns)
         ws.step = k
         # one conversion of the state to Python floats (cheaper than indexing numpy 20 times)
         (x_h, y_h, th_r, th_l, vx, vy, om_r, om_l, w_g, w_r, w_l, e_r, e_l) = y.tolist()
         ws.x_hip, ws.y_hip, ws.vx_hip, ws.vy_hip = x_h, y_h, vx, vy
         ws.theta_right, ws.theta_left, ws.omega_right, ws.omega_left = th_r, th_l, om_r, om_l
-        l = self.walker.params.leg_length
-        ws.foot_x_right = x_h + l * math.sin(th_r)          # Eq. B.2
-        ws.foot_y_right = y_h - l * math.cos(th_r)
-        ws.foot_x_left = x_h + l * math.sin(th_l)
-        ws.foot_y_left = y_h - l * math.cos(th_l)
+        (ws.foot_x_right, ws.foot_y_right, ws.foot_x_left,
+         ws.foot_y_left) = self.walker.model.feet(y).tolist()           # Eq. B.2
         ws.stance_right, ws.stance_left = self.walker.model.stance_flags(self.walker.integ.s)
         e = self.walker.model.energy_into(y, self.walker.p, self._energy)
         ws.kinetic_energy = float(e[0])
@@ -279,76 +255,31 @@ class WalkerSimNode(Node):
         ws.ground_dissipated = -w_g
         ws.hip_work_right, ws.hip_work_left = w_r, w_l
         ws.energy_right, ws.energy_left = e_r, e_l
-        ws.loop_closed = self.closed or self.opts.control == 'none'
-        r, lft = self.applied['right'], self.applied['left']
-        ws.moment_right, ws.moment_left = (r[0], lft[0]) if self.closed else (0.0, 0.0)
-        ws.command_step_right, ws.command_step_left = r[1], lft[1]
-        ws.state_latency_right, ws.command_latency_right, ws.round_trip_right = r[2:]
-        ws.state_latency_left, ws.command_latency_left, ws.round_trip_left = lft[2:]
-        ws.deadline_misses = self.misses
+        ws.loop_closed = self.closed or not self.use_cpg
+        r, lft = self.commands.applied['right'], self.commands.applied['left']
+        ws.moment_right, ws.moment_left = (r.effort, lft.effort) if self.closed else (0.0, 0.0)
+        ws.command_step_right, ws.command_step_left = r.step, lft.step
+        ws.state_latency_right, ws.command_latency_right, ws.round_trip_right = (
+            r.latency.state, r.latency.command, r.latency.round_trip)
+        ws.state_latency_left, ws.command_latency_left, ws.round_trip_left = (
+            lft.latency.state, lft.latency.command, lft.latency.round_trip)
+        ws.deadline_misses = self.commands.misses
         return ws
 
-    def _markers(self, t_ns, y, ws):
-        """The walker as a stick figure in frame 'world' (z up, gravity -z): legs, hip,
-        feet (green while in stance), and the sloped ground under it."""
-        from geometry_msgs.msg import Point
-        from std_msgs.msg import ColorRGBA
-        from visualization_msgs.msg import Marker, MarkerArray
-        a = self.walker.params.slope
-        ca, sa = math.cos(a), math.sin(a)
-
-        def world(x, yy):     # ground frame (x downhill along the ground, y normal) -> world
-            return Point(x=x * ca + yy * sa, y=0.0, z=-x * sa + yy * ca)
-
-        def marker(mid, mtype, scale, color, points=()):
-            m = Marker()
-            m.header.frame_id = 'world'
-            _stamp(m.header.stamp, t_ns)
-            m.ns = 'walker'
-            m.id = mid
-            m.type = mtype
-            m.action = Marker.ADD
-            m.pose.orientation.w = 1.0
-            m.scale.x = m.scale.y = m.scale.z = scale
-            m.color = ColorRGBA(r=color[0], g=color[1], b=color[2], a=1.0)
-            m.points = list(points)
-            return m
-        hip = world(ws.x_hip, ws.y_hip)
-        f_r = world(ws.foot_x_right, ws.foot_y_right)
-        f_l = world(ws.foot_x_left, ws.foot_y_left)
-        x0 = ws.x_hip
-        out = MarkerArray()
-        out.markers = [
-            marker(0, Marker.LINE_STRIP, 0.01, (0.4, 0.4, 0.4),
-                   [world(x0 - 2.0, 0.0), world(x0 + 2.0, 0.0)]),
-            marker(1, Marker.LINE_LIST, 0.02, (0.85, 0.2, 0.2), [hip, f_r]),
-            marker(2, Marker.LINE_LIST, 0.02, (0.2, 0.35, 0.85), [hip, f_l]),
-        ]
-        hm = marker(3, Marker.SPHERE, 0.12, (0.1, 0.1, 0.1))
-        hm.pose.position = hip
-        out.markers.append(hm)
-        for mid, foot, stance in ((4, f_r, ws.stance_right), (5, f_l, ws.stance_left)):
-            fm = marker(mid, Marker.SPHERE, 0.05,
-                        (0.1, 0.7, 0.2) if stance else (0.6, 0.6, 0.6))
-            fm.pose.position = foot
-            out.markers.append(fm)
-        return out
-
     def _publish_crossing(self, t, d, y):
-        m = self._msg['cross']()
-        _stamp(m.header.stamp, int(round(t * 1e9)))
+        m = SectionCrossing()
+        set_stamp(m.header.stamp, seconds_ns(t))
         m.time = float(t)
         m.direction = int(d)
         # passive walking (control: none) has no warm start: its strides count from t = 0
-        m.loop_closed = self.closed or self.opts.control == 'none'
+        m.loop_closed = self.closed or not self.use_cpg
         m.x_hip = float(y[wm.X_H])
         m.work_right, m.work_left = float(y[wm.W_HIP_R]), float(y[wm.W_HIP_L])
         m.energy_right, m.energy_left = float(y[wm.E_ABS_R]), float(y[wm.E_ABS_L])
         self.pub_cross.publish(m)
 
     def diagnose(self, level, message, **values):
-        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-        arr = self._msg['diag']()
+        arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         st = DiagnosticStatus(level=level, name='walker_sim', message=message,
                               hardware_id='walker_sim')
@@ -361,13 +292,10 @@ class WalkerSimNode(Node):
         """Process callbacks until both commands of period ``want`` are in (None: never)
         or the steady clock passes ``deadline``. One executor call: entering the
         EventsExecutor costs about 0.1 ms (scripts/micro_costs.py)."""
-        from rclpy.task import Future
-        if want is not None and self._have(want):
+        if want is not None and self.commands.have(want):
             return
-        self._want = want if want is not None else -1
+        self._want = want if want is not None else 1 << 62    # None: never complete
         self._wake = Future()
-        if want is None:
-            self._want = 1 << 62        # never complete
         t0 = time.monotonic()
         executor.spin_until_future_complete(self._wake,
                                             timeout_sec=max(0.0, deadline - t0))
@@ -382,7 +310,7 @@ class WalkerSimNode(Node):
             ok = (self.pub_js.get_subscription_count() >= o.min_subscribers
                   and self.pub_ws.get_subscription_count() >= o.min_state_subscribers
                   and self.pub_clock.get_subscription_count() >= o.min_clock_subscribers)
-            if o.control == 'cpg':
+            if self.use_cpg:
                 ok = ok and all(s.get_publisher_count() >= 1 for s in self.subs)
             if ok:
                 return True
@@ -390,108 +318,128 @@ class WalkerSimNode(Node):
 
     def run(self, executor) -> int:
         """Run the walker until ``duration`` is done; returns the exit code."""
-        from diagnostic_msgs.msg import DiagnosticStatus
-        o = self.opts
         if not self.wait_for_graph(executor):
-            msg = ('the graph did not connect within %g s: /joint_states has %d of %d '
-                   'subscribers, command publishers right/left %d/%d'
-                   % (o.connect_timeout, self.pub_js.get_subscription_count(),
-                      o.min_subscribers, self.subs[0].get_publisher_count(),
-                      self.subs[1].get_publisher_count()))
-            self.get_logger().error(msg)
-            self.diagnose(DiagnosticStatus.ERROR, msg)
-            return 4
+            return self._not_connected()
+        o = self.opts
         self.get_logger().info('graph connected; %s mode, h = %g s, warm start %g s'
                                % (o.mode, self.h, o.warmup))
-        use_cpg = o.control == 'cpg'
-        sign = HIP_MOMENT_SIGN
-        realtime = o.mode == 'realtime'
-        pace = self.h / o.speed_factor
         wall0 = time.monotonic()
+        if not self.use_cpg:
+            self.watchdog.arm(0.0)          # passive: strides count from the start
         self._publish_sample()
         while self.n_end is None or self.walker.k < self.n_end:
             k = self.walker.k
-            if use_cpg and k == self.n_warm and not self.closed:
-                self.closed = True
-                self.walker.set_params(self.walker_params)
-            if use_cpg:
-                if realtime:    # what arrived by now counts; later is a deadline miss
-                    self._spin_until(executor, k, time.monotonic())
-                elif not self._have(k):
-                    # wait for period k, and collect the pipeline up to half its depth on
-                    # the way, so that the executor is entered once per N/2 periods
-                    t_wait = time.monotonic()
-                    while not self._have(k):
-                        self._spin_until(executor, k + max(0, self.lookahead // 2 - 1),
-                                         time.monotonic() + 0.05)
-                        if time.monotonic() - t_wait > o.stale_timeout:
-                            missing = [leg for leg in LEGS if k not in self.cmds[leg]]
-                            msg = ('stale command: no command for period %d (t = %.3f s) '
-                                   'from cpg_%s within %g s; holding the previous one'
-                                   % (k, k * self.h, '/cpg_'.join(missing), o.stale_timeout))
-                            self.get_logger().error(msg)
-                            self.diagnose(DiagnosticStatus.WARN, msg, period=k)
-                            break
-                m_r, ok_r = self._take('right', k)
-                m_l, ok_l = self._take('left', k)
-                if not (ok_r and ok_l) and realtime \
-                        and time.monotonic() - self._miss_report > 1.0:
-                    # at most one report per second (steady clock), with the running count
-                    self._miss_report = time.monotonic()
-                    self.diagnose(DiagnosticStatus.WARN, 'deadline miss at period %d '
-                                  '(t = %.3f s): held the previous command; %d misses so '
-                                  'far' % (k, k * self.h, self.misses), misses=self.misses)
-            else:
-                m_r = m_l = 0.0
-            self._apply_pending()
-            tau = (sign * m_r, sign * m_l) if self.closed else (0.0, 0.0)
-            res = self.walker.step(*tau)
-            for t, d, y in res.crossings:
-                self._publish_crossing(t, d, y)
-                if d > 0:
-                    if self._last_up is not None and y[wm.X_H] <= self._last_up[1]:
-                        res.status, res.message = -10, (
-                            'the stride went backwards (S = %.4f m)'
-                            % (y[wm.X_H] - self._last_up[1]))
-                    self._last_up = (t, y[wm.X_H])
-            counting = self.closed or o.control == 'none'
-            t_close = self.n_warm * self.h if self.closed else 0.0
-            since = max(self._last_up[0], t_close) if self._last_up is not None else t_close
-            if counting and res.ok and self.walker.t - since > self.max_stride_time:
-                res.status, res.message = -11, ('no stride completed within %g s'
-                                                % self.max_stride_time)
-            if not res.ok:
-                reason = ('fall: the hip dropped below %.2f m at t = %.3f s'
-                          % (self.walker.model.fall_height, self.walker.integ.t)
-                          if res.status == 1 else
-                          'stall: %s at t = %.3f s' % (res.message, self.walker.integ.t))
-                if res.status == -4:
-                    reason = ('stall: chattering contact at t = %.3f s (the walker came to '
-                              'rest)' % self.walker.integ.t)
-                self.get_logger().error('the walker stopped: %s' % reason)
-                self.diagnose(DiagnosticStatus.ERROR, 'the walker stopped: %s' % reason)
-                return 3
-            if realtime:       # publish the next sample at its wall-clock time
-                self._spin_until(executor, None, wall0 + (k + 1) * pace)
+            m_r, m_l = self.acquire(executor, k)
+            verdict = self.advance(m_r, m_l)
+            if verdict is not None:
+                return self._stopped(executor, verdict)
+            if self.realtime:       # publish the next sample at its wall-clock time
+                self._spin_until(executor, None, wall0 + (k + 1) * self.pace)
             self._publish_sample()
-        loop_wall = time.monotonic() - wall0
+        return self.finish(executor, time.monotonic() - wall0)
+
+    def acquire(self, executor, k):
+        """The commands (M_r, M_l) [N m] for period k: both legs' as they arrived, or the
+        held ones (deadline misses); zeros when passive. Closes the loop at its period."""
+        if not self.use_cpg:
+            return 0.0, 0.0
+        if k == self.n_warm and not self.closed:
+            self.closed = True
+            self.walker.set_params(self.walker_params)
+            self.watchdog.arm(self.walker.t)
+        if self.realtime:           # what arrived by now counts; later is a deadline miss
+            self._spin_until(executor, k, time.monotonic())
+        elif not self.commands.have(k):
+            self._wait_lockstep(executor, k)
+        right = self.commands.take('right', k)
+        left = self.commands.take('left', k)
+        if self.realtime and not (right.fresh and left.fresh):
+            self._report_miss(k)
+        return right.effort, left.effort
+
+    def _wait_lockstep(self, executor, k):
+        """Wait for period k's commands, collecting the pipeline up to half its depth on
+        the way (one executor entry per N/2 periods); give up after ``stale_timeout``."""
+        t_wait = time.monotonic()
+        while not self.commands.have(k):
+            self._spin_until(executor, k + max(0, self.commands.lookahead // 2 - 1),
+                             time.monotonic() + 0.05)
+            if time.monotonic() - t_wait > self.opts.stale_timeout:
+                msg = ('stale command: no command for period %d (t = %.3f s) from cpg_%s '
+                       'within %g s; holding the previous one'
+                       % (k, k * self.h, '/cpg_'.join(self.commands.missing(k)),
+                          self.opts.stale_timeout))
+                self.get_logger().error(msg)
+                self.diagnose(DiagnosticStatus.WARN, msg, period=k)
+                return
+
+    def _report_miss(self, k):
+        """At most one report per second (steady clock), with the running count."""
+        if time.monotonic() - self._miss_report <= 1.0:
+            return
+        self._miss_report = time.monotonic()
+        misses = self.commands.misses
+        self.diagnose(DiagnosticStatus.WARN, 'deadline miss at period %d (t = %.3f s): held '
+                      'the previous command; %d misses so far' % (k, k * self.h, misses),
+                      misses=misses)
+
+    def advance(self, m_r, m_l):
+        """Integrate the period with the moments held; the watchdog's verdict or None."""
+        self._apply_pending()
+        sign = HIP_MOMENT_SIGN
+        tau = (sign * m_r, sign * m_l) if self.closed else (0.0, 0.0)
+        res = self.walker.step(*tau)
+        for t, d, y in res.crossings:
+            self._publish_crossing(t, d, y)
+            self.watchdog.crossing(t, d, y[wm.X_H])
+        return self.watchdog.status(res.status, self.walker.integ.t, self.walker.y,
+                                    self.walker.integ.s)
+
+    # -- the end --------------------------------------------------------------------------
+    def _not_connected(self) -> int:
+        o = self.opts
+        msg = ('the graph did not connect within %g s: /joint_states has %d of %d '
+               'subscribers, command publishers right/left %d/%d'
+               % (o.connect_timeout, self.pub_js.get_subscription_count(), o.min_subscribers,
+                  self.subs[0].get_publisher_count(), self.subs[1].get_publisher_count()))
+        self.get_logger().error(msg)
+        self.diagnose(DiagnosticStatus.ERROR, msg, outcome='not_connected')
+        return exit_codes.NOT_CONNECTED
+
+    def _stopped(self, executor, verdict) -> int:
+        """The walker fell or stalled: an ERROR status with the named outcome."""
+        self.get_logger().error('the walker stopped: %s' % verdict.reason)
+        self.diagnose(DiagnosticStatus.ERROR, 'the walker stopped: %s' % verdict.reason,
+                      outcome=verdict.outcome.value, reason=verdict.reason,
+                      t='%.6f' % verdict.t, periods=self.walker.k,
+                      deadline_misses=self.commands.misses)
+        self._flush(executor)
+        return exit_codes.NO_GAIT
+
+    def finish(self, executor, loop_wall) -> int:
+        """``duration`` is done: the final report, then wait for the last messages."""
+        c = self.commands
         self.diagnose(DiagnosticStatus.OK, 'finished: %.3f s simulated' % self.walker.t,
-                      deadline_misses=self.misses, late_commands=self.late,
+                      outcome='finished', deadline_misses=c.misses, late_commands=c.late,
                       periods=self.walker.k, loop_wall_seconds='%.6f' % loop_wall,
-                      lookahead=self.lookahead,
-                      wait_seconds='%.6f' % self.wait_seconds,
+                      lookahead=c.lookahead, wait_seconds='%.6f' % self.wait_seconds,
                       x_realtime='%.4f' % (self.walker.t / max(loop_wall, 1e-9)))
         self.get_logger().info('finished at t = %.3f s; deadline misses %d'
-                               % (self.walker.t, self.misses))
-        # the last messages must reach every reliable reader (a recorder may be seconds
-        # behind): wait until they are acknowledged, for at most 10 s
-        from rclpy.duration import Duration
+                               % (self.walker.t, c.misses))
+        self._flush(executor)
+        return exit_codes.OK
+
+    def _flush(self, executor):
+        """Wait until every reliable reader acknowledged the last messages (a recorder
+        may be seconds behind), for at most ACK_TIMEOUT in all."""
         t0 = time.monotonic()
-        for pub in (self.pub_cross, self.pub_js, self.pub_ws, self.pub_clock, self.pub_diag):
-            left = max(0.1, 10.0 - (time.monotonic() - t0))
+        pubs = [self.pub_cross, self.pub_js, self.pub_ws, self.pub_clock, self.pub_diag]
+        if self.pub_markers is not None:
+            pubs.append(self.pub_markers)
+        for pub in pubs:
+            left = max(0.1, ACK_TIMEOUT - (time.monotonic() - t0))
             pub.wait_for_all_acked(Duration(seconds=left))
         executor.spin_once(timeout_sec=0.05)
-        return 0
 
 
 def main(args=None):

@@ -1,0 +1,171 @@
+"""The sampled coupling: what the node graph computes, offline (pure).
+
+Period index k, t_k = k h. At every t_k the walker's leg sample (theta_j, omega_j) goes to
+leg j's :class:`CpgStepper`, which returns the command for period k + N (N = tau_c / h);
+the walker is integrated over [t_k, t_{k+1}) with the command for period k held
+(zero-order hold). Two drivers compute the same numbers: :func:`run_sampled` with
+``reference=True`` goes period by period in Python with the classes the nodes run
+(:class:`WalkerStepper`, :class:`CpgStepper`); the default runs the same arithmetic in one
+compiled loop (``sampled_kernels.run_periods``), bit for bit equal
+(``tests/test_closed_loop.py``).
+"""
+
+import collections
+import dataclasses
+import math
+from typing import Callable, Optional
+
+import numpy as np
+
+from cpg_controller.core.cpg_core import CpgStepper, param_tuple
+from walker_sim.core import walker_model as wm
+from walker_sim.core.radau import Radau
+from walker_sim.core.walker_model import WalkerModel
+from walker_sim.core.walker_stepper import WalkerStepper
+from walker_sim.loop.config import LoopConfig, LoopResult
+from walker_sim.loop.loop_run import LoopRun
+from walker_sim.loop.warm_start import initial_walker_state
+
+
+def run_sampled(cfg: LoopConfig, duration: float, y0=None, on_stride: Callable = None,
+                trace: bool = False, reference: bool = False, batch: int = 2000,
+                until_converged: Optional[float] = None, changes=()) -> LoopResult:
+    """The sampled coupling for ``duration`` seconds after the warm start.
+
+    :param until_converged: stop as soon as the strides agree to this relative tolerance
+        (see :func:`gait_metrics.converged`); ``duration`` is then the longest run.
+    :param changes: live parameter changes, as the node graph makes them: a list of
+        (t, cpg_right, cpg_left, walker) applied from the first period at or after t
+        (None keeps that part; a walker change during the warm start applies at once with
+        the warm-start slope, as walker_sim does).
+    :param reference: run period by period in Python, with :class:`CpgStepper` objects and
+        one ``Radau.advance`` per period: literally the node graph's computation. The
+        default runs the same arithmetic in one compiled loop (``sampled_kernels``).
+    """
+    h = cfg.control_period
+    if y0 is None:
+        y0, _ = initial_walker_state(cfg)
+    n_warm = int(round(cfg.warmup / h))
+    n_total = n_warm + int(round(duration / h))
+    steppers = (CpgStepper(cfg.cpg_right, h, history=cfg.history),
+                CpgStepper(cfg.cpg_left, h, history=cfg.history))
+    run = LoopRun(cfg, on_stride, trace, wm.W_GROUND, until_converged)
+    if reference:
+        if changes:
+            raise ValueError('changes are supported by the compiled loop only')
+        walker = WalkerStepper(cfg.start_walker, h, y0, rtol=cfg.rtol)
+        _periods_python(cfg, walker, steppers, run, n_warm, n_total)
+        integ = walker.integ
+    else:
+        integ = Radau(WalkerModel(cfg.start_walker), rtol=cfg.rtol)
+        integ.reset(0.0, y0, WalkerModel(cfg.start_walker).param_vector())
+        todo = sorted(((int(math.ceil(t / h - 1e-9)), r, lf, w) for t, r, lf, w in changes),
+                      key=lambda c: c[0])
+        _periods_compiled(cfg, integ, steppers, run, n_warm, n_total, batch, todo)
+    return run.result(integ.t, integ.stats())
+
+
+def _periods_python(cfg, walker, steppers, run, n_warm, n_total):
+    """Period by period with WalkerStepper and CpgStepper: the node graph's computation."""
+    h = cfg.control_period
+    sign = cfg.hip_moment_sign
+    queues = [collections.deque(m for _, m in s.pre_commands) for s in steppers]
+    for k in range(n_total):
+        if k == n_warm:
+            run.close(k * h)
+            if n_warm > 0:
+                walker.set_params(cfg.walker)
+        th_r, om_r, th_l, om_l = walker.leg_sample()
+        queues[0].append(steppers[0].step(th_r, om_r, k)[1])
+        queues[1].append(steppers[1].step(th_l, om_l, k)[1])
+        m_r = queues[0].popleft()
+        m_l = queues[1].popleft()
+        if run.trace is not None:
+            run.record(k * h, th_r, th_l, om_r, om_l, m_r, m_l)
+        tau = (sign * m_r, sign * m_l) if run.closed else (0.0, 0.0)
+        res = walker.step(*tau)
+        for te, de, ye in res.crossings:
+            run.crossing(te, de, ye)
+        if not run.status(res.status, walker.integ.t, walker.y, walker.integ.s):
+            break
+
+
+class _CompiledCpgs:
+    """Both CpgSteppers' state as the arrays ``sampled_kernels.run_periods`` updates:
+    states, previous samples, first flags, parameter tuples and the ring of commands
+    (ring[leg, j % (N + 1)] holds period j's, the pre-commands of the history first)."""
+
+    def __init__(self, steppers):
+        self.n_delay = steppers[0].n_delay
+        self.x = np.array([st.x for st in steppers], dtype=float)
+        self.prev = np.array([st.prev for st in steppers], dtype=float)
+        self.first = np.array([1 if st.first else 0 for st in steppers], dtype=np.int64)
+        self.prm = np.array([param_tuple(st.params) for st in steppers], dtype=float)
+        self.ring = np.zeros((2, self.n_delay + 1))
+        for leg, st in enumerate(steppers):
+            for j, m in st.pre_commands:
+                self.ring[leg, j % (self.n_delay + 1)] = m
+
+    def args(self) -> tuple:
+        return (self.x, self.prev, self.first, self.prm, self.ring, self.n_delay)
+
+
+def _apply_changes(cfg, run, cpgs, changes, kk, walker):
+    """Apply the scheduled changes due at period kk; returns (walker params, new p or
+    None)."""
+    p = None
+    while changes and changes[0][0] <= kk:
+        _, c_r, c_l, c_w = changes.pop(0)
+        for leg, c in ((0, c_r), (1, c_l)):
+            if c is not None:
+                cpgs.prm[leg] = param_tuple(c)
+        if c_w is not None:
+            walker = c_w
+            # as walker_sim does: at once, with the warm-start slope until it closes
+            p = WalkerModel(walker if run.closed else dataclasses.replace(
+                walker, slope=cfg.warmup_slope)).param_vector()
+    return walker, p
+
+
+def _periods_compiled(cfg, integ, steppers, run, n_warm, n_total, batch, changes=()):
+    """The same periods in ``sampled_kernels.run_periods``, ``batch`` periods per call;
+    back in Python only for crossings, scheduled changes, closing and the trace."""
+    from walker_sim.loop import sampled_kernels as sk
+    h = cfg.control_period
+    cpgs = _CompiledCpgs(steppers)
+    model = integ.model
+    p = model.param_vector()
+    integ.set_max_records(0)
+    io = np.zeros(3, dtype=np.int64)
+    out = np.zeros(2, dtype=np.int64)
+    tr = np.zeros((0, 7))
+    kk = 0
+    walker = cfg.walker
+    changes = list(changes)
+    while kk < n_total:
+        closed = kk >= n_warm
+        walker, p_new = _apply_changes(cfg, run, cpgs, changes, kk, walker)
+        if p_new is not None:
+            p = p_new
+        if closed and not run.closed:
+            run.close(kk * h)
+            p = WalkerModel(walker).param_vector()
+        k1 = min(kk + batch, n_total if closed else n_warm)
+        if changes:
+            k1 = min(k1, max(changes[0][0], kk + 1))
+        if run.trace is not None:
+            tr = np.full((k1 - kk, 7), np.nan)
+        io[0] = 0
+        tv, y, p, s, atol, ev_kind, ev_dir = integ.kernel_args(p)
+        sk.run_periods(model.rhs, model.events, model.mode_key, tv, y, p, s, atol, ev_kind,
+                       ev_dir, *integ.log_args(), io, *cpgs.args(), kk, k1, h, closed,
+                       cfg.hip_moment_sign, tr, kk, out)
+        n_done = int(out[0]) - kk
+        kk = int(out[0])
+        if run.trace is not None:
+            for row in tr[:n_done]:
+                run.record(*row)
+        for te, _, de, ye in integ.recorded_events(int(io[0]), wm.G_SECTION):
+            run.crossing(te, de, ye)
+        if not run.status(int(out[1]), integ.t, integ.y, integ.s):
+            break
