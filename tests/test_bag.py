@@ -43,7 +43,9 @@ def test_recorded_run_reads_back_completely_with_three_readers(recorded):
     for leg in ('left', 'right'):
         assert counts['/cpg_%s/command' % leg] == periods + 1 + N_DELAY
     assert counts['/gait/metrics'] == len(g['strides'])
-    assert counts['/walker/markers'] >= periods // 40
+    # the stick figure every 40th period (marker_period 0.04 s), the sample of period 0
+    # included: every one of them, the walker waits for their acknowledgement too
+    assert counts['/walker/markers'] == periods // 40 + 1
     meta = BagReader(str(bag)).metadata
     assert meta['version'] == 9 and meta['storage_identifier'] == 'mcap'
     assert {t['topic_metadata']['name']: t['message_count']

@@ -13,8 +13,8 @@ def test_passive_json_has_the_documented_keys(cpgwalk):
     for key in ('walks', 'reason', 'T', 'S', 'v', 'f', 'multipliers', 'strides_to_converge'):
         assert key in d
     assert d['walks'] is True
-    assert abs(d['f'] - 1.0 / d['T']) < 1e-12
-    assert abs(d['v'] - d['S'] / d['T']) < 1e-12
+    # the paper's f_PDW at K_h = 10 is 2.0 1/s (Sect. 3.1)
+    assert abs(d['f'] - 2.0) < 0.01, d['f']
     mu = d['multipliers']
     assert mu == sorted(mu, reverse=True) and mu[0] < 1.0
 
@@ -62,21 +62,21 @@ def test_bench_quick_prints_a_table_with_ratios(cpgwalk):
         ours = [row for row in case['rows'] if row['method'].startswith('cpgwalk')]
         base = [row for row in case['rows'] if row['method'].startswith('scipy')]
         assert ours and base
-        assert all(np.isfinite(row['err']) and row['x_realtime'] > 0 for row in ours)
+        # accuracy, not speed, is what a test can check: every tolerance of ours lands
+        # within 1e-3 of the tight reference
+        assert all(row['err'] < 1e-3 for row in ours), ours
         # the baseline's accuracy was matched by one of ours, which gives the ratio
-        assert all('ratio' in row and row['ratio'] > 0 for row in base)
+        assert all('ratio' in row for row in base)
     loop = d['closed_loop']['rows']
     methods = {row['method'] for row in loop}
     assert methods == {'cpgwalk continuous', 'cpgwalk sampled', 'scipy continuous'}
-    for row in loop:
-        assert row['x_realtime'] > 0 and all(np.isfinite(row[k]) for k in ('T', 'S', 'eta'))
+    for row in loop:       # the paper's default loop: f about 2 1/s, eta near 100 %
+        assert abs(1.0 / row['T'] - 2.0) < 0.02 and row['eta'] > 99.0, row
     sampled = [row for row in loop if row['method'] == 'cpgwalk sampled']
     assert all(row['model_diff']['T'] < 1e-3 for row in sampled)
     graph = d['graph']
-    assert graph['lockstep']['x_realtime'] > 0 and graph['offline']['compiled_x_realtime'] > 0
     assert set(graph['lockstep']['cpu_share']) == {'walker_sim', 'cpg_left', 'cpg_right',
                                                    'monitor'}
-    assert graph['realtime']['latency_ms']['round_trip_p50'] is not None
-    bag = d['bag']
-    assert bag['dropped'] == 0 and bag['overhead_ratio'] > 0 and bag['bytes_per_sim_second'] > 0
-    assert bag['bag_info_seconds'] > 0 and bag['bag_metrics_seconds'] > 0
+    lat = graph['realtime']['latency_ms']
+    assert lat['round_trip_p50'] <= lat['round_trip_p99']
+    assert d['bag']['dropped'] == 0

@@ -116,8 +116,18 @@ def test_bad_samples_and_live_changes_leave_the_stepper_as_it_was():
     with pytest.raises(ValueError, match='tau_c cannot change'):
         s.set_params(CpgParams(g_p=19.0, tau_c=0.1))
     assert (s.x, s.prev, s.next_sample, s.params) == (x, prev, nxt, p)
-    s.set_params(CpgParams(g_p=30.0))
-    assert s.params.g_p == 30.0 and s.x == x
+    # a live change keeps the state and the delay line and acts from the next step on:
+    # the same sample then gives the new gains' feedback
+    twin = cpg_core.CpgStepper(p, 1e-3)
+    twin.step(0.1, 0.2, 0)
+    new = CpgParams(g_p=30.0)
+    s.set_params(new)
+    assert s.x == twin.x and s.prev == twin.prev
+    s.step(0.05, 0.0, 1)
+    twin.step(0.05, 0.0, 1)
+    assert s.x != twin.x
+    x1 = s.x
+    assert s.feedback() == pytest.approx(30.0 * 0.05 + new.g_i_effective * x1[cpg_core.PHI])
 
 
 def test_cpg_frequency_command(cpgwalk):

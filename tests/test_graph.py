@@ -248,8 +248,10 @@ def test_realtime_mode_reports_latencies_and_misses():
     for key in ('state_p50', 'state_p99', 'command_p50', 'command_p99'):
         assert lat[key] is not None and 0.0 < lat[key] < 1000.0, (key, lat)
     assert lat['state_p50'] <= lat['state_p99']
-    assert isinstance(g['deadline_misses'], int) and g['deadline_misses'] >= 0
-    assert g['slack_min_ms'] is not None
+    # the misses of the strides are part of the walker's own count (warm start included)
+    assert sum(s['deadline_misses'] for s in g['strides']) <= g['deadline_misses']
+    # slack = tau_c - round trip: the smallest slack is at most tau_c - the typical trip
+    assert g['slack_min_ms'] <= 50.0 - lat['round_trip_p50'] + 1e-6
     # paced by the wall clock: 21 s of sim time take about 21 s
     assert g['wall_seconds'] > 20.0
 

@@ -27,24 +27,33 @@ def test_cpg_msgs_import_from_the_built_overlay():
         (REPO / 'build' / 'cpg_msgs').resolve() in module_file.parents, module_file
 
 
-def test_cpg_msgs_construct_with_units_and_types():
+def test_cpg_msgs_round_trip_through_cdr_and_document_their_units():
+    """Each message serialises and deserialises to the same values (the types the fields
+    were generated with hold them), and its definition file gives every field a unit."""
     from builtin_interfaces.msg import Time
     from cpg_msgs.msg import CpgState, GaitMetrics, HipEffortCommand, WalkerState
+    from rclpy.serialization import deserialize_message, serialize_message
 
-    state = WalkerState(step=7, x_hip=0.25, theta_right=0.1, stance_left=True)
-    assert (state.step, state.x_hip, state.stance_left) == (7, 0.25, True)
-
-    command = HipEffortCommand(
-        joint_name='left_hip', step=57, effort=-1.5,
-        feedback_stamp=Time(sec=0, nanosec=7_000_000), feedback_step=7)
-    assert command.step - command.feedback_step == 50
-
-    cpg = CpgState(leg='right', u_flexor=0.3, phi=0.01)
-    assert cpg.leg == 'right'
-
-    metrics = GaitMetrics(stride_index=3, stride_length=0.5, stride_period=1.25,
-                          deadline_misses=0, converged=True)
-    assert metrics.stride_index == 3
+    msgs = [WalkerState(step=7, x_hip=0.25, theta_right=0.1, stance_left=True),
+            HipEffortCommand(joint_name='left_hip', step=57, effort=-1.5,
+                             feedback_stamp=Time(sec=0, nanosec=7_000_000), feedback_step=7),
+            CpgState(leg='right', u_flexor=0.3, phi=0.01),
+            GaitMetrics(stride_index=3, stride_length=0.5, stride_period=1.25,
+                        deadline_misses=0, converged=True)]
+    for m in msgs:
+        back = deserialize_message(serialize_message(m), type(m))
+        assert back == m, type(m).__name__
+    # every field is described in the file's opening comment (with its unit there)
+    import re
+    for path in (REPO / 'cpg_msgs' / 'msg').glob('*.msg'):
+        text = path.read_text()
+        comment = '\n'.join(ln for ln in text.splitlines() if ln.startswith('#'))
+        fields = [ln.split()[1] for ln in text.splitlines()
+                  if ln.strip() and not ln.startswith('#') and len(ln.split()) >= 2]
+        assert fields and '[' in comment, path.name
+        for name in fields:
+            stem = re.sub(r'_(right|left|p50|p99)$', '', re.sub(r'_(right|left)$', '', name))
+            assert stem in comment, (path.name, name)
 
 
 def test_rclpy_context_on_a_private_domain(monkeypatch):

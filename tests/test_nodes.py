@@ -1,0 +1,219 @@
+"""The ROS adapters in-process: each node class in a Context of its own, with injected
+parameters (rclpy's ``parameter_overrides`` seam), a probe node beside it, and its
+callbacks driven over the real rmw transport inside one process. Milliseconds per test
+instead of a graph of processes; the multi-process tests are in test_graph.py."""
+
+import math
+
+import pytest
+
+from cpg_controller.core.cpg_core import CpgStepper
+from cpg_controller.core.cpg_params import CpgParams
+from cpg_controller.ros.qos import latched_qos, sample_qos
+from walker_sim.core.walker_stepper import WalkerStepper
+
+rclpy = pytest.importorskip('rclpy')
+from rclpy.parameter import Parameter  # noqa: E402
+
+
+class Ros:
+    """A Context on a domain of its own, an executor, and a probe node in it."""
+
+    def __init__(self, domain):
+        from rclpy.executors import SingleThreadedExecutor
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=domain)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.probe = rclpy.create_node('probe', context=self.ctx)
+        self.ex.add_node(self.probe)
+        self.nodes = [self.probe]
+
+    def add(self, node):
+        self.ex.add_node(node)
+        self.nodes.append(node)
+        return node
+
+    def spin_until(self, cond, timeout=10.0):
+        import time
+        t0 = time.monotonic()
+        while not cond():
+            assert time.monotonic() - t0 < timeout, 'timed out'
+            self.ex.spin_once(timeout_sec=0.02)
+
+    def close(self):
+        self.ex.shutdown()
+        for n in self.nodes:
+            n.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+
+_NEXT = [20 + (__import__('os').getpid() % 40)]
+
+
+@pytest.fixture
+def ros_domain():
+    """A ROS domain per test (20..99; the graph tests use 102..232)."""
+    _NEXT[0] += 1
+    return 20 + _NEXT[0] % 80
+
+
+@pytest.fixture
+def ros(monkeypatch, ros_domain):
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    r = Ros(ros_domain)
+    yield r
+    r.close()
+
+
+def _set(node, **values):
+    return [node.set_parameters([Parameter(k, value=v)])[0] for k, v in values.items()]
+
+
+def test_cpg_node_declares_from_the_dataclasses_and_refuses_bad_values(ros):
+    from cpg_controller.nodes.cpg_node import CpgNode
+    node = ros.add(CpgNode(context=ros.ctx, parameter_overrides=[
+        Parameter('leg', value='right'), Parameter('g_p', value=19)]))
+    assert node.get_parameter('g_p').value == 19.0          # an int became a double
+    assert node.get_parameter('g_p').type_ == Parameter.Type.DOUBLE
+    d = node.describe_parameters(['u0', 'tau_c'])
+    assert not d[0].read_only and d[1].read_only and '[s]' in d[1].description
+    before = node.stepper.params
+    for value, why in ((math.nan, 'not finite'), ('fast', 'type'), (True, 'type'),
+                       (1e9, 'out of range')):
+        r = _set(node, u0=value)[0]
+        assert not r.successful and why in r.reason, (value, r.reason)
+        assert node.get_parameter('u0').value == 1.0 and node.stepper.params is before
+    r = _set(node, tau_c=0.1)[0]
+    assert not r.successful and node.get_parameter('tau_c').value == 0.05
+    r = _set(node, u0=3)[0]
+    assert r.successful and node.stepper.params.u0 == 3.0
+    assert node.get_parameter('u0').type_ == Parameter.Type.DOUBLE
+
+
+def test_cpg_node_commands_are_the_cpg_steppers(ros):
+    """Samples in over /joint_states, commands out: exactly CpgStepper's numbers, stamped
+    for period k + N, with the N commands of the defined history first."""
+    from cpg_msgs.msg import HipEffortCommand
+    from sensor_msgs.msg import JointState
+    from cpg_controller.nodes.cpg_node import CpgNode
+    from cpg_controller.ros.stamps import set_stamp, stamp_ns
+    node = ros.add(CpgNode(context=ros.ctx, cli_args=['--ros-args', '-r', '__node:=cpg_left'],
+                           parameter_overrides=[Parameter('leg', value='left'),
+                                                Parameter('g_p', value=19.0)]))
+    got = {}
+    ros.probe.create_subscription(HipEffortCommand, '/cpg_left/command',
+                                  lambda m: got.__setitem__(m.step, m), latched_qos(1000))
+    pub = ros.probe.create_publisher(JointState, '/joint_states', sample_qos(1000))
+    ros.spin_until(lambda: len(got) == 50 and pub.get_subscription_count() > 0)
+    ref = CpgStepper(CpgParams(g_p=19.0), 1e-3)
+    assert [got[j].effort for j in range(50)] == [m for _, m in ref.pre_commands]
+    samples = [(0.1 * math.sin(0.3 * k), 0.2 * math.cos(0.3 * k)) for k in range(20)]
+    for k, (th, om) in enumerate(samples):
+        m = JointState(name=['left_hip', 'right_hip'], position=[th, -th],
+                       velocity=[om, -om])
+        set_stamp(m.header.stamp, k * 1_000_000)
+        pub.publish(m)
+    ros.spin_until(lambda: len(got) == 70)
+    for k, (th, om) in enumerate(samples):
+        step, effort = ref.step(th, om, k)
+        c = got[step]
+        assert (c.step, c.feedback_step, c.effort) == (k + 50, k, effort)
+        assert stamp_ns(c.header.stamp) == step * 1_000_000 and c.joint_name == 'left_hip'
+    # a non-finite sample is refused: no command, the stepper keeps its state
+    x = node.stepper.x
+    m = JointState(name=['left_hip'], position=[math.nan], velocity=[0.0])
+    set_stamp(m.header.stamp, 20 * 1_000_000)
+    pub.publish(m)
+    ros.spin_until(lambda: True)
+    ros.ex.spin_once(timeout_sec=0.2)
+    assert 70 not in got and node.stepper.x == x and node.stepper.next_sample == 20
+
+
+@pytest.fixture
+def walker_node(ros):
+    from walker_sim.nodes.walker_sim_node import WalkerSimNode
+    node = ros.add(WalkerSimNode(context=ros.ctx, parameter_overrides=[
+        Parameter('initial_state', value='stored'), Parameter('warmup', value=0.0),
+        Parameter('hip_stiffness', value=10.0), Parameter('slope', value=0.0),
+        Parameter('stale_timeout', value=0.2), Parameter('marker_period', value=0.0)]))
+    return node
+
+
+def test_walker_node_parameters_live_and_read_only(ros, walker_node):
+    node = walker_node
+    assert node.describe_parameters(['leg_length'])[0].read_only
+    assert not node.describe_parameters(['slope'])[0].read_only
+    r = _set(node, hip_stiffness=-3.0)[0]
+    assert not r.successful and 'hip_stiffness = -3.0 is out of range' in r.reason
+    assert node.get_parameter('hip_stiffness').value == 10.0
+    assert node.walker.params.hip_stiffness == 10.0
+    r = _set(node, leg_length=2.0)[0]
+    assert not r.successful and node.walker.params.leg_length == 1.0
+    r = _set(node, slope=0.001)[0]
+    assert r.successful
+    # a live change applies at the next period boundary, not in the middle of one
+    assert node.walker.params.slope == 0.0
+    node._apply_pending()
+    assert node.walker.params.slope == 0.001
+
+
+def test_walker_node_applies_the_commands_of_each_period_and_holds_missing_ones(
+        ros, walker_node):
+    from cpg_msgs.msg import HipEffortCommand
+    from cpg_controller.ros.stamps import set_stamp
+    node = walker_node
+    pubs = {leg: ros.probe.create_publisher(HipEffortCommand, '/cpg_%s/command' % leg,
+                                            latched_qos(1000)) for leg in ('right', 'left')}
+    ros.spin_until(lambda: all(s.get_publisher_count() > 0 for s in node.subs))
+
+    def send(leg, step, effort):
+        m = HipEffortCommand(joint_name='%s_hip' % leg, step=step, effort=effort)
+        set_stamp(m.header.stamp, step * 1_000_000)
+        pubs[leg].publish(m)
+    for k in range(3):
+        send('right', k, 0.1 * (k + 1))
+        send('left', k, -0.2 * (k + 1))
+    send('right', 3, 0.4)                      # the left command of period 3 never comes
+    ros.spin_until(lambda: node.commands.have(2) and 3 in node.commands._pending['right'])
+    ref = WalkerStepper(node.walker.params, node.h, node.walker.y.copy(), rtol=1e-8)
+    for k in range(3):
+        m_r, m_l = node.acquire(ros.ex, k)
+        assert (m_r, m_l) == (0.1 * (k + 1), -0.2 * (k + 1))
+        assert node.advance(m_r, m_l) is None
+        ref.step(-m_r, -m_l)                   # tau_j = -M_j (README: the sign of M_j)
+        assert (node.walker.y == ref.y).all() and node.walker.k == k + 1
+    # lockstep: it waits stale_timeout (0.2 s) for the missing command, then holds
+    m_r, m_l = node.acquire(ros.ex, 3)
+    assert (m_r, m_l) == (0.4, -0.2 * 3) and node.commands.misses == 1
+    # a command for a period already applied is late: counted, never applied
+    send('left', 1, 99.0)
+    ros.spin_until(lambda: node.commands.late == 1)
+
+
+def test_monitor_node_computes_stride_metrics_from_crossings(ros):
+    from cpg_msgs.msg import GaitMetrics, SectionCrossing
+    from walker_sim.core.gait_metrics import Crossing, StrideTracker
+    from walker_sim.nodes.monitor_node import MonitorNode
+    node = ros.add(MonitorNode(context=ros.ctx))
+    assert node.opts.total_mass == pytest.approx(1.08)      # from WalkerParams
+    out = []
+    ros.probe.create_subscription(GaitMetrics, '/gait/metrics', out.append, latched_qos())
+    pub = ros.probe.create_publisher(SectionCrossing, '/gait/crossings', latched_qos())
+    ros.spin_until(lambda: pub.get_subscription_count() > 0)
+    ref = StrideTracker(1.08)
+    rows = [(0.0, 1, 0.0, 0.0, 0.0), (0.25, -1, 0.13, 0.02, 0.03), (0.5, 1, 0.26, 0.05, 0.05),
+            (0.75, -1, 0.39, 0.06, 0.07), (1.0, 1, 0.52, 0.09, 0.10)]
+    want = []
+    for t, d, x, w, e in rows:
+        pub.publish(SectionCrossing(time=t, direction=d, loop_closed=True, x_hip=x,
+                                    work_right=w, work_left=w, energy_right=e,
+                                    energy_left=e))
+        st = ref.add(Crossing(t, d, x, w, w, e, e))
+        if st is not None:
+            want.append(st)
+    ros.spin_until(lambda: len(out) == 2)
+    for m, st in zip(out, want):
+        assert (m.stride_length, m.stride_period, m.efficiency, m.cost_per_distance) == \
+            (st.S, st.T, st.eta, st.E_m)
+    assert out[1].stride_length == pytest.approx(0.26) and out[1].efficiency == \
+        pytest.approx(100 * 0.08 / 0.10)
