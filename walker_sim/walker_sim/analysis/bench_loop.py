@@ -47,55 +47,91 @@ def _errs(last, ref):
     return {k: abs(getattr(last, k) / getattr(ref, k) - 1.0) for k in ('T', 'S', 'eta')}
 
 
-def scipy_continuous(cfg, duration, y0, rtol):
-    """The continuous coupling through solve_ivp(Radau): returns (wall, strides, steps)."""
-    from scipy.integrate import solve_ivp
-    model_w = WalkerModel(cfg.warmup_walker)
-    cmodel = CoupledModel(cfg.warmup_walker)
-    tau_c = cfg.cpg_right.tau_c
-    hist = (tuple(cfg.history), tuple(cfg.history))
-    # one constant "segment" carries the delayed values into the compiled rhs
-    p = cmodel.param_vector(cfg.cpg_right, cfg.cpg_left, False, cfg.hip_moment_sign, hist,
-                            np.zeros((1, cm.SEG_LEN)))
-    seg = cm.P_SEG
-    sols = []                      # (t_lo, t_hi, OdeSolution) of finished pieces
-    cols = list(cm.HIST_COLUMNS)
-    out = np.zeros(cm.N_STATE)
+class _ScipyCoupled:
+    """The coupled model as solve_ivp callables: the right-hand side reads the delayed leg
+    state from the dense solutions of the pieces already solved."""
 
-    def delayed_into_p(t):
-        td = t - tau_c
+    def __init__(self, cfg, rtol):
+        self.cfg = cfg
+        self.model_w = WalkerModel(cfg.warmup_walker)
+        self.cmodel = CoupledModel(cfg.warmup_walker)
+        self.tau_c = cfg.cpg_right.tau_c
+        self.hist = (tuple(cfg.history), tuple(cfg.history))
+        # one constant "segment" carries the delayed values into the compiled rhs
+        self.p = self.cmodel.param_vector(cfg.cpg_right, cfg.cpg_left, False,
+                                          cfg.hip_moment_sign, self.hist,
+                                          np.zeros((1, cm.SEG_LEN)))
+        self.sols = []                 # (t_lo, t_hi, OdeSolution) of finished pieces
+        self.cols = list(cm.HIST_COLUMNS)
+        self.out = np.zeros(cm.N_STATE)
+        self.g = np.zeros(wm.N_EVENTS)
+        self.atol = self.cmodel.atol * rtol
+        self.s = None
+
+    def start(self, y):
+        self.model_w.events(0.0, y, self.p, self.g)
+        self.s = np.where(self.g < 0, -1.0, 1.0)
+
+    def delayed_into_p(self, t):
+        p, seg, hist, sols = self.p, cm.P_SEG, self.hist, self.sols
+        td = t - self.tau_c
         p[seg] = td - 1.0
         p[seg + 1] = 2.0
         p[seg + 6:seg + 18] = 0.0
         for lo, hi, so in reversed(sols):
             if lo <= td <= hi:
-                v = so(td)
-                p[seg + 2:seg + 6] = v[cols]
+                p[seg + 2:seg + 6] = so(td)[self.cols]
                 return
         if sols and td > sols[-1][1]:
-            p[seg + 2:seg + 6] = sols[-1][2](sols[-1][1])[cols]
+            p[seg + 2:seg + 6] = sols[-1][2](sols[-1][1])[self.cols]
             return
         p[seg + 2:seg + 6] = [hist[0][0], hist[1][0], hist[0][1], hist[1][1]]
 
-    g = np.zeros(wm.N_EVENTS)
-    y = CoupledModel.state(y0)
-    model_w.events(0.0, y, p, g)
-    s = np.where(g < 0, -1.0, 1.0)
-    atol = cmodel.atol * rtol
+    def fun(self, tt, yy):
+        self.delayed_into_p(tt)
+        self.cmodel.rhs(tt, np.ascontiguousarray(yy), self.p, self.s, self.out)
+        return self.out.copy()
 
-    def fun(tt, yy):
-        delayed_into_p(tt)
-        cmodel.rhs(tt, np.ascontiguousarray(yy), p, s, out)
-        return out.copy()
-
-    def make_event(i):
+    def event(self, i):
         def ev(tt, yy):
-            model_w.events(tt, np.ascontiguousarray(yy), p, g)
-            return g[i]
+            self.model_w.events(tt, np.ascontiguousarray(yy), self.p, self.g)
+            return self.g[i]
         ev.terminal = i != wm.G_SECTION
-        ev.direction = -s[i] if i != wm.G_SECTION else 0.0
+        ev.direction = -self.s[i] if i != wm.G_SECTION else 0.0
         return ev
 
+    def piece(self, t, t_chunk, y, rtol, tracker):
+        """solve_ivp from t to the next switch or t_chunk; (t_new, y_new, steps)."""
+        from scipy.integrate import solve_ivp
+        p, s = self.p, self.s
+        evs = [self.event(i) for i in range(wm.G_SECTION + 1)]
+        sol = solve_ivp(self.fun, (t, t_chunk), y, method='Radau', rtol=rtol, atol=self.atol,
+                        events=evs, dense_output=True)
+        for tt, yy in zip(sol.t_events[wm.G_SECTION], sol.y_events[wm.G_SECTION]):
+            d = 1 if yy[wm.OM_R] > yy[wm.OM_L] else -1
+            if p[cm.P_CLOSED] > 0.0:
+                q = cm.Q0
+                tracker.add(Crossing(tt, d, yy[wm.X_H], yy[q + 1], yy[q + 2], yy[q + 3],
+                                     yy[q + 4]))
+            s[wm.G_SECTION] = float(d)
+        if sol.status == 1:
+            i = [i for i in range(wm.G_SECTION) if len(sol.t_events[i])][0]
+            t_new, y_new = float(sol.t_events[i][0]), np.array(sol.y_events[i][0])
+            s[i] = -s[i]
+        elif sol.status == 0:
+            t_new, y_new = t_chunk, sol.y[:, -1].copy()
+        else:
+            raise RuntimeError('solve_ivp failed: %s' % sol.message)
+        self.sols.append((t, t_new, sol.sol))
+        return t_new, y_new, len(sol.t)
+
+
+def scipy_continuous(cfg, duration, y0, rtol):
+    """The continuous coupling through solve_ivp(Radau): returns (wall, strides, steps)."""
+    m = _ScipyCoupled(cfg, rtol)
+    p = m.p
+    y = CoupledModel.state(y0)
+    m.start(y)
     tracker = StrideTracker(cfg.walker.total_mass)
     t, t_end, steps = 0.0, cfg.warmup + duration, 0
     t_start = time.perf_counter()
@@ -103,36 +139,14 @@ def scipy_continuous(cfg, duration, y0, rtol):
         if t >= cfg.warmup - 1e-12 and p[cm.P_CLOSED] == 0.0:
             p[cm.P_CLOSED] = 1.0
             p[:wm.N_PARAM] = WalkerModel(cfg.walker).param_vector()
-        t_chunk = min(t + tau_c, t_end)
+        t_chunk = min(t + m.tau_c, t_end)
         if p[cm.P_CLOSED] == 0.0:
             t_chunk = min(t_chunk, cfg.warmup)
         while t < t_chunk - 1e-12:
-            evs = [make_event(i) for i in range(wm.G_SECTION + 1)]
-            sol = solve_ivp(fun, (t, t_chunk), y, method='Radau', rtol=rtol, atol=atol,
-                            events=evs, dense_output=True)
-            steps += len(sol.t)
-            for tt, yy in zip(sol.t_events[wm.G_SECTION], sol.y_events[wm.G_SECTION]):
-                d = 1 if yy[wm.OM_R] > yy[wm.OM_L] else -1
-                if p[cm.P_CLOSED] > 0.0:
-                    q = cm.Q0
-                    tracker.add(Crossing(tt, d, yy[wm.X_H], yy[q + 1], yy[q + 2], yy[q + 3],
-                                         yy[q + 4]))
-                s[wm.G_SECTION] = float(d)
-            if sol.status == 1:
-                hit = [i for i in range(wm.G_SECTION) if len(sol.t_events[i])]
-                i = hit[0]
-                t_new = float(sol.t_events[i][0])
-                y = np.array(sol.y_events[i][0])
-                s[i] = -s[i]
-            elif sol.status == 0:
-                t_new = t_chunk
-                y = sol.y[:, -1].copy()
-            else:
-                raise RuntimeError('solve_ivp failed: %s' % sol.message)
-            sols.append((t, t_new, sol.sol))
-            t = t_new
-        while len(sols) > 1 and sols[1][1] < t - tau_c - 1e-9:
-            sols.pop(0)
+            t, y, n = m.piece(t, t_chunk, y, rtol, tracker)
+            steps += n
+        while len(m.sols) > 1 and m.sols[1][1] < t - m.tau_c - 1e-9:
+            m.sols.pop(0)
     return time.perf_counter() - t_start, tracker.strides, steps
 
 
