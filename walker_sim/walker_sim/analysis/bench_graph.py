@@ -9,6 +9,7 @@ sampled closed loop over the same simulated interval, compiled and period by per
 Python, is run in the same command as the reference ratio.
 """
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -47,7 +48,7 @@ def run(quick=False):
                        'cpu_share': g.get('cpu_share', {}),
                        'deadline_misses': g['deadline_misses']}
     cfg = bench_loop.base_config()
-    cfg = cl.dataclasses.replace(cfg, warmup=warm)
+    cfg = dataclasses.replace(cfg, warmup=warm)
     y0, _ = cl.initial_walker_state(cfg)
     cl.run_sampled(cfg, 0.5, y0=y0, reference=True)        # compile outside the timing
     t0 = time.perf_counter()
