@@ -4,13 +4,59 @@ Jazzy idiom (ros2/examples): init, construct the node, spin an EventsExecutor, c
 Ctrl-C / external shutdown, and always destroy the node and shut down. A node that refuses
 its start-up parameters (``ValueError`` from the cores' validation, or rclpy's
 ``ParameterException`` for a wrong type) exits with code 2 and one line on stderr.
+
+A node started by `cpgwalk run` dies with it: the orchestrator puts its PID in
+``CPGWALK_PARENT_PID``, and the node, before anything else, asks the kernel for SIGTERM
+when its parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``; set here rather than in a
+``preexec_fn``, which can deadlock when the parent forks with DDS threads running), then
+checks that this parent is still the one that started it.
 """
 
+import os
+import signal
 import sys
 
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+
+from cpg_controller.ros import exit_codes
+
+PARENT_PID_ENV = 'CPGWALK_PARENT_PID'
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(label: str):
+    """If ``CPGWALK_PARENT_PID`` is set: SIGTERM to this process when its parent dies.
+
+    Returns None to go on, or the exit code to stop with at once: OK when the parent
+    already died before the request took effect (nobody waits for this node any more),
+    BAD_ARGUMENTS when the variable is not a process id.
+    """
+    text = os.environ.get(PARENT_PID_ENV, '').strip()
+    if not text:
+        return None
+    try:
+        parent = int(text)
+    except ValueError:
+        parent = 0
+    if parent <= 0:
+        print('%s: error: %s = %r is not allowed; allowed: the PID of the process that '
+              'starts this node (a positive integer), or unset'
+              % (label, PARENT_PID_ENV, os.environ[PARENT_PID_ENV]), file=sys.stderr)
+        return exit_codes.BAD_ARGUMENTS
+    if sys.platform.startswith('linux'):
+        try:
+            import ctypes
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:
+        print('%s: its parent (pid %d) has already exited; not starting' % (label, parent),
+              file=sys.stderr, flush=True)
+        return exit_codes.OK
+    return None
 
 
 def spin_forever(executor) -> int:
@@ -30,8 +76,11 @@ def run_node(factory, label: str, run=None, on_exit=None, args=None) -> int:
     :param run: ``run(node, executor) -> code`` instead of spinning until shutdown.
     :param on_exit: ``on_exit(node)`` before the node is destroyed (e.g. close a file).
     """
+    code = die_with_parent(label)      # first: before rclpy starts any thread
+    if code is not None:
+        return code
     rclpy.init(args=args)
-    code = 0
+    code = exit_codes.OK
     node = None
     try:
         node = factory()
@@ -40,10 +89,10 @@ def run_node(factory, label: str, run=None, on_exit=None, args=None) -> int:
         executor.add_node(node)
         code = run(node, executor) if run is not None else spin_forever(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
-        code = 0
+        code = exit_codes.OK
     except (ValueError, ParameterException) as e:
         print('%s: error: %s' % (label, e), file=sys.stderr)
-        code = 2
+        code = exit_codes.BAD_ARGUMENTS
     finally:
         if node is not None:
             if on_exit is not None:

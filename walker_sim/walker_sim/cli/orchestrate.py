@@ -21,6 +21,8 @@ import subprocess
 import sys
 import time
 from typing import Dict, List, Optional
+
+from cpg_controller.ros.node_main import PARENT_PID_ENV
 from walker_sim.json_util import json_safe as _json_safe
 
 NODES = (  # (name, package, executable, fixed arguments)
@@ -31,17 +33,6 @@ NODES = (  # (name, package, executable, fixed arguments)
 )
 NODE_NAMES = tuple(n[0] for n in NODES)
 RECORDER = ('recorder', 'walker_sim', 'recorder', [])
-
-
-def _die_with_parent():
-    """In the child before exec: get SIGTERM when the orchestrator dies, even by SIGKILL
-    (Linux prctl PR_SET_PDEATHSIG), so that no node outlives the run."""
-    try:
-        import ctypes
-        libc = ctypes.CDLL('libc.so.6', use_errno=True)
-        libc.prctl(1, signal.SIGTERM, 0, 0, 0)      # PR_SET_PDEATHSIG = 1
-    except OSError:
-        pass
 
 
 def root() -> str:
@@ -129,11 +120,12 @@ class Graph:
                 cmd += ['--params-file', self.params_file]
             cmd += fixed + self.sets.get(name, [])
             log = os.path.join(self.log_dir, name + '.log')
+            # no preexec_fn: forking with DDS threads running may deadlock in the child;
+            # the node sets its parent-death signal itself (node_main, CPGWALK_PARENT_PID)
             with open(log, 'wb') as fh:
                 proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT,
                                         stdin=subprocess.DEVNULL, env=self.env,
-                                        start_new_session=True,
-                                        preexec_fn=_die_with_parent)
+                                        start_new_session=True)
             self.children.append(Child(name, proc, log))
 
     def sample_cpu(self) -> None:
@@ -278,6 +270,7 @@ def run(args) -> int:
                  '-p', 'min_clock_subscribers:=1']
     sets['walker_sim'] = ours + sets.get('walker_sim', [])
     env = dict(os.environ)
+    env[PARENT_PID_ENV] = str(os.getpid())     # the nodes die with us (node_main)
     if args.discovery == 'localhost':
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     else:
