@@ -107,8 +107,12 @@ class Graph:
         os.makedirs(self.log_dir, exist_ok=True)
         nodes = list(NODES)
         if self.record:
+            report = recorder_report_file(self.log_dir)
+            if os.path.exists(report):
+                os.unlink(report)      # a reused --log-dir: not the old counts
             # first, so that it listens before walker_sim publishes its first sample
-            nodes.insert(0, RECORDER[:3] + (['-p', 'directory:=%s' % self.record],))
+            nodes.insert(0, RECORDER[:3] + (['-p', 'directory:=%s' % self.record,
+                                             '-p', 'report_file:=%s' % report],))
         for name, pkg, exe, fixed in nodes:
             if name not in names and name != 'recorder':
                 continue
@@ -448,7 +452,8 @@ def run(args) -> int:
         result['deadline_misses'] = int(sim_report['deadline_misses'])
     result['walker_sim'] = sim_report
     if record:
-        result['recording'] = recording_report(graph, record, sim_report)
+        result['recording'] = recording_report(
+            read_recorder_report(recorder_report_file(log_dir)), record, sim_report)
         if not args.json:
             rec = result['recording']
             say('recorded %d messages on %d topics into %s; dropped: %s'
@@ -487,19 +492,25 @@ def run(args) -> int:
     return 0 if walks else 1
 
 
-def recording_report(graph, record, sim_report) -> dict:
-    """The recorder's per-topic counts against what the nodes published."""
-    counts = {}
-    c = graph.get('recorder')
+def recorder_report_file(log_dir: str) -> str:
+    """The file the recorder writes its counts to on shutdown (-p report_file)."""
+    return os.path.join(os.path.abspath(log_dir), 'recorder.json')
+
+
+def read_recorder_report(path: str) -> dict:
+    """The recorder's result file (written on shutdown); {} if there is none."""
     try:
-        if c is None:
-            raise OSError('no recorder')
-        with open(c.log_path) as fh:
-            for line in fh:
-                if line.startswith('{') and 'message_counts' in line:
-                    counts = json.loads(line)['message_counts']
+        with open(path) as fh:
+            rep = json.load(fh)
     except (OSError, ValueError):
-        pass
+        return {}
+    return rep if isinstance(rep, dict) else {}
+
+
+def recording_report(report: dict, record: str, sim_report: dict) -> dict:
+    """The recorder's per-topic counts (its result file) against what the nodes published;
+    ``dropped`` is None when either is unknown."""
+    counts = report.get('message_counts') or {}
     expected = {}
     if 'periods' in sim_report:
         samples = int(sim_report['periods']) + 1
@@ -509,7 +520,7 @@ def recording_report(graph, record, sim_report) -> dict:
             for leg in ('left', 'right'):
                 expected['/cpg_%s/command' % leg] = samples + int(sim_report['lookahead'])
     dropped = (sum(max(0, n - counts.get(t, 0)) for t, n in expected.items())
-               if expected else None)
+               if expected and 'message_counts' in report else None)
     return {'bag': record, 'message_counts': counts, 'expected': expected,
             'dropped': dropped}
 

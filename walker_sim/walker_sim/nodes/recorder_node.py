@@ -7,13 +7,16 @@ Log time = receive time (system clock, as rosbag2); publish time = the message's
 stamp where it has one, else the receive time. The bag is ``walker_sim.bag.writer``'s:
 chunks written when full and every ``flush_period`` s, so SIGKILL leaves everything up to
 the last chunk readable; SIGINT and SIGTERM finish the file and write metadata.yaml.
-At the end it prints one JSON line with the message count per topic (the orchestrator
-compares them with what was published).
+At the end it prints one JSON line with the message count per topic, and with
+``report_file`` set it writes the same object to that file (atomically: a temporary file,
+then renamed), which `cpgwalk run --record` reads to compare the counts with what was
+published.
 """
 
 import dataclasses
 import importlib
 import json
+import os
 import struct
 import sys
 import time
@@ -42,6 +45,9 @@ class RecorderOptions:
                                     60.0)
     depth: int = param(10000, '-', 'Queue depth of each subscription (10 s of a 1 kHz '
                        'topic: a recorder busy starting up must not overflow it).', 1, 1000000)
+    report_file: str = param('', '-', 'On shutdown, write the bag path and the message count '
+                             'per topic as JSON to this file (in an existing folder); '
+                             'empty: none.')
 
     def __post_init__(self):
         validate(self)
@@ -95,6 +101,11 @@ class RecorderNode(Node):
         self.opts = ros_params.declare(self, RecorderOptions)
         if not self.opts.directory:
             raise ValueError('directory is empty; set -p directory:=PATH (a new folder)')
+        report_dir = os.path.dirname(os.path.abspath(self.opts.report_file))
+        if self.opts.report_file and not os.path.isdir(report_dir):
+            raise ValueError('report_file = %r: the folder %s does not exist; allowed: a file '
+                             'in an existing folder, or empty for none'
+                             % (self.opts.report_file, report_dir))
         self.wanted = [t.strip() for t in self.opts.topics.split(',') if t.strip()]
         try:
             self.bag = bw.BagWriter(self.opts.directory, self.opts.compression,
@@ -160,11 +171,31 @@ class RecorderNode(Node):
         return counts
 
 
+def write_json_atomically(path: str, obj) -> None:
+    """``obj`` as JSON into ``path``: a reader sees the old file or the whole new one."""
+    tmp = '%s.tmp-%d' % (path, os.getpid())
+    try:
+        with open(tmp, 'w') as fh:
+            json.dump(obj, fh)
+            fh.write('\n')
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
 def _finish(node):
-    """Close the bag (summary, metadata.yaml) and print the counts as one JSON line."""
+    """Close the bag (summary, metadata.yaml), print the counts as one JSON line and write
+    them to ``report_file`` if set."""
     counts = node.finish()
-    print(json.dumps({'bag': node.bag.directory, 'message_counts': counts,
-                      'skipped': node.skipped}), flush=True)
+    report = {'bag': node.bag.directory, 'message_counts': counts, 'skipped': node.skipped}
+    print(json.dumps(report), flush=True)
+    if node.opts.report_file:
+        try:
+            write_json_atomically(node.opts.report_file, report)
+        except OSError as e:
+            print('recorder: error: could not write report_file %s: %s'
+                  % (node.opts.report_file, e), file=sys.stderr, flush=True)
 
 
 def main(args=None):
