@@ -240,6 +240,34 @@ def summarize(strides: List[dict], last_n: int = 5) -> dict:
     return out
 
 
+WALKER_STOPPED = 'the walker stopped: '   # walker_sim's old diagnostic text (fallback)
+
+
+@dataclasses.dataclass(frozen=True)
+class WalkerOutcome:
+    """How walker_sim said its walk ended (not 'finished'): its outcome and reason."""
+
+    outcome: str            # 'fall', 'chattering', 'no_stride', 'backwards', ...; '' if old
+    reason: str
+    structured: bool        # from the key-values (True) or parsed from the text (False)
+
+
+def walker_outcome(status) -> Optional[WalkerOutcome]:
+    """The end of the walk reported in a walker_sim DiagnosticStatus, if it reports one:
+    the key-values ``outcome`` and ``reason``; else (walker_sim before the contract) the
+    text after 'the walker stopped: ' in the message. None for anything else."""
+    if status.name != 'walker_sim':
+        return None
+    kv = {v.key: v.value for v in status.values}
+    outcome = kv.get('outcome', '')
+    if outcome and outcome != 'finished':
+        reason = kv.get('reason') or status.message or 'the walker stopped (%s)' % outcome
+        return WalkerOutcome(outcome, reason, True)
+    if not outcome and WALKER_STOPPED in status.message:
+        return WalkerOutcome('', status.message.split(WALKER_STOPPED, 1)[1], False)
+    return None
+
+
 def run(args) -> int:
     """The `cpgwalk run` command (see the module docstring)."""
     import rclpy
@@ -331,11 +359,17 @@ def run(args) -> int:
                    else float('nan'), d['deadline_misses']))
 
     sim_report = {}
+    ended = []
 
     def on_diag(arr):
         for st in arr.status:
-            if st.name == 'walker_sim' and st.message.startswith('finished'):
-                sim_report.update({kv.key: kv.value for kv in st.values})
+            kv = {v.key: v.value for v in st.values}
+            if st.name == 'walker_sim' and (st.message.startswith('finished')
+                                            or kv.get('outcome') == 'finished'):
+                sim_report.update(kv)
+            e = walker_outcome(st)
+            if e is not None and (e.structured or not ended or not ended[0].structured):
+                ended[:] = [e]          # the key-values win over the text
             level = st.level[0] if isinstance(st.level, bytes) else int(st.level)
             if level >= 1 or st.name == 'walker_sim':
                 diags.append('%s: %s' % (st.name, st.message))
@@ -404,11 +438,14 @@ def run(args) -> int:
             rc = dead.proc.returncode
             if rc == 0:
                 break
-            if rc == 3:
-                walks = False
-                reason = next((d.split('the walker stopped: ', 1)[1] for d in diags
-                               if 'the walker stopped: ' in d), 'the walker stopped')
-                break
+            if rc in (1, 3):     # fell or stalled: 1 (NO_GAIT); 3 before the contract
+                t0 = time.monotonic()      # its last diagnostics may still be on their way
+                while not ended and time.monotonic() - t0 < 2.0:
+                    executor.spin_once(timeout_sec=0.05)
+                if ended:
+                    walks, reason = False, ended[0].reason
+                    break
+                raise _NodeDied(dead, ' without reporting why the walk ended')
             raise _NodeDied(dead)
         # the last strides' metrics may still be on their way
         t0 = time.monotonic()
@@ -424,7 +461,7 @@ def run(args) -> int:
     except _NodeDied as e:
         c = e.child
         code = 3
-        reason = 'node %s exited with code %s' % (c.name, c.proc.returncode)
+        reason = 'node %s exited with code %s%s' % (c.name, c.proc.returncode, e.why)
         print('cpgwalk: error: %s; last lines of its log (%s):\n%s'
               % (reason, c.log_path, graph.tail(c.name)), file=sys.stderr)
     except KeyboardInterrupt:
@@ -526,6 +563,7 @@ def recording_report(report: dict, record: str, sim_report: dict) -> dict:
 
 
 class _NodeDied(Exception):
-    def __init__(self, child):
+    def __init__(self, child, why: str = ''):
         super().__init__(child.name)
         self.child = child
+        self.why = why
