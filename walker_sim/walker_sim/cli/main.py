@@ -229,9 +229,7 @@ def cmd_closed_loop(args):
 
 def cmd_run(args):
     from walker_sim.cli import orchestrate
-    if args.duration is not None and not args.duration > 0.0:
-        _usage_error('--duration must be positive, got %g' % args.duration)
-    return orchestrate.run(args)
+    return orchestrate.run(args)     # it checks its arguments itself (orchestrate.Plan)
 
 
 def cmd_param(args):

@@ -9,6 +9,19 @@ stride as it arrives and a summary at the end. It stops every process it started
 walker_sim has finished, on Ctrl-C or SIGTERM, and when any node dies (then with exit
 code 3 and the node's name). The walker falling or stalling is a result, not a failure:
 exit code 1, like ``cpgwalk closed-loop``.
+
+Four parts, each usable (and tested) on its own:
+
+* the plan (:func:`build_plan`): every argument checked and translated into what the
+  processes get (parameter file, ``-p`` arguments per node, environment, domain, log and
+  bag folders); a bad one raises :class:`PlanError` with its exit code, nothing started;
+* the watcher (:class:`Watcher`): the rclpy node that collects the strides, the
+  diagnostics and walker_sim's final report and outcome;
+* the supervisor (:class:`Supervisor`): starts the :class:`Graph`, waits until it is
+  connected, follows it until walker_sim ends, a node dies or a signal comes, stops it,
+  and returns an :class:`Outcome`;
+* the report (:func:`build_result`, :func:`summary_lines`): the ``--json`` object and the
+  text summary from the outcome and the watcher's data.
 """
 
 import dataclasses
@@ -20,8 +33,11 @@ import signal
 import subprocess
 import sys
 import time
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Tuple
 
+from rclpy.node import Node
+
+from cpg_controller.ros import exit_codes
 from cpg_controller.ros.node_main import PARENT_PID_ENV
 from walker_sim.json_util import json_safe as _json_safe
 
@@ -33,6 +49,8 @@ NODES = (  # (name, package, executable, fixed arguments)
 )
 NODE_NAMES = tuple(n[0] for n in NODES)
 RECORDER = ('recorder', 'walker_sim', 'recorder', [])
+MAX_DOMAIN_ID = 232          # the largest ROS_DOMAIN_ID the DDS port mapping allows
+WALKER_STOPPED = 'the walker stopped: '   # walker_sim's old diagnostic text (fallback)
 
 
 def root() -> str:
@@ -42,6 +60,59 @@ def root() -> str:
 
 def executable(pkg: str, exe: str) -> str:
     return os.path.join(root(), 'install', pkg, 'lib', pkg, exe)
+
+
+# -- the plan ---------------------------------------------------------------------------
+
+
+class PlanError(Exception):
+    """A bad argument (or no free domain): the one-line message and the exit code."""
+
+    def __init__(self, message: str, code: int = exit_codes.BAD_ARGUMENTS):
+        super().__init__(message)
+        self.code = code
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """Everything `cpgwalk run` will start, checked and translated from the arguments."""
+
+    params_file: str
+    sets: Dict[str, List[str]]     # node -> its '-p name:=value' arguments, in order
+    env: Dict[str, str]            # the children's environment
+    domain: int
+    log_dir: str
+    record: Optional[str]          # absolute bag folder, or None
+    mode: str = 'lockstep'
+    discovery: str = 'localhost'
+    connect_timeout: float = 60.0
+    as_json: bool = False          # --json: the object on stdout, progress on stderr
+
+    @property
+    def expected(self) -> Tuple[str, ...]:
+        """The nodes that must be in the graph before the run counts as connected."""
+        return NODE_NAMES + (('recorder',) if self.record else ())
+
+    @property
+    def recorder_report(self) -> str:
+        """The file the recorder writes its counts to on shutdown."""
+        return recorder_report_file(self.log_dir)
+
+    def nodes(self) -> List[Tuple[str, str, str, List[str]]]:
+        """(name, package, executable, arguments) in start order: the recorder first, so
+        that it listens before walker_sim publishes its first sample."""
+        nodes = [RECORDER] if self.record else []
+        return [(name, pkg, exe, fixed + self.sets.get(name, []))
+                for name, pkg, exe, fixed in nodes + list(NODES)]
+
+    def banner(self) -> str:
+        return ('cpgwalk run: domain %d (ROS_DOMAIN_ID=%d to attach), %s discovery, %s mode, '
+                'params %s, logs in %s' % (self.domain, self.domain, self.discovery,
+                                           self.mode, self.params_file, self.log_dir))
+
+
+def recorder_report_file(log_dir: str) -> str:
+    return os.path.join(os.path.abspath(log_dir), 'recorder.json')
 
 
 def parse_sets(items: List[str]) -> Dict[str, List[str]]:
@@ -56,13 +127,96 @@ def parse_sets(items: List[str]) -> Dict[str, List[str]]:
             raise ValueError('--set %r: unknown node %r; nodes: %s'
                              % (it, node, ', '.join(NODE_NAMES)))
         if not name or not value:
-            raise ValueError('--set %r: empty parameter name or value' % it)
+            raise ValueError('--set %r: empty parameter name or value; expected '
+                             'node.param=value, e.g. cpg_left.u0=2.0' % it)
         out.setdefault(node, []).extend(['-p', '%s:=%s' % (name, value)])
     return out
 
 
-def free_domain(rclpy, tries: int = 8) -> int:
+def domain_from_env(environ) -> Optional[int]:
+    """``$ROS_DOMAIN_ID`` as an int, None when unset or empty; PlanError if not allowed."""
+    text = environ.get('ROS_DOMAIN_ID', '').strip()
+    if not text:
+        return None
+    try:
+        domain = int(text)
+    except ValueError:
+        domain = -1
+    if not 0 <= domain <= MAX_DOMAIN_ID:
+        raise PlanError('ROS_DOMAIN_ID = %r is not allowed; allowed: an integer from 0 to '
+                        '%d, or unset (then a free domain is chosen)'
+                        % (environ['ROS_DOMAIN_ID'], MAX_DOMAIN_ID))
+    return domain
+
+
+def check_new_bag_dir(path: str) -> str:
+    """The absolute bag folder; PlanError unless it is new or empty."""
+    path = os.path.abspath(path)
+    if os.path.exists(path) and (not os.path.isdir(path) or os.listdir(path)):
+        raise PlanError('--record %s exists and is not an empty directory; a bag needs a '
+                        'new (or empty) folder' % path)
+    return path
+
+
+def _walker_args(args, record: Optional[str]) -> List[str]:
+    """What `cpgwalk run` itself sets on walker_sim (before the user's --set: the last -p
+    wins in rcl, so a --set overrides these)."""
+    ours = ['-p', 'mode:=%s' % args.mode]
+    if args.duration is not None:
+        ours += ['-p', 'duration:=%r' % float(args.duration)]
+    if record:      # the walker starts once the recorder listens too
+        ours += ['-p', 'min_subscribers:=3', '-p', 'min_state_subscribers:=2',
+                 '-p', 'min_clock_subscribers:=1']
+    return ours
+
+
+def build_plan(args, environ=None, find_domain=None) -> Plan:
+    """The plan of one run from the parsed arguments; :class:`PlanError` if one is bad.
+
+    :param environ: the environment to start from (default ``os.environ``).
+    :param find_domain: ``() -> int``, a free domain when ``ROS_DOMAIN_ID`` is unset
+        (default :func:`free_domain`, which probes with rclpy); may raise RuntimeError.
+    """
+    environ = os.environ if environ is None else environ
+    if args.duration is not None and not args.duration > 0.0:
+        raise PlanError('--duration must be positive, got %g' % args.duration)
+    timeout = getattr(args, 'connect_timeout', 60.0)
+    if not timeout > 0.0:
+        raise PlanError('--connect-timeout must be positive, got %g' % timeout)
+    try:
+        sets = parse_sets(args.set)
+    except ValueError as e:
+        raise PlanError(str(e))
+    params_file = args.params or os.path.join(root(), 'config', 'paper_default.yaml')
+    if not os.path.isfile(params_file):
+        raise PlanError('parameter file %s does not exist; --params takes a ROS 2 parameter '
+                        'file (default config/paper_default.yaml)' % params_file)
+    record = getattr(args, 'record', None)
+    record = check_new_bag_dir(record) if record else None
+    sets['walker_sim'] = _walker_args(args, record) + sets.get('walker_sim', [])
+    env = dict(environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = ('LOCALHOST' if args.discovery == 'localhost'
+                                            else 'SUBNET')
+    env[PARENT_PID_ENV] = str(os.getpid())     # the nodes die with us (node_main)
+    domain = domain_from_env(environ)
+    if domain is None:
+        try:
+            domain = find_domain() if find_domain else free_domain()
+        except RuntimeError as e:
+            raise PlanError(str(e), exit_codes.NOT_CONNECTED)
+    env['ROS_DOMAIN_ID'] = str(domain)
+    log_dir = args.log_dir or os.path.join(root(), 'log', 'cpgwalk-run-%s-%d' % (
+        time.strftime('%Y%m%d-%H%M%S'), os.getpid()))
+    if record:
+        sets['recorder'] = ['-p', 'directory:=%s' % record,
+                            '-p', 'report_file:=%s' % recorder_report_file(log_dir)]
+    return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
+                timeout, bool(args.json))
+
+
+def free_domain(tries: int = 8) -> int:
     """A ROS domain with no participants visible on this host (probed for 0.4 s each)."""
+    import rclpy
     cands = random.Random(os.getpid() ^ int(time.time())).sample(range(1, 102), tries)
     for d in cands:
         ctx = rclpy.Context()
@@ -83,6 +237,9 @@ def free_domain(rclpy, tries: int = 8) -> int:
     raise RuntimeError('no free ROS domain found among %s; set ROS_DOMAIN_ID' % cands)
 
 
+# -- the processes ----------------------------------------------------------------------
+
+
 @dataclasses.dataclass
 class Child:
     name: str
@@ -92,43 +249,30 @@ class Child:
 
 
 class Graph:
-    """The four processes of one run."""
+    """The processes of one run (the four nodes, and the recorder with --record)."""
 
-    def __init__(self, params_file: str, sets: Dict[str, List[str]], env: dict,
-                 log_dir: str, record: Optional[str] = None):
-        self.record = record
+    def __init__(self, plan: Plan):
+        self.plan = plan
         self.children: List[Child] = []
-        self.params_file = params_file
-        self.sets = sets
-        self.env = env
-        self.log_dir = log_dir
 
-    def start(self, names=NODE_NAMES):
-        os.makedirs(self.log_dir, exist_ok=True)
-        nodes = list(NODES)
-        if self.record:
-            report = recorder_report_file(self.log_dir)
-            if os.path.exists(report):
-                os.unlink(report)      # a reused --log-dir: not the old counts
-            # first, so that it listens before walker_sim publishes its first sample
-            nodes.insert(0, RECORDER[:3] + (['-p', 'directory:=%s' % self.record,
-                                             '-p', 'report_file:=%s' % report],))
-        for name, pkg, exe, fixed in nodes:
-            if name not in names and name != 'recorder':
-                continue
+    def start(self):
+        os.makedirs(self.plan.log_dir, exist_ok=True)
+        if self.plan.record and os.path.exists(self.plan.recorder_report):
+            os.unlink(self.plan.recorder_report)    # a reused --log-dir: not the old counts
+        for name, pkg, exe, extra in self.plan.nodes():
             path = executable(pkg, exe)
             if not os.access(path, os.X_OK):
                 raise RuntimeError('%s is not installed at %s; run scripts/setup' % (name, path))
             cmd = [path, '--ros-args', '-r', '__node:=%s' % name]
-            if self.params_file:
-                cmd += ['--params-file', self.params_file]
-            cmd += fixed + self.sets.get(name, [])
-            log = os.path.join(self.log_dir, name + '.log')
+            if self.plan.params_file:
+                cmd += ['--params-file', self.plan.params_file]
+            cmd += extra
+            log = os.path.join(self.plan.log_dir, name + '.log')
             # no preexec_fn: forking with DDS threads running may deadlock in the child;
             # the node sets its parent-death signal itself (node_main, CPGWALK_PARENT_PID)
             with open(log, 'wb') as fh:
                 proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT,
-                                        stdin=subprocess.DEVNULL, env=self.env,
+                                        stdin=subprocess.DEVNULL, env=self.plan.env,
                                         start_new_session=True)
             self.children.append(Child(name, proc, log))
 
@@ -203,6 +347,9 @@ class Graph:
         return '\n'.join(lines[-n:])
 
 
+# -- the watcher ------------------------------------------------------------------------
+
+
 def metrics_dict(m) -> dict:
     return {'index': m.stride_index, 't_start': m.t_start, 't_end': m.t_end,
             'T': m.stride_period, 'S': m.stride_length, 'v': m.speed,
@@ -216,6 +363,259 @@ def metrics_dict(m) -> dict:
             'round_trip_p50': m.round_trip_p50, 'round_trip_p99': m.round_trip_p99,
             'slack_min': m.slack_min, 'deadline_misses': m.deadline_misses,
             'converged': m.converged}
+
+
+def stride_line(d: dict) -> str:
+    """The line printed for each stride."""
+    def fin(x, scale=1.0):
+        return scale * x if math.isfinite(x) else float('nan')
+    return ('stride %3d  t=%8.3f s  T=%.5f s  S=%.5f m  v=%.5f m/s  eta=%7.3f %%  '
+            'E_m=%.5f J/(kg m)  lat %.2f/%.2f ms  misses %d'
+            % (d['index'], d['t_end'], d['T'], d['S'], d['v'], fin(d['eta']), d['E_m'],
+               fin(d['latency_state_p99'], 1e3), fin(d['latency_command_p99'], 1e3),
+               d['deadline_misses']))
+
+
+@dataclasses.dataclass(frozen=True)
+class WalkerOutcome:
+    """How walker_sim said its walk ended (not 'finished'): its outcome and reason."""
+
+    outcome: str            # 'fall', 'chattering', 'no_stride', 'backwards', ...; '' if old
+    reason: str
+    structured: bool        # from the key-values (True) or parsed from the text (False)
+
+
+def level_of(status) -> int:
+    return status.level[0] if isinstance(status.level, bytes) else int(status.level)
+
+
+def walker_outcome(status) -> Optional[WalkerOutcome]:
+    """The end of the walk reported in a walker_sim DiagnosticStatus, if it reports one:
+    the key-values ``outcome`` and ``reason``; else (walker_sim before the contract) the
+    text after 'the walker stopped: ' in the message. None for anything else."""
+    if status.name != 'walker_sim':
+        return None
+    kv = {v.key: v.value for v in status.values}
+    outcome = kv.get('outcome', '')
+    if outcome and outcome != 'finished':
+        reason = kv.get('reason') or status.message or 'the walker stopped (%s)' % outcome
+        return WalkerOutcome(outcome, reason, True)
+    if not outcome and WALKER_STOPPED in status.message:
+        return WalkerOutcome('', status.message.split(WALKER_STOPPED, 1)[1], False)
+    return None
+
+
+class Watcher(Node):
+    """The orchestrator's own node: the strides from /gait/metrics, the diagnostics, and
+    walker_sim's final report ('finished' key-values) or how its walk ended."""
+
+    def __init__(self, context, say=None):
+        super().__init__('cpgwalk_run', context=context)
+        self.say = say                  # prints progress (None: quiet, as with --json)
+        self.strides: List[dict] = []
+        self.diagnostics: List[str] = []
+        self.sim_report: Dict[str, str] = {}
+        self.walker_outcome: Optional[WalkerOutcome] = None
+        from cpg_msgs.msg import GaitMetrics
+        from diagnostic_msgs.msg import DiagnosticArray
+        from cpg_controller.ros.qos import latched_qos
+        self.create_subscription(GaitMetrics, '/gait/metrics', self.on_metrics,
+                                 latched_qos())
+        self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 100)
+
+    def on_metrics(self, msg) -> None:
+        d = metrics_dict(msg)
+        self.strides.append(d)
+        if self.say:
+            self.say(stride_line(d))
+
+    def on_diagnostics(self, arr) -> None:
+        for st in arr.status:
+            self.on_status(st)
+
+    def on_status(self, st) -> None:
+        kv = {v.key: v.value for v in st.values}
+        if st.name == 'walker_sim' and (st.message.startswith('finished')
+                                        or kv.get('outcome') == 'finished'):
+            self.sim_report.update(kv)
+        ended = walker_outcome(st)
+        if ended is not None and (ended.structured or self.walker_outcome is None
+                                  or not self.walker_outcome.structured):
+            self.walker_outcome = ended     # the key-values win over the text
+        level = level_of(st)
+        if level >= 1 or st.name == 'walker_sim':
+            self.diagnostics.append('%s: %s' % (st.name, st.message))
+            if level >= 1 and self.say:
+                self.say('diagnostics: %s: %s' % (st.name, st.message))
+
+    def node_names(self) -> set:
+        return {n for n, _ in self.get_node_names_and_namespaces()}
+
+
+# -- the supervisor ---------------------------------------------------------------------
+
+
+@dataclasses.dataclass
+class Outcome:
+    """How one run ended."""
+
+    code: int = exit_codes.OK
+    walks: bool = True          # False: the walker fell or stalled (code NO_GAIT)
+    reason: str = ''
+    wall_seconds: float = 0.0
+    cpu_mark: Dict[str, float] = dataclasses.field(default_factory=dict)  # at stride 1
+    cpu_mark_time: Optional[float] = None   # monotonic time of that mark
+    cpu_end_time: Optional[float] = None    # the last CPU sample while walker_sim ran
+    failed: Optional[str] = None            # the node that died, if one did
+
+
+class _NodeDied(Exception):
+    def __init__(self, child, why: str = ''):
+        super().__init__(child.name)
+        self.child = child
+        self.why = why
+
+
+class _Interrupted(Exception):
+    pass
+
+
+class Supervisor:
+    """Starts the graph of a plan, follows it with the watcher, stops it: :meth:`run`."""
+
+    OUTCOME_WAIT = 2.0      # s to wait for walker_sim's outcome after it exited
+    METRICS_WAIT = 1.5      # s without a new stride before the last ones count as in
+
+    def __init__(self, plan: Plan, watcher: 'Watcher', executor, graph: Graph, say):
+        self.plan, self.watcher, self.executor, self.graph = plan, watcher, executor, graph
+        self.say = say
+        self.signals: List[int] = []
+        self.outcome = Outcome()
+
+    def on_signal(self, signum, frame) -> None:
+        self.signals.append(signum)
+
+    def run(self) -> Outcome:
+        """Start, connect, follow until the end, stop every process; the Outcome."""
+        # our own handlers (also when started with SIGINT ignored, as a background job of
+        # a non-interactive shell is): stop the graph cleanly on Ctrl-C and on SIGTERM
+        old_term = signal.signal(signal.SIGTERM, self.on_signal)
+        old_int = signal.signal(signal.SIGINT, self.on_signal)
+        out = self.outcome
+        t_wall = time.monotonic()
+        try:
+            self.check_domain_is_ours()
+            self.graph.start()
+            self.wait_connected()
+            out.walks, out.reason = self.follow()
+            if not out.walks:
+                out.code = exit_codes.NO_GAIT
+            self.finish()
+        except _NodeDied as e:
+            c = e.child
+            out.code, out.failed = exit_codes.NODE_DIED, c.name
+            out.reason = 'node %s exited with code %s%s' % (c.name, c.proc.returncode, e.why)
+            print('cpgwalk: error: %s; last lines of its log (%s):\n%s'
+                  % (out.reason, c.log_path, self.graph.tail(c.name)), file=sys.stderr)
+        except _Interrupted:
+            out.code, out.reason = exit_codes.INTERRUPTED, 'interrupted'
+            self.say('interrupted: stopping the graph')
+        except RuntimeError as e:
+            out.code, out.reason = exit_codes.NOT_CONNECTED, str(e)
+            print('cpgwalk: error: %s' % e, file=sys.stderr)
+        finally:
+            self.graph.stop()
+            signal.signal(signal.SIGTERM, old_term)
+            signal.signal(signal.SIGINT, old_int)
+        out.wall_seconds = time.monotonic() - t_wall
+        return out
+
+    def spin(self, timeout: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout)
+        if self.signals:
+            raise _Interrupted()
+
+    def check_domain_is_ours(self) -> None:
+        """Nodes of ours already on this domain would mix with the new ones."""
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 0.5:
+            self.spin(0.05)
+        clash = [n for n in NODE_NAMES + ('recorder',) if n in self.watcher.node_names()]
+        if clash:
+            raise RuntimeError('domain %d already has nodes named %s; stop them or use '
+                               'another ROS_DOMAIN_ID' % (self.plan.domain, ', '.join(clash)))
+
+    def wait_connected(self) -> None:
+        """Until every node is visible in the graph; prints them with their PIDs."""
+        t0 = time.monotonic()
+        while True:
+            self.spin(0.1)
+            names = self.watcher.node_names()
+            if all(n in names for n in self.plan.expected):
+                self.say('graph connected: %s' % ', '.join(
+                    '%s (pid %d)' % (c.name, c.proc.pid) for c in self.graph.children))
+                return
+            dead = self.graph.dead()
+            if dead is not None:
+                raise _NodeDied(dead)
+            if time.monotonic() - t0 > self.plan.connect_timeout:
+                missing = [n for n in self.plan.expected if n not in names]
+                raise RuntimeError('the graph did not connect within %g s: missing %s'
+                                   % (self.plan.connect_timeout, ', '.join(missing)))
+
+    def follow(self) -> Tuple[bool, str]:
+        """Until walker_sim ends (walks, reason), a node dies or a signal comes."""
+        out = self.outcome
+        while True:
+            self.executor.spin_once(timeout_sec=0.05)
+            self.graph.sample_cpu()
+            now = time.monotonic()
+            if out.cpu_mark_time is None and self.watcher.strides:
+                # CPU shares are measured from the first stride on
+                out.cpu_mark = {c.name: c.cpu for c in self.graph.children}
+                out.cpu_mark_time = now
+            if self.signals:
+                raise _Interrupted()
+            dead = self.graph.dead()
+            if dead is None:
+                continue
+            if dead.name != 'walker_sim':
+                raise _NodeDied(dead)
+            out.cpu_end_time = now       # the CPU shares count until walker_sim ended
+            return self.walker_ended(dead)
+
+    def walker_ended(self, child: Child) -> Tuple[bool, str]:
+        """walker_sim exited: finished (exit 0), or fell or stalled (NO_GAIT, or the old
+        code 3, with the outcome it published); anything else is a node that died."""
+        rc = child.proc.returncode
+        if rc == exit_codes.OK:
+            return True, ''
+        if rc in (exit_codes.NO_GAIT, exit_codes.NODE_DIED):
+            t0 = time.monotonic()      # its last diagnostics may still be on their way
+            while self.watcher.walker_outcome is None and \
+                    time.monotonic() - t0 < self.OUTCOME_WAIT:
+                self.spin(0.05)
+            ended = self.watcher.walker_outcome
+            if ended is not None:
+                return False, ended.reason
+            raise _NodeDied(child, ' without reporting why the walk ended')
+        raise _NodeDied(child)
+
+    def finish(self) -> None:
+        """Collect the last strides' metrics, then stop the recorder (it closes the bag)."""
+        t0 = time.monotonic()
+        n = len(self.watcher.strides)
+        while time.monotonic() - t0 < self.METRICS_WAIT:
+            self.spin(0.05)
+            if len(self.watcher.strides) != n:
+                n, t0 = len(self.watcher.strides), time.monotonic()
+        if self.plan.record:
+            rc = self.graph.stop_one('recorder')
+            if rc != exit_codes.OK:
+                raise _NodeDied(self.graph.get('recorder'))
+
+
+# -- the report -------------------------------------------------------------------------
 
 
 def summarize(strides: List[dict], last_n: int = 5) -> dict:
@@ -238,300 +638,6 @@ def summarize(strides: List[dict], last_n: int = 5) -> dict:
     out['slack_min_ms'] = 1e3 * min(slack) if slack else None
     out['deadline_misses'] = int(sum(s['deadline_misses'] for s in strides))
     return out
-
-
-WALKER_STOPPED = 'the walker stopped: '   # walker_sim's old diagnostic text (fallback)
-
-
-@dataclasses.dataclass(frozen=True)
-class WalkerOutcome:
-    """How walker_sim said its walk ended (not 'finished'): its outcome and reason."""
-
-    outcome: str            # 'fall', 'chattering', 'no_stride', 'backwards', ...; '' if old
-    reason: str
-    structured: bool        # from the key-values (True) or parsed from the text (False)
-
-
-def walker_outcome(status) -> Optional[WalkerOutcome]:
-    """The end of the walk reported in a walker_sim DiagnosticStatus, if it reports one:
-    the key-values ``outcome`` and ``reason``; else (walker_sim before the contract) the
-    text after 'the walker stopped: ' in the message. None for anything else."""
-    if status.name != 'walker_sim':
-        return None
-    kv = {v.key: v.value for v in status.values}
-    outcome = kv.get('outcome', '')
-    if outcome and outcome != 'finished':
-        reason = kv.get('reason') or status.message or 'the walker stopped (%s)' % outcome
-        return WalkerOutcome(outcome, reason, True)
-    if not outcome and WALKER_STOPPED in status.message:
-        return WalkerOutcome('', status.message.split(WALKER_STOPPED, 1)[1], False)
-    return None
-
-
-def run(args) -> int:
-    """The `cpgwalk run` command (see the module docstring)."""
-    import rclpy
-    out = sys.stderr if args.json else sys.stdout
-
-    def say(text):
-        print(text, file=out, flush=True)
-
-    try:
-        sets = parse_sets(args.set)
-    except ValueError as e:
-        print('cpgwalk: error: %s' % e, file=sys.stderr)
-        return 2
-    params_file = args.params or os.path.join(root(), 'config', 'paper_default.yaml')
-    if not os.path.isfile(params_file):
-        print('cpgwalk: error: parameter file %s does not exist' % params_file,
-              file=sys.stderr)
-        return 2
-    # ours first: the last -p wins in rcl, so the user's --set values override these
-    ours = ['-p', 'mode:=%s' % args.mode]
-    if args.duration is not None:
-        ours += ['-p', 'duration:=%r' % float(args.duration)]
-    record = getattr(args, 'record', None)
-    if record:
-        record = os.path.abspath(record)
-        if os.path.exists(record) and (not os.path.isdir(record) or os.listdir(record)):
-            print('cpgwalk: error: --record %s exists and is not an empty directory'
-                  % record, file=sys.stderr)
-            return 2
-        # the walker starts once the recorder listens too
-        ours += ['-p', 'min_subscribers:=3', '-p', 'min_state_subscribers:=2',
-                 '-p', 'min_clock_subscribers:=1']
-    sets['walker_sim'] = ours + sets.get('walker_sim', [])
-    env = dict(os.environ)
-    env[PARENT_PID_ENV] = str(os.getpid())     # the nodes die with us (node_main)
-    if args.discovery == 'localhost':
-        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    else:
-        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
-    if os.environ.get('ROS_DOMAIN_ID', '').strip():
-        try:
-            domain = int(os.environ['ROS_DOMAIN_ID'])
-        except ValueError:
-            print('cpgwalk: error: ROS_DOMAIN_ID = %r is not an integer'
-                  % os.environ['ROS_DOMAIN_ID'], file=sys.stderr)
-            return 2
-    else:
-        try:
-            domain = free_domain(rclpy)
-        except RuntimeError as e:
-            print('cpgwalk: error: %s' % e, file=sys.stderr)
-            return 4
-    env['ROS_DOMAIN_ID'] = str(domain)
-    stamp = time.strftime('%Y%m%d-%H%M%S')
-    log_dir = args.log_dir or os.path.join(root(), 'log', 'cpgwalk-run-%s-%d'
-                                           % (stamp, os.getpid()))
-    say('cpgwalk run: domain %d (ROS_DOMAIN_ID=%d to attach), %s discovery, %s mode, '
-        'params %s, logs in %s' % (domain, domain, args.discovery, args.mode, params_file,
-                                   log_dir))
-
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node('cpgwalk_run', context=ctx)
-    from rclpy.executors import SingleThreadedExecutor
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
-    from cpg_msgs.msg import GaitMetrics
-    from diagnostic_msgs.msg import DiagnosticArray
-    strides: List[dict] = []
-    diags: List[str] = []
-
-    cpu_mark = {}
-
-    def on_metrics(m):
-        d = metrics_dict(m)
-        strides.append(d)
-        if not cpu_mark:          # CPU shares are measured from the first stride on
-            graph.sample_cpu()
-            cpu_mark.update({c.name: c.cpu for c in graph.children})
-            cpu_mark['_t'] = time.monotonic()
-        if not args.json:
-            say('stride %3d  t=%8.3f s  T=%.5f s  S=%.5f m  v=%.5f m/s  eta=%7.3f %%  '
-                'E_m=%.5f J/(kg m)  lat %.2f/%.2f ms  misses %d'
-                % (d['index'], d['t_end'], d['T'], d['S'], d['v'],
-                   d['eta'] if math.isfinite(d['eta']) else float('nan'), d['E_m'],
-                   1e3 * d['latency_state_p99'] if math.isfinite(d['latency_state_p99'])
-                   else float('nan'),
-                   1e3 * d['latency_command_p99'] if math.isfinite(d['latency_command_p99'])
-                   else float('nan'), d['deadline_misses']))
-
-    sim_report = {}
-    ended = []
-
-    def on_diag(arr):
-        for st in arr.status:
-            kv = {v.key: v.value for v in st.values}
-            if st.name == 'walker_sim' and (st.message.startswith('finished')
-                                            or kv.get('outcome') == 'finished'):
-                sim_report.update(kv)
-            e = walker_outcome(st)
-            if e is not None and (e.structured or not ended or not ended[0].structured):
-                ended[:] = [e]          # the key-values win over the text
-            level = st.level[0] if isinstance(st.level, bytes) else int(st.level)
-            if level >= 1 or st.name == 'walker_sim':
-                diags.append('%s: %s' % (st.name, st.message))
-                if level >= 1 and not args.json:
-                    say('diagnostics: %s: %s' % (st.name, st.message))
-
-    from cpg_controller.ros.qos import latched_qos
-    latched = latched_qos()
-    node.create_subscription(GaitMetrics, '/gait/metrics', on_metrics, latched)
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)
-
-    graph = Graph(params_file, sets, env, log_dir, record)
-    stop_requested = []
-
-    def on_term(signum, frame):
-        stop_requested.append(signum)
-    # our own handlers (also when started with SIGINT ignored, as a background job of a
-    # non-interactive shell is): stop the graph cleanly on Ctrl-C and on SIGTERM
-    old_term = signal.signal(signal.SIGTERM, on_term)
-    old_int = signal.signal(signal.SIGINT, on_term)
-    code, walks, reason = 0, True, ''
-    t_wall = time.monotonic()
-    last_cpu_time, t_cpu_end = [0.0], [0.0]
-    try:
-        # nodes of ours already on this domain would mix with the new ones
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < 0.5:
-            executor.spin_once(timeout_sec=0.05)
-        present = {n for n, _ in node.get_node_names_and_namespaces()}
-        clash = [n for n in NODE_NAMES + ('recorder',) if n in present]
-        if clash:
-            raise RuntimeError('domain %d already has nodes named %s; stop them or use '
-                               'another ROS_DOMAIN_ID' % (domain, ', '.join(clash)))
-        graph.start()
-        # connected: every node visible in the graph
-        t0 = time.monotonic()
-        while True:
-            executor.spin_once(timeout_sec=0.1)
-            if stop_requested:
-                raise KeyboardInterrupt
-            names = {n for n, _ in node.get_node_names_and_namespaces()}
-            expected = NODE_NAMES + (('recorder',) if record else ())
-            if all(n in names for n in expected):
-                say('graph connected: %s' % ', '.join(
-                    '%s (pid %d)' % (c.name, c.proc.pid) for c in graph.children))
-                break
-            dead = graph.dead()
-            if dead is not None:
-                raise _NodeDied(dead)
-            if time.monotonic() - t0 > args.connect_timeout:
-                missing = [n for n in expected if n not in names]
-                raise RuntimeError('the graph did not connect within %g s: missing %s'
-                                   % (args.connect_timeout, ', '.join(missing)))
-        while True:
-            executor.spin_once(timeout_sec=0.05)
-            graph.sample_cpu()
-            last_cpu_time[0] = time.monotonic()
-            if stop_requested:
-                raise KeyboardInterrupt
-            dead = graph.dead()
-            if dead is None:
-                continue
-            if dead.name != 'walker_sim':
-                raise _NodeDied(dead)
-            t_cpu_end[0] = last_cpu_time[0]
-            rc = dead.proc.returncode
-            if rc == 0:
-                break
-            if rc in (1, 3):     # fell or stalled: 1 (NO_GAIT); 3 before the contract
-                t0 = time.monotonic()      # its last diagnostics may still be on their way
-                while not ended and time.monotonic() - t0 < 2.0:
-                    executor.spin_once(timeout_sec=0.05)
-                if ended:
-                    walks, reason = False, ended[0].reason
-                    break
-                raise _NodeDied(dead, ' without reporting why the walk ended')
-            raise _NodeDied(dead)
-        # the last strides' metrics may still be on their way
-        t0 = time.monotonic()
-        n = len(strides)
-        while time.monotonic() - t0 < 1.5:
-            executor.spin_once(timeout_sec=0.05)
-            if len(strides) != n:
-                n, t0 = len(strides), time.monotonic()
-        if record:
-            rc = graph.stop_one('recorder')
-            if rc != 0:
-                raise _NodeDied(graph.get('recorder'))
-    except _NodeDied as e:
-        c = e.child
-        code = 3
-        reason = 'node %s exited with code %s%s' % (c.name, c.proc.returncode, e.why)
-        print('cpgwalk: error: %s; last lines of its log (%s):\n%s'
-              % (reason, c.log_path, graph.tail(c.name)), file=sys.stderr)
-    except KeyboardInterrupt:
-        code = 130
-        reason = 'interrupted'
-        say('interrupted: stopping the graph')
-    except RuntimeError as e:
-        code = 4
-        reason = str(e)
-        print('cpgwalk: error: %s' % e, file=sys.stderr)
-    finally:
-        graph.stop()
-        signal.signal(signal.SIGTERM, old_term)
-        signal.signal(signal.SIGINT, old_int)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
-    wall = time.monotonic() - t_wall
-    summary = summarize(strides)
-    result = {'walks': walks and code == 0, 'reason': reason, 'domain': domain,
-              'mode': args.mode, 'params': params_file, 'wall_seconds': wall,
-              'strides': strides, 'diagnostics': diags[-50:]}
-    result.update(summary)
-    if 'deadline_misses' in sim_report:       # the walker's own count, warm start included
-        result['deadline_misses'] = int(sim_report['deadline_misses'])
-    result['walker_sim'] = sim_report
-    if record:
-        result['recording'] = recording_report(
-            read_recorder_report(recorder_report_file(log_dir)), record, sim_report)
-        if not args.json:
-            rec = result['recording']
-            say('recorded %d messages on %d topics into %s; dropped: %s'
-                % (sum(rec['message_counts'].values()), len(rec['message_counts']), record,
-                   rec['dropped'] if rec['dropped'] is not None else 'unknown'))
-    result['cpu_seconds'] = {c.name: c.cpu for c in graph.children}
-    if cpu_mark and t_cpu_end[0] > cpu_mark['_t']:
-        span = t_cpu_end[0] - cpu_mark['_t']
-        result['cpu_share'] = {c.name: (c.cpu - cpu_mark[c.name]) / span
-                               for c in graph.children}
-    if args.json:
-        print(json.dumps(_json_safe(result)))
-    else:
-        if strides:
-            lat = summary['latency_ms']
-
-            def ms(x):
-                return 'n/a' if x is None else '%.2f' % x
-            def num(x, fmt):
-                return 'n/a' if x is None else fmt % x
-            say('summary over the last %d strides: T = %s s, S = %s m, v = %s m/s, '
-                'eta = %s %%, E_m = %s J/(kg m)'
-                % (min(5, len(strides)), num(summary['T'], '%.5f'), num(summary['S'], '%.5f'),
-                   num(summary['v'], '%.5f'), num(summary['eta'], '%.3f'),
-                   num(summary['E_m'], '%.5f')))
-            say('latency sample->CPG p50/p99 %s/%s ms, CPG->walker p50/p99 %s/%s ms, '
-                'smallest slack %s ms, deadline misses %d'
-                % (ms(lat['state_p50']), ms(lat['state_p99']), ms(lat['command_p50']),
-                   ms(lat['command_p99']), ms(summary['slack_min_ms']),
-                   summary['deadline_misses']))
-        if not walks:
-            say('the walker stopped: %s' % reason)
-        say('%d strides in %.1f s wall' % (len(strides), wall))
-    if code:
-        return code
-    return 0 if walks else 1
-
-
-def recorder_report_file(log_dir: str) -> str:
-    """The file the recorder writes its counts to on shutdown (-p report_file)."""
-    return os.path.join(os.path.abspath(log_dir), 'recorder.json')
 
 
 def read_recorder_report(path: str) -> dict:
@@ -562,8 +668,104 @@ def recording_report(report: dict, record: str, sim_report: dict) -> dict:
             'dropped': dropped}
 
 
-class _NodeDied(Exception):
-    def __init__(self, child, why: str = ''):
-        super().__init__(child.name)
-        self.child = child
-        self.why = why
+def cpu_report(outcome: Outcome, children: List[Child]) -> dict:
+    """``cpu_seconds`` per node, and ``cpu_share`` from the first stride to the end."""
+    out = {'cpu_seconds': {c.name: c.cpu for c in children}}
+    t0, t1 = outcome.cpu_mark_time, outcome.cpu_end_time
+    if t0 is not None and t1 is not None and t1 > t0:
+        out['cpu_share'] = {c.name: (c.cpu - outcome.cpu_mark.get(c.name, 0.0)) / (t1 - t0)
+                            for c in children}
+    return out
+
+
+def build_result(plan: Plan, outcome: Outcome, watcher, children: List[Child] = (),
+                 recorder: Optional[dict] = None) -> dict:
+    """The ``--json`` object of a run.
+
+    :param watcher: what the watcher collected (``strides``, ``diagnostics``,
+        ``sim_report``).
+    :param recorder: the recorder's result file (with --record).
+    """
+    strides = watcher.strides
+    result = {'walks': outcome.walks and outcome.code == exit_codes.OK,
+              'reason': outcome.reason, 'domain': plan.domain, 'mode': plan.mode,
+              'params': plan.params_file, 'wall_seconds': outcome.wall_seconds,
+              'strides': strides, 'diagnostics': watcher.diagnostics[-50:]}
+    result.update(summarize(strides))
+    sim_report = watcher.sim_report
+    if 'deadline_misses' in sim_report:       # the walker's own count, warm start included
+        result['deadline_misses'] = int(sim_report['deadline_misses'])
+    result['walker_sim'] = sim_report
+    if plan.record:
+        result['recording'] = recording_report(recorder or {}, plan.record, sim_report)
+    result.update(cpu_report(outcome, list(children)))
+    return result
+
+
+def summary_lines(result: dict, outcome: Outcome, record: Optional[str] = None) -> List[str]:
+    """The text printed at the end of a run (without --json)."""
+    lines = []
+    if 'recording' in result:
+        rec = result['recording']
+        lines.append('recorded %d messages on %d topics into %s; dropped: %s'
+                     % (sum(rec['message_counts'].values()), len(rec['message_counts']),
+                        record, rec['dropped'] if rec['dropped'] is not None else 'unknown'))
+    strides = result['strides']
+    if strides:
+        s = summarize(strides)      # (deadline misses: of the strides, as they came)
+        lat = s['latency_ms']
+
+        def num(x, fmt='%.2f'):
+            return 'n/a' if x is None else fmt % x
+        lines.append('summary over the last %d strides: T = %s s, S = %s m, v = %s m/s, '
+                     'eta = %s %%, E_m = %s J/(kg m)'
+                     % (min(5, len(strides)), num(s['T'], '%.5f'), num(s['S'], '%.5f'),
+                        num(s['v'], '%.5f'), num(s['eta'], '%.3f'), num(s['E_m'], '%.5f')))
+        lines.append('latency sample->CPG p50/p99 %s/%s ms, CPG->walker p50/p99 %s/%s ms, '
+                     'smallest slack %s ms, deadline misses %d'
+                     % (num(lat['state_p50']), num(lat['state_p99']), num(lat['command_p50']),
+                        num(lat['command_p99']), num(s['slack_min_ms']),
+                        s['deadline_misses']))
+    if not outcome.walks:
+        lines.append('the walker stopped: %s' % outcome.reason)
+    lines.append('%d strides in %.1f s wall' % (len(strides), outcome.wall_seconds))
+    return lines
+
+
+# -- the command ------------------------------------------------------------------------
+
+
+def run(args) -> int:
+    """The `cpgwalk run` command (see the module docstring); the exit code."""
+    out = sys.stderr if args.json else sys.stdout
+
+    def say(text):
+        print(text, file=out, flush=True)
+    try:
+        plan = build_plan(args)
+    except PlanError as e:
+        print('cpgwalk: error: %s' % e, file=sys.stderr)
+        return e.code
+    say(plan.banner())
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=plan.domain)
+    watcher = Watcher(ctx, say=None if plan.as_json else say)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(watcher)
+    graph = Graph(plan)
+    try:
+        outcome = Supervisor(plan, watcher, executor, graph, say).run()
+    finally:
+        executor.shutdown()
+        watcher.destroy_node()
+        rclpy.shutdown(context=ctx)
+    recorder = read_recorder_report(plan.recorder_report) if plan.record else None
+    result = build_result(plan, outcome, watcher, graph.children, recorder)
+    if plan.as_json:
+        print(json.dumps(_json_safe(result)))
+    else:
+        for line in summary_lines(result, outcome, plan.record):
+            say(line)
+    return outcome.code
