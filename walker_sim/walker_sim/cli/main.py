@@ -23,6 +23,7 @@ import sys
 import time
 
 import numpy as np
+from cpg_controller.ros import exit_codes
 from walker_sim.json_util import json_safe as _json_safe
 
 
@@ -39,9 +40,9 @@ def _finite_float(name):
 
 
 def _usage_error(message):
-    """Exit 2 with one line on stderr, as argparse does for bad arguments."""
+    """Exit BAD_ARGUMENTS (2) with one line on stderr, as argparse does."""
     print('cpgwalk: error: %s' % message, file=sys.stderr)
-    raise SystemExit(2)
+    raise SystemExit(exit_codes.BAD_ARGUMENTS)
 
 
 def _walker_params(args):
@@ -112,7 +113,7 @@ def cmd_passive(args):
                      res.strides_to_converge))
         if args.plot:
             print('plot written to %s' % args.plot)
-    return 0 if res.walks else 1
+    return exit_codes.OK if res.walks else exit_codes.NO_GAIT
 
 
 def cmd_demo(args):
@@ -139,7 +140,7 @@ def cmd_demo(args):
         last = wr.strides[-1]
         print('last stride: S = %.5f m, T = %.5f s, v = %.5f m/s, f = %.5f 1/s'
               % (last.S, last.T, last.v, last.f))
-    return 0 if wr.walks else 1
+    return exit_codes.OK if wr.walks else exit_codes.NO_GAIT
 
 
 def cmd_cpg_frequency(args):
@@ -154,7 +155,7 @@ def cmd_cpg_frequency(args):
         print(json.dumps({'f_cpg': f, 'u0': p.u0}))
     else:
         print('endogenous frequency of the uncoupled CPG: f_CPG = %.4f 1/s (paper: 0.62)' % f)
-    return 0
+    return exit_codes.OK
 
 
 def _print_loop_stride(st):
@@ -224,7 +225,7 @@ def cmd_closed_loop(args):
         print('%.1f s simulated in %.2f s wall' % (res.t_end, wall))
         if args.plot:
             print('plot written to %s' % args.plot)
-    return 0 if res.walks else 1
+    return exit_codes.OK if res.walks else exit_codes.NO_GAIT
 
 
 def cmd_run(args):
@@ -285,7 +286,7 @@ def cmd_python(args):
         runpy.run_module(args.args[0], run_name='__main__', alter_sys=True)
     else:
         runpy.run_path(args.script, run_name='__main__')
-    return 0
+    return exit_codes.OK
 
 
 def build_parser():

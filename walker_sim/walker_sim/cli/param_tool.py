@@ -11,6 +11,8 @@ import sys
 
 import yaml
 
+from cpg_controller.ros import exit_codes
+
 
 def run(args) -> int:
     import rclpy
@@ -40,11 +42,11 @@ def run(args) -> int:
         if args.action == 'list':
             for name in sorted(answer(cli.list_parameters(), 'list').result.names):
                 print(name)
-            return 0
+            return exit_codes.OK
         if not args.name:
             print('cpgwalk: error: param %s needs a parameter NAME' % args.action,
                   file=sys.stderr)
-            return 2
+            return exit_codes.BAD_ARGUMENTS
         if args.action == 'get':
             vals = answer(cli.get_parameters([args.name]), 'get').values
             if not vals or vals[0].type == 0:
@@ -52,20 +54,20 @@ def run(args) -> int:
                       file=sys.stderr)
                 return 1
             print(parameter_value_to_python(vals[0]))
-            return 0
+            return exit_codes.OK
         if args.value is None:
             print('cpgwalk: error: param set needs a VALUE', file=sys.stderr)
-            return 2
+            return exit_codes.BAD_ARGUMENTS
         value = parse_value(args.value)
         if value is None or isinstance(value, (dict, list)):
             print('cpgwalk: error: VALUE %r is not a single bool, number or string'
                   % args.value, file=sys.stderr)
-            return 2
+            return exit_codes.BAD_ARGUMENTS
         res = answer(cli.set_parameters([Parameter(args.name, value=value)]),
                      'set').results[0]
         if res.successful:
             print('Set parameter successful')
-            return 0
+            return exit_codes.OK
         print('Setting parameter failed: %s' % res.reason, file=sys.stderr)
         return 1
     except _NoAnswer as e:
