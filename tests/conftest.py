@@ -13,6 +13,7 @@ def pytest_configure(config):
     # rclpy's interface parser imports lark 0.12, which uses a module deprecated in 3.11
     config.addinivalue_line('filterwarnings',
                             'ignore:module .sre_.* is deprecated:DeprecationWarning')
+    config.addinivalue_line('markers', 'graph: multi-process ROS graph tests (slow)')
 
 
 @pytest.fixture

@@ -1,0 +1,403 @@
+"""`cpgwalk run` in its parts: the plan, the watcher and the report, the supervisor's
+reading of walker_sim's exit, and the nodes dying with the orchestrator.
+
+The plan, watcher and report tests start no process: the plan is built from parsed
+arguments with a stand-in for the domain probe, the watcher is fed DiagnosticArray and
+GaitMetrics messages built here. Tests marked ``graph`` start processes, each on a ROS
+domain of its own with discovery on localhost, and end them by PID.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import time
+import types
+
+import pytest
+
+from conftest import node_processes
+from cpg_controller.ros import exit_codes
+from test_graph import CPGWALK, ROOT, Run, env_for, fresh_domain, node_pids
+from walker_sim.cli import orchestrate as orc
+from walker_sim.cli.main import build_parser
+
+
+def run_args(*argv):
+    return build_parser().parse_args(['run', *argv])
+
+
+def no_probe():
+    raise AssertionError('the plan must not look for a domain here')
+
+
+def plan_error(*argv, environ=None):
+    with pytest.raises(orc.PlanError) as e:
+        orc.build_plan(run_args(*argv), environ={} if environ is None else environ,
+                       find_domain=no_probe)
+    return e.value
+
+
+# -- the plan ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize('item, why', [
+    ('cpg_left.u0', "--set 'cpg_left.u0': expected node.param=value, e.g. cpg_left.u0=2.0"),
+    ('u0=2', "--set 'u0=2': expected node.param=value"),
+    ('cpg_middle.u0=2', "unknown node 'cpg_middle'; nodes: monitor, cpg_left, cpg_right, "
+                        "walker_sim"),
+    ('cpg_left.=2', 'empty parameter name or value'),
+    ('cpg_left.u0=', 'empty parameter name or value'),
+])
+def test_a_bad_set_is_refused_with_what_is_allowed(item, why):
+    e = plan_error('--set', item)
+    assert e.code == exit_codes.BAD_ARGUMENTS and why in str(e)
+    assert '\n' not in str(e)
+
+
+def test_a_missing_parameter_file_is_refused(tmp_path):
+    e = plan_error('--params', str(tmp_path / 'nope.yaml'))
+    assert e.code == exit_codes.BAD_ARGUMENTS
+    assert str(e).startswith('parameter file %s does not exist' % (tmp_path / 'nope.yaml'))
+
+
+@pytest.mark.parametrize('value', ['abc', '1.5', '-1', '233', '0x10'])
+def test_a_bad_ros_domain_id_is_refused(value):
+    e = plan_error(environ={'ROS_DOMAIN_ID': value})
+    assert e.code == exit_codes.BAD_ARGUMENTS
+    assert str(e) == ('ROS_DOMAIN_ID = %r is not allowed; allowed: an integer from 0 to '
+                      '232, or unset (then a free domain is chosen)' % value)
+
+
+def test_record_into_a_non_empty_folder_or_a_file_is_refused(tmp_path):
+    (tmp_path / 'old').mkdir()
+    (tmp_path / 'old' / 'x_0.mcap').write_bytes(b'')
+    (tmp_path / 'file').write_text('')
+    for target in ('old', 'file'):
+        e = plan_error('--record', str(tmp_path / target))
+        assert e.code == exit_codes.BAD_ARGUMENTS
+        assert str(e) == ('--record %s exists and is not an empty directory; a bag needs a '
+                          'new (or empty) folder' % (tmp_path / target))
+
+
+def test_bad_duration_and_connect_timeout_are_refused():
+    for argv, why in ((['--duration', '0'], '--duration must be positive, got 0'),
+                      (['--duration', '-3'], '--duration must be positive, got -3'),
+                      (['--connect-timeout', '0'], '--connect-timeout must be positive')):
+        e = plan_error(*argv)
+        assert e.code == exit_codes.BAD_ARGUMENTS and why in str(e), argv
+
+
+def test_the_plan_translates_the_arguments(tmp_path):
+    plan = orc.build_plan(
+        run_args('--duration', '7', '--mode', 'realtime', '--set', 'walker_sim.duration=9',
+                 '--set', 'cpg_left.u0=2.0', '--record', str(tmp_path / 'bag'),
+                 '--log-dir', str(tmp_path / 'logs'), '--json'),
+        environ={'ROS_DOMAIN_ID': ' 42 ', 'PATH': '/bin'}, find_domain=no_probe)
+    assert plan.domain == 42 and plan.env['ROS_DOMAIN_ID'] == '42'
+    assert plan.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    assert plan.env['PATH'] == '/bin'
+    assert plan.env['CPGWALK_PARENT_PID'] == str(os.getpid())   # the nodes die with us
+    assert plan.params_file == os.path.join(ROOT, 'config', 'paper_default.yaml')
+    assert plan.mode == 'realtime' and plan.as_json and plan.record == str(tmp_path / 'bag')
+    # ours first, the user's --set after them (the last -p wins in rcl)
+    w = plan.sets['walker_sim']
+    assert w[:4] == ['-p', 'mode:=realtime', '-p', 'duration:=7.0']
+    assert w[-2:] == ['-p', 'duration:=9'] and 'min_subscribers:=3' in w
+    assert plan.sets['cpg_left'] == ['-p', 'u0:=2.0']
+    report = str(tmp_path / 'logs' / 'recorder.json')
+    assert plan.recorder_report == report
+    nodes = plan.nodes()
+    assert [n[0] for n in nodes] == ['recorder', 'monitor', 'cpg_left', 'cpg_right',
+                                     'walker_sim']
+    assert nodes[0][3] == ['-p', 'directory:=%s' % (tmp_path / 'bag'),
+                           '-p', 'report_file:=%s' % report]
+    assert nodes[2][3] == ['-p', 'leg:=left', '-p', 'u0:=2.0']
+    assert plan.expected == ('monitor', 'cpg_left', 'cpg_right', 'walker_sim', 'recorder')
+    assert plan.banner().startswith('cpgwalk run: domain 42 (ROS_DOMAIN_ID=42 to attach), '
+                                    'localhost discovery, realtime mode, params ')
+
+
+def test_without_ros_domain_id_the_plan_takes_a_free_domain_or_fails_with_code_4():
+    plan = orc.build_plan(run_args('--discovery', 'subnet'), environ={'ROS_DOMAIN_ID': ''},
+                          find_domain=lambda: 77)
+    assert plan.domain == 77 and plan.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
+    assert plan.record is None and 'recorder' not in plan.sets
+
+    def busy():
+        raise RuntimeError('no free ROS domain found among [1, 2]; set ROS_DOMAIN_ID')
+    with pytest.raises(orc.PlanError) as e:
+        orc.build_plan(run_args(), environ={}, find_domain=busy)
+    assert e.value.code == exit_codes.NOT_CONNECTED and 'set ROS_DOMAIN_ID' in str(e.value)
+
+
+# -- the watcher and the report, from messages built here -------------------------------
+
+
+def status(message, level=0, name='walker_sim', **values):
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+    levels = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR}
+    return DiagnosticStatus(level=levels[level], name=name, message=message,
+                            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+
+
+def array(*statuses):
+    from diagnostic_msgs.msg import DiagnosticArray
+    return DiagnosticArray(status=list(statuses))
+
+
+FALL = 'fall: the hip dropped below 0.50 m at t = 12.345 s'
+
+
+def test_walker_outcome_comes_from_the_key_values_and_the_text_only_as_a_fallback():
+    got = orc.walker_outcome(status('the walker fell', 2, outcome='fall', reason=FALL))
+    assert got == orc.WalkerOutcome('fall', FALL, True)
+    # the key-values win over a message in the old form
+    got = orc.walker_outcome(status('the walker stopped: something else', 2,
+                                    outcome='chattering', reason='stall: chattering'))
+    assert (got.outcome, got.reason, got.structured) == ('chattering', 'stall: chattering',
+                                                         True)
+    # walker_sim before the contract: the reason parsed from the text
+    got = orc.walker_outcome(status('the walker stopped: %s' % FALL, 2))
+    assert got == orc.WalkerOutcome('', FALL, False)
+    # not an end of the walk
+    assert orc.walker_outcome(status('finished: 23.000 s simulated', outcome='finished',
+                                     periods=23000)) is None
+    assert orc.walker_outcome(status('the walker stopped: x', 2, name='monitor')) is None
+    assert orc.walker_outcome(status('stale command: ...', 1)) is None
+
+
+@pytest.fixture
+def watcher(monkeypatch):
+    """A Watcher node on a context and domain of its own (nothing is spun or started)."""
+    import rclpy
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=fresh_domain())
+    lines = []
+    w = orc.Watcher(ctx, say=lines.append)
+    w.lines = lines
+    try:
+        yield w
+    finally:
+        w.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
+def metrics(i, S=0.26):
+    from cpg_msgs.msg import GaitMetrics
+    return GaitMetrics(stride_index=i, t_start=0.5 * i, t_end=0.5 * i + 0.5, stride_period=0.5,
+                       stride_length=S, speed=2 * S, stride_frequency=2.0, efficiency=99.9,
+                       cost_per_distance=0.025, latency_state_p50=1e-4,
+                       latency_state_p99=2e-4, latency_command_p50=3e-4,
+                       latency_command_p99=4e-4, round_trip_p50=5e-4, round_trip_p99=6e-4,
+                       slack_min=0.049, deadline_misses=0)
+
+
+def test_watcher_and_report_of_a_fall_take_outcome_and_reason_from_key_values(watcher):
+    for i in range(3):
+        watcher.on_metrics(metrics(i))
+    watcher.on_diagnostics(array(status('stride 2', 0, name='monitor'),
+                                 status('stale command: cpg_left', 1)))
+    watcher.on_diagnostics(array(status('the walker stopped: old text', 2)))
+    watcher.on_diagnostics(array(status('the walker fell', 2, outcome='fall', reason=FALL)))
+    watcher.on_diagnostics(array(status('the walker stopped: later old text', 2)))
+    assert watcher.walker_outcome == orc.WalkerOutcome('fall', FALL, True)
+    assert len(watcher.strides) == 3 and watcher.strides[2]['index'] == 2
+    assert watcher.sim_report == {}
+    assert 'diagnostics: walker_sim: stale command: cpg_left' in watcher.lines
+    assert watcher.lines[0].startswith('stride   0  t=   0.500 s  T=0.50000 s')
+    assert watcher.diagnostics[0] == 'walker_sim: stale command: cpg_left'
+
+    plan = orc.Plan('p.yaml', {}, {}, 5, '/tmp/logs', None)
+    out = orc.Outcome(code=exit_codes.NO_GAIT, walks=False,
+                      reason=watcher.walker_outcome.reason, wall_seconds=3.0)
+    res = orc.build_result(plan, out, watcher)
+    assert res['walks'] is False and res['reason'] == FALL and res['domain'] == 5
+    assert res['S'] == pytest.approx(0.26) and res['latency_ms']['state_p99'] == pytest.approx(0.2)
+    assert 'recording' not in res and 'cpu_share' not in res
+    json.dumps(orc._json_safe(res))
+    lines = orc.summary_lines(res, out)
+    assert lines[0].startswith('summary over the last 3 strides: T = 0.50000 s')
+    assert lines[-2:] == ['the walker stopped: %s' % FALL, '3 strides in 3.0 s wall']
+
+
+def test_watcher_and_report_of_a_finished_run(watcher):
+    watcher.on_metrics(metrics(0))
+    watcher.on_diagnostics(array(status(
+        'finished: 23.000 s simulated', outcome='finished', deadline_misses=4,
+        late_commands=0, periods=23000, loop_wall_seconds='10.0', lookahead=50,
+        wait_seconds='1.0', x_realtime='2.3')))
+    assert watcher.walker_outcome is None
+    assert watcher.sim_report['outcome'] == 'finished'
+    assert watcher.sim_report['periods'] == '23000'
+    plan = orc.Plan('p.yaml', {}, {}, 5, '/tmp/logs', '/tmp/bag')
+    kids = [types.SimpleNamespace(name=n, cpu=c) for n, c in (('walker_sim', 9.0),
+                                                             ('monitor', 2.0))]
+    out = orc.Outcome(cpu_mark={'walker_sim': 1.0, 'monitor': 1.0}, cpu_mark_time=10.0,
+                      cpu_end_time=14.0, wall_seconds=20.0)
+    counts = {'/joint_states': 23001, '/walker/state': 23001, '/clock': 23000,
+              '/cpg_left/command': 23051, '/cpg_right/command': 23051}
+    res = orc.build_result(plan, out, watcher, kids, {'bag': '/tmp/bag',
+                                                      'message_counts': counts})
+    assert res['walks'] is True and res['reason'] == ''
+    assert res['deadline_misses'] == 4          # the walker's own count
+    assert res['walker_sim'] is watcher.sim_report
+    assert res['recording'] == {'bag': '/tmp/bag', 'message_counts': counts, 'dropped': 1,
+                                'expected': {'/joint_states': 23001, '/walker/state': 23001,
+                                             '/clock': 23001, '/cpg_left/command': 23051,
+                                             '/cpg_right/command': 23051}}
+    assert res['cpu_seconds'] == {'walker_sim': 9.0, 'monitor': 2.0}
+    assert res['cpu_share'] == {'walker_sim': 2.0, 'monitor': 0.25}
+    lines = orc.summary_lines(res, out, plan.record)
+    assert lines[0] == 'recorded 115104 messages on 5 topics into /tmp/bag; dropped: 1'
+    assert 'the walker stopped' not in ' '.join(lines)
+    # no report file from the recorder: the drops are unknown, not everything
+    rec = orc.recording_report(orc.read_recorder_report('/nonexistent/recorder.json'),
+                               '/tmp/bag', watcher.sim_report)
+    assert rec['dropped'] is None and rec['message_counts'] == {}
+
+
+class _Watcher:
+    def __init__(self, ended=None):
+        self.walker_outcome = ended
+
+
+class _Executor:
+    def spin_once(self, timeout_sec=None):
+        time.sleep(0.001)
+
+
+def walker_exit(rc, ended=None):
+    """The supervisor's reading of walker_sim exiting with ``rc``."""
+    sup = orc.Supervisor(None, _Watcher(ended), _Executor(), None, print)
+    sup.OUTCOME_WAIT = 0.05
+    child = types.SimpleNamespace(name='walker_sim',
+                                  proc=types.SimpleNamespace(returncode=rc))
+    return sup.walker_ended(child)
+
+
+def test_walker_sim_exit_codes_as_the_supervisor_reads_them():
+    fell = orc.WalkerOutcome('fall', FALL, True)
+    assert walker_exit(exit_codes.OK) == (True, '')
+    assert walker_exit(exit_codes.NO_GAIT, fell) == (False, FALL)
+    # the transition: walker_sim's old exit code for a fall, with its outcome
+    assert walker_exit(exit_codes.NODE_DIED, fell) == (False, FALL)
+    assert walker_exit(3, orc.WalkerOutcome('', 'stall: x', False)) == (False, 'stall: x')
+    # exit 1 without an outcome is a crash (an uncaught exception), not a fall
+    with pytest.raises(orc._NodeDied) as e:
+        walker_exit(exit_codes.NO_GAIT)
+    assert 'without reporting why' in e.value.why
+    for rc in (exit_codes.BAD_ARGUMENTS, exit_codes.NOT_CONNECTED, -9):
+        with pytest.raises(orc._NodeDied):
+            walker_exit(rc, fell)
+
+
+def test_recorder_writes_its_report_atomically(tmp_path):
+    from walker_sim.nodes.recorder_node import write_json_atomically
+    path = tmp_path / 'recorder.json'
+    write_json_atomically(str(path), {'bag': '/b', 'message_counts': {'/clock': 3}})
+    write_json_atomically(str(path), {'bag': '/b', 'message_counts': {'/clock': 4}})
+    assert orc.read_recorder_report(str(path)) == {'bag': '/b',
+                                                   'message_counts': {'/clock': 4}}
+    assert os.listdir(tmp_path) == ['recorder.json']
+
+
+# -- processes --------------------------------------------------------------------------
+
+
+def running(pid) -> bool:
+    """The process exists and is not a zombie (an orphan may wait for its reaper)."""
+    try:
+        with open('/proc/%d/stat' % pid) as fh:
+            return fh.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except (OSError, IndexError):
+        return False
+
+
+def parent_of(pid) -> int:
+    with open('/proc/%d/status' % pid) as fh:
+        return int(next(ln for ln in fh if ln.startswith('PPid:')).split()[1])
+
+
+@pytest.mark.graph
+def test_bad_run_arguments_give_one_line_and_start_nothing(tmp_path):
+    before = set(node_processes(ROOT))
+    (tmp_path / 'full').mkdir()
+    (tmp_path / 'full' / 'x').write_text('')
+    env = env_for(fresh_domain())
+    for argv, extra_env, why in (
+            (['--set', 'cpg_left.u0'], {}, 'expected node.param=value'),
+            (['--params', str(tmp_path / 'nope.yaml')], {}, 'does not exist'),
+            (['--record', str(tmp_path / 'full')], {}, 'is not an empty directory'),
+            ([], {'ROS_DOMAIN_ID': 'abc'}, 'allowed: an integer from 0 to 232'),
+            (['--duration', '0'], {}, '--duration must be positive')):
+        r = subprocess.run([CPGWALK, 'run', *argv], capture_output=True, text=True,
+                           env=dict(env, **extra_env), timeout=120)
+        assert r.returncode == exit_codes.BAD_ARGUMENTS, (argv, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith('cpgwalk: error: ') and why in lines[0]
+        assert r.stdout == '', argv
+    assert set(node_processes(ROOT)) == before
+
+
+@pytest.mark.graph
+def test_a_node_whose_parent_is_gone_exits_at_once_and_a_bad_parent_pid_is_refused():
+    env = env_for(fresh_domain())
+    exe = os.path.join(ROOT, 'install', 'walker_sim', 'lib', 'walker_sim', 'monitor')
+    # not its parent (ours is its grandparent): as if cpgwalk run had died before the node
+    # asked for the signal
+    gone = os.getppid()
+    r = subprocess.run([exe], capture_output=True, text=True, timeout=60,
+                       env=dict(env, CPGWALK_PARENT_PID=str(gone)))
+    assert r.returncode == exit_codes.OK
+    assert r.stderr.strip() == ('monitor: its parent (pid %d) has already exited; not '
+                                'starting' % gone)
+    r = subprocess.run([exe], capture_output=True, text=True, timeout=60,
+                       env=dict(env, CPGWALK_PARENT_PID='me'))
+    assert r.returncode == exit_codes.BAD_ARGUMENTS
+    assert r.stderr.strip().splitlines() == [
+        "monitor: error: CPGWALK_PARENT_PID = 'me' is not allowed; allowed: the PID of the "
+        "process that starts this node (a positive integer), or unset"]
+
+
+@pytest.mark.graph
+def test_recorder_refuses_a_report_file_in_a_missing_folder(tmp_path):
+    exe = os.path.join(ROOT, 'install', 'walker_sim', 'lib', 'walker_sim', 'recorder')
+    r = subprocess.run([exe, '--ros-args', '-p', 'directory:=%s' % (tmp_path / 'bag'),
+                        '-p', 'report_file:=%s' % (tmp_path / 'no' / 'r.json')],
+                       capture_output=True, text=True, timeout=60,
+                       env=env_for(fresh_domain()))
+    assert r.returncode == exit_codes.BAD_ARGUMENTS, r.stderr
+    assert ('report_file = %r: the folder %s does not exist'
+            % (str(tmp_path / 'no' / 'r.json'), tmp_path / 'no')) in r.stderr
+    assert 'Traceback' not in r.stderr
+
+
+@pytest.mark.graph
+@pytest.mark.usefixtures('no_leftover_nodes')
+def test_no_node_outlives_cpgwalk_run_killed_with_sigkill():
+    # the kernel sends each node SIGTERM when its parent dies (PR_SET_PDEATHSIG, set by
+    # the node itself because cpgwalk run puts its PID in CPGWALK_PARENT_PID)
+    run = Run(fresh_domain(), '--duration', '600')
+    pids = {}
+    try:
+        pids = node_pids(run)
+        assert sorted(pids) == sorted(orc.NODE_NAMES)
+        for name, pid in pids.items():
+            assert parent_of(pid) == run.proc.pid, name    # the orchestrator itself
+        os.kill(run.proc.pid, signal.SIGKILL)
+        run.proc.wait(timeout=10)
+        t0 = time.monotonic()
+        while any(running(p) for p in pids.values()) and time.monotonic() - t0 < 10.0:
+            time.sleep(0.1)
+        left = {n: p for n, p in pids.items() if running(p)}
+        assert not left, 'nodes still running 10 s after the SIGKILL: %s' % left
+    finally:
+        for pid in pids.values():
+            if running(pid):
+                os.killpg(pid, signal.SIGKILL)
+        if run.proc.poll() is None:
+            run.kill()
+        run.proc.stdout.close()
+        run.proc.stderr.close()
