@@ -295,10 +295,7 @@ def cmd_python(args):
     return exit_codes.OK
 
 
-def build_parser():
-    ap = argparse.ArgumentParser(prog='cpgwalk', description=__doc__.split('\n\n')[0])
-    sub = ap.add_subparsers(dest='command', required=True)
-
+def _add_passive(sub):
     p = sub.add_parser('passive', help='find the stable passive gait')
     p.add_argument('--slope', type=_finite_float('--slope'), default=2.6e-3,
                    help='ground slope alpha [rad], positive downhill (default 2.6e-3)')
@@ -312,6 +309,8 @@ def build_parser():
                    help='with --json: include the per-stride transient list')
     p.set_defaults(func=cmd_passive)
 
+
+def _add_demo(sub):
     p = sub.add_parser('demo', help='the main job: walk, print strides, write a PNG')
     p.add_argument('--slope', type=_finite_float('--slope'), default=2.6e-3)
     p.add_argument('--hip-stiffness', type=_finite_float('--hip-stiffness'), default=10.0)
@@ -319,12 +318,16 @@ def build_parser():
     p.add_argument('--plot', default='passive_gait.png', metavar='FILE.png')
     p.set_defaults(func=cmd_demo)
 
+
+def _add_cpg_frequency(sub):
     p = sub.add_parser('cpg-frequency', help="the uncoupled CPG's endogenous frequency")
     p.add_argument('--u0', type=_finite_float('--u0'), default=1.0,
                    help='tonic input u0 (the frequency does not depend on it)')
     p.add_argument('--json', action='store_true')
     p.set_defaults(func=cmd_cpg_frequency)
 
+
+def _add_closed_loop(sub):
     p = sub.add_parser('closed-loop', help='the walker driven by two CPGs, offline')
     p.add_argument('--hip-stiffness', type=_finite_float('--hip-stiffness'), default=10.0,
                    help='hip spring K_h [N m/rad] (default 10)')
@@ -362,6 +365,8 @@ def build_parser():
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(func=cmd_closed_loop)
 
+
+def _add_run(sub):
     p = sub.add_parser('run', help='run the node graph (four processes) and print metrics')
     p.add_argument('--params', metavar='FILE',
                    help='ROS 2 parameter file for all nodes (default '
@@ -382,6 +387,8 @@ def build_parser():
     p.add_argument('--json', action='store_true', help='print one JSON summary object')
     p.set_defaults(func=cmd_run)
 
+
+def _add_param(sub):
     p = sub.add_parser('param', help="get/set/list a running node's parameters")
     p.add_argument('action', choices=('get', 'set', 'list'))
     p.add_argument('node', help='node name, e.g. cpg_left or /walker_sim')
@@ -390,12 +397,16 @@ def build_parser():
     p.add_argument('--timeout', type=_finite_float('--timeout'), default=10.0)
     p.set_defaults(func=cmd_param)
 
+
+def _add_record(sub):
     p = sub.add_parser('record', help='record the running graph into a rosbag2 bag')
     p.add_argument('directory', help='the bag directory to create')
     p.add_argument('--topics', nargs='+', help='topics to record (default: every topic)')
     p.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='zstd')
     p.set_defaults(func=cmd_record)
 
+
+def _add_bag(sub):
     p = sub.add_parser('bag', help='inspect a recorded bag (info, export, plot, metrics)')
     bsub = p.add_subparsers(dest='bag_command', required=True)
     q = bsub.add_parser('info', help='duration, start, end; per topic type, count, rate, '
@@ -420,16 +431,27 @@ def build_parser():
                    % DEFAULT_TOTAL_MASS)
     p.set_defaults(func=cmd_bag)
 
+
+def _add_bench(sub):
     p = sub.add_parser('bench', help='integrator speed and accuracy against scipy Radau')
     p.add_argument('--quick', action='store_true', help='short runs (for tests)')
     p.add_argument('--no-graph', action='store_true', help='skip the node-graph part')
     p.add_argument('--json', action='store_true')
     p.set_defaults(func=cmd_bench)
 
+
+def _add_python(sub):
     p = sub.add_parser('python', help='run a script with the workspace environment')
     p.add_argument('script')
     p.add_argument('args', nargs=argparse.REMAINDER)
     p.set_defaults(func=cmd_python)
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog='cpgwalk', description=__doc__.split('\n\n')[0])
+    sub = ap.add_subparsers(dest='command', required=True)
+    for add in (_add_passive, _add_demo, _add_cpg_frequency, _add_closed_loop, _add_run, _add_param, _add_record, _add_bag, _add_bench, _add_python):
+        add(sub)
     return ap
 
 
