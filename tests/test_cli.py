@@ -70,8 +70,8 @@ def test_bench_quick_prints_a_table_with_ratios(cpgwalk):
     loop = d['closed_loop']['rows']
     methods = {row['method'] for row in loop}
     assert methods == {'cpgwalk continuous', 'cpgwalk sampled', 'scipy continuous'}
-    for row in loop:       # the paper's default loop: f about 2 1/s, eta near 100 %
-        assert abs(1.0 / row['T'] - 2.0) < 0.02 and row['eta'] > 99.0, row
+    for row in loop:       # relative errors of T, S, eta against the tight reference
+        assert max(row['T'], row['S'], row['eta']) < 1e-3, row
     sampled = [row for row in loop if row['method'] == 'cpgwalk sampled']
     assert all(row['model_diff']['T'] < 1e-3 for row in sampled)
     graph = d['graph']
