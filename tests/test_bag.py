@@ -10,12 +10,12 @@ from pathlib import Path
 
 import pytest
 
-from test_graph import CPGWALK, Probe, Run, env_for, fresh_domain
+from conftest import CPGWALK, Probe, Run, env_for, fresh_domain
 from walker_sim.bag.reader import BagReader
 
 N_DELAY = 50
 
-pytestmark = pytest.mark.usefixtures('no_leftover_nodes')
+pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph]
 
 
 @pytest.fixture(scope='module')

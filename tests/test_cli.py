@@ -4,6 +4,7 @@ import json
 import os
 
 import numpy as np
+import pytest
 
 
 def test_passive_json_has_the_documented_keys(cpgwalk):
@@ -54,6 +55,7 @@ def test_demo_walks_prints_and_plots(cpgwalk, tmp_path):
     assert os.path.getsize(png) > 10000
 
 
+@pytest.mark.graph          # its graph and bag parts start the node graph
 def test_bench_quick_prints_a_table_with_ratios(cpgwalk):
     r = cpgwalk('bench', '--quick', '--json', timeout=900)
     assert r.returncode == 0, r.stderr

@@ -4,7 +4,6 @@ Every test runs on a ROS domain of its own with discovery limited to localhost, 
 processes in their own process groups and ends them by PID.
 """
 
-import dataclasses
 import json
 import math
 import os
@@ -14,126 +13,12 @@ import time
 
 import pytest
 
+from conftest import ROOT, Probe, Run, env_for, fresh_domain, node_pids
 from cpg_controller.core.cpg_params import CpgParams
-from walker_sim.loop import closed_loop as cl
 from walker_sim.core.walker_params import WalkerParams
+from walker_sim.loop import closed_loop as cl
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-CPGWALK = os.path.join(ROOT, 'scripts', 'cpgwalk')
-_DOMAIN = [110 + (os.getpid() % 50) * 2]
-
-pytestmark = pytest.mark.usefixtures('no_leftover_nodes')
-
-
-def fresh_domain() -> int:
-    """A domain per test (102..232, outside what `cpgwalk run` picks for itself)."""
-    _DOMAIN[0] += 1
-    return 102 + (_DOMAIN[0] % 130)
-
-
-def env_for(domain):
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(domain)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    return env
-
-
-class Run:
-    """`cpgwalk run` as a child process (own process group), with its output lines."""
-
-    def __init__(self, domain, *args):
-        self.domain = domain
-        self.proc = subprocess.Popen([CPGWALK, 'run', *args], stdout=subprocess.PIPE,
-                                     stderr=subprocess.PIPE, text=True, env=env_for(domain),
-                                     start_new_session=True)
-
-    def wait(self, timeout):
-        try:
-            out, err = self.proc.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            self.kill()
-            raise
-        return self.proc.returncode, out, err
-
-    def kill(self):
-        """Stop the run: SIGTERM (it stops its nodes), then SIGKILL to its group (its nodes
-        then get SIGTERM from the kernel: they die with their parent)."""
-        try:
-            os.killpg(self.proc.pid, signal.SIGTERM)
-            self.proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        self.proc.wait()
-
-
-def node_pids(run, timeout=120.0):
-    """{node: pid} from the 'graph connected: ...' line `cpgwalk run` prints."""
-    t0 = time.monotonic()
-    while True:
-        line = run.proc.stdout.readline()
-        assert line and time.monotonic() - t0 < timeout, 'the graph did not come up'
-        if line.startswith('graph connected:'):
-            pids = {}
-            for part in line.split(':', 1)[1].split(','):
-                name, pid = part.strip().split(' (pid ')
-                pids[name] = int(pid.rstrip(')'))
-            return pids
-
-
-class Probe:
-    """A test-side rclpy node on the run's domain: metrics and parameter clients."""
-
-    def __init__(self, domain):
-        import rclpy
-        from cpg_controller.ros.qos import latched_qos
-        from cpg_msgs.msg import GaitMetrics
-        self.rclpy = rclpy
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node('test_probe', context=self.ctx)
-        from rclpy.executors import SingleThreadedExecutor
-        self.ex = SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
-        self.metrics = []
-        self.node.create_subscription(GaitMetrics, '/gait/metrics', self.metrics.append,
-                                      latched_qos())
-
-    def spin(self, seconds):
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < seconds:
-            self.ex.spin_once(timeout_sec=0.05)
-
-    def wait_strides(self, n, timeout):
-        t0 = time.monotonic()
-        while len(self.metrics) < n:
-            assert time.monotonic() - t0 < timeout, 'only %d strides' % len(self.metrics)
-            self.ex.spin_once(timeout_sec=0.05)
-
-    def set(self, node, **values):
-        """Set parameters through the services `ros2 param set` uses; the results."""
-        from rclpy.parameter import Parameter
-        from rclpy.parameter_client import AsyncParameterClient
-        cli = AsyncParameterClient(self.node, node)
-        assert cli.wait_for_services(timeout_sec=10.0), node
-        fut = cli.set_parameters([Parameter(k, value=v) for k, v in values.items()])
-        self.ex.spin_until_future_complete(fut, timeout_sec=10.0)
-        assert fut.done(), 'no answer from %s' % node
-        return fut.result().results
-
-    def get(self, node, *names):
-        from rclpy.parameter_client import AsyncParameterClient
-        cli = AsyncParameterClient(self.node, node)
-        assert cli.wait_for_services(timeout_sec=10.0), node
-        fut = cli.get_parameters(list(names))
-        self.ex.spin_until_future_complete(fut, timeout_sec=10.0)
-        from rclpy.parameter import parameter_value_to_python
-        return [parameter_value_to_python(v) for v in fut.result().values]
-
-    def close(self):
-        self.node.destroy_node()
-        self.rclpy.shutdown(context=self.ctx)
+pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph]
 
 
 def offline(duration, warmup, changes=(), kh=10.0, g_p=19.0):
