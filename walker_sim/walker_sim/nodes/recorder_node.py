@@ -28,6 +28,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSPro
 from cpg_controller.ros import params as ros_params
 from cpg_controller.core.parameters import param, validate
 from cpg_controller.ros.node_main import run_node
+from cpg_controller.ros.stamps import NS_PER_S, split_ns
 from walker_sim.bag import writer as bw
 
 
@@ -69,8 +70,8 @@ _ENUM = {
 
 
 def _duration(d) -> dict:
-    ns = d.nanoseconds
-    return {'sec': int(ns // 1_000_000_000), 'nsec': int(ns % 1_000_000_000)}
+    sec, nsec = split_ns(d.nanoseconds)
+    return {'sec': sec, 'nsec': nsec}
 
 
 def offered_qos(profile: QoSProfile) -> dict:
@@ -161,7 +162,7 @@ class RecorderNode(Node):
         pub = now
         if stamped and len(data) >= 12:
             sec, nsec = struct.unpack_from('<iI', data, 4)   # after the CDR_LE encapsulation
-            pub = sec * 1_000_000_000 + nsec
+            pub = sec * NS_PER_S + nsec
         self.bag.write(topic, data, now, pub)
 
     def finish(self) -> dict:
