@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from conftest import ROOT, Probe, Run, env_for, fresh_domain, node_pids
+from conftest import CPGWALK, ROOT, Probe, Run, env_for, fresh_domain, node_pids
 from cpg_controller.core.cpg_params import CpgParams
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.loop import closed_loop as cl
