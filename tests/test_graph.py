@@ -63,7 +63,8 @@ def test_live_parameters_follow_the_offline_prediction_and_bad_values_change_not
     try:
         probe.wait_strides(8, timeout=120)
         # bad values: refused with a reason, nothing changes
-        bad = [('cpg_left', {'u0': math.nan}, 'not finite'),
+        # (a range violation, NaN included, is refused by rcl with the descriptor's range)
+        bad = [('cpg_left', {'u0': math.nan}, 'out of range'),
                ('cpg_left', {'u0': -1.0}, 'out of range'),
                ('cpg_left', {'g_p': 'strong'}, 'wrong parameter type'),
                ('cpg_left', {'u0': True}, 'wrong parameter type'),
@@ -230,7 +231,7 @@ def test_param_command_sets_and_refuses_like_ros2_param():
         r = param('set', 'cpg_left', 'u0', '-4.0')
         assert r.returncode == 1 and 'out of range' in r.stderr
         r = param('set', 'cpg_left', 'u0', 'nan')
-        assert r.returncode == 1 and 'not finite' in r.stderr
+        assert r.returncode == 1 and 'out of range' in r.stderr and 'nan' in r.stderr
         assert param('get', 'cpg_left', 'u0').stdout.strip() == '2.0'
         assert 'g_p' in param('list', 'cpg_left').stdout.split()
     finally:

@@ -78,7 +78,9 @@ def test_cpg_node_declares_from_the_dataclasses_and_refuses_bad_values(ros):
     d = node.describe_parameters(['u0', 'tau_c'])
     assert not d[0].read_only and d[1].read_only and '[s]' in d[1].description
     before = node.stepper.params
-    for value, why in ((math.nan, 'not finite'), ('fast', 'type'), (True, 'type'),
+    # the ranges are in the descriptors (tools show them; rcl refuses what is outside)
+    assert d[0].floating_point_range[0].from_value == 0.0
+    for value, why in ((math.nan, 'value: nan'), ('fast', 'type'), (True, 'type'),
                        (1e9, 'out of range')):
         r = _set(node, u0=value)[0]
         assert not r.successful and why in r.reason, (value, r.reason)
@@ -144,7 +146,7 @@ def test_walker_node_parameters_live_and_read_only(ros, walker_node):
     assert node.describe_parameters(['leg_length'])[0].read_only
     assert not node.describe_parameters(['slope'])[0].read_only
     r = _set(node, hip_stiffness=-3.0)[0]
-    assert not r.successful and 'hip_stiffness = -3.0 is out of range' in r.reason
+    assert not r.successful and 'hip_stiffness out of range' in r.reason
     assert node.get_parameter('hip_stiffness').value == 10.0
     assert node.walker.params.hip_stiffness == 10.0
     r = _set(node, leg_length=2.0)[0]

@@ -14,7 +14,8 @@ and the node keeps its values.
 import dataclasses
 from typing import Dict, Tuple
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
 from rclpy.parameter import Parameter
 
 from cpg_controller.core.parameters import check_value, spec_map, specs
@@ -33,10 +34,17 @@ def descriptor(spec, read_only: bool = None, dynamic: bool = False) -> Parameter
         d.type = ParameterType.PARAMETER_BOOL
     elif spec.type is str:
         d.type = ParameterType.PARAMETER_STRING
-    if spec.type in (float, int):
-        if (spec.low is not None and spec.high is not None and spec.type is float
-                and not spec.nan_ok):
-            d.additional_constraints = 'range %s' % spec.allowed()
+    if spec.type in (float, int) and spec.low is not None and spec.high is not None \
+            and not spec.nan_ok:
+        # the range tools show (Foxglove, rqt, `ros2 param describe`); rcl checks it too.
+        # An open end is our own check (the schema's), the range holds the closed one.
+        if spec.type is float:
+            d.floating_point_range = [FloatingPointRange(
+                from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+        else:
+            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                            step=1)]
+        d.additional_constraints = 'range %s' % spec.allowed()
     if spec.choices:
         d.additional_constraints = 'one of: %s' % ', '.join(spec.choices)
     return d
