@@ -63,3 +63,8 @@ class CpgParams:
         if not math.isnan(self.g_i):
             return self.g_i
         return 2.0 * math.pi * F_CPG_PAPER * self.g_p
+
+
+#: The CPG of the paper's default run (Sect. 3.2.3: g_p = 19 at K_h = 10 N m/rad): what a
+#: CPG node starts with when no parameter file says otherwise.
+PAPER_RUN = CpgParams(g_p=19.0)

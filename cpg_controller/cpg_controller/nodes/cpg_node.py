@@ -9,7 +9,6 @@ publishes its internal state on ``~/state``. The N commands the defined history 
 can start. Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless set), ``k_ee``.
 """
 
-import dataclasses
 import sys
 import time
 
@@ -19,29 +18,18 @@ from sensor_msgs.msg import JointState
 
 from cpg_controller.core import cpg_core
 from cpg_controller.core.cpg_core import CpgStepper
-from cpg_controller.core.cpg_params import CpgParams
-from cpg_controller.core.parameters import param, validate
+from cpg_controller.core.cpg_params import PAPER_RUN, CpgParams
+from cpg_controller.nodes.options import CpgNodeOptions
 from cpg_controller.ros import params as ros_params
 from cpg_controller.ros.node_main import run_node
 from cpg_controller.ros.qos import latched_qos, sample_qos
 from cpg_controller.ros.stamps import period_ns, set_stamp, stamp_ns
 
 
-@dataclasses.dataclass(frozen=True)
-class CpgNodeOptions:
-    """Node-level parameters of the CPG node (the CPG's own are CpgParams)."""
-
-    leg: str = param('left', '-', 'Which leg this CPG drives (joint left_hip or right_hip).',
-                     choices=('left', 'right'))
-    control_period: float = param(1e-3, 's', 'Control period h; tau_c must be a whole '
-                                  'number of periods.', 0.0, 0.1, low_open=True)
-    state_decimation: int = param(10, '-', 'Publish the internal state every n-th sample.',
-                                  1, 100000)
-    qos_depth: int = param(1000, '-', 'Queue depth of the sample and command topics (at '
-                           'least N + 1).', 1, 100000)
-
-    def __post_init__(self):
-        validate(self)
+def node_defaults(name: str) -> CpgNodeOptions:
+    """The node's defaults: the leg its name ends with (cpg_right drives the right hip),
+    else the left one."""
+    return CpgNodeOptions(leg='right' if name.endswith('right') else 'left')
 
 
 class CpgNode(Node):
@@ -50,8 +38,9 @@ class CpgNode(Node):
     def __init__(self, **kwargs):
         super().__init__('cpg', **kwargs)
         self._cmd_msg = HipEffortCommand()
-        self.opts = ros_params.declare(self, CpgNodeOptions)
-        self.params = ros_params.declare(self, CpgParams)
+        self.opts = ros_params.declare(self, CpgNodeOptions,
+                                       defaults=node_defaults(self.get_name()))
+        self.params = ros_params.declare(self, CpgParams, defaults=PAPER_RUN)
         self.stepper = CpgStepper(self.params, self.opts.control_period)
         self.h_ns = period_ns(self.opts.control_period)
         self.joint = '%s_hip' % self.opts.leg
@@ -174,7 +163,8 @@ class CpgNode(Node):
 
 
 def main(args=None):
-    return run_node(CpgNode, 'cpg', args=args)
+    return run_node(CpgNode, 'cpg', args=args,
+                    schemas=((CpgNodeOptions, None), (CpgParams, PAPER_RUN)))
 
 
 if __name__ == '__main__':

@@ -5,6 +5,11 @@ Ctrl-C / external shutdown, and always destroy the node and shut down. A node th
 its start-up parameters (``ValueError`` from the cores' validation, or rclpy's
 ``ParameterException`` for a wrong type) exits with code 2 and one line on stderr.
 
+At start-up it says which parameter overrides of its command line it does not declare
+(rcl would ignore them silently), a parameter file that is not valid YAML ends it with
+exit code 2 and the file, line and column, and ``--help`` prints the node's parameters
+(type, default, unit, range, live or read-only) instead of starting it.
+
 A node started by `cpgwalk run` dies with it: the orchestrator puts its PID in
 ``CPGWALK_PARENT_PID``, and the node, before anything else, asks the kernel for SIGTERM
 when its parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``; set here rather than in a
@@ -20,7 +25,9 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 
+from cpg_controller.core.parameters import specs
 from cpg_controller.ros import exit_codes
+from cpg_controller.ros import overrides
 
 PARENT_PID_ENV = 'CPGWALK_PARENT_PID'
 PR_SET_PDEATHSIG = 1
@@ -61,7 +68,7 @@ def die_with_parent(label: str):
 
 def spin_forever(executor) -> int:
     """Process callbacks until shutdown (Ctrl-C, SIGTERM): spin in slices with a timeout,
-    which returns reliably in this build (DESIGN section 7), and costs one executor entry
+    which returns reliably in this build (see the README's performance notes), and costs one executor entry
     per slice instead of one per event."""
     from rclpy.task import Future
     never = Future()
@@ -70,20 +77,75 @@ def spin_forever(executor) -> int:
     return 0
 
 
-def run_node(factory, label: str, run=None, on_exit=None, args=None) -> int:
+def help_text(label: str, schemas) -> str:
+    """The node's parameters, one per line, from its core schemas ((dataclass, defaults))."""
+    lines = ['usage: %s [--ros-args [-p NAME:=VALUE] [--params-file FILE] [-r __node:=NAME]]'
+             % label, '', 'parameters (ROS 2; live ones can be set while it runs):']
+    for cls, defaults in schemas:
+        for spec in specs(cls):
+            default = getattr(defaults, spec.name) if defaults is not None else spec.default
+            lines.append('  %s (%s, default %r, %s): %s' % (
+                spec.name, spec.type.__name__, default, 'live' if spec.live else 'read-only',
+                spec.describe()))
+    return '\n'.join(lines)
+
+
+def _init(label: str, args) -> int:
+    """rclpy.init; a parameter file rcl cannot parse gives one line and BAD_ARGUMENTS."""
+    from rclpy._rclpy_pybind11 import RCLError
+    try:
+        rclpy.init(args=args)
+    except RCLError as e:
+        why = str(e).split(', at ')[0]
+        for path in overrides.params_files(sys.argv if args is None else args):
+            try:
+                overrides.load_params_file(path)
+            except overrides.ParamFileError as pe:
+                why = str(pe)
+        print('%s: error: %s' % (label, why), file=sys.stderr)
+        return exit_codes.BAD_ARGUMENTS
+    return exit_codes.OK
+
+
+def warn_undeclared(node, label: str, args) -> None:
+    """Say which command-line parameter overrides the node does not declare."""
+    argv = sys.argv if args is None else args
+    try:
+        lines = overrides.undeclared(argv, node.get_name(),
+                                     node.get_parameters_by_prefix('').keys())
+    except overrides.ParamFileError:
+        return                  # rcl parsed it; what it means is rcl's business
+    for line in lines:
+        msg = 'parameter override not declared by this node, ignored: %s' % line
+        node.get_logger().warning(msg)
+        print('%s: warning: %s' % (label, msg), file=sys.stderr, flush=True)
+
+
+def run_node(factory, label: str, run=None, on_exit=None, args=None, schemas=()) -> int:
     """Run the node ``factory()`` builds; returns the process exit code.
 
     :param run: ``run(node, executor) -> code`` instead of spinning until shutdown.
     :param on_exit: ``on_exit(node)`` before the node is destroyed (e.g. close a file).
+    :param schemas: ((dataclass, defaults or None), ...) the node declares, for ``--help``.
     """
+    argv = sys.argv[1:] if args is None else list(args)
+    head = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    if '-h' in head or '--help' in head:
+        try:
+            print(help_text(label, schemas), flush=True)
+        except BrokenPipeError:      # `cpg --help | head`
+            pass
+        return exit_codes.OK
     code = die_with_parent(label)      # first: before rclpy starts any thread
     if code is not None:
         return code
-    rclpy.init(args=args)
-    code = exit_codes.OK
+    code = _init(label, args)
+    if code != exit_codes.OK:
+        return code
     node = None
     try:
         node = factory()
+        warn_undeclared(node, label, args)
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
         executor.add_node(node)

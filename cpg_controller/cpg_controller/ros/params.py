@@ -50,10 +50,13 @@ def descriptor(spec, read_only: bool = None, dynamic: bool = False) -> Parameter
     return d
 
 
-def declare(node, cls, prefix: str = '', skip=()) -> object:
+def declare(node, cls, prefix: str = '', skip=(), defaults=None) -> object:
     """Declare every field of dataclass ``cls`` on ``node`` and return the instance built
-    from the declared values (overrides from --ros-args / params files included).
+    from the declared values (overrides from --ros-args / params files included), after
+    logging the values in effect.
 
+    :param defaults: an instance of ``cls`` whose values are the node's defaults (None:
+        the dataclass defaults).
     :raises ValueError: a value given at start-up is not allowed (says which and why).
     """
     values = {}
@@ -62,9 +65,10 @@ def declare(node, cls, prefix: str = '', skip=()) -> object:
         if spec.name in skip:
             continue
         name = prefix + spec.name
+        default = spec.default if defaults is None else getattr(defaults, spec.name)
         # declared dynamically typed and writable so that an integer override can be
         # read, then fixed to its type (and read-only if not live) with the converted value
-        p = node.declare_parameter(name, spec.default,
+        p = node.declare_parameter(name, default,
                                    descriptor(spec, read_only=False, dynamic=True))
         values[spec.name] = check_value(spec, p.value, cls.__name__)
         node.set_descriptor(name, descriptor(spec), alternative_value=Parameter(
@@ -72,7 +76,10 @@ def declare(node, cls, prefix: str = '', skip=()) -> object:
         if spec.type is float:
             floats.append(name)
     _float_names(node).update(floats)
-    return cls(**values)
+    obj = cls(**values)
+    node.get_logger().info('parameters in effect (%s): %s' % (cls.__name__, ', '.join(
+        '%s%s = %r' % (prefix, k, v) for k, v in values.items())))
+    return obj
 
 
 def _float_names(node) -> set:

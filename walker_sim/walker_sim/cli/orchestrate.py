@@ -39,6 +39,7 @@ from rclpy.node import Node
 
 from cpg_controller.ros import exit_codes
 from cpg_controller.ros.node_main import PARENT_PID_ENV
+from walker_sim.cli import graph_config
 from walker_sim.json_util import json_safe as _json_safe
 
 NODES = (  # (name, package, executable, fixed arguments)
@@ -191,6 +192,10 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
     if not os.path.isfile(params_file):
         raise PlanError('parameter file %s does not exist; --params takes a ROS 2 parameter '
                         'file (default config/paper_default.yaml)' % params_file)
+    problems = (graph_config.check_params_file(params_file)
+                + graph_config.check_sets(args.set))
+    if problems:
+        raise PlanError('\ncpgwalk: error: '.join(problems))
     record = getattr(args, 'record', None)
     record = check_new_bag_dir(record) if record else None
     sets['walker_sim'] = _walker_args(args, record) + sets.get('walker_sim', [])
@@ -512,11 +517,7 @@ class Supervisor:
                 out.code = exit_codes.NO_GAIT
             self.finish()
         except _NodeDied as e:
-            c = e.child
-            out.code, out.failed = exit_codes.NODE_DIED, c.name
-            out.reason = 'node %s exited with code %s%s' % (c.name, c.proc.returncode, e.why)
-            print('cpgwalk: error: %s; last lines of its log (%s):\n%s'
-                  % (out.reason, c.log_path, self.graph.tail(c.name)), file=sys.stderr)
+            self.node_died(e)
         except _Interrupted:
             out.code, out.reason = exit_codes.INTERRUPTED, 'interrupted'
             self.say('interrupted: stopping the graph')
@@ -529,6 +530,23 @@ class Supervisor:
             signal.signal(signal.SIGINT, old_int)
         out.wall_seconds = time.monotonic() - t_wall
         return out
+
+    def node_died(self, e: '_NodeDied') -> None:
+        """A node exited: it refused its parameters (BAD_ARGUMENTS: a bad value, e.g. from
+        --set, that only the node could judge) or died (NODE_DIED, with its log's tail)."""
+        c, out = e.child, self.outcome
+        out.failed = c.name
+        if c.proc.returncode == exit_codes.BAD_ARGUMENTS:
+            lines = [ln for ln in self.graph.tail(c.name, 50).splitlines() if ': error: ' in ln]
+            out.code = exit_codes.BAD_ARGUMENTS
+            out.reason = 'node %s refused its parameters: %s' % (
+                c.name, lines[-1].split(': error: ', 1)[1] if lines else 'see %s' % c.log_path)
+            print('cpgwalk: error: %s' % out.reason, file=sys.stderr)
+            return
+        out.code = exit_codes.NODE_DIED
+        out.reason = 'node %s exited with code %s%s' % (c.name, c.proc.returncode, e.why)
+        print('cpgwalk: error: %s; last lines of its log (%s):\n%s'
+              % (out.reason, c.log_path, self.graph.tail(c.name)), file=sys.stderr)
 
     def spin(self, timeout: float) -> None:
         self.executor.spin_once(timeout_sec=timeout)

@@ -50,3 +50,9 @@ class WalkerParams:
         """Free-hanging swing-leg frequency f_pend of Sect. 3.1 [1/s]."""
         l, m = self.leg_length, self.foot_mass
         return float(np.sqrt(self.gravity / l + self.hip_stiffness / (m * l * l)) / (2 * np.pi))
+
+
+#: The walker of the paper's default CPG-driven run (Sect. 3.2.3, Fig. 9: K_h = 10 N m/rad
+#: on level ground), the README's lead example: what walker_sim starts with when no
+#: parameter file says otherwise. (The dataclass defaults are Appendix B's values.)
+PAPER_RUN = WalkerParams(slope=0.0, hip_stiffness=10.0)

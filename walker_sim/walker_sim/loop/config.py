@@ -11,16 +11,18 @@ import math
 from typing import List, Optional
 
 from cpg_controller.core.cpg_core import HIP_MOMENT_SIGN
+from cpg_controller.core import cpg_params
 from cpg_controller.core.cpg_params import CpgParams
 from walker_sim.core.gait_metrics import StrideMetrics
 from walker_sim.core.gait_watchdog import DEFAULT_MAX_STRIDE_TIME
+from walker_sim.core import walker_params
 from walker_sim.core.walker_params import WalkerParams
 
 COUPLINGS = ('sampled', 'continuous')
 
 #: The paper's default closed loop (Sect. 3.2): level ground, K_h = 10 N m/rad, g_p = 19.
-PAPER_WALKER = WalkerParams(slope=0.0, hip_stiffness=10.0)
-PAPER_CPG = CpgParams(g_p=19.0)
+PAPER_WALKER = walker_params.PAPER_RUN
+PAPER_CPG = cpg_params.PAPER_RUN
 
 
 @dataclasses.dataclass(frozen=True)

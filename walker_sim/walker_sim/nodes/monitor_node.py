@@ -10,7 +10,6 @@ tau_c (tau_c minus the worst round trip) and the deadline misses. Publishes
 (WARN when the stride had deadline misses).
 """
 
-import dataclasses
 import math
 import sys
 
@@ -19,29 +18,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.node import Node
 
-from cpg_controller.core.cpg_params import CpgParams
-from cpg_controller.core.parameters import param, validate
 from cpg_controller.ros import params as ros_params
 from cpg_controller.ros.node_main import run_node
 from cpg_controller.ros.qos import best_effort_qos, latched_qos
 from walker_sim.core.gait_metrics import Crossing, StrideTracker, converged
-from walker_sim.core.walker_params import WalkerParams
-
-
-@dataclasses.dataclass(frozen=True)
-class MonitorOptions:
-    """Parameters of the monitor node."""
-
-    tau_c: float = param(CpgParams().tau_c, 's', 'Feedback delay of the loop, the budget the slack is '
-                         'measured against.', 0.0, 1.0)
-    total_mass: float = param(WalkerParams().total_mass, 'kg', 'Walker mass 2 m_f + m_h for E_m (Eq. 3).', 0.0,
-                              1e3, low_open=True)
-    convergence_tol: float = param(1e-4, '-', 'Relative tolerance of the converged flag.',
-                                   0.0, 1.0, low_open=True)
-    qos_depth: int = param(1000, '-', 'Queue depth of /walker/state.', 1, 100000)
-
-    def __post_init__(self):
-        validate(self)
+from walker_sim.nodes.options import MonitorOptions
 
 
 def percentile(values, q):
@@ -140,7 +121,7 @@ class MonitorNode(Node):
 
 
 def main(args=None):
-    return run_node(MonitorNode, 'monitor', args=args)
+    return run_node(MonitorNode, 'monitor', args=args, schemas=((MonitorOptions, None),))
 
 
 if __name__ == '__main__':

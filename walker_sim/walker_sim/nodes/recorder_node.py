@@ -13,7 +13,6 @@ then renamed), which `cpgwalk run --record` reads to compare the counts with wha
 published.
 """
 
-import dataclasses
 import importlib
 import json
 import os
@@ -26,32 +25,10 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSPro
                        ReliabilityPolicy)
 
 from cpg_controller.ros import params as ros_params
-from cpg_controller.core.parameters import param, validate
+from walker_sim.nodes.options import RecorderOptions
 from cpg_controller.ros.node_main import run_node
 from cpg_controller.ros.stamps import NS_PER_S, split_ns
 from walker_sim.bag import writer as bw
-
-
-@dataclasses.dataclass(frozen=True)
-class RecorderOptions:
-    """Parameters of the recorder node."""
-
-    directory: str = param('', '-', 'Bag directory to create (must not exist or be empty).')
-    topics: str = param('', '-', 'Comma-separated topics to record; empty: every topic.')
-    compression: str = param('zstd', '-', 'Chunk compression.', choices=bw.COMPRESSIONS)
-    chunk_size: int = param(1 << 20, 'B', 'Uncompressed chunk size.', 1024, 1 << 30)
-    flush_period: float = param(1.0, 's', 'Write the open chunk at least this often (wall '
-                                'clock).', 0.01, 3600.0)
-    discovery_period: float = param(0.2, 's', 'How often to look for new topics.', 0.01,
-                                    60.0)
-    depth: int = param(10000, '-', 'Queue depth of each subscription (10 s of a 1 kHz '
-                       'topic: a recorder busy starting up must not overflow it).', 1, 1000000)
-    report_file: str = param('', '-', 'On shutdown, write the bag path and the message count '
-                             'per topic as JSON to this file (in an existing folder); '
-                             'empty: none.')
-
-    def __post_init__(self):
-        validate(self)
 
 
 _ENUM = {
@@ -200,7 +177,8 @@ def _finish(node):
 
 
 def main(args=None):
-    return run_node(RecorderNode, 'recorder', on_exit=_finish, args=args)
+    return run_node(RecorderNode, 'recorder', on_exit=_finish, args=args,
+                    schemas=((RecorderOptions, None),))
 
 
 if __name__ == '__main__':

@@ -39,7 +39,6 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from cpg_controller.core.cpg_core import HIP_MOMENT_SIGN
-from cpg_controller.core.parameters import param, validate
 from cpg_controller.ros import exit_codes
 from cpg_controller.ros import params as ros_params
 from cpg_controller.ros.node_main import run_node
@@ -48,65 +47,16 @@ from cpg_controller.ros.stamps import period_ns, seconds_ns, set_stamp, stamp_ns
 from walker_sim.core import walker_model as wm
 from walker_sim.core.command_buffer import CommandBuffer, LEGS
 from walker_sim.core.gait_watchdog import GaitWatchdog
-from walker_sim.core.walker_params import WalkerParams
+from walker_sim.core.walker_params import PAPER_RUN, WalkerParams
 from walker_sim.core.walker_stepper import WalkerStepper
 from walker_sim.loop.config import LoopConfig
 from walker_sim.loop.warm_start import initial_walker_state, stored_walker_state
 from walker_sim.nodes.markers import stick_figure
+from walker_sim.nodes.options import SimNodeOptions
 
 #: a reliable reader may be seconds behind at the end (a recorder): wait this long for
 #: the acknowledgement of the last messages before exiting [s]
 ACK_TIMEOUT = 10.0
-
-
-@dataclasses.dataclass(frozen=True)
-class SimNodeOptions:
-    """Node-level parameters of walker_sim (the physics are WalkerParams)."""
-
-    control_period: float = param(1e-3, 's', 'Control period h: one sample and one command '
-                                  'per leg per period.', 0.0, 0.1, low_open=True)
-    mode: str = param('lockstep', '-', 'lockstep: wait for every command; realtime: paced '
-                      'by the wall clock, late commands are deadline misses.',
-                      choices=('lockstep', 'realtime'))
-    speed_factor: float = param(1.0, '-', 'Realtime mode: sim seconds per wall second.',
-                                0.0, 100.0, low_open=True)
-    control: str = param('cpg', '-', 'cpg: apply the CPG commands after the warm start; '
-                         'none: passive walking, commands are not waited for.',
-                         choices=('cpg', 'none'))
-    warmup: float = param(20.0, 's', 'Open-loop warm start before the loop closes.', 0.0,
-                          1e4)
-    warmup_slope: float = param(2.6e-3, 'rad', 'Slope of the passive gait during the warm '
-                                'start.', -0.2, 0.2)
-    duration: float = param(0.0, 's', 'Closed-loop sim time after the warm start; 0 runs '
-                            'until stopped.', 0.0, 1e7)
-    initial_state: str = param('passive_gait', '-', 'passive_gait: the stable passive gait '
-                               'for (K_h, warmup_slope), found at start-up; stored: the '
-                               'nearest stored passive fixed point.',
-                               choices=('passive_gait', 'stored'))
-    rtol: float = param(1e-8, '-', 'Integrator tolerance.', 1e-13, 1e-3)
-    min_subscribers: int = param(2, '-', 'Start once /joint_states has this many '
-                                 'subscribers (the two CPGs).', 0, 100)
-    connect_timeout: float = param(60.0, 's', 'Give up when the graph has not connected '
-                                   'after this long (steady clock).', 0.0, 1e4,
-                                   low_open=True)
-    stale_timeout: float = param(5.0, 's', 'Lockstep: report a command missing this long '
-                                 '(steady clock) as stale and hold the previous one.', 0.0,
-                                 1e4, low_open=True)
-    qos_depth: int = param(10000, '-', 'History depth of the sample topics and of the '
-                           'command subscriptions (>= N + 1; deep enough that a reader which '
-                           'falls seconds behind, such as a recorder starting up, loses '
-                           'nothing).', 1, 1000000)
-    min_state_subscribers: int = param(1, '-', 'Start once /walker/state has this many '
-                                       'subscribers (the monitor; 2 with a recorder).', 0,
-                                       100)
-    min_clock_subscribers: int = param(0, '-', 'Start once /clock has this many '
-                                       'subscribers (1 with a recorder).', 0, 100)
-    marker_period: float = param(0.04, 's', 'Sim-time period of the stick figure on '
-                                 '/walker/markers (visualization_msgs/MarkerArray); 0: '
-                                 'off.', 0.0, 10.0)
-
-    def __post_init__(self):
-        validate(self)
 
 
 class WalkerSimNode(Node):
@@ -115,7 +65,7 @@ class WalkerSimNode(Node):
     def __init__(self, **kwargs):
         super().__init__('walker_sim', **kwargs)
         self.opts = ros_params.declare(self, SimNodeOptions)
-        self.walker_params = ros_params.declare(self, WalkerParams)
+        self.walker_params = ros_params.declare(self, WalkerParams, defaults=PAPER_RUN)
         o = self.opts
         self.h = o.control_period
         self.h_ns = period_ns(o.control_period)
@@ -444,7 +394,7 @@ class WalkerSimNode(Node):
 
 def main(args=None):
     return run_node(WalkerSimNode, 'walker_sim', run=lambda node, ex: node.run(ex),
-                    args=args)
+                    args=args, schemas=((SimNodeOptions, None), (WalkerParams, PAPER_RUN)))
 
 
 if __name__ == '__main__':

@@ -1,0 +1,27 @@
+"""Node-level parameters of the CPG node, as a core schema (pure: no ROS import).
+
+The CPG's own parameters are ``core.cpg_params.CpgParams``; these are the node's
+(which leg, the control period, publication rates, queue depths). Kept apart from the node
+so that tools can check a parameter file against them without starting ROS.
+"""
+
+import dataclasses
+
+from cpg_controller.core.parameters import param, validate
+
+
+@dataclasses.dataclass(frozen=True)
+class CpgNodeOptions:
+    """Node-level parameters of the CPG node (the CPG's own are CpgParams)."""
+
+    leg: str = param('left', '-', 'Which leg this CPG drives (joint left_hip or right_hip).',
+                     choices=('left', 'right'))
+    control_period: float = param(1e-3, 's', 'Control period h; tau_c must be a whole '
+                                  'number of periods.', 0.0, 0.1, low_open=True)
+    state_decimation: int = param(10, '-', 'Publish the internal state every n-th sample.',
+                                  1, 100000)
+    qos_depth: int = param(1000, '-', 'Queue depth of the sample and command topics (at '
+                           'least N + 1).', 1, 100000)
+
+    def __post_init__(self):
+        validate(self)

@@ -1,0 +1,115 @@
+"""What a node was given on its command line, checked against what it declares (ROS layer,
+no rclpy import).
+
+rcl silently ignores a parameter override (``-p name:=value`` or a ``--params-file``
+entry) that names no declared parameter: a misspelled ``uo:`` runs with the default u0.
+These helpers read the overrides from the ``--ros-args`` part of the command line, so that
+a node can say at start-up which of them it does not declare, with the nearest names; and
+turn a YAML syntax error in a parameter file into one line with the file, line and column.
+"""
+
+import difflib
+from typing import Dict, Iterable, List, Tuple
+
+import yaml
+
+
+class ParamFileError(ValueError):
+    """A parameter file that cannot be read or parsed (the message names file:line:col)."""
+
+
+def ros_args(argv: Iterable[str]) -> List[str]:
+    """The arguments inside ``--ros-args ... [--]`` sections of a command line."""
+    out, inside = [], False
+    for a in argv:
+        if a == '--ros-args':
+            inside = True
+        elif a == '--' and inside:
+            inside = False
+        elif inside:
+            out.append(a)
+    return out
+
+
+def params_files(argv: Iterable[str]) -> List[str]:
+    """The ``--params-file`` paths of a command line's ROS arguments."""
+    args = ros_args(argv)
+    return [args[i + 1] for i, a in enumerate(args[:-1]) if a == '--params-file']
+
+
+def load_params_file(path: str) -> dict:
+    """A ROS 2 parameter file as a dict; :class:`ParamFileError` with file:line:col."""
+    try:
+        with open(path) as fh:
+            data = yaml.safe_load(fh)
+    except OSError as e:
+        raise ParamFileError('parameter file %s cannot be read: %s' % (path, e.strerror))
+    except yaml.YAMLError as e:
+        mark = getattr(e, 'problem_mark', None)
+        where = ('line %d, column %d' % (mark.line + 1, mark.column + 1)) if mark else '?'
+        what = getattr(e, 'problem', None) or str(e).splitlines()[0]
+        raise ParamFileError('parameter file %s: %s: %s (not valid YAML)' % (path, where, what))
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ParamFileError('parameter file %s: expected a mapping of node names, each with '
+                             'ros__parameters, got a %s' % (path, type(data).__name__))
+    return data
+
+
+def flatten(params: dict, prefix: str = '') -> Dict[str, object]:
+    """Nested ``ros__parameters`` mappings to dotted names, as rcl reads them."""
+    out = {}
+    for key, value in params.items():
+        name = prefix + str(key)
+        if isinstance(value, dict):
+            out.update(flatten(value, name + '.'))
+        else:
+            out[name] = value
+    return out
+
+
+def _matches(key: str, node_name: str) -> bool:
+    key = key.lstrip('/')
+    return key in ('**', node_name) or key.endswith('/' + node_name)
+
+
+def file_overrides(data: dict, node_name: str) -> Dict[str, object]:
+    """The parameters a parsed parameter file gives the node ``node_name``."""
+    out = {}
+    for key, section in data.items():
+        if _matches(str(key), node_name) and isinstance(section, dict):
+            out.update(flatten(section.get('ros__parameters') or {}))
+    return out
+
+
+def command_line_overrides(argv: Iterable[str], node_name: str) -> List[Tuple[str, str]]:
+    """(name, where) of every parameter override the node's command line gives it."""
+    args = ros_args(argv)
+    out = []
+    for i, a in enumerate(args[:-1]):
+        nxt = args[i + 1]
+        if a in ('-p', '--param') and ':=' in nxt:
+            out.append((nxt.split(':=', 1)[0], '-p'))
+        elif a == '--params-file':
+            for name in file_overrides(load_params_file(nxt), node_name):
+                out.append((name, nxt))
+    return out
+
+
+def nearest(name: str, names: Iterable[str], n: int = 3) -> List[str]:
+    """The declared names closest to a misspelled one."""
+    return difflib.get_close_matches(name, sorted(names), n=n, cutoff=0.5)
+
+
+def undeclared(argv: Iterable[str], node_name: str, declared: Iterable[str]) -> List[str]:
+    """One line per override on the command line that names no declared parameter."""
+    declared = set(declared)
+    lines = []
+    for name, where in command_line_overrides(argv, node_name):
+        if name in declared or name.startswith('qos_overrides.'):
+            continue
+        near = nearest(name, declared)
+        lines.append('%s (from %s)%s' % (name, where, '; did you mean %s?' % ', '.join(near)
+                                         if near else ''))
+    return lines

@@ -1,0 +1,144 @@
+"""The graph's parameters as the nodes declare them, and checks of what a user gives them.
+
+`cpgwalk run` refuses to start (exit 2) when a parameter file or a ``--set`` names a node
+that is not in the graph, a parameter that node does not declare (rcl would ignore it
+silently: a misspelled ``cpg_rigth:`` section leaves that CPG on its defaults), or a value
+the parameter's schema does not allow. Each problem is one line naming the file or option,
+the node and key, and the nearest valid names. Cross-field rules (tau_c a whole number of
+control periods, ...) are the nodes' own start-up checks; a node that refuses its
+parameters makes `cpgwalk run` exit 2 too.
+"""
+
+from typing import Dict, List, Tuple
+
+from cpg_controller.core.cpg_params import CpgParams
+from cpg_controller.core.parameters import FieldSpec, check_value, specs
+from cpg_controller.nodes.options import CpgNodeOptions
+from cpg_controller.ros.overrides import ParamFileError, flatten, load_params_file, nearest
+from walker_sim.core.walker_params import WalkerParams
+from walker_sim.nodes.options import MonitorOptions, RecorderOptions, SimNodeOptions
+
+#: node name -> the core schemas it declares its parameters from
+NODE_SCHEMAS = {
+    'walker_sim': (SimNodeOptions, WalkerParams),
+    'cpg_left': (CpgNodeOptions, CpgParams),
+    'cpg_right': (CpgNodeOptions, CpgParams),
+    'monitor': (MonitorOptions,),
+    'recorder': (RecorderOptions,),
+}
+#: parameters rclpy declares on every node
+BUILTIN = {'use_sim_time': bool}
+
+
+class ConfigError(ValueError):
+    """One or more problems, one per line."""
+
+
+def declared(node: str) -> Dict[str, Tuple[str, FieldSpec]]:
+    """name -> (schema class name, spec) of the parameters ``node`` declares."""
+    out = {}
+    for cls in NODE_SCHEMAS[node]:
+        for spec in specs(cls):
+            out[spec.name] = (cls.__name__, spec)
+    return out
+
+
+def parse_value(text: str):
+    """A ``-p name:=value`` value as rcl reads it: an integer, a double (also 1e-1, inf,
+    -inf, nan), true/false, else the text itself."""
+    t = text.strip()
+    try:
+        return int(t, 10)
+    except ValueError:
+        pass
+    try:
+        return float(t)
+    except ValueError:
+        pass
+    low = t.lower()
+    if low in ('true', 'false'):
+        return low == 'true'
+    return t
+
+
+def check_one(node: str, name: str, value, where: str) -> str:
+    """'' when ``value`` is allowed for node's parameter ``name``, else the problem."""
+    names = declared(node)
+    if name in BUILTIN:
+        ok = isinstance(value, BUILTIN[name])
+        return '' if ok else '%s: %s = %r must be a %s' % (
+            where, name, value, BUILTIN[name].__name__)
+    if name not in names:
+        near = nearest(name, list(names) + list(BUILTIN))
+        return '%s: node %s declares no parameter %r%s' % (
+            where, node, name, '; nearest: %s' % ', '.join(near) if near else
+            '; it declares: %s' % ', '.join(sorted(names)))
+    cls_name, spec = names[name]
+    try:
+        check_value(spec, value, cls_name)
+    except ValueError as e:
+        return '%s: %s' % (where, e)
+    return ''
+
+
+def _node_of(key: str, nodes) -> List[str]:
+    """The graph's nodes a parameter-file section applies to ('/**' all, '/name' one)."""
+    k = key.strip('/')
+    if k == '**':
+        return list(nodes)
+    k = k.split('/')[-1]
+    return [k] if k in nodes else []
+
+
+def check_params_file(path: str, nodes=tuple(NODE_SCHEMAS)) -> List[str]:
+    """Every problem of a parameter file for a graph of ``nodes``; [] when it is fine."""
+    try:
+        data = load_params_file(path)
+    except ParamFileError as e:
+        return [str(e)]
+    problems = []
+    for key, section in data.items():
+        targets = _node_of(str(key), nodes)
+        if not targets:
+            near = nearest(str(key).strip('/'), nodes)
+            problems.append('%s: section %r is not a node of the graph%s' % (
+                path, key, '; nearest: %s' % ', '.join(near) if near else
+                '; nodes: %s, or /** for all' % ', '.join(nodes)))
+            continue
+        if not isinstance(section, dict) or not isinstance(
+                section.get('ros__parameters'), dict) or set(section) != {'ros__parameters'}:
+            problems.append('%s: section %r must hold exactly one mapping, ros__parameters'
+                            % (path, key))
+            continue
+        for name, value in flatten(section['ros__parameters']).items():
+            if name.startswith('qos_overrides.'):
+                continue
+            if isinstance(value, str):
+                value = parse_value(value)    # rcl reads 1e9 as a double, YAML 1.1 not
+            if len(targets) > 1:      # '/**': a name any node declares is fine
+                checks = [check_one(n, name, value, path) for n in targets
+                          if name in declared(n) or name in BUILTIN]
+                if not checks:
+                    problems.append('%s: section %r: no node of the graph declares %r'
+                                    % (path, key, name))
+                problems += [c for c in checks if c]
+            else:
+                msg = check_one(targets[0], name, value, '%s: section %r' % (path, key))
+                if msg:
+                    problems.append(msg)
+    return problems
+
+
+def check_sets(items: List[str], nodes=tuple(NODE_SCHEMAS)) -> List[str]:
+    """Every problem of ``--set node.param=value`` items; [] when they are fine."""
+    problems = []
+    for it in items or []:
+        key, _, text = it.partition('=')
+        node, _, name = key.partition('.')
+        if node not in nodes or not name:
+            continue          # the syntax and the node are checked by parse_sets
+        value = parse_value(text)
+        msg = check_one(node, name, value, '--set %s' % it)
+        if msg:
+            problems.append(msg)
+    return problems

@@ -1,0 +1,102 @@
+"""Node-level parameters of walker_sim, monitor and recorder, as core schemas (pure: no ROS
+import).
+
+The physics are ``core.walker_params.WalkerParams`` (walker_sim declares both). Kept apart
+from the nodes so that tools (``cli.graph_config``) can check a parameter file or a
+``--set`` against them without starting ROS.
+"""
+
+import dataclasses
+
+from cpg_controller.core.cpg_params import CpgParams
+from cpg_controller.core.parameters import param, validate
+from walker_sim.bag import writer as bw
+from walker_sim.core.walker_params import WalkerParams
+
+
+@dataclasses.dataclass(frozen=True)
+class SimNodeOptions:
+    """Node-level parameters of walker_sim (the physics are WalkerParams)."""
+
+    control_period: float = param(1e-3, 's', 'Control period h: one sample and one command '
+                                  'per leg per period.', 0.0, 0.1, low_open=True)
+    mode: str = param('lockstep', '-', 'lockstep: wait for every command; realtime: paced '
+                      'by the wall clock, late commands are deadline misses.',
+                      choices=('lockstep', 'realtime'))
+    speed_factor: float = param(1.0, '-', 'Realtime mode: sim seconds per wall second.',
+                                0.0, 100.0, low_open=True)
+    control: str = param('cpg', '-', 'cpg: apply the CPG commands after the warm start; '
+                         'none: passive walking, commands are not waited for.',
+                         choices=('cpg', 'none'))
+    warmup: float = param(20.0, 's', 'Open-loop warm start before the loop closes.', 0.0,
+                          1e4)
+    warmup_slope: float = param(2.6e-3, 'rad', 'Slope of the passive gait during the warm '
+                                'start.', -0.2, 0.2)
+    duration: float = param(0.0, 's', 'Closed-loop sim time after the warm start; 0 runs '
+                            'until stopped.', 0.0, 1e7)
+    initial_state: str = param('passive_gait', '-', 'passive_gait: the stable passive gait '
+                               'for (K_h, warmup_slope), found at start-up; stored: the '
+                               'nearest stored passive fixed point.',
+                               choices=('passive_gait', 'stored'))
+    rtol: float = param(1e-8, '-', 'Integrator tolerance.', 1e-13, 1e-3)
+    min_subscribers: int = param(2, '-', 'Start once /joint_states has this many '
+                                 'subscribers (the two CPGs).', 0, 100)
+    connect_timeout: float = param(60.0, 's', 'Give up when the graph has not connected '
+                                   'after this long (steady clock).', 0.0, 1e4,
+                                   low_open=True)
+    stale_timeout: float = param(5.0, 's', 'Lockstep: report a command missing this long '
+                                 '(steady clock) as stale and hold the previous one.', 0.0,
+                                 1e4, low_open=True)
+    qos_depth: int = param(10000, '-', 'History depth of the sample topics and of the '
+                           'command subscriptions (>= N + 1; deep enough that a reader which '
+                           'falls seconds behind, such as a recorder starting up, loses '
+                           'nothing).', 1, 1000000)
+    min_state_subscribers: int = param(1, '-', 'Start once /walker/state has this many '
+                                       'subscribers (the monitor; 2 with a recorder).', 0,
+                                       100)
+    min_clock_subscribers: int = param(0, '-', 'Start once /clock has this many '
+                                       'subscribers (1 with a recorder).', 0, 100)
+    marker_period: float = param(0.04, 's', 'Sim-time period of the stick figure on '
+                                 '/walker/markers (visualization_msgs/MarkerArray); 0: '
+                                 'off.', 0.0, 10.0)
+
+    def __post_init__(self):
+        validate(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class MonitorOptions:
+    """Parameters of the monitor node."""
+
+    tau_c: float = param(CpgParams().tau_c, 's', 'Feedback delay of the loop, the budget the slack is '
+                         'measured against.', 0.0, 1.0)
+    total_mass: float = param(WalkerParams().total_mass, 'kg', 'Walker mass 2 m_f + m_h for E_m (Eq. 3).', 0.0,
+                              1e3, low_open=True)
+    convergence_tol: float = param(1e-4, '-', 'Relative tolerance of the converged flag.',
+                                   0.0, 1.0, low_open=True)
+    qos_depth: int = param(1000, '-', 'Queue depth of /walker/state.', 1, 100000)
+
+    def __post_init__(self):
+        validate(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class RecorderOptions:
+    """Parameters of the recorder node."""
+
+    directory: str = param('', '-', 'Bag directory to create (must not exist or be empty).')
+    topics: str = param('', '-', 'Comma-separated topics to record; empty: every topic.')
+    compression: str = param('zstd', '-', 'Chunk compression.', choices=bw.COMPRESSIONS)
+    chunk_size: int = param(1 << 20, 'B', 'Uncompressed chunk size.', 1024, 1 << 30)
+    flush_period: float = param(1.0, 's', 'Write the open chunk at least this often (wall '
+                                'clock).', 0.01, 3600.0)
+    discovery_period: float = param(0.2, 's', 'How often to look for new topics.', 0.01,
+                                    60.0)
+    depth: int = param(10000, '-', 'Queue depth of each subscription (10 s of a 1 kHz '
+                       'topic: a recorder busy starting up must not overflow it).', 1, 1000000)
+    report_file: str = param('', '-', 'On shutdown, write the bag path and the message count '
+                             'per topic as JSON to this file (in an existing folder); '
+                             'empty: none.')
+
+    def __post_init__(self):
+        validate(self)
