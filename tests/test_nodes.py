@@ -136,7 +136,6 @@ def walker_node(ros):
     from walker_sim.nodes.walker_sim_node import WalkerSimNode
     node = ros.add(WalkerSimNode(context=ros.ctx, parameter_overrides=[
         Parameter('initial_state', value='stored'), Parameter('warmup', value=0.0),
-        Parameter('hip_stiffness', value=10.0), Parameter('slope', value=0.0),
         Parameter('stale_timeout', value=0.2), Parameter('marker_period', value=0.0)]))
     return node
 
@@ -219,3 +218,18 @@ def test_monitor_node_computes_stride_metrics_from_crossings(ros):
             (st.S, st.T, st.eta, st.E_m)
     assert out[1].stride_length == pytest.approx(0.26) and out[1].efficiency == \
         pytest.approx(100 * 0.08 / 0.10)
+
+
+def test_nodes_started_without_a_file_run_the_papers_default(ros):
+    """`ros2 run` with no parameter file: the README's default run (level ground,
+    K_h = 10, g_p = 19), and a CPG named *_right drives the right leg."""
+    from cpg_controller.nodes.cpg_node import CpgNode
+    node = ros.add(CpgNode(context=ros.ctx, cli_args=['--ros-args', '-r', '__node:=cpg_right']))
+    assert node.opts.leg == 'right' and node.params.g_p == 19.0
+    assert node.get_parameter('g_p').value == 19.0 and node.joint == 'right_hip'
+
+
+def test_walker_node_defaults_are_the_papers_run(walker_node):
+    # the fixture sets only start-up options; K_h and slope are the defaults here
+    assert walker_node.walker_params.hip_stiffness == 10.0
+    assert walker_node.walker_params.slope == 0.0
