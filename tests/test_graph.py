@@ -124,8 +124,10 @@ def test_live_hip_stiffness_moves_the_stride_frequency_to_the_new_resonance():
 
 
 def test_realtime_mode_reports_latencies_and_misses():
+    # (misses on a busy machine are measured, not judged here: the validity threshold is
+    # lifted; test_realtime_misses_beyond_the_threshold_mark_the_run_not_valid judges it)
     run = Run(fresh_domain(), '--mode', 'realtime', '--duration', '20', '--set',
-              'walker_sim.warmup=1.0', '--json')
+              'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
     code, out, err = run.wait(timeout=300)
     assert code == 0, err
     g = json.loads(out)
@@ -263,3 +265,22 @@ def test_passive_parameter_file_walks_without_cpg_moments():
         # K_h = 0 on the paper's slope: the passive gait of Sect. 3.1, no hip work at all
         assert st['T'] == pytest.approx(2.4643, rel=1e-3)
         assert st['W'] == 0.0 and st['E_exp'] == 0.0 and st['eta'] is None
+
+
+def test_realtime_misses_beyond_the_threshold_mark_the_run_not_valid():
+    """A CPG stopped for 0.3 s in realtime: its commands are late, the walker holds the
+    last one; more misses than max_miss_fraction: exit NOT_VALID, valid false, the strides
+    with misses marked, and a WARN while the slack was negative."""
+    from cpg_controller.ros import exit_codes
+    run = Run(fresh_domain(), '--mode', 'realtime', '--duration', '6', '--set',
+              'walker_sim.warmup=1.0')
+    pids = node_pids(run)
+    time.sleep(3.0)
+    os.kill(pids['cpg_left'], signal.SIGSTOP)
+    time.sleep(0.3)
+    os.kill(pids['cpg_left'], signal.SIGCONT)
+    code, out, err = run.wait(timeout=120)
+    assert code == exit_codes.NOT_VALID, (out, err)
+    assert 'NOT VALID: ' in out and 'max_miss_fraction = 0.001' in out
+    assert 'NOT the model: commands held' in out
+    assert 'diagnostics: monitor: stride' in out      # WARN: misses / negative slack

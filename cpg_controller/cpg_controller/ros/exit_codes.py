@@ -9,6 +9,8 @@ NO_GAIT = 1         # a result, not a failure: the walker fell or stalled, no ga
 BAD_ARGUMENTS = 2   # a bad argument or parameter: nothing was run (or the node refused it)
 NODE_DIED = 3       # `cpgwalk run`: a node of the graph exited unexpectedly
 NOT_CONNECTED = 4   # the graph did not connect (or no free ROS domain was found)
+NOT_VALID = 5       # the run finished but missed more deadlines than max_miss_fraction
+                    # allows: its numbers are not the delayed model's (realtime mode)
 INTERRUPTED = 130   # Ctrl-C / SIGTERM: stopped on request (128 + SIGINT)
 
 MEANING = {
@@ -17,5 +19,6 @@ MEANING = {
     BAD_ARGUMENTS: 'bad arguments',
     NODE_DIED: 'a node died',
     NOT_CONNECTED: 'the graph did not connect',
+    NOT_VALID: 'too many deadline misses: the results are not the model\'s',
     INTERRUPTED: 'interrupted',
 }

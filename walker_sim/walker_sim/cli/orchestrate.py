@@ -199,6 +199,7 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
     record = getattr(args, 'record', None)
     record = check_new_bag_dir(record) if record else None
     sets['walker_sim'] = _walker_args(args, record) + sets.get('walker_sim', [])
+    sets['monitor'] = ['-p', 'mode:=%s' % args.mode] + sets.get('monitor', [])
     env = dict(environ)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = ('LOCALHOST' if args.discovery == 'localhost'
                                             else 'SUBNET')
@@ -374,11 +375,14 @@ def stride_line(d: dict) -> str:
     """The line printed for each stride."""
     def fin(x, scale=1.0):
         return scale * x if math.isfinite(x) else float('nan')
+    def ms(x):
+        return 'n/a' if not math.isfinite(x) else '%.2f' % (1e3 * x)
     return ('stride %3d  t=%8.3f s  T=%.5f s  S=%.5f m  v=%.5f m/s  eta=%7.3f %%  '
-            'E_m=%.5f J/(kg m)  lat %.2f/%.2f ms  misses %d'
+            'E_m=%.5f J/(kg m)  p99 sample->CPG %s ms, CPG->walker %s ms  misses %d%s'
             % (d['index'], d['t_end'], d['T'], d['S'], d['v'], fin(d['eta']), d['E_m'],
-               fin(d['latency_state_p99'], 1e3), fin(d['latency_command_p99'], 1e3),
-               d['deadline_misses']))
+               ms(d['latency_state_p99']), ms(d['latency_command_p99']),
+               d['deadline_misses'], '  (NOT the model: commands held)'
+               if d['deadline_misses'] else ''))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -608,6 +612,9 @@ class Supervisor:
         rc = child.proc.returncode
         if rc == exit_codes.OK:
             return True, ''
+        if rc == exit_codes.NOT_VALID:      # it walked, but too many deadline misses
+            self.outcome.code = exit_codes.NOT_VALID
+            return True, ''
         if rc in (exit_codes.NO_GAIT, exit_codes.NODE_DIED):
             t0 = time.monotonic()      # its last diagnostics may still be on their way
             while self.watcher.walker_outcome is None and \
@@ -705,7 +712,7 @@ def build_result(plan: Plan, outcome: Outcome, watcher, children: List[Child] = 
     :param recorder: the recorder's result file (with --record).
     """
     strides = watcher.strides
-    result = {'walks': outcome.walks and outcome.code == exit_codes.OK,
+    result = {'walks': outcome.walks and outcome.code in (exit_codes.OK, exit_codes.NOT_VALID),
               'reason': outcome.reason, 'domain': plan.domain, 'mode': plan.mode,
               'params': plan.params_file, 'wall_seconds': outcome.wall_seconds,
               'strides': strides, 'diagnostics': watcher.diagnostics[-50:]}
@@ -714,6 +721,8 @@ def build_result(plan: Plan, outcome: Outcome, watcher, children: List[Child] = 
     if 'deadline_misses' in sim_report:       # the walker's own count, warm start included
         result['deadline_misses'] = int(sim_report['deadline_misses'])
     result['walker_sim'] = sim_report
+    result['valid'] = sim_report.get('valid', 'true') != 'false'
+    result['invalid_reason'] = sim_report.get('invalid_reason', '')
     if plan.record:
         result['recording'] = recording_report(recorder or {}, plan.record, sim_report)
     result.update(cpu_report(outcome, list(children)))
@@ -746,6 +755,8 @@ def summary_lines(result: dict, outcome: Outcome, record: Optional[str] = None) 
                         s['deadline_misses']))
     if not outcome.walks:
         lines.append('the walker stopped: %s' % outcome.reason)
+    if not result.get('valid', True):
+        lines.append('NOT VALID: %s' % result['invalid_reason'])
     lines.append('%d strides in %.1f s wall' % (len(strides), outcome.wall_seconds))
     return lines
 

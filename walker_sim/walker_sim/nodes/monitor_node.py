@@ -7,7 +7,7 @@ latencies the walker measured for every applied command (``/walker/state``) are 
 per stride: p50/p99 of sample -> CPG and CPG -> walker, the smallest slack left inside
 tau_c (tau_c minus the worst round trip) and the deadline misses. Publishes
 ``cpg_msgs/GaitMetrics`` on ``/gait/metrics`` and a status per stride on ``/diagnostics``
-(WARN when the stride had deadline misses).
+(WARN when the stride had deadline misses, or in realtime a negative slack).
 """
 
 import math
@@ -105,9 +105,11 @@ class MonitorNode(Node):
         level = DiagnosticStatus.OK
         msg = 'stride %d: S %.4f m, T %.4f s, eta %.2f %%' % (
             out.stride_index, out.stride_length, out.stride_period, out.efficiency)
-        # a negative slack alone is no fault: in lockstep the walker runs ahead and
-        # messages queue; what breaks the delayed model is a deadline miss
-        if out.deadline_misses > 0:
+        # a deadline miss breaks the delayed model; in realtime a negative slack (a round
+        # trip longer than tau_c) is one on its way. In lockstep the walker runs ahead and
+        # messages queue: a negative slack there is queueing, no fault.
+        negative = self.opts.mode == 'realtime' and out.slack_min < 0.0
+        if out.deadline_misses > 0 or negative:
             level = DiagnosticStatus.WARN
             msg += '; %d deadline misses, slack %.2f ms' % (out.deadline_misses,
                                                              1e3 * out.slack_min)

@@ -56,6 +56,10 @@ class SimNodeOptions:
                                        100)
     min_clock_subscribers: int = param(0, '-', 'Start once /clock has this many '
                                        'subscribers (1 with a recorder).', 0, 100)
+    max_miss_fraction: float = param(1e-3, '-', 'A run whose closed-loop periods missed '
+                                     'their command in more than this fraction is marked '
+                                     'not valid (its numbers are not the delayed model\'s).',
+                                     0.0, 1.0)
     marker_period: float = param(0.04, 's', 'Sim-time period of the stick figure on '
                                  '/walker/markers (visualization_msgs/MarkerArray); 0: '
                                  'off.', 0.0, 10.0)
@@ -75,6 +79,10 @@ class MonitorOptions:
     convergence_tol: float = param(1e-4, '-', 'Relative tolerance of the converged flag.',
                                    0.0, 1.0, low_open=True)
     qos_depth: int = param(1000, '-', 'Queue depth of /walker/state.', 1, 100000)
+    mode: str = param('realtime', '-', 'The walker\'s mode: in realtime a negative slack '
+                      '(a round trip longer than tau_c) is a WARN; in lockstep it is queueing '
+                      '(the walker runs ahead) and reported at OK.',
+                      choices=('lockstep', 'realtime'))
 
     def __post_init__(self):
         validate(self)

@@ -83,6 +83,7 @@ class WalkerSimNode(Node):
         self.commands = CommandBuffer(LEGS, ring=max(min(o.qos_depth, 100000), 16))
         self._miss_report = -1e9    # steady-clock time of the last miss report
         self._pending_walker = None
+        self._close = (0, 0)        # (period, misses so far) when the loop closed
         self._wake = None           # future completed when period _want's commands are in
         self._want = 0
         self.wait_seconds = 0.0     # steady-clock time spent in the executor (waiting)
@@ -297,6 +298,7 @@ class WalkerSimNode(Node):
             self.closed = True
             self.walker.set_params(self.walker_params)
             self.watchdog.arm(self.walker.t)
+            self._close = (k, self.commands.misses)     # what counts for validity
         if self.realtime:           # what arrived by now counts; later is a deadline miss
             self._spin_until(executor, k, time.monotonic())
         elif not self.commands.have(k):
@@ -366,18 +368,35 @@ class WalkerSimNode(Node):
         self._flush(executor)
         return exit_codes.NO_GAIT
 
+    def validity(self):
+        """(valid, reason): whether the closed-loop periods got their commands in time
+        often enough (``max_miss_fraction``) for the run to be the delayed model's."""
+        periods = self.walker.k - self._close[0] if self.closed else 0
+        misses = self.commands.misses - self._close[1] if self.closed else 0
+        limit = self.opts.max_miss_fraction * periods
+        if misses <= limit:
+            return True, ''
+        return False, ('%d of %d closed-loop periods (%.3g %%) held a late command, more than '
+                       'max_miss_fraction = %g allows: the results are not the delayed '
+                       'model\'s' % (misses, periods, 100.0 * misses / max(periods, 1),
+                                      self.opts.max_miss_fraction))
+
     def finish(self, executor, loop_wall) -> int:
         """``duration`` is done: the final report, then wait for the last messages."""
         c = self.commands
-        self.diagnose(DiagnosticStatus.OK, 'finished: %.3f s simulated' % self.walker.t,
-                      outcome='finished', deadline_misses=c.misses, late_commands=c.late,
+        valid, why = self.validity()
+        self.diagnose(DiagnosticStatus.OK if valid else DiagnosticStatus.WARN,
+                      'finished: %.3f s simulated%s' % (self.walker.t,
+                                                        '' if valid else '; NOT VALID: ' + why),
+                      outcome='finished', valid=str(valid).lower(), invalid_reason=why,
+                      deadline_misses=c.misses, late_commands=c.late,
                       periods=self.walker.k, loop_wall_seconds='%.6f' % loop_wall,
                       lookahead=c.lookahead, wait_seconds='%.6f' % self.wait_seconds,
                       x_realtime='%.4f' % (self.walker.t / max(loop_wall, 1e-9)))
-        self.get_logger().info('finished at t = %.3f s; deadline misses %d'
-                               % (self.walker.t, c.misses))
+        self.get_logger().info('finished at t = %.3f s; deadline misses %d%s'
+                               % (self.walker.t, c.misses, '' if valid else '; ' + why))
         self._flush(executor)
-        return exit_codes.OK
+        return exit_codes.OK if valid else exit_codes.NOT_VALID
 
     def _flush(self, executor):
         """Wait until every reliable reader acknowledged the last messages (a recorder
