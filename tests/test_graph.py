@@ -51,7 +51,7 @@ def applied_from(log_path):
     with open(log_path) as fh:
         lines = [ln for ln in fh if 'parameters set:' in ln]
     assert len(lines) == 1, lines
-    return int(lines[0].rsplit('applied from sample', 1)[1])
+    return int(lines[0].rsplit('applied from sample', 1)[1].split()[0])
 
 
 def test_live_parameters_follow_the_offline_prediction_and_bad_values_change_nothing(
@@ -239,6 +239,43 @@ def test_param_command_sets_and_refuses_like_ros2_param():
     finally:
         os.killpg(proc.pid, signal.SIGINT)
         proc.wait(timeout=20)
+
+
+def test_a_change_to_both_legs_lands_at_one_period_and_replays_offline():
+    """`cpgwalk param set cpg_left,cpg_right u0 3`: both CPGs change from the same sample
+    (reported on the run's console), and the offline loop with that one change computes
+    the same strides."""
+    domain = fresh_domain()
+    run = Run(domain, '--duration', '25', '--set', 'walker_sim.warmup=3.0', '--json')
+    probe = Probe(domain)
+    try:
+        probe.wait_strides(6, timeout=120)
+        r = subprocess.run([CPGWALK, 'param', 'set', 'cpg_left,cpg_right', 'u0', '3'],
+                           capture_output=True, text=True, env=env_for(domain), timeout=60)
+        assert r.returncode == 0, r.stderr
+        k = int(r.stdout.rsplit('applied from sample', 1)[1].split()[0])
+        for node in ('cpg_left', 'cpg_right'):
+            assert probe.get(node, 'u0', 'apply_from_sample') == [3.0, k]
+        # a VALUE in scientific notation is the number it is; -inf a refused double
+        r = subprocess.run([CPGWALK, 'param', 'describe', 'cpg_left', 'u0'],
+                           capture_output=True, text=True, env=env_for(domain), timeout=60)
+        assert 'Floating point range: 0 .. 100' in r.stdout and 'Read only: False' in r.stdout
+        r = subprocess.run([CPGWALK, 'param', 'get', 'cpg_left', 'uo'],
+                           capture_output=True, text=True, env=env_for(domain), timeout=60)
+        assert r.returncode == 1 and "no parameter 'uo'; nearest: u0" in r.stderr
+    finally:
+        probe.close()
+        code, out, err = run.wait(timeout=300)
+    assert code == 0, err
+    g = json.loads(out)
+    both = [d for d in g['diagnostics'] if 'applied from sample %d' % k in d]
+    assert len(both) == 2, g['diagnostics']
+    c = CpgParams(g_p=19.0, u0=3.0)
+    o = offline(25.0, 3.0, changes=[(k * 1e-3, c, c, None)])
+    n = min(len(g['strides']), len(o.strides))
+    assert n > 20
+    assert g['strides'][n - 1]['S'] == pytest.approx(o.strides[n - 1].S, rel=1e-9)
+    assert g['strides'][n - 1]['T'] == pytest.approx(o.strides[n - 1].T, rel=1e-9)
 
 
 def test_sigint_stops_the_run_and_every_process():

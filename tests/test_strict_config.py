@@ -5,7 +5,7 @@ import subprocess
 
 import pytest
 
-from conftest import CPGWALK, ROOT, env_for, fresh_domain
+from conftest import ROOT, env_for, fresh_domain
 from cpg_controller.ros import exit_codes
 from cpg_controller.ros import overrides
 from walker_sim.cli import graph_config

@@ -13,6 +13,7 @@ import sys
 import time
 
 from cpg_msgs.msg import CpgState, HipEffortCommand
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -53,6 +54,8 @@ class CpgNode(Node):
                                             sample_qos(depth))
         self._pre = list(self.stepper.pre_commands)
         self._pre_timer = self.create_timer(0.01, self._publish_pre_commands)
+        self._staged = None         # (sample, params, text) of a change not yet applied
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.add_on_set_parameters_callback(self._on_set)
         self.get_logger().info(
             'CPG %s: h = %g s, tau_c = %g s (N = %d), g_p = %g, u0 = %g'
@@ -61,19 +64,54 @@ class CpgNode(Node):
 
     # -- parameters -----------------------------------------------------------------------
     def _on_set(self, params):
+        """A live change, applied from the next sample, or (with ``apply_from_sample``
+        in the same request) staged for that sample."""
+        at = next((p.value for p in params if p.name == 'apply_from_sample'), -1)
         new, reason = ros_params.check_changes(self.params, params)
         if new is None:
             return ros_params.result(False, reason)
-        try:
-            self.stepper.set_params(new)
-        except ValueError as e:
-            return ros_params.result(False, str(e))
+        if new.tau_c != self.params.tau_c:
+            return ros_params.result(False, 'tau_c cannot change while running (it sets the '
+                                     'pipeline depth N = %d); restart with the new tau_c'
+                                     % self.stepper.n_delay)
+        if at >= 0 and at < self.stepper.next_sample:
+            return ros_params.result(False, 'apply_from_sample = %d is past: sample %d is '
+                                     'next; allowed: %d or later, or -1 (at once)' % (
+                                         at, self.stepper.next_sample,
+                                         self.stepper.next_sample))
+        changes = ', '.join('%s = %r' % (p.name, p.value) for p in params
+                            if p.name != 'apply_from_sample')
         self.params = new
-        # the first sample stepped with the new values: what an offline replay needs
-        self.get_logger().info('parameters set: %s; applied from sample %d' % (
-            ', '.join('%s = %r' % (p.name, p.value) for p in params),
-            self.stepper.next_sample))
+        self._staged = (max(at, self.stepper.next_sample), new, changes)
+        if at < 0:
+            self._apply_staged()
+        else:
+            self.get_logger().info('parameters staged: %s; to be applied from sample %d'
+                                   % (changes, at))
         return ros_params.result(True)
+
+    def _apply_staged(self):
+        """Apply the staged change once its sample is the next one; report it (the first
+        sample stepped with the new values: what an offline replay needs)."""
+        if self._staged is None or self.stepper.next_sample < self._staged[0]:
+            return
+        k, new, changes = self._staged
+        self._staged = None
+        if not changes:
+            return
+        self.stepper.set_params(new)
+        msg = 'parameters set: %s; applied from sample %d (t = %.6f s)' % (
+            changes, self.stepper.next_sample, self.stepper.next_sample * self.stepper.h)
+        self.get_logger().info(msg)
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        st = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_name(), message=msg,
+                              hardware_id=self.get_name())
+        st.values = [KeyValue(key='event', value='parameter_change'),
+                     KeyValue(key='applied_from_sample', value=str(self.stepper.next_sample)),
+                     KeyValue(key='changes', value=changes)]
+        arr.status = [st]
+        self.pub_diag.publish(arr)
 
     # -- commands -------------------------------------------------------------------------
     def _command(self, step, effort, feedback_step, received_ns):
@@ -130,11 +168,13 @@ class CpgNode(Node):
             self._publish_pre_commands(force=True)
         while self.stepper.next_sample < k:         # a lost sample: hold the previous one
             self.samples_missed += 1
+            self._apply_staged()
             j = self.stepper.next_sample
             step, m = self.stepper.step(*self.stepper.prev, j)
             self._command(step, m, j, received)
             self.get_logger().warn('sample of period %d missing; held the previous one'
                                    % j, throttle_duration_sec=1.0)
+        self._apply_staged()
         try:
             step, m = self.stepper.step(theta, omega, k)
         except (ValueError, ArithmeticError) as e:

@@ -22,6 +22,11 @@ class CpgNodeOptions:
                                   1, 100000)
     qos_depth: int = param(1000, '-', 'Queue depth of the sample and command topics (at '
                            'least N + 1).', 1, 100000)
+    apply_from_sample: int = param(-1, '-', 'Set in the same atomic request as a live change: '
+                                   'apply that change from this sample (control period) '
+                                   'on, so that several nodes change at one period '
+                                   '(cpgwalk param set cpg_left,cpg_right ...); -1: from '
+                                   'the next sample.', -1, 1 << 62, live=True)
 
     def __post_init__(self):
         validate(self)

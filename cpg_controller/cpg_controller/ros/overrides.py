@@ -97,6 +97,24 @@ def command_line_overrides(argv: Iterable[str], node_name: str) -> List[Tuple[st
     return out
 
 
+def parse_value(text: str):
+    """A ``-p name:=value`` (or ``ros2 param set``) value as rcl reads it: an integer, a
+    double (also 1e-1, inf, -inf, nan), true/false, else the text itself."""
+    t = text.strip()
+    try:
+        return int(t, 10)
+    except ValueError:
+        pass
+    try:
+        return float(t)
+    except ValueError:
+        pass
+    low = t.lower()
+    if low in ('true', 'false'):
+        return low == 'true'
+    return t
+
+
 def nearest(name: str, names: Iterable[str], n: int = 3) -> List[str]:
     """The declared names closest to a misspelled one."""
     return difflib.get_close_matches(name, sorted(names), n=n, cutoff=0.5)

@@ -14,7 +14,8 @@ from typing import Dict, List, Tuple
 from cpg_controller.core.cpg_params import CpgParams
 from cpg_controller.core.parameters import FieldSpec, check_value, specs
 from cpg_controller.nodes.options import CpgNodeOptions
-from cpg_controller.ros.overrides import ParamFileError, flatten, load_params_file, nearest
+from cpg_controller.ros.overrides import (ParamFileError, flatten, load_params_file, nearest,
+                                          parse_value)
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.nodes.options import MonitorOptions, RecorderOptions, SimNodeOptions
 
@@ -27,7 +28,7 @@ NODE_SCHEMAS = {
     'recorder': (RecorderOptions,),
 }
 #: parameters rclpy declares on every node
-BUILTIN = {'use_sim_time': bool}
+BUILTIN = {'use_sim_time': bool, 'start_type_description_service': bool}
 
 
 class ConfigError(ValueError):
@@ -41,24 +42,6 @@ def declared(node: str) -> Dict[str, Tuple[str, FieldSpec]]:
         for spec in specs(cls):
             out[spec.name] = (cls.__name__, spec)
     return out
-
-
-def parse_value(text: str):
-    """A ``-p name:=value`` value as rcl reads it: an integer, a double (also 1e-1, inf,
-    -inf, nan), true/false, else the text itself."""
-    t = text.strip()
-    try:
-        return int(t, 10)
-    except ValueError:
-        pass
-    try:
-        return float(t)
-    except ValueError:
-        pass
-    low = t.lower()
-    if low in ('true', 'false'):
-        return low == 'true'
-    return t
 
 
 def check_one(node: str, name: str, value, where: str) -> str:

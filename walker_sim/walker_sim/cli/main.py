@@ -389,11 +389,15 @@ def _add_run(sub):
 
 
 def _add_param(sub):
-    p = sub.add_parser('param', help="get/set/list a running node's parameters")
-    p.add_argument('action', choices=('get', 'set', 'list'))
-    p.add_argument('node', help='node name, e.g. cpg_left or /walker_sim')
+    p = sub.add_parser('param', help="get/set/list/describe/dump running nodes' parameters")
+    p.add_argument('action', choices=('get', 'set', 'list', 'describe', 'dump'))
+    p.add_argument('node', help='node name, e.g. cpg_left or /walker_sim; several joined '
+                               'by commas (set: applied at one control period on all; '
+                               'dump: one file); graph: walker_sim,cpg_left,cpg_right,'
+                               'monitor')
     p.add_argument('name', nargs='?')
-    p.add_argument('value', nargs='?', help='YAML value (3 int, 3.0 double, true bool)')
+    p.add_argument('value', nargs='?', help='value as rcl reads it: 3 integer, 3.0, 1e-1, '
+                                            'inf, nan double, true bool, else a string')
     p.add_argument('--timeout', type=_finite_float('--timeout'), default=10.0)
     p.set_defaults(func=cmd_param)
 
@@ -455,7 +459,17 @@ def build_parser():
     return ap
 
 
+def _value_is_positional(argv):
+    """`cpgwalk param set NODE NAME -inf`: a VALUE that starts with '-' is a value, not an
+    option (argparse would take it for one): put '--' before it."""
+    if len(argv) >= 5 and argv[0] == 'param' and argv[1] == 'set' \
+            and argv[4].startswith('-') and argv[4] not in ('-h', '--help', '--timeout'):
+        return argv[:4] + ['--'] + argv[4:]
+    return argv
+
+
 def main(argv=None):
+    argv = _value_is_positional(list(sys.argv[1:] if argv is None else argv))
     args = build_parser().parse_args(argv)
     if getattr(args, 'strides', 1) is not None and getattr(args, 'strides', 1) < 1:
         _usage_error('--strides must be at least 1, got %d' % args.strides)

@@ -452,7 +452,10 @@ class Watcher(Node):
                                   or not self.walker_outcome.structured):
             self.walker_outcome = ended     # the key-values win over the text
         level = level_of(st)
-        if level >= 1 or st.name == 'walker_sim':
+        event = kv.get('event') == 'parameter_change'
+        if event and self.say:
+            self.say('parameter change: %s: %s' % (st.name, st.message))
+        if level >= 1 or st.name == 'walker_sim' or event:
             self.diagnostics.append('%s: %s' % (st.name, st.message))
             if level >= 1 and self.say:
                 self.say('diagnostics: %s: %s' % (st.name, st.message))

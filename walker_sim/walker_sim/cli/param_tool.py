@@ -1,99 +1,250 @@
-"""`cpgwalk param get|set|list NODE [NAME [VALUE]]`: parameters of a running node.
+"""`cpgwalk param get|set|list|describe|dump NODE[,NODE...] [NAME [VALUE]]`.
 
 For machines without ros2cli (it is not on PyPI): the same parameter services that
-``ros2 param get/set/list`` call, through rclpy's parameter client, on ``$ROS_DOMAIN_ID``.
-VALUE is parsed like ``ros2 param set`` does (YAML: 3 is an integer, 3.0 a double, true a
-bool; nan and inf are the floats, so that the node can refuse them with its reason); a
-refused value prints the node's reason and exits 1.
+``ros2 param`` calls, through rclpy's parameter client, on ``$ROS_DOMAIN_ID``.
+
+* VALUE is read as rcl reads ``-p name:=value``: 3 an integer, 3.0, 1e-1, inf, -inf, nan
+  doubles, true/false bools, anything else a string; so a node can refuse a bad one with
+  its reason (exit 1 with the reason printed).
+* ``set`` on several nodes at once (``cpg_left,cpg_right``) applies the change at one
+  control period on all of them: it reads the walker's sim time from ``/clock``, picks a
+  sample k far enough ahead for every node to receive the request (from the measured rate
+  of sim time), and sets NAME together with ``apply_from_sample = k`` on each node
+  atomically; a node that could not take it in time refuses, and all of them get a later k.
+* ``describe`` prints a parameter's type, range, read-only flag and meaning; ``dump`` prints
+  a parameter file of the running nodes that ``cpgwalk run --params`` accepts back.
+* A parameter the node does not declare is named, with the nearest declared names.
 """
 
+import os
 import sys
+import time
 
 import yaml
 
 from cpg_controller.ros import exit_codes
+from cpg_controller.ros.overrides import nearest, parse_value
+
+#: parameters rclpy declares on every node
+BUILTIN = ('use_sim_time', 'start_type_description_service')
+#: how long the nodes may take to receive a scheduled change, in wall seconds
+SCHEDULE_MARGIN = 1.0
+_TYPES = {1: 'bool', 2: 'integer', 3: 'double', 4: 'string', 5: 'byte array',
+          6: 'bool array', 7: 'integer array', 8: 'double array', 9: 'string array'}
 
 
-def run(args) -> int:
-    import rclpy
-    from rclpy.parameter import Parameter, parameter_value_to_python
-    from rclpy.parameter_client import AsyncParameterClient
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node('cpgwalk_param', context=ctx)
-    from rclpy.executors import SingleThreadedExecutor
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    target = args.node if args.node.startswith('/') else '/' + args.node
+class _Failed(Exception):
+    def __init__(self, message, code=1):
+        super().__init__(message)
+        self.code = code
 
-    def answer(fut, what):
-        ex.spin_until_future_complete(fut, timeout_sec=args.timeout)
+
+class _Session:
+    """One rclpy context with a node and parameter clients to the targets."""
+
+    def __init__(self, timeout):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self.rclpy = rclpy
+        self.timeout = timeout
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node('cpgwalk_param', context=self.ctx)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self.clients = {}
+
+    def client(self, target):
+        """A parameter client whose services answer (polled every 10 ms, so a running
+        graph is found in about the discovery time rather than in whole seconds)."""
+        from rclpy.parameter_client import AsyncParameterClient
+        if target not in self.clients:
+            cli = AsyncParameterClient(self.node, target)
+            t0 = time.monotonic()
+            while not cli.services_are_ready():
+                if time.monotonic() - t0 > self.timeout:
+                    raise _Failed('no node %s on ROS domain %s (its parameter services did '
+                                  'not answer within %g s)' % (target, _domain(), self.timeout))
+                self.ex.spin_once(timeout_sec=0.01)
+            self.clients[target] = cli
+        return self.clients[target]
+
+    def answer(self, fut, target, what):
+        self.ex.spin_until_future_complete(fut, timeout_sec=self.timeout)
         if not fut.done() or fut.result() is None:
-            raise _NoAnswer('%s did not answer the %s request within %g s'
-                            % (target, what, args.timeout))
+            raise _Failed('%s did not answer the %s request within %g s'
+                          % (target, what, self.timeout))
         return fut.result()
-    try:
-        cli = AsyncParameterClient(node, target)
-        if not cli.wait_for_services(timeout_sec=args.timeout):
-            print('cpgwalk: error: no node %s on ROS domain %s (its parameter services did '
-                  'not answer within %g s)' % (target, _domain(), args.timeout),
-                  file=sys.stderr)
-            return 1
-        if args.action == 'list':
-            for name in sorted(answer(cli.list_parameters(), 'list').result.names):
-                print(name)
-            return exit_codes.OK
-        if not args.name:
-            print('cpgwalk: error: param %s needs a parameter NAME' % args.action,
-                  file=sys.stderr)
-            return exit_codes.BAD_ARGUMENTS
-        if args.action == 'get':
-            vals = answer(cli.get_parameters([args.name]), 'get').values
-            if not vals or vals[0].type == 0:
-                print('cpgwalk: error: %s has no parameter %r' % (target, args.name),
-                      file=sys.stderr)
-                return 1
-            print(parameter_value_to_python(vals[0]))
-            return exit_codes.OK
-        if args.value is None:
-            print('cpgwalk: error: param set needs a VALUE', file=sys.stderr)
-            return exit_codes.BAD_ARGUMENTS
-        value = parse_value(args.value)
-        if value is None or isinstance(value, (dict, list)):
-            print('cpgwalk: error: VALUE %r is not a single bool, number or string'
-                  % args.value, file=sys.stderr)
-            return exit_codes.BAD_ARGUMENTS
-        res = answer(cli.set_parameters([Parameter(args.name, value=value)]),
-                     'set').results[0]
-        if res.successful:
-            print('Set parameter successful')
-            return exit_codes.OK
-        print('Setting parameter failed: %s' % res.reason, file=sys.stderr)
-        return 1
-    except _NoAnswer as e:
-        print('cpgwalk: error: %s' % e, file=sys.stderr)
-        return 1
-    finally:
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
 
+    def names(self, target):
+        return list(self.answer(self.client(target).list_parameters(), target,
+                                'list').result.names)
 
-class _NoAnswer(Exception):
-    pass
+    def check_declared(self, target, name):
+        names = self.names(target)
+        if name not in names:
+            near = nearest(name, names)
+            raise _Failed('%s has no parameter %r%s' % (
+                target, name, '; nearest: %s' % ', '.join(near) if near else
+                '; it has: %s' % ', '.join(sorted(names))))
 
-
-def parse_value(text):
-    """A command-line value as ``ros2 param set`` reads it (YAML), with nan/inf as floats;
-    None when it is not valid YAML."""
-    low = text.strip().lower()
-    if low in ('nan', '+nan', '-nan', 'inf', '+inf', '-inf', 'infinity', '-infinity'):
-        return float(low.replace('infinity', 'inf'))
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError:
-        return None
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.shutdown(context=self.ctx)
 
 
 def _domain():
-    import os
     return os.environ.get('ROS_DOMAIN_ID', '0 (unset)')
+
+
+def _targets(text):
+    if text.strip() == 'graph':
+        text = 'walker_sim,cpg_left,cpg_right,monitor'
+    return ['/' + t.strip().lstrip('/') for t in text.split(',') if t.strip()]
+
+
+def run(args) -> int:
+    """The `cpgwalk param` command."""
+    targets = _targets(args.node)
+    if not targets:
+        print('cpgwalk: error: NODE must name a node, e.g. cpg_left or cpg_left,cpg_right',
+              file=sys.stderr)
+        return exit_codes.BAD_ARGUMENTS
+    if args.action in ('get', 'set', 'describe') and not args.name:
+        print('cpgwalk: error: param %s needs a parameter NAME' % args.action, file=sys.stderr)
+        return exit_codes.BAD_ARGUMENTS
+    if args.action == 'set' and args.value is None:
+        print('cpgwalk: error: param set needs a VALUE', file=sys.stderr)
+        return exit_codes.BAD_ARGUMENTS
+    if len(targets) > 1 and args.action not in ('set', 'dump', 'get'):
+        print('cpgwalk: error: param %s takes one node' % args.action, file=sys.stderr)
+        return exit_codes.BAD_ARGUMENTS
+    s = _Session(args.timeout)
+    try:
+        return ACTIONS[args.action](s, targets, args)
+    except _Failed as e:
+        print('cpgwalk: error: %s' % e, file=sys.stderr)
+        return e.code
+    finally:
+        s.close()
+
+
+def _get(s, targets, args):
+    from rclpy.parameter import parameter_value_to_python
+    for target in targets:
+        s.check_declared(target, args.name)
+        vals = s.answer(s.client(target).get_parameters([args.name]), target, 'get').values
+        value = parameter_value_to_python(vals[0])
+        print(value if len(targets) == 1 else '%s: %s' % (target.lstrip('/'), value))
+    return exit_codes.OK
+
+
+def _list(s, targets, args):
+    for name in sorted(s.names(targets[0])):
+        print(name)
+    return exit_codes.OK
+
+
+def _describe(s, targets, args):
+    target = targets[0]
+    s.check_declared(target, args.name)
+    d = s.answer(s.client(target).describe_parameters([args.name]), target,
+                 'describe').descriptors[0]
+    print('Parameter name: %s' % d.name)
+    print('  Type: %s' % _TYPES.get(d.type, str(d.type)))
+    print('  Description: %s' % d.description)
+    print('  Read only: %s' % d.read_only)
+    for r in d.floating_point_range:
+        print('  Floating point range: %g .. %g' % (r.from_value, r.to_value))
+    for r in d.integer_range:
+        print('  Integer range: %d .. %d' % (r.from_value, r.to_value))
+    if d.additional_constraints:
+        print('  Constraints: %s' % d.additional_constraints)
+    return exit_codes.OK
+
+
+def _dump(s, targets, args):
+    """A parameter file of the running nodes (all declared parameters but rclpy's own and
+    the one-shot apply_from_sample)."""
+    from rclpy.parameter import parameter_value_to_python
+    out = {}
+    for target in targets:
+        names = [n for n in s.names(target) if n not in BUILTIN
+                 and n != 'apply_from_sample' and not n.startswith('qos_overrides.')]
+        vals = s.answer(s.client(target).get_parameters(names), target, 'get').values
+        out[target.lstrip('/')] = {'ros__parameters': {
+            n: parameter_value_to_python(v) for n, v in zip(names, vals)}}
+    print(yaml.safe_dump(out, sort_keys=False, default_flow_style=False), end='')
+    return exit_codes.OK
+
+
+def _set(s, targets, args):
+    from rclpy.parameter import Parameter
+    value = parse_value(args.value)
+    for target in targets:
+        s.check_declared(target, args.name)
+    if len(targets) == 1:
+        res = s.answer(s.client(targets[0]).set_parameters(
+            [Parameter(args.name, value=value)]), targets[0], 'set').results[0]
+        if not res.successful:
+            raise _Failed('setting %s on %s failed: %s' % (args.name, targets[0], res.reason))
+        print('Set parameter successful')
+        return exit_codes.OK
+    return _set_together(s, targets, args.name, value)
+
+
+def _clock_samples(s, n=2, gap=0.1):
+    """n (sim time [s], wall time) pairs from /clock, ``gap`` wall seconds apart."""
+    from rclpy.qos import qos_profile_sensor_data
+    from rosgraph_msgs.msg import Clock
+    got = []
+    sub = s.node.create_subscription(Clock, '/clock', lambda m: got.append(
+        (m.clock.sec + 1e-9 * m.clock.nanosec, time.monotonic())), qos_profile_sensor_data)
+    out = []
+    t0 = time.monotonic()
+    try:
+        while len(out) < n:
+            if time.monotonic() - t0 > s.timeout:
+                raise _Failed('no /clock on ROS domain %s within %g s: a change at one '
+                              'period needs the running walker' % (_domain(), s.timeout))
+            s.ex.spin_once(timeout_sec=0.005)
+            if got and (not out or got[-1][1] - out[-1][1] >= gap):
+                out.append(got[-1])
+        return out
+    finally:
+        s.node.destroy_subscription(sub)
+
+
+def _set_together(s, targets, name, value):
+    """The same change on several nodes from one sample k: see the module docstring."""
+    from rclpy.parameter import Parameter, parameter_value_to_python
+    hs = [parameter_value_to_python(s.answer(s.client(t).get_parameters(['control_period']),
+                                             t, 'get').values[0]) for t in targets]
+    if any(not isinstance(h, float) for h in hs) or len(set(hs)) != 1:
+        raise _Failed('a change at one period needs nodes with the same control_period '
+                      '(got %s)' % dict(zip(targets, hs)))
+    h = hs[0]
+    (t1, w1), (t2, w2) = _clock_samples(s)
+    rate = max((t2 - t1) / max(w2 - w1, 1e-3), 0.0)      # sim seconds per wall second
+    margin = SCHEDULE_MARGIN
+    for _ in range(4):
+        k = int(round((t2 + rate * (time.monotonic() - w2 + margin)) / h)) + 1
+        results = []
+        for t in targets:
+            res = s.answer(s.client(t).set_parameters_atomically(
+                [Parameter(name, value=value), Parameter('apply_from_sample', value=k)]),
+                t, 'set').result
+            results.append((t, res))
+        refused = [(t, r.reason) for t, r in results if not r.successful]
+        if not refused:
+            print('Set parameter successful on %s: applied from sample %d (t = %.6f s)'
+                  % (', '.join(t.lstrip('/') for t in targets), k, k * h))
+            return exit_codes.OK
+        if not all('is past' in why for _, why in refused):
+            raise _Failed('setting %s failed: %s' % (name, '; '.join(
+                '%s: %s' % (t, why) for t, why in refused)))
+        margin *= 3.0          # too late for one of them: all again, further ahead
+    raise _Failed('the nodes ran ahead of every scheduled sample; try again')
+
+
+ACTIONS = {'get': _get, 'set': _set, 'list': _list, 'describe': _describe, 'dump': _dump}
