@@ -46,6 +46,10 @@ def test_recorded_run_reads_back_completely_with_three_readers(recorded):
     # the stick figure every 40th period (marker_period 0.04 s), the sample of period 0
     # included: every one of them, the walker waits for their acknowledgement too
     assert counts['/walker/markers'] == periods // 40 + 1
+    # recorded on sim time: one time base, the bag spans the run's sim time (not the wall
+    # seconds it took), every topic's log times from the same clock as the stamps
+    assert ours['start_ns'] < 0.1e9 and ours['duration'] == pytest.approx(periods * 1e-3,
+                                                                          abs=0.1)
     meta = BagReader(str(bag)).metadata
     assert meta['version'] == 9 and meta['storage_identifier'] == 'mcap'
     assert {t['topic_metadata']['name']: t['message_count']

@@ -89,3 +89,11 @@ def test_console_scripts_install_where_ros2_run_looks(package):
     for exe in CONSOLE_SCRIPTS[package]:
         path = lib_dir / exe
         assert path.is_file() and os.access(path, os.X_OK), path
+
+
+def test_parameter_files_install_where_ros2_run_finds_them():
+    """config/ is installed into share/walker_sim/config, the place a user points
+    `ros2 run ... --params-file` at from any directory."""
+    share = INSTALL / 'walker_sim' / 'share' / 'walker_sim' / 'config'
+    for src in (REPO / 'config').glob('*.yaml'):
+        assert (share / src.name).read_text() == src.read_text(), src.name

@@ -1,5 +1,8 @@
 """Install rules of the walker_sim package (ament_python)."""
 
+import glob
+import os
+
 from setuptools import find_packages, setup
 
 package_name = 'walker_sim'
@@ -12,6 +15,11 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        # the workspace's parameter files (top-level config/), so that
+        # `ros2 run ... --params-file $(ros2 pkg prefix walker_sim)/share/walker_sim/config/`
+        # finds them from any directory
+        ('share/' + package_name + '/config',
+         sorted(glob.glob(os.path.join('..', 'config', '*.yaml')))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

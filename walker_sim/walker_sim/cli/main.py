@@ -256,6 +256,8 @@ def cmd_record(args):
             'compression:=%s' % args.compression]
     if args.topics:
         argv += ['-p', 'topics:=%s' % ','.join(args.topics)]
+    if args.sim_time:
+        argv += ['-p', 'use_sim_time:=true']
     print('recording %s on ROS domain %s into %s (Ctrl-C to stop)' % (
         ', '.join(args.topics) if args.topics else 'every topic',
         os.environ.get('ROS_DOMAIN_ID', '0'), target), file=sys.stderr, flush=True)
@@ -406,6 +408,8 @@ def _add_record(sub):
     p = sub.add_parser('record', help='record the running graph into a rosbag2 bag')
     p.add_argument('directory', help='the bag directory to create')
     p.add_argument('--topics', nargs='+', help='topics to record (default: every topic)')
+    p.add_argument('--sim-time', action='store_true',
+                   help='log times in sim time (from /clock) instead of the system clock')
     p.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='zstd')
     p.set_defaults(func=cmd_record)
 

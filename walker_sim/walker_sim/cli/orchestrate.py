@@ -214,7 +214,8 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
     log_dir = args.log_dir or os.path.join(root(), 'log', 'cpgwalk-run-%s-%d' % (
         time.strftime('%Y%m%d-%H%M%S'), os.getpid()))
     if record:
-        sets['recorder'] = ['-p', 'directory:=%s' % record,
+        # recorded on sim time: log times from /clock, the time base of the stamps
+        sets['recorder'] = ['-p', 'use_sim_time:=true', '-p', 'directory:=%s' % record,
                             '-p', 'report_file:=%s' % recorder_report_file(log_dir)]
     return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
                 timeout, bool(args.json))

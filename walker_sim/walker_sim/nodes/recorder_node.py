@@ -3,8 +3,11 @@
 Raw subscriptions (the serialized CDR bytes go to the bag undeserialized), one per topic
 as soon as it appears in the graph, with the QoS its publishers offer (reliable if they
 all are, transient local if they all are, so latched topics come with their history).
-Log time = receive time (system clock, as rosbag2); publish time = the message's header
-stamp where it has one, else the receive time. The bag is ``walker_sim.bag.writer``'s:
+Log time = receive time on the node's clock, as rosbag2 records it: the system clock, or
+with ``use_sim_time:=true`` the sim time of ``/clock`` (0 before the first), which is how
+`cpgwalk run --record` records, so that the whole bag has one time base; publish time =
+the message's header stamp where it has one, else the receive time. The bag is
+``walker_sim.bag.writer``'s:
 chunks written when full and every ``flush_period`` s, so SIGKILL leaves everything up to
 the last chunk readable; SIGINT and SIGTERM finish the file and write metadata.yaml.
 At the end it prints one JSON line with the message count per topic, and with
@@ -18,8 +21,8 @@ import json
 import os
 import struct
 import sys
-import time
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
@@ -92,8 +95,11 @@ class RecorderNode(Node):
             raise ValueError(str(e))
         self.subs = {}
         self.skipped = {}
-        self.create_timer(self.opts.discovery_period, self._discover)
-        self.create_timer(min(0.1, self.opts.flush_period), self.bag.maybe_flush)
+        # on the steady clock: with use_sim_time the node's own clock stands still until
+        # the first /clock (and the walker waits for this recorder's subscriptions)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(self.opts.discovery_period, self._discover, clock=steady)
+        self.create_timer(min(0.1, self.opts.flush_period), self.bag.maybe_flush, clock=steady)
         self._discover()
         self.get_logger().info('recording %s into %s' % (
             ', '.join(self.wanted) if self.wanted else 'every topic', self.bag.path))
@@ -135,7 +141,7 @@ class RecorderNode(Node):
                 qos, raw=True)
 
     def _on_message(self, topic, stamped, data):
-        now = time.time_ns()
+        now = self.get_clock().now().nanoseconds   # the system clock, or sim time
         pub = now
         if stamped and len(data) >= 12:
             sec, nsec = struct.unpack_from('<iI', data, 4)   # after the CDR_LE encapsulation
