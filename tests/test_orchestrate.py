@@ -110,8 +110,9 @@ def test_the_plan_translates_the_arguments(tmp_path):
     nodes = plan.nodes()
     assert [n[0] for n in nodes] == ['recorder', 'monitor', 'cpg_left', 'cpg_right',
                                      'walker_sim']
-    assert nodes[0][3] == ['-p', 'directory:=%s' % (tmp_path / 'bag'),
-                           '-p', 'report_file:=%s' % report]
+    assert nodes[0][3] == ['-p', 'use_sim_time:=true', '-p',
+                           'directory:=%s' % (tmp_path / 'bag'), '-p', 'report_file:=%s' % report]
+    assert plan.sets['monitor'] == ['-p', 'mode:=realtime']     # its slack WARN follows it
     assert nodes[2][3] == ['-p', 'leg:=left', '-p', 'u0:=2.0']
     assert plan.expected == ('monitor', 'cpg_left', 'cpg_right', 'walker_sim', 'recorder')
     assert plan.banner().startswith('cpgwalk run: domain 42 (ROS_DOMAIN_ID=42 to attach), '

@@ -21,8 +21,9 @@ from rclpy.parameter import Parameter
 from cpg_controller.core.parameters import check_value, spec_map, specs
 
 
-def descriptor(spec, read_only: bool = None, dynamic: bool = False) -> ParameterDescriptor:
-    """The ParameterDescriptor of one schema field."""
+def descriptor(spec, read_only: bool = None, dynamic: bool = False,
+               ranges: bool = True) -> ParameterDescriptor:
+    """The ParameterDescriptor of one schema field (``ranges``: with its range)."""
     ro = (not spec.live) if read_only is None else read_only
     d = ParameterDescriptor(description=spec.describe(), read_only=ro)
     d.dynamic_typing = dynamic
@@ -34,8 +35,8 @@ def descriptor(spec, read_only: bool = None, dynamic: bool = False) -> Parameter
         d.type = ParameterType.PARAMETER_BOOL
     elif spec.type is str:
         d.type = ParameterType.PARAMETER_STRING
-    if spec.type in (float, int) and spec.low is not None and spec.high is not None \
-            and not spec.nan_ok:
+    if ranges and spec.type in (float, int) and spec.low is not None \
+            and spec.high is not None and not spec.nan_ok:
         # the range tools show (Foxglove, rqt, `ros2 param describe`); rcl checks it too.
         # An open end is our own check (the schema's), the range holds the closed one.
         if spec.type is float:
@@ -66,10 +67,11 @@ def declare(node, cls, prefix: str = '', skip=(), defaults=None) -> object:
             continue
         name = prefix + spec.name
         default = spec.default if defaults is None else getattr(defaults, spec.name)
-        # declared dynamically typed and writable so that an integer override can be
-        # read, then fixed to its type (and read-only if not live) with the converted value
-        p = node.declare_parameter(name, default,
-                                   descriptor(spec, read_only=False, dynamic=True))
+        # declared dynamically typed, writable and without its range, so that an integer
+        # or out-of-range override can be read and judged with the schema's own words,
+        # then fixed to its type and range (and read-only if not live)
+        p = node.declare_parameter(name, default, descriptor(spec, read_only=False,
+                                                             dynamic=True, ranges=False))
         values[spec.name] = check_value(spec, p.value, cls.__name__)
         node.set_descriptor(name, descriptor(spec), alternative_value=Parameter(
             name, value=values[spec.name]).get_parameter_value())

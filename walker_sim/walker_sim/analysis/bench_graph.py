@@ -27,8 +27,10 @@ def graph_run(mode, duration, warmup, timeout=900, record=None):
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)
     extra = ['--record', record] if record else []
+    # a benchmark measures the misses, it does not judge them: no validity threshold
     r = subprocess.run([_cpgwalk(), 'run', '--mode', mode, '--duration', str(duration),
-                        '--set', 'walker_sim.warmup=%r' % float(warmup), '--json'] + extra,
+                        '--set', 'walker_sim.warmup=%r' % float(warmup),
+                        '--set', 'walker_sim.max_miss_fraction=1.0', '--json'] + extra,
                        capture_output=True, text=True, timeout=timeout, env=env)
     if r.returncode != 0:
         raise RuntimeError('cpgwalk run failed (%d): %s' % (r.returncode, r.stderr[-2000:]))
