@@ -91,7 +91,7 @@ def test_recomputed_metrics_equal_the_live_ones(recorded, cpgwalk):
 
 
 def test_info_export_plot_and_their_errors(recorded, cpgwalk, tmp_path):
-    bag, _ = recorded
+    bag, g = recorded
     r = cpgwalk('bag', 'info', str(bag))
     assert r.returncode == 0 and '/joint_states' in r.stdout and 'Duration' in r.stdout
     csv_path = tmp_path / 'js.csv'
@@ -102,11 +102,15 @@ def test_info_export_plot_and_their_errors(recorded, cpgwalk, tmp_path):
     png = tmp_path / 'bag.png'
     r = cpgwalk('bag', 'plot', str(bag), '--out', str(png))
     assert r.returncode == 0 and png.stat().st_size > 20_000
+    # by default the last stride (the graph's strides are indexed from 0)
+    assert 'plot of stride %d written' % (len(g['strides']) - 1) in r.stdout
+    # bad file arguments: exit 2, one line (more in test_bag_errors.py)
     for args, why in ((['info', str(tmp_path / 'nope')], 'does not exist'),
-                      (['info', str(tmp_path)], 'has no metadata.yaml'),
-                      (['export', str(bag), '--topic', '/nope'], 'no messages on /nope')):
+                      (['info', str(tmp_path)], 'has no metadata.yaml and no .mcap file'),
+                      (['export', str(bag), '--topic', '/nope'], 'has no topic /nope')):
         r = cpgwalk('bag', *args)
-        assert r.returncode == 1 and why in r.stderr and 'Traceback' not in r.stderr, args
+        assert r.returncode == 2 and why in r.stderr and 'Traceback' not in r.stderr, args
+        assert len(r.stderr.splitlines()) == 1, r.stderr
     # a truncated copy still yields what its complete chunks hold, with a warning
     cut = tmp_path / 'cut'
     shutil.copytree(bag, cut)
@@ -172,8 +176,8 @@ def test_killed_recorder_leaves_its_chunks_and_sigint_a_complete_bag(tmp_path, c
     # least every second): contiguous samples up to within about a second of the kill
     killed = tmp_path / 'killed'
     assert not (killed / 'metadata.yaml').exists()
-    r = cpgwalk('bag', 'info', str(killed))
-    assert r.returncode == 1 and 'has no metadata.yaml' in r.stderr and '.mcap' in r.stderr
+    r = cpgwalk('bag', 'info', str(killed))      # the folder: read from its .mcap, warned
+    assert r.returncode == 0 and 'has no metadata.yaml' in r.stderr and '.mcap' in r.stderr
     f = next(killed.glob('*.mcap'))
     r = cpgwalk('bag', 'info', str(f), '--json')
     assert r.returncode == 0, r.stderr

@@ -1,16 +1,19 @@
 """Read rosbag2 bags with MCAP storage without ROS (mcap, mcap-ros2-support, numpy).
 
 ``BagReader(path)`` takes a bag directory (``metadata.yaml`` and the ``.mcap`` files it
-lists) or an ``.mcap`` file directly (e.g. one left by a recorder that was killed, which
-has no ``metadata.yaml`` and no summary). It reads the file front to back with mcap's
-streaming reader, so a truncated file yields every message of its complete chunks and
-then sets :attr:`BagReader.warning`, rather than failing. Messages are decoded with the
+lists; without ``metadata.yaml``, as a killed recorder leaves it, the ``.mcap`` files in
+it, with a warning) or an ``.mcap`` file directly (which may have no summary). A file
+that is not MCAP at all (empty, other magic bytes) is a :class:`BagError` at once. It
+reads the files front to back with mcap's streaming reader, so a truncated file yields
+every message of its complete chunks and then sets :attr:`BagReader.warning`, rather
+than failing. Messages are decoded with the
 ``ros2msg`` schemas stored in the file (no ROS message packages needed).
 """
 
 import dataclasses
 import math
 import os
+import re
 import struct
 from typing import Dict, Iterator, List, Optional, Tuple
 
@@ -29,56 +32,127 @@ class TopicInfo:
     last_ns: Optional[int] = None
 
 
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+HEADER_OPCODE = 0x01
+
+
+def check_mcap(path: str) -> None:
+    """BagError unless the file at least starts like an MCAP file: the magic bytes, then a
+    Header record. (Past that, damage is the reader's to find: a truncated file is read
+    up to its last complete chunk.)"""
+    with open(path, 'rb') as fh:
+        head = fh.read(len(MCAP_MAGIC) + 1)
+    n = len(MCAP_MAGIC)
+    if not head:
+        raise BagError('%s is empty (0 bytes), not an MCAP file' % path)
+    if len(head) < n and MCAP_MAGIC.startswith(head):
+        raise BagError('%s is not an MCAP file: it ends after %d bytes, within the magic'
+                       % (path, len(head)))
+    if head[:n] != MCAP_MAGIC:
+        raise BagError('%s is not an MCAP file: it does not start with the MCAP magic '
+                       '(first bytes %s, expected %s)' % (path, head[:n].hex(' '),
+                                                          MCAP_MAGIC.hex(' ')))
+    if len(head) > n and head[n] != HEADER_OPCODE:
+        raise BagError('%s is not a valid MCAP file: the magic is not followed by a header '
+                       'record (opcode 0x%02x instead of 0x01)' % (path, head[n]))
+
+
+def _file_order(name: str):
+    """rosbag2 names the files of a bag <name>_0.mcap, <name>_1.mcap, ...: numeric order."""
+    return [int(p) if p.isdigit() else p for p in re.split(r'(\d+)', name)]
+
+
 class BagReader:
-    """See the module docstring."""
+    """See the module docstring.
+
+    :attr:`warning` says what was not read cleanly (empty when all was): a damaged or
+    truncated file (also in :attr:`truncated`), or a folder without ``metadata.yaml``.
+    """
 
     def __init__(self, path: str):
         path = os.path.abspath(path)
         if not os.path.exists(path):
             raise BagError('%s does not exist' % path)
         self.metadata = None
-        self.warning = ''
+        self.notes: List[str] = []      # about the bag as a whole (no metadata.yaml)
+        self.damage: List[str] = []     # per file, from the last read
         if os.path.isdir(path):
             meta = os.path.join(path, 'metadata.yaml')
             if not os.path.isfile(meta):
-                mcaps = sorted(f for f in os.listdir(path) if f.endswith('.mcap'))
-                hint = (' It holds %s: a recording that did not finish (killed) leaves no '
-                        'metadata.yaml; read the file itself, e.g. cpgwalk bag info %s'
-                        % (', '.join(mcaps), os.path.join(path, mcaps[0])) if mcaps else '')
-                raise BagError('%s has no metadata.yaml, so it is not a (finished) rosbag2 '
-                               'bag.%s' % (path, hint))
-            try:
-                with open(meta) as fh:
-                    doc = yaml.safe_load(fh)
-                info = doc['rosbag2_bagfile_information']
-                files = info['relative_file_paths']
-            except (yaml.YAMLError, KeyError, TypeError) as e:
-                raise BagError('%s is not a rosbag2 metadata file: %s' % (meta, e))
-            if info.get('storage_identifier') != 'mcap':
-                raise BagError('%s: storage %r; only mcap bags are supported'
-                               % (meta, info.get('storage_identifier')))
-            self.metadata = info
-            self.files = [os.path.join(path, f) for f in files]
-            for f in self.files:
-                if not os.path.isfile(f):
-                    raise BagError('%s lists %s, which does not exist' % (meta, f))
+                mcaps = sorted((f for f in os.listdir(path) if f.endswith('.mcap')
+                                and os.path.isfile(os.path.join(path, f))), key=_file_order)
+                if not mcaps:
+                    raise BagError('%s is not a rosbag2 bag: it has no metadata.yaml and no '
+                                   '.mcap file' % path)
+                self.files = [os.path.join(path, f) for f in mcaps]
+                self.notes.append(
+                    '%s has no metadata.yaml (a recording that did not finish, e.g. a killed '
+                    'recorder); reading %s' % (path, ', '.join(mcaps)))
+            else:
+                self.metadata = self._read_metadata(meta)
+                self.files = [os.path.join(path, f)
+                              for f in self.metadata['relative_file_paths']]
+                for f in self.files:
+                    if not os.path.isfile(f):
+                        raise BagError('%s lists %s, which does not exist' % (meta, f))
         elif path.endswith('.mcap'):
             self.files = [path]
         else:
             raise BagError('%s is neither a bag directory nor an .mcap file' % path)
+        for f in self.files:
+            check_mcap(f)
         self.path = path
         self.topics: Dict[str, TopicInfo] = {}
+
+    @staticmethod
+    def _read_metadata(meta: str) -> dict:
+        try:
+            with open(meta) as fh:
+                doc = yaml.safe_load(fh)
+            info = doc['rosbag2_bagfile_information']
+            files = info['relative_file_paths']
+            if not isinstance(files, list) or not files:
+                raise TypeError('relative_file_paths is not a list of files')
+        except (yaml.YAMLError, KeyError, TypeError) as e:
+            raise BagError('%s is not a rosbag2 metadata file: %s: %s'
+                           % (meta, type(e).__name__, e))
+        if info.get('storage_identifier') != 'mcap':
+            raise BagError('%s: storage %r; only mcap bags are supported'
+                           % (meta, info.get('storage_identifier')))
+        return info
+
+    @property
+    def warning(self) -> str:
+        return '; '.join(self.notes + self.damage)
+
+    @property
+    def truncated(self) -> bool:
+        """The last read stopped early in some file (truncated or damaged)."""
+        return bool(self.damage)
+
+    def listed_topics(self) -> Optional[Dict[str, int]]:
+        """{topic: message count} from metadata.yaml without reading the files, or None
+        when the bag has no metadata.yaml."""
+        if self.metadata is None:
+            return None
+        out = {}
+        for t in self.metadata.get('topics_with_message_count') or []:
+            try:
+                out[t['topic_metadata']['name']] = int(t.get('message_count', 0))
+            except (KeyError, TypeError, ValueError):
+                continue
+        return out
 
     def raw(self, topics: Optional[List[str]] = None
             ) -> Iterator[Tuple[str, int, int, bytes]]:
         """(topic, log_time_ns, publish_time_ns, cdr bytes) in file order."""
-        from mcap.exceptions import McapError
+        from mcap.exceptions import EndOfFile, McapError
         from mcap.records import Channel, Message, Schema
         from mcap.stream_reader import StreamReader
         want = set(topics) if topics else None
         self._schemas, self._channels = {}, {}
         self.topics = {}
-        self.warning = ''
+        self.damage = []
         for path in self.files:
             with open(path, 'rb') as fh:
                 try:
@@ -101,10 +175,16 @@ class BagReader:
                             if want is None or ch.topic in want:
                                 self.last_channel = rec.channel_id
                                 yield ch.topic, rec.log_time, rec.publish_time, rec.data
-                except (McapError, struct.error, EOFError, ValueError) as e:
-                    self.warning = ('%s is truncated or damaged (%s: %s); read the messages '
-                                    'of its complete chunks only' % (
-                                        os.path.basename(path), type(e).__name__, e))
+                except (McapError, struct.error, EOFError, ValueError, KeyError) as e:
+                    if isinstance(e, KeyError):
+                        what = 'a message on an unknown channel %s' % e
+                    elif isinstance(e, (EOFError, EndOfFile)) or not str(e):
+                        what = 'it ends inside a record'
+                    else:
+                        what = '%s: %s' % (type(e).__name__, e)
+                    self.damage.append('%s is truncated or damaged (%s); read the messages '
+                                       'of its complete chunks only'
+                                       % (os.path.basename(path), what))
 
     def messages(self, topics: Optional[List[str]] = None):
         """(topic, log_time_ns, publish_time_ns, decoded message) in file order."""
@@ -146,7 +226,7 @@ class BagReader:
                'file_bytes': sum(os.path.getsize(f) for f in self.files),
                'storage': 'mcap', 'duration': dur, 'start_ns': start, 'end_ns': end,
                'message_count': sum(t.count for t in topics.values()),
-               'truncated': bool(self.warning), 'warning': self.warning, 'topics': []}
+               'truncated': self.truncated, 'warning': self.warning, 'topics': []}
         for t in sorted(topics.values(), key=lambda t: t.name):
             out['topics'].append({'name': t.name, 'type': t.type, 'count': t.count,
                                   'rate': t.count / dur if dur > 0 else math.nan,

@@ -1,7 +1,10 @@
 """`cpgwalk bag info|export|plot|metrics`: inspect a recorded run without ROS.
 
 Thin functions over :class:`walker_sim.bag.reader.BagReader`; the metrics are recomputed
-with the same pure functions as the monitor (``core.gait_metrics``).
+with the same pure functions as the monitor (``core.gait_metrics``). A bad bag, or one
+without the topic a command reads, raises :class:`BagError` (`cpgwalk` exit code 2); a
+bag that holds no complete stride raises :class:`NoStride` or, for ``metrics``, returns
+exit code 1 with the reason (no gait found).
 """
 
 import csv
@@ -9,7 +12,7 @@ import json
 import math
 import sys
 import time
-from typing import List
+from typing import List, Optional
 
 import numpy as np
 
@@ -22,6 +25,25 @@ from walker_sim.json_util import json_safe as _json_safe
 
 #: the walker's mass 2 m_f + m_h for E_m (Eq. 3) when not given: the WalkerParams default
 DEFAULT_TOTAL_MASS = WalkerParams().total_mass
+
+
+
+class NoStride(Exception):
+    """The bag holds no complete stride to report (a result: no gait found)."""
+
+
+def _topics_text(topics) -> str:
+    return ', '.join(sorted(topics)) or 'none'
+
+
+def _require_topic(reader, topic, path, what):
+    """BagError unless metadata.yaml lists the topic (checked before reading the files;
+    a bag without metadata.yaml is checked after the read)."""
+    listed = reader.listed_topics()
+    if listed is not None and topic not in listed:
+        raise BagError('%s has no topic %s, which %s; its topics: %s'
+                       % (path, topic, what, _topics_text(listed)))
+
 
 METRIC_KEYS = (('S', 'stride_length'), ('T', 'stride_period'), ('v', 'speed'),
                ('W', 'work'), ('E_exp', 'energy_expenditure'), ('eta', 'efficiency'),
@@ -79,15 +101,19 @@ def info(path, as_json=False) -> int:
 
 def export(path, topic, out=None) -> int:
     r = BagReader(path)
+    _require_topic(r, topic, path, 'the export was asked for')
     rows: List[dict] = []
     for t, log_ns, pub_ns, m in r.messages([topic]):
         row = {'log_time_ns': log_ns, 'publish_time_ns': pub_ns}
         row.update(flatten(m))
         rows.append(row)
     _warn(r)
+    if topic not in r.topics:
+        raise BagError('%s has no topic %s, which the export was asked for; its topics: %s'
+                       % (path, topic, _topics_text(r.topics)))
     if not rows:
-        known = ', '.join(sorted(r.topics)) or 'none'
-        raise BagError('no messages on %s in %s; topics: %s' % (topic, path, known))
+        raise BagError('%s has the topic %s but no message on it%s: nothing to export'
+                       % (path, topic, ' that could be read' if r.truncated else ''))
     fields = []
     for row in rows:
         for k in row:
@@ -163,17 +189,34 @@ def recompute(path, total_mass=DEFAULT_TOTAL_MASS) -> dict:
             'max_rel_diff_recorded_vs_recomputed': worst(ex, recorded),
             'strides_sampled': len(sa),
             'max_rel_diff_sampled_vs_exact': worst(sa, ex),
-            'recomputed': ex, 'recorded': recorded, 'truncated': bool(r.warning),
-            'restarts': restarts}
+            'recomputed': ex, 'recorded': recorded, 'truncated': r.truncated,
+            'restarts': restarts, 'reason': _no_stride_reason(r, path, len(ex))}
+
+
+def _no_stride_reason(reader, path, n_strides) -> str:
+    """Why the bag gives no stride ('' when it gives some)."""
+    if n_strides:
+        return ''
+    ti = reader.topics.get('/gait/crossings')
+    if ti is None:
+        return ('%s has no /gait/crossings, the exact crossings a stride is computed from '
+                '(its topics: %s)' % (path, _topics_text(reader.topics)))
+    return ('no complete stride in %s: its %d message(s) on /gait/crossings hold fewer than '
+            'two upward crossings after the loop closed' % (path, ti.count))
 
 
 def metrics(path, as_json=False, total_mass=DEFAULT_TOTAL_MASS) -> int:
+    """Print the recomputed strides; exit code 1 (no gait found) when there is none."""
     d = recompute(path, total_mass)
+    code = 1 if d['reason'] else 0
     if as_json:
         print(json.dumps(_json_safe(d), default=lambda o: None))
-        return 0
+        return code
     print('%d strides recomputed from /gait/crossings, %d recorded on /gait/metrics'
           % (d['strides_recomputed'], d['strides_recorded']))
+    if d['reason']:
+        print('no gait: %s' % d['reason'])
+        return code
     for st in d['recomputed']:
         print('stride %3d  t=%8.3f s  T=%.5f s  S=%.5f m  v=%.5f m/s  eta=%7.3f %%  '
               'E_m=%.5f J/(kg m)' % (st['index'], st['t_end'], st['T'], st['S'], st['v'],
@@ -185,66 +228,164 @@ def metrics(path, as_json=False, total_mass=DEFAULT_TOTAL_MASS) -> int:
     print('from the 1/h samples of /walker/state instead of the exact crossings: %d '
           'strides, largest relative difference %s (the sampling error)'
           % (d['strides_sampled'], 'n/a' if sd is None else '%.3g' % sd))
-    return 0
+    return code
 
 
-def plot(path, out) -> int:
-    from walker_sim.analysis.plots import _pyplot
-    r = BagReader(path)
-    t, th, om, ef, gm = [], [], [], [], []
-    for topic, _, _, m in r.messages(['/joint_states', '/gait/metrics']):
-        if topic == '/joint_states':
-            t.append(_stamp(m))
-            th.append(list(m.position))
-            om.append(list(m.velocity))
-            ef.append(list(m.effort))
+#: parameters named in the plot's title: (node, parameter, label, unit, scale)
+TITLE_PARAMS = (('walker_sim', 'hip_stiffness', 'K_h', 'N m/rad', 1.0),
+                ('walker_sim', 'slope', 'slope', 'rad', 1.0),
+                ('cpg', 'g_p', 'g_p', '', 1.0), ('cpg', 'u0', 'u0', '', 1.0),
+                ('walker_sim', 'control_period', 'h', 'ms', 1e3),
+                ('walker_sim', 'mode', 'mode', '', None))
+
+
+def _parameter_value(v):
+    """A rcl_interfaces/ParameterValue as Python (None for arrays and unset)."""
+    return {1: lambda: bool(v.bool_value), 2: lambda: int(v.integer_value),
+            3: lambda: float(v.double_value), 4: lambda: str(v.string_value)}.get(
+                int(v.type), lambda: None)()
+
+
+class _Params:
+    """Parameter values as /parameter_events carried them (declared or changed), in
+    order, per (node, name): what a recorder that listened saw, perhaps not all."""
+
+    def __init__(self):
+        self.values = {}
+
+    def add(self, m):
+        node = m.node.lstrip('/')
+        for p in list(m.new_parameters) + list(m.changed_parameters):
+            val = _parameter_value(p.value)
+            seq = self.values.setdefault((node, p.name), [])
+            if val is not None and (not seq or seq[-1] != val):
+                seq.append(val)
+
+    def text(self, node, name, unit, scale) -> Optional[str]:
+        nodes = ('cpg_right', 'cpg_left') if node == 'cpg' else (node,)
+        seqs = [self.values[(n, name)] for n in nodes if self.values.get((n, name))]
+        if not seqs:
+            return None
+        fmt = (lambda x: '%g' % (x * scale)) if scale else str
+        parts = [' -> '.join(fmt(x) for x in seq) for seq in seqs]
+        if len(set(parts)) == 1:
+            out = parts[0]
         else:
-            gm.append(m)
+            out = ' (right), '.join(parts) + ' (left)'
+        return out + (' ' + unit if unit else '')
+
+
+def _leg_columns(m):
+    """(right, left) indices into a JointState's arrays, by joint name."""
+    names = list(m.name)
+    try:
+        return names.index('right_hip'), names.index('left_hip')
+    except ValueError:
+        raise BagError('/joint_states names %s; expected right_hip and left_hip' % names)
+
+
+def _read_for_plot(r, path):
+    """One pass: /joint_states samples, the strides from /gait/crossings (the last run
+    when sim time restarts in the bag), /gait/metrics latencies, parameters."""
+    js, tracker, latency, params = [], StrideTracker(DEFAULT_TOTAL_MASS), {}, _Params()
+    runs = 1
+    cols = None
+    topics = ['/joint_states', '/gait/crossings', '/gait/metrics', '/parameter_events']
+    for topic, _, _, m in r.messages(topics):
+        if topic == '/joint_states':
+            t = _stamp(m)
+            if js and t <= js[-1][0]:
+                js = []             # sim time went back: a new run; keep the last one
+            cols = cols or _leg_columns(m)
+            js.append((t, m.position[cols[0]], m.position[cols[1]], m.velocity[cols[0]],
+                       m.velocity[cols[1]], m.effort[cols[0]], m.effort[cols[1]]))
+        elif topic == '/gait/crossings':
+            if not m.loop_closed:
+                continue
+            last = tracker.last_crossing_time
+            if last is not None and m.time <= last:
+                tracker = StrideTracker(DEFAULT_TOTAL_MASS)
+                runs += 1
+            tracker.add(Crossing(m.time, int(m.direction), m.x_hip, m.work_right,
+                                 m.work_left, m.energy_right, m.energy_left))
+        elif topic == '/gait/metrics':
+            latency[round(m.t_end, 6)] = {
+                'state_p50': m.latency_state_p50, 'state_p99': m.latency_state_p99,
+                'command_p50': m.latency_command_p50, 'command_p99': m.latency_command_p99,
+                'round_trip_p99': m.round_trip_p99}
+        else:
+            params.add(m)
+    if not js:
+        if '/joint_states' in r.topics:
+            raise BagError('%s has no readable message on /joint_states: nothing to plot'
+                           % path)
+        raise BagError('%s has no topic /joint_states, which the plot draws; its topics: %s'
+                       % (path, _topics_text(r.topics)))
+    return np.asarray(js), tracker.strides, latency, params, runs
+
+
+def _choose_stride(strides, t, want, path, reason):
+    """The stride to draw: index ``want``, or the last one the samples cover."""
+    h = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+
+    def covered(s):
+        return t[0] <= s.t_start + h and t[-1] >= s.t_end - h
+    if not strides:
+        raise NoStride(reason)
+    if want is None:
+        ok = [s for s in strides if covered(s)]
+        if not ok:
+            raise NoStride('no stride in %s has /joint_states samples: the strides span '
+                           't = %.3f to %.3f s, the samples t = %.3f to %.3f s'
+                           % (path, strides[0].t_start, strides[-1].t_end, t[0], t[-1]))
+        return ok[-1]
+    by_index = {s.index: s for s in strides}
+    s = by_index.get(want)
+    if s is None:
+        raise BagError('--stride %d: %s has strides %d to %d' % (
+            want, path, strides[0].index, strides[-1].index))
+    if not covered(s):
+        raise BagError('--stride %d (t = %.3f to %.3f s) has no /joint_states samples in %s '
+                       '(they cover t = %.3f to %.3f s)' % (want, s.t_start, s.t_end, path,
+                                                             t[0], t[-1]))
+    return s
+
+
+def plot(path, out, stride=None) -> int:
+    """Fig. 6 of one stride (default: the last complete one), the strides and latencies."""
+    from walker_sim.analysis.plots import plot_stride_and_metrics
+    r = BagReader(path)
+    _require_topic(r, '/joint_states', path, 'the plot draws')
+    js, strides, latency, params, runs = _read_for_plot(r, path)
     _warn(r)
-    if not t:
-        raise BagError('%s has no /joint_states messages to plot' % path)
-    t, th, om, ef = map(np.asarray, (t, th, om, ef))
-    plt = _pyplot()
-    fig, ax = plt.subplots(3, 2, figsize=(14, 10), constrained_layout=True)
-    for a, y, lab in ((ax[0, 0], th, 'leg angle theta [rad]'),
-                      (ax[1, 0], om, 'angular velocity omega [rad/s]'),
-                      (ax[2, 0], ef, 'hip moment M (Eq. C.8) [N m]')):
-        a.plot(t, y[:, 1], lw=0.8, label='right', color='C3')
-        a.plot(t, y[:, 0], lw=0.8, label='left', color='C0')
-        a.set_ylabel(lab)
-        a.set_xlabel('sim time [s]')
-        a.legend(loc='upper right')
-    idx = [m.stride_index for m in gm]
-    a = ax[0, 1]
-    a.plot(idx, [m.stride_length for m in gm], 'o-', ms=3, label='S [m]')
-    a.plot(idx, [m.stride_period for m in gm], '^-', ms=3, label='T [s]')
-    a.plot(idx, [m.speed for m in gm], 's-', ms=3, label='v [m/s]')
-    a.set_xlabel('stride')
-    a.legend(loc='best')
-    a = ax[1, 1]
-    a.plot(idx, [m.efficiency for m in gm], 'o-', ms=3, color='C3', label='eta [%]')
-    a.set_ylabel('eta [%]')
-    a2 = a.twinx()
-    a2.plot(idx, [m.cost_per_distance for m in gm], 's-', ms=3, color='C2',
-            label='E_m [J/(kg m)]')
-    a2.set_ylabel('E_m [J/(kg m)]')
-    a.set_xlabel('stride')
-    a = ax[2, 1]
-    for key, lab in (('latency_state_p50', 'sample->CPG p50'),
-                     ('latency_state_p99', 'sample->CPG p99'),
-                     ('latency_command_p50', 'CPG->walker p50'),
-                     ('latency_command_p99', 'CPG->walker p99'),
-                     ('round_trip_p99', 'round trip p99')):
-        a.plot(idx, [1e3 * getattr(m, key) for m in gm], '.-', label=lab)
-    tau_c = _feedback_delay(r) if gm else None
-    if tau_c:
-        a.axhline(1e3 * tau_c, color='0.5', ls='--', lw=0.8, label='tau_c')
-    a.set_yscale('log')
-    a.set_ylabel('latency [ms]')
-    a.set_xlabel('stride')
-    a.legend(loc='best', fontsize=8)
-    fig.suptitle('%s%s' % (path, '  (truncated)' if r.warning else ''))
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    print('plot written to %s' % out)
+    warning, truncated = r.warning, r.truncated
+    t = js[:, 0]
+    chosen = _choose_stride(strides, t, stride, path, _no_stride_reason(r, path, 0))
+    keep = (t >= chosen.t_start) & (t <= chosen.t_end)
+    cycle = {'t': t[keep] - chosen.t_start}
+    for i, key in enumerate(('theta_r', 'theta_l', 'omega_r', 'omega_l', 'M_r', 'M_l')):
+        cycle[key] = js[keep, i + 1]
+    lat = [(s.index, latency[round(s.t_end, 6)]) for s in strides
+           if round(s.t_end, 6) in latency]
+    tau_c = _feedback_delay(r) if lat else None
+    known = [(label, params.text(node, name, unit, scale))
+             for node, name, label, unit, scale in TITLE_PARAMS]
+    text = ', '.join('%s %s' % (label, v) for label, v in known if v is not None)
+    missing = [label for label, v in known if v is None]
+    title = ('bag %s: stride %d of %d to %d (t = %.3f to %.3f s)%s%s\n'
+             'parameters on /parameter_events: %s%s%s'
+             % (path, chosen.index, strides[0].index, strides[-1].index, chosen.t_start,
+                chosen.t_end, '; the last of %d runs in the bag' % runs if runs > 1 else '',
+                '; TRUNCATED: %s' % warning if truncated else '',
+                text or 'none recorded', '; not recorded: %s' % ', '.join(missing)
+                if missing else '', '; tau_c %g ms (from the commands)' % (1e3 * tau_c)
+                if tau_c else ''))
+    mode = (params.values.get(('walker_sim', 'mode')) or [None])[-1]
+    note = ('lockstep: the walker runs ahead and drains commands in batches, so these '
+            'include queueing; realtime mode measures transport' if mode == 'lockstep'
+            else '')
+    plot_stride_and_metrics(out, cycle, strides, title,
+                            cycle_label='stride %d' % chosen.index, hold='pre',
+                            latencies=lat, tau_c=tau_c, latency_note=note)
+    print('plot of stride %d written to %s' % (chosen.index, out))
     return 0

@@ -18,8 +18,11 @@ Subcommands:
 import argparse
 import json
 import math
+import os
+import re
 import runpy
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -33,16 +36,119 @@ _CPG = CpgParams()                                  # Appendix C defaults
 DEFAULT_TOTAL_MASS = WalkerParams().total_mass      # 2 m_f + m_h [kg]
 
 
-def _finite_float(name):
+class _Parser(argparse.ArgumentParser):
+    """argparse whose errors are one line on stderr and exit BAD_ARGUMENTS (2).
+
+    argparse prints the usage before the message; the README promises one line naming the
+    option and what is allowed, so the usage is left to ``--help``. Messages of this
+    module's validators name their option already ("--rtol = 0 is out of range; ..."),
+    so argparse's "argument --rtol: " prefix is dropped there."""
+
+    def error(self, message):
+        m = re.match(r'argument (\S+): (.*)$', message, re.S)
+        if m and any(m.group(2).startswith(opt) for opt in m.group(1).split('/')):
+            message = m.group(2)
+        else:
+            message += ' (see %s --help)' % self.prog
+        print('%s: error: %s' % (self.prog, message.replace('\n', ' ')), file=sys.stderr)
+        raise SystemExit(exit_codes.BAD_ARGUMENTS)
+
+
+def _float_in(name, allowed='a finite number', ok=None):
+    """argparse type: a finite float for which ok(v) holds; the message says what is
+    allowed, e.g. _float_in('--rtol', '0 < rtol < 1e-2', lambda v: 0 < v < 1e-2)."""
     def conv(text):
         try:
             v = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError('%s must be a number, got %r' % (name, text))
+            raise argparse.ArgumentTypeError('%s = %r is not a number; allowed: %s'
+                                             % (name, text, allowed))
         if not math.isfinite(v):
-            raise argparse.ArgumentTypeError('%s must be finite, got %r' % (name, text))
+            raise argparse.ArgumentTypeError('%s = %s is not finite; allowed: %s'
+                                             % (name, text, allowed))
+        if ok is not None and not ok(v):
+            raise argparse.ArgumentTypeError('%s = %s is out of range; allowed: %s'
+                                             % (name, text, allowed))
         return v
     return conv
+
+
+def _finite_float(name):
+    return _float_in(name)
+
+
+def _positive(name, unit=''):
+    return _float_in(name, '%s > 0%s' % (name.lstrip('-').replace('-', '_'), unit),
+                     lambda v: v > 0.0)
+
+
+def _int_at_least(name, low):
+    def conv(text):
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError('%s = %r is not an integer; allowed: an integer '
+                                             '>= %d' % (name, text, low))
+        if n < low:
+            raise argparse.ArgumentTypeError('%s = %d is out of range; allowed: an integer '
+                                             '>= %d' % (name, n, low))
+        return n
+    return conv
+
+
+def _writable_file(name, plot=False):
+    """argparse type: an output file this process can create or overwrite, checked when
+    the arguments are parsed, i.e. before anything is computed. With ``plot`` the
+    extension must name a format matplotlib writes. Returns the name as given."""
+    def conv(text):
+        path = os.path.abspath(os.path.expanduser(text))
+        if os.path.isdir(path):
+            raise argparse.ArgumentTypeError('%s = %r is a folder; allowed: a file name'
+                                             % (name, text))
+        if plot:
+            from walker_sim.analysis.plots import writable_formats
+            formats = writable_formats()
+            ext = os.path.splitext(path)[1].lstrip('.').lower()
+            allowed = 'a file name ending in %s' % ', '.join('.' + f for f in formats)
+            if not ext:
+                raise argparse.ArgumentTypeError(
+                    '%s = %r has no extension to name the plot format; allowed: %s'
+                    % (name, text, allowed))
+            if ext not in formats:
+                raise argparse.ArgumentTypeError(
+                    '%s = %r: matplotlib cannot write .%s files; allowed: %s'
+                    % (name, text, ext, allowed))
+        folder = os.path.dirname(path)
+        if not os.path.isdir(folder):
+            raise argparse.ArgumentTypeError(
+                '%s = %r: the folder %s %s; allowed: a file in an existing, writable folder'
+                % (name, text, folder, 'is not a folder' if os.path.exists(folder)
+                   else 'does not exist'))
+        try:        # a real write: os.access says yes to root on a read-only mount
+            fd, probe = tempfile.mkstemp(dir=folder, prefix='.cpgwalk-write-test-')
+            os.close(fd)
+            os.unlink(probe)
+        except OSError as e:
+            raise argparse.ArgumentTypeError(
+                '%s = %r: cannot create a file in the folder %s (%s); allowed: a file in a '
+                'writable folder' % (name, text, folder, e.strerror or e))
+        if os.path.exists(path) and not os.access(path, os.W_OK):
+            raise argparse.ArgumentTypeError('%s = %r exists and is not writable'
+                                             % (name, text))
+        return text
+    return conv
+
+
+def _write_plot(option, path, draw):
+    """draw(path) once the results are printed; a failure is one line on stderr and exit
+    BAD_ARGUMENTS (the results stay printed). Returns None on success, else the code."""
+    try:
+        draw(path)
+    except Exception as e:       # matplotlib and the OS raise many kinds; all mean the same
+        print('cpgwalk: error: %s %s: the plot could not be written (the results above '
+              'stand): %s: %s' % (option, path, type(e).__name__, e), file=sys.stderr)
+        return exit_codes.BAD_ARGUMENTS
+    return None
 
 
 def _usage_error(message):
@@ -263,6 +369,8 @@ def cmd_record(args):
 
 
 def cmd_bag(args):
+    """Exit codes: 0 done; 1 the bag holds no gait to report (no stride); 2 a bad bag, a
+    bag without what the command needs, or an output that could not be written."""
     from walker_sim.bag import tools
     from walker_sim.bag.writer import BagError
     try:
@@ -271,11 +379,14 @@ def cmd_bag(args):
         if args.bag_command == 'export':
             return tools.export(args.path, args.topic, args.csv)
         if args.bag_command == 'plot':
-            return tools.plot(args.path, args.out)
+            return tools.plot(args.path, args.out, args.stride)
         return tools.metrics(args.path, args.json, args.total_mass)
+    except tools.NoStride as e:
+        print('cpgwalk: %s' % e, file=sys.stderr)
+        return exit_codes.NO_GAIT
     except (BagError, OSError) as e:
         print('cpgwalk: error: %s' % e, file=sys.stderr)
-        return 1
+        return exit_codes.BAD_ARGUMENTS
 
 
 def cmd_bench(args):
@@ -416,16 +527,24 @@ def _add_bag(sub):
     q = bsub.add_parser('export', help="one topic's decoded messages as CSV")
     q.add_argument('path')
     q.add_argument('--topic', required=True)
-    q.add_argument('--csv', metavar='FILE', help='output file (default: stdout)')
-    q = bsub.add_parser('plot', help='leg angles, velocities, moments; stride metrics; '
-                                     'latencies')
+    q.add_argument('--csv', metavar='FILE', type=_writable_file('--csv'),
+                   help='output file (default: stdout)')
+    q = bsub.add_parser('plot', help='one stride as in Fig. 6 (theta, omega, M of each '
+                                     'leg); S, v, T, eta, E_m and latencies per stride')
     q.add_argument('path')
-    q.add_argument('--out', default='bag.png', metavar='FILE.png')
+    q.add_argument('--out', default='bag.png', metavar='FILE.png',
+                   type=_writable_file('--out', plot=True),
+                   help='the plot to write (default bag.png; format from the extension: '
+                        'png, pdf, svg, ...)')
+    q.add_argument('--stride', type=_int_at_least('--stride', 0), default=None,
+                   metavar='N',
+                   help='the stride to draw, by its index as `bag metrics` prints it '
+                        '(default: the last complete one)')
     q = bsub.add_parser('metrics', help='recompute the stride metrics and compare with '
                                         '/gait/metrics')
     q.add_argument('path')
     q.add_argument('--json', action='store_true')
-    q.add_argument('--total-mass', type=_finite_float('--total-mass'),
+    q.add_argument('--total-mass', type=_positive('--total-mass', ' kg'),
                    default=DEFAULT_TOTAL_MASS,
                    help='2 m_f + m_h [kg] for E_m (default %g, the WalkerParams default)'
                    % DEFAULT_TOTAL_MASS)
