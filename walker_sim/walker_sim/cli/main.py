@@ -4,7 +4,8 @@ Run through ``scripts/cpgwalk SUBCOMMAND ...`` which sets up the workspace envir
 Subcommands:
 
 * ``passive``: find the stable passive gait for a slope and hip stiffness.
-* ``demo``: the main job for now: walk passively, print each stride, write a PNG.
+* ``passive-walk`` (old name ``demo``, still accepted): walk passively offline, print
+  each stride, write a plot. (``scripts/demo`` is something else: the node graph.)
 * ``cpg-frequency``: the endogenous frequency of the uncoupled CPG (Appendix C).
 * ``closed-loop``: the walker driven by two CPGs, offline (Sect. 3.2, 3.3).
 * ``run``: the ROS 2 node graph (walker_sim, cpg_left, cpg_right, monitor) as processes.
@@ -192,17 +193,14 @@ def cmd_passive(args):
     d = res.as_dict()
     d.update({'slope': params.slope, 'hip_stiffness': params.hip_stiffness,
               'pendulum_frequency': params.pendulum_frequency(), 'wall_seconds': wall})
-    if args.plot and res.samples is not None:
-        from walker_sim.analysis.plots import plot_passive
-        plot_passive(args.plot, res.sample_times, res.samples, res.strides,
-                     'passive walker, slope %g rad, K_h %g N m/rad' % (params.slope,
-                                                                       params.hip_stiffness),
-                     last_seconds=max(6.0, 3 * (res.gait.T if res.gait else 2.0)))
-        d['plot'] = args.plot
+    plot = args.plot if args.plot and res.samples is not None else None
+    if plot:
+        d['plot'] = plot        # the file it is written to next
+    # the results first: a plot that fails to write must not lose them
     if args.json:
         if not args.transient:
             d.pop('transient')
-        print(json.dumps(d, default=_json_default))
+        print(json.dumps(d, default=_json_default), flush=True)
     else:
         print()
         if not res.walks and res.gait is None:
@@ -223,15 +221,32 @@ def cmd_passive(args):
             print('  %s; transient: %s strides'
                   % ('stable' if g.stable else 'UNSTABLE: ' + res.reason,
                      res.strides_to_converge))
-        if args.plot:
-            print('plot written to %s' % args.plot)
-    return exit_codes.OK if res.walks else exit_codes.NO_GAIT
+        sys.stdout.flush()
+    code = exit_codes.OK if res.walks else exit_codes.NO_GAIT
+    if plot:
+        from walker_sim.analysis.plots import plot_passive
+        g = res.gait
+        title = ('passive walker: slope %g rad, K_h %g N m/rad, from the %s\n%s'
+                 % (params.slope, params.hip_stiffness, res.initial_state,
+                    'periodic gait T = %.6f s, S = %.6f m' % (g.T, g.S) if g is not None
+                    else 'no stable gait: %s' % res.reason))
+        failed = _write_plot('--plot', plot, lambda path: plot_passive(
+            path, res.sample_times, res.samples, res.strides, title,
+            last_seconds=max(6.0, 3 * (g.T if g else 2.0))))
+        if failed:
+            return failed
+        if not args.json:
+            print('plot written to %s' % plot)
+    return code
 
 
-def cmd_demo(args):
-    """Walk passively for a number of strides, printing each, then write the gait PNG."""
+def cmd_passive_walk(args):
+    """Walk passively for a number of strides, printing each, then write the gait plot."""
     from walker_sim.loop import passive_gait, stride_map
     from walker_sim.analysis.plots import plot_passive
+    if args.command == 'demo':
+        print('cpgwalk: note: `cpgwalk demo` is now `cpgwalk passive-walk` (scripts/demo '
+              'runs the node graph)', file=sys.stderr, flush=True)
     params = _walker_params(args)
     y0, on_section, desc = passive_gait.default_initial_state(params)
     print('passive walker: slope %g rad, K_h %g N m/rad, %d strides from the %s'
@@ -242,17 +257,22 @@ def cmd_demo(args):
                   callback=_print_stride)
     if not wr.walks:
         print('the walker stopped: %s' % wr.reason)
-    if wr.samples is not None:
-        times = np.arange(len(wr.samples)) * 0.002
-        plot_passive(args.plot, times, wr.samples, wr.strides,
-                     'passive walker, slope %g rad, K_h %g N m/rad'
-                     % (params.slope, params.hip_stiffness), last_seconds=6.0)
-        print('gait plot written to %s' % args.plot)
     if wr.strides:
         last = wr.strides[-1]
         print('last stride: S = %.5f m, T = %.5f s, v = %.5f m/s, f = %.5f 1/s'
-              % (last.S, last.T, last.v, last.f))
-    return exit_codes.OK if wr.walks else exit_codes.NO_GAIT
+              % (last.S, last.T, last.v, last.f), flush=True)
+    code = exit_codes.OK if wr.walks else exit_codes.NO_GAIT
+    if wr.samples is not None:
+        times = np.arange(len(wr.samples)) * 0.002
+        title = ('passive walker: slope %g rad, K_h %g N m/rad\n%d strides from the %s%s'
+                 % (params.slope, params.hip_stiffness, len(wr.strides), desc,
+                    '' if wr.walks else '; stopped: %s' % wr.reason))
+        failed = _write_plot('--plot', args.plot, lambda path: plot_passive(
+            path, times, wr.samples, wr.strides, title, last_seconds=6.0))
+        if failed:
+            return failed
+        print('gait plot written to %s' % args.plot)
+    return code
 
 
 def cmd_cpg_frequency(args):
@@ -295,12 +315,10 @@ def cmd_closed_loop(args):
             delay_samples(cpg.tau_c, cfg.control_period)
     except ValueError as e:
         _usage_error(e)
-    if args.duration <= 0.0:
-        _usage_error('--duration must be positive, got %g' % args.duration)
     t0 = time.perf_counter()
     y0, desc = cl.initial_walker_state(cfg)
     if not args.json:
-        print('closed loop (%s coupling, h = %g s): level %g rad, K_h %g N m/rad, g_p %g, '
+        print('closed loop (%s coupling, h = %g s): slope %g rad, K_h %g N m/rad, g_p %g, '
               'u0 %g, tau_c %g s; warm start: %g s open loop from the %s'
               % (cfg.coupling, cfg.control_period, walker.slope, walker.hip_stiffness,
                  cpg.g_p, cpg.u0, cpg.tau_c, cfg.warmup, desc), flush=True)
@@ -321,11 +339,10 @@ def cmd_closed_loop(args):
         d[key] = getattr(last, key) if last is not None else None
     d['strides'] = [st.as_dict() for st in res.strides]
     if args.plot:
-        from walker_sim.analysis.plots import plot_closed_loop
-        plot_closed_loop(args.plot, res, 'CPG walker: K_h %g N m/rad, g_p %g, u0 %g, slope %g'
-                         % (walker.hip_stiffness, cpg.g_p, cpg.u0, walker.slope))
+        d['plot'] = args.plot   # the file it is written to next
+    # the results first: a plot that fails to write must not lose them
     if args.json:
-        print(json.dumps(_json_safe(d), default=_json_default))
+        print(json.dumps(_json_safe(d), default=_json_default), flush=True)
     else:
         if not res.walks:
             print('the walker stopped: %s' % res.reason)
@@ -334,10 +351,23 @@ def cmd_closed_loop(args):
                   'W = %.4e J, E_exp = %.4e J, eta = %.3f %%, E_m = %.5f J/(kg m)'
                   % ('converged' if res.converged else 'not converged', last.T, last.f,
                      last.S, last.v, last.W, last.E_exp, last.eta, last.E_m))
-        print('%.1f s simulated in %.2f s wall' % (res.t_end, wall))
-        if args.plot:
+        print('%.1f s simulated in %.2f s wall' % (res.t_end, wall), flush=True)
+    code = exit_codes.OK if res.walks else exit_codes.NO_GAIT
+    if args.plot:
+        from walker_sim.analysis.plots import plot_closed_loop
+        title = ('CPG walker, closed loop: %s coupling, h = %g s, rtol %g, %g s warm start\n'
+                 'K_h %g N m/rad, slope %g rad, g_p %g, g_d %.4g, g_i %.4g, u0 %g, '
+                 'k_eE %g N m, tau_c %g s'
+                 % (cfg.coupling, cfg.control_period, cfg.rtol, cfg.warmup,
+                    walker.hip_stiffness, walker.slope, cpg.g_p, cpg.g_d_effective,
+                    cpg.g_i_effective, cpg.u0, cpg.k_ee, cpg.tau_c))
+        failed = _write_plot('--plot', args.plot,
+                             lambda path: plot_closed_loop(path, res, title))
+        if failed:
+            return failed
+        if not args.json:
             print('plot written to %s' % args.plot)
-    return exit_codes.OK if res.walks else exit_codes.NO_GAIT
+    return code
 
 
 def cmd_run(args):
@@ -412,22 +442,32 @@ def _add_passive(sub):
                    help='ground slope alpha [rad], positive downhill (default 2.6e-3)')
     p.add_argument('--hip-stiffness', type=_finite_float('--hip-stiffness'), default=0.0,
                    help='hip spring K_h [N m/rad] (default 0)')
-    p.add_argument('--strides', type=int, default=150,
+    p.add_argument('--strides', type=_int_at_least('--strides', 1), default=150,
                    help='most strides simulated for the transient (default 150)')
-    p.add_argument('--plot', metavar='FILE.png', help='write a PNG of the gait')
+    p.add_argument('--plot', metavar='FILE.png', type=_writable_file('--plot', plot=True),
+                   help='write a plot of the gait (format from the extension: png, pdf, '
+                        'svg, ...; checked before the run)')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--transient', action='store_true',
                    help='with --json: include the per-stride transient list')
     p.set_defaults(func=cmd_passive)
 
 
-def _add_demo(sub):
-    p = sub.add_parser('demo', help='the main job: walk, print strides, write a PNG')
-    p.add_argument('--slope', type=_finite_float('--slope'), default=2.6e-3)
-    p.add_argument('--hip-stiffness', type=_finite_float('--hip-stiffness'), default=10.0)
-    p.add_argument('--strides', type=int, default=30)
-    p.add_argument('--plot', default='passive_gait.png', metavar='FILE.png')
-    p.set_defaults(func=cmd_demo)
+def _add_passive_walk(sub):
+    p = sub.add_parser('passive-walk', aliases=['demo'],
+                       help='walk passively (offline): print each stride, write a plot '
+                            '(`demo` is the old name)')
+    p.add_argument('--slope', type=_finite_float('--slope'), default=2.6e-3,
+                   help='ground slope alpha [rad] (default 2.6e-3)')
+    p.add_argument('--hip-stiffness', type=_finite_float('--hip-stiffness'), default=10.0,
+                   help='hip spring K_h [N m/rad] (default 10)')
+    p.add_argument('--strides', type=_int_at_least('--strides', 1), default=30,
+                   help='strides to walk (default 30)')
+    p.add_argument('--plot', default='passive_gait.png', metavar='FILE.png',
+                   type=_writable_file('--plot', plot=True),
+                   help='the plot to write (default passive_gait.png; format from the '
+                        'extension: png, pdf, svg, ...)')
+    p.set_defaults(func=cmd_passive_walk)
 
 
 def _add_cpg_frequency(sub):
@@ -459,20 +499,32 @@ def _add_closed_loop(sub):
     p.add_argument('--g-d-follows-delay', action='store_true',
                    help='g_d = 0.08 g_p tau_c / 0.05 (Sect. 3.2.3)')
     p.add_argument('--coupling', choices=('sampled', 'continuous'), default='sampled')
-    p.add_argument('--control-period', type=_finite_float('--control-period'), default=1e-3,
-                   help='control period h [s] of the sampled coupling (default 1e-3)')
-    p.add_argument('--duration', type=_finite_float('--duration'), default=30.0,
-                   help='closed-loop time after the warm start [s] (default 30)')
-    p.add_argument('--warmup', type=_finite_float('--warmup'), default=20.0,
-                   help='open-loop warm start on the passive slope [s] (default 20; 0: none)')
-    p.add_argument('--until-converged', type=_finite_float('--until-converged'),
-                   default=None, metavar='RTOL',
-                   help='stop early once successive strides agree to RTOL (relative)')
-    p.add_argument('--rtol', type=_finite_float('--rtol'), default=1e-8,
-                   help='integrator tolerance (default 1e-8)')
-    p.add_argument('--plot', metavar='FILE.png',
-                   help='theta, omega, M of the right leg over the last stride, and the '
-                        'metrics per stride')
+    p.add_argument('--control-period', type=_positive('--control-period', ' s'),
+                   default=1e-3, metavar='H',
+                   help='control period h [s] of the sampled coupling, > 0, with tau_c a '
+                        'whole number of periods (default 1e-3)')
+    p.add_argument('--duration', type=_positive('--duration', ' s'), default=30.0,
+                   help='closed-loop time after the warm start [s], > 0 (default 30)')
+    p.add_argument('--warmup', type=_float_in('--warmup', 'warmup >= 0 s',
+                                              lambda v: v >= 0.0), default=20.0,
+                   help='open-loop warm start on the passive slope [s], >= 0, a whole '
+                        'number of control periods (default 20; 0: cold start)')
+    p.add_argument('--until-converged', default=None, metavar='RTOL',
+                   type=_float_in('--until-converged', '0 < RTOL < 1',
+                                  lambda v: 0.0 < v < 1.0),
+                   help='0 < RTOL < 1: stop as soon as T, S and E_exp are each estimated '
+                        'to be within RTOL (relative) of the value they converge to, by '
+                        'extrapolating the geometric decay of their net change over the '
+                        'last two windows of 10 strides (so after 21 strides at the '
+                        'earliest; not "two strides agree"). Default: run the whole '
+                        '--duration; `converged` then uses RTOL = 1e-4')
+    p.add_argument('--rtol', type=_float_in('--rtol', '0 < rtol < 1e-2',
+                                            lambda v: 0.0 < v < 1e-2), default=1e-8,
+                   help='integrator tolerance, 0 < rtol < 1e-2 (default 1e-8)')
+    p.add_argument('--plot', metavar='FILE.png', type=_writable_file('--plot', plot=True),
+                   help='theta, omega, M of both legs over the last stride (Fig. 6) and '
+                        'S, v, T, eta, E_m per stride (format from the extension: png, '
+                        'pdf, svg, ...; checked before the run)')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(func=cmd_closed_loop)
 
@@ -567,16 +619,15 @@ def _add_python(sub):
 
 
 def build_parser():
-    ap = argparse.ArgumentParser(prog='cpgwalk', description=__doc__.split('\n\n')[0])
+    ap = _Parser(prog='cpgwalk', description=__doc__.split('\n\n')[0])
     sub = ap.add_subparsers(dest='command', required=True)
-    for add in (_add_passive, _add_demo, _add_cpg_frequency, _add_closed_loop, _add_run, _add_param, _add_record, _add_bag, _add_bench, _add_python):
+    for add in (_add_passive, _add_passive_walk, _add_cpg_frequency, _add_closed_loop,
+                _add_run, _add_param, _add_record, _add_bag, _add_bench, _add_python):
         add(sub)
     return ap
 
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
-    if getattr(args, 'strides', 1) is not None and getattr(args, 'strides', 1) < 1:
-        _usage_error('--strides must be at least 1, got %d' % args.strides)
     return args.func(args)
 
