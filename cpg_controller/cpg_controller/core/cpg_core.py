@@ -151,7 +151,7 @@ def delay_samples(tau_c: float, control_period: float) -> int:
 class CpgStepper:
     """One leg's CPG at the control period h, with the feedback delay N = tau_c / h.
 
-    The computation the CPG node performs (DESIGN section 3). Time is the integer period
+    The computation the CPG node performs (README: "Timing"). Time is the integer period
     index j, t_j = j h. The state x_j is the CPG at t_j and the command for the period
     [t_j, t_{j+1}) is M(x_j) (zero-order hold). Going from x_j to x_{j+1} needs the delayed
     input over [t_j, t_{j+1}], i.e. the leg samples j - N and j + 1 - N, joined linearly.

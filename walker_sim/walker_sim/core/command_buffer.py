@@ -1,7 +1,7 @@
 """The walker side's buffer of hip commands, with the loop's latency bookkeeping (pure).
 
 The CPG nodes send each leg's command for period k ahead of time (the pipeline of N
-periods, DESIGN: the feedback delay is the pipeline). The walker puts every command that
+periods; README: "Timing"). The walker puts every command that
 arrives into this buffer (:meth:`CommandBuffer.put`), asks whether period k is complete
 (:meth:`have`) and takes each leg's command for k when it integrates that period
 (:meth:`take`): the fresh command, or the previous one held (zero-order hold) and counted
