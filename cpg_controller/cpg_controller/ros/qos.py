@@ -5,7 +5,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 def sample_qos(depth: int) -> QoSProfile:
     """Per-period topics (/joint_states, /walker/state, /clock): reliable, keep last
-    ``depth`` (>= N + 1, DESIGN section 7), volatile."""
+    ``depth`` (>= N + 1: README, Performance notes), volatile."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
