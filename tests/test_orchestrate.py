@@ -81,9 +81,10 @@ def test_record_into_a_non_empty_folder_or_a_file_is_refused(tmp_path):
 
 
 def test_bad_duration_and_connect_timeout_are_refused():
-    for argv, why in ((['--duration', '0'], '--duration must be positive, got 0'),
-                      (['--duration', '-3'], '--duration must be positive, got -3'),
-                      (['--connect-timeout', '0'], '--connect-timeout must be positive')):
+    for argv, why in ((['--duration', '0'], '--duration = 0 is out of range; allowed: a '
+                                            'positive'),
+                      (['--duration', '-3'], '--duration = -3 is out of range'),
+                      (['--connect-timeout', '0'], '--connect-timeout = 0 is out of range')):
         e = plan_error(*argv)
         assert e.code == exit_codes.BAD_ARGUMENTS and why in str(e), argv
 
@@ -332,7 +333,7 @@ def test_bad_run_arguments_give_one_line_and_start_nothing(tmp_path):
             (['--params', str(tmp_path / 'nope.yaml')], {}, 'does not exist'),
             (['--record', str(tmp_path / 'full')], {}, 'is not an empty directory'),
             ([], {'ROS_DOMAIN_ID': 'abc'}, 'allowed: an integer from 0 to 232'),
-            (['--duration', '0'], {}, '--duration must be positive')):
+            (['--duration', '0'], {}, '--duration = 0 is out of range')):
         r = subprocess.run([CPGWALK, 'run', *argv], capture_output=True, text=True,
                            env=dict(env, **extra_env), timeout=120)
         assert r.returncode == exit_codes.BAD_ARGUMENTS, (argv, r.stderr)

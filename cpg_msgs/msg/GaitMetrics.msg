@@ -24,7 +24,9 @@
 #   slack_min            smallest margin left inside tau_c: tau_c minus the worst round
 #                        trip seen in the stride [s]
 #   deadline_misses      commands that arrived after the period they apply to, in the stride [-]
-#   converged            true once the stride-to-stride change is below the tolerance [-]
+#   converged            true once T, S and E_exp are each estimated to be within the
+#                        monitor's convergence_tol (relative) of their limit, from the
+#                        decay of the last strides (walker_sim/core/gait_metrics.py) [-]
 
 std_msgs/Header header
 

@@ -180,10 +180,12 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
     """
     environ = os.environ if environ is None else environ
     if args.duration is not None and not args.duration > 0.0:
-        raise PlanError('--duration must be positive, got %g' % args.duration)
+        raise PlanError('--duration = %g is out of range; allowed: a positive number of '
+                        'seconds of closed-loop sim time' % args.duration)
     timeout = getattr(args, 'connect_timeout', 60.0)
     if not timeout > 0.0:
-        raise PlanError('--connect-timeout must be positive, got %g' % timeout)
+        raise PlanError('--connect-timeout = %g is out of range; allowed: a positive number '
+                        'of seconds' % timeout)
     try:
         sets = parse_sets(args.set)
     except ValueError as e:
