@@ -23,6 +23,8 @@ one complex n x n system. All coefficients are derived below from the collocatio
 not typed in.
 """
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit, types
 
@@ -86,6 +88,14 @@ ST_HMIN = -1         # step size fell below hmin (Newton or error test kept fail
 ST_MAXSTEPS = -2     # step budget of this call used up
 ST_NAN = -3          # non-finite state
 ST_EVENTS = -4       # event budget used up (chattering)
+GO_ON = 100          # not a status: what the step helpers return while the loop goes on
+
+# Kinds of switching function (integrate's ev_kind).
+EV_SWITCH = 0        # a mode change: located, the step ends there
+EV_RECORD = 1        # located and logged when crossing in its ev_dir
+EV_TERMINAL = 2      # located and logged, and the call stops there
+
+TOL_T = 1e-12        # time tolerance of a located switch [s]
 
 # Layout of the float option vector.
 O_RTOL, O_HMAX, O_HMIN, O_HINIT, O_HEVENT, O_NERR, O_MAXSTEPS, O_MAXEVENTS, O_MAXIT, \
@@ -105,6 +115,17 @@ KEY_SIG = types.int64(F8A)
 RHS_T = types.FunctionType(RHS_SIG)
 EVENTS_T = types.FunctionType(EVENTS_SIG)
 KEY_T = types.FunctionType(KEY_SIG)
+
+# The work arrays of one integrate() call, made by new_work. Step solve: the Jacobian jac,
+# the LU factors ar, pr (real) and ac, pc (complex) of the Newton matrices, the stage
+# increments z, the step's polynomial q, the stage derivatives fst, f0 = f(t, y), the trial
+# end state y1, the error scales and scratch ftmp, ytmp, err, w0, w1, r0, r1. Switches: the
+# switching functions at the step's start g0 and end g1, the crossings order, scratch
+# gtmp, the trial signs s_trial, the crossing times th_cross, and the times of the last
+# switches zeno_ring (Zeno guard). The first 21 are what the per-step pieces use.
+Work = namedtuple('Work', ['jac', 'ar', 'pr', 'ac', 'pc', 'z', 'q', 'fst', 'f0', 'y1',
+                           'scale', 'ftmp', 'ytmp', 'err', 'w0', 'w1', 'r0', 'r1', 'g0', 'g1',
+                           'order', 'gtmp', 's_trial', 'th_cross', 'zeno_ring'])
 
 
 # ---------------------------------------------------------------------------------------
@@ -313,7 +334,7 @@ def newton(rhs, t, y0, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnew
     return False, maxit, theta, eta
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def error_norm(rhs, t, y0, y1, h, p, s, z, f0, jac, ar, pr, scale_a, rtol, nerr, refine,
                ftmp, ytmp, err, cnt):
     """Hairer's filtered error estimate (I - h gamma0 J)^-1 (gamma0 h f0 + sum E_j Z_j)."""
@@ -398,7 +419,7 @@ def locate_root(events, t0, h, y0, q, p, idx, ga, gb, ytmp, gtmp, tol_t):
     return b
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def step_core(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnewt, eta,
               ftmp, ytmp, w0, w1, r0, r1, fst, cnt):
     ok = build_lu(jac, h, ar, pr, ac, pc)
@@ -409,6 +430,388 @@ def step_core(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fn
                   ftmp, ytmp, w0, w1, r0, r1, fst, cnt)
 
 
+# ---------------------------------------------------------------------------------------
+# integrate() and its pieces, one per decision of a step. numba inlines the pieces
+# (inline='always'): integrate compiles to one function, as before the split. The two
+# exceptions, trial_step and error_test, take the place of a call the step made anyway
+# (to step_core and error_norm, now inlined into them), and take their arrays one by one:
+# a compiled call increments and decrements the reference count of every array it is
+# handed, a few nanoseconds each, 25 for a whole Work.
+@njit(cache=True, inline='always')
+def new_work(n, m, ndyn, zeno_n):
+    """The work arrays of one integrate() call, for n states (the first ndyn dynamic: the
+    factored block), m switching functions and a Zeno ring of zeno_n switch times."""
+    return Work(jac=np.zeros((n, n)), ar=np.empty((ndyn, ndyn)),
+                pr=np.empty(ndyn, dtype=np.int64),
+                ac=np.empty((ndyn, ndyn), dtype=np.complex128),
+                pc=np.empty(ndyn, dtype=np.int64), z=np.zeros((3, n)), q=np.zeros((3, n)),
+                fst=np.zeros((3, n)), f0=np.empty(n), y1=np.empty(n), scale=np.empty(n),
+                ftmp=np.empty(n), ytmp=np.empty(n), err=np.empty(n), w0=np.empty(n),
+                w1=np.empty(n, dtype=np.complex128), r0=np.empty(n),
+                r1=np.empty(n, dtype=np.complex128), g0=np.empty(m), g1=np.empty(m),
+                order=np.empty(m, dtype=np.int64), gtmp=np.empty(m), s_trial=np.empty(m),
+                th_cross=np.empty(m), zeno_ring=np.full(zeno_n, -np.inf))
+
+
+@njit(cache=True, inline='always')
+def all_finite(v):
+    """True if no entry of v is NaN or infinite."""
+    for i in range(v.shape[0]):
+        if not np.isfinite(v[i]):
+            return False
+    return True
+
+
+@njit(cache=True, inline='always')
+def next_step(t, t_end, h, steps, opt, cnt, hl, io, h_cap, cap_left):
+    """Whether and how far to step next: the status that ends the call (t_end reached, the
+    step or event budget used up, the step log full, the step size below hmin) or GO_ON,
+    and the step size, at most hmax, below 0.8 h_cap while a Newton failure at h_cap is
+    recent (cap_left > 0), and ending exactly at t_end once that is (nearly) reached.
+    Returns (status, h, last)."""
+    if t >= t_end:
+        return ST_DONE, h, False
+    if steps >= int(opt[O_MAXSTEPS]):
+        return ST_MAXSTEPS, h, False
+    if cnt[C_EVENTS] >= int(opt[O_MAXEVENTS]):
+        return ST_EVENTS, h, False
+    if hl.shape[0] > 0 and io[2] >= hl.shape[0]:
+        return ST_LOGFULL, h, False
+    h = min(h, opt[O_HMAX])
+    if cap_left > 0:
+        h = min(h, 0.8 * h_cap)
+    if t + h >= t_end or t + 1.0001 * h >= t_end:
+        return GO_ON, t_end - t, True
+    if h < opt[O_HMIN]:
+        return ST_HMIN, h, False
+    return GO_ON, h, False
+
+
+@njit(cache=True)
+def trial_step(rhs, t, y, h, p, s, atol, rtol, nerr, maxit, fnewt, eta, z, jac, ar, pr, ac,
+               pc, scale, ftmp, ytmp, w0, w1, r0, r1, fst, cnt):
+    """Newton on the stage equations of the step [t, t + h] from zero stage increments z
+    (a guess that is safe across switches), with the error scales of y. Returns (ok, nit,
+    theta, eta_new) as :func:`newton`."""
+    n = y.shape[0]
+    for i in range(n):
+        scale[i] = atol[i] + rtol * abs(y[i])
+    for k in range(3):
+        for i in range(n):
+            z[k, i] = 0.0
+    return step_core(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnewt,
+                     eta, ftmp, ytmp, w0, w1, r0, r1, fst, cnt)
+
+
+@njit(cache=True)
+def error_test(rhs, t, y, y1, h, p, s, z, f0, jac, ar, pr, atol, rtol, nerr, refine, maxit,
+               nit, fixed, ftmp, ytmp, err, cnt):
+    """The end state y1 of the solved step, its error norm en (> 1: reject; a non-finite
+    estimate counts as 1e10) and the step size factor hfac it asks for. Fixed steps
+    (fixed > 0) skip the error control: en = 0, hfac = 1. Returns (en, hfac)."""
+    for i in range(y.shape[0]):
+        y1[i] = y[i] + z[2, i]
+    en = error_norm(rhs, t, y, y1, h, p, s, z, f0, jac, ar, pr, atol, rtol, nerr, refine,
+                    ftmp, ytmp, err, cnt)
+    fac = 0.9 * (2 * maxit + 1) / (2 * maxit + nit)
+    if not np.isfinite(en):
+        en = 1e10
+    hfac = fac * max(en, 1e-10) ** -0.25
+    if fixed > 0.0:
+        en = 0.0
+        hfac = 1.0
+    return en, hfac
+
+
+@njit(cache=True, inline='always')
+def find_crossings(s, g1, order):
+    """The switching functions whose sign at the step end (g1) is not their frozen sign s,
+    into order[:ncross] by index. Returns ncross."""
+    ncross = 0
+    for i in range(g1.shape[0]):
+        if _sgn(g1[i], s[i]) != s[i]:
+            order[ncross] = i
+            ncross += 1
+    return ncross
+
+
+@njit(cache=True, inline='always')
+def sort_by_time(order, ncross, th_cross):
+    """Insertion sort of order[:ncross] by th_cross (stable: ties keep index order)."""
+    for a in range(1, ncross):
+        key = order[a]
+        b = a - 1
+        while b >= 0 and th_cross[order[b]] > th_cross[key]:
+            order[b + 1] = order[b]
+            b -= 1
+        order[b + 1] = key
+
+
+@njit(cache=True, inline='always')
+def first_stop(mode_key, s, ncross, ev_kind, ev_dir, w):
+    """Pass the time-sorted crossings w.order[:ncross], flipping their signs in w.s_trial
+    (from s), up to the first one that stops the step: a switch that changes the mode key,
+    or a recorded or terminal crossing in its ev_dir. Returns (i_stop, th_stop), or
+    (-1, 2.0) when none does; w.s_trial then holds the signs just before the stop."""
+    s_trial = w.s_trial
+    for i in range(s_trial.shape[0]):
+        s_trial[i] = s[i]
+    key0 = mode_key(s_trial)
+    for c in range(ncross):
+        i = w.order[c]
+        newsign = -s_trial[i]
+        if ev_kind[i] == EV_SWITCH:
+            s_trial[i] = newsign
+            key1 = mode_key(s_trial)
+            if key1 != key0:
+                s_trial[i] = -newsign
+                return i, w.th_cross[i]
+            s_trial[i] = newsign   # an irrelevant crossing: pass through it
+        else:
+            if ev_dir[i] == 0 or ev_dir[i] == int(newsign):
+                return i, w.th_cross[i]
+            s_trial[i] = newsign
+    return -1, 2.0
+
+
+@njit(cache=True, inline='always')
+def switch_order(events, mode_key, t, h, y, p, s, ncross, ev_kind, ev_dir, w, cnt):
+    """Order the crossings w.order[:ncross] of the accepted trial step [t, t + h]: locate
+    each on the step's polynomial (into w.q) at w.th_cross[i] (0..1; 0 without a bracket:
+    w.g0 had the new sign already, it recrossed at the start, C_UNLOC), sort them by time
+    and find the first that stops the step. Returns (i_stop, th_stop), i_stop = -1 when
+    the whole step stands (see :func:`first_stop`)."""
+    poly_coeffs(w.z, w.q)
+    g0 = w.g0
+    g1 = w.g1
+    th_cross = w.th_cross
+    for c in range(ncross):
+        i = w.order[c]
+        if _sgn(g0[i], s[i]) == _sgn(g1[i], s[i]):
+            th_cross[i] = 0.0
+            cnt[C_UNLOC] += 1
+        else:
+            th_cross[i] = locate_root(events, t, h, y, w.q, p, i, g0[i], g1[i], w.ytmp,
+                                      w.gtmp, TOL_T)
+    sort_by_time(w.order, ncross, th_cross)
+    return first_stop(mode_key, s, ncross, ev_kind, ev_dir, w)
+
+
+@njit(cache=True, inline='always')
+def commit_step(t, h, y, y1, q, ts, ys, hl, io, ytmp):
+    """Emit the samples in (t, t + h] and log the step (start y, polynomial q), then y = y1."""
+    emit_samples(t, h, y, q, ts, ys, io, ytmp)
+    log_step(hl, io, t, h, y, q)
+    for i in range(y.shape[0]):
+        y[i] = y1[i]
+
+
+@njit(cache=True, inline='always')
+def accept_whole_step(rhs, t, h, last, t_end, y, y1, p, s, z, q, f0, g0, g1, order, ncross,
+                      ts, ys, hl, io, ytmp, cnt):
+    """Take the whole trial step: pass its crossings order[:ncross] (none changes the
+    right-hand side), emit, log, move to y1 at t + h (t_end exactly for the last step)
+    and evaluate g0 = g1 and f0 there. Returns the new t."""
+    for c in range(ncross):
+        s[order[c]] = -s[order[c]]
+    t_new = t + h
+    if ncross == 0:
+        poly_coeffs(z, q)
+    commit_step(t, h, y, y1, q, ts, ys, hl, io, ytmp)
+    for i in range(g0.shape[0]):
+        g0[i] = g1[i]
+    t = t_new
+    if last:
+        t = t_end
+    rhs(t, y, p, s, f0)
+    cnt[C_FEV] += 1
+    return t
+
+
+@njit(cache=True, inline='always')
+def zeno_guard(t_ev, ring, k, zeno_dt):
+    """Chattering test for a switch at t_ev: False when the oldest of the last len(ring)
+    switches (ring[k]) lies within zeno_dt, else t_ev replaces it. Returns (ok, next k)."""
+    if t_ev - ring[k] < zeno_dt:
+        return False, k
+    ring[k] = t_ev
+    return True, (k + 1) % ring.shape[0]
+
+
+@njit(cache=True, inline='always')
+def substep_guess(y, q, th, z, ytmp):
+    """Stage increments z of the sub-step [0, th] of the step whose polynomial is q, read
+    off that polynomial at the sub-step's collocation nodes."""
+    for k in range(3):
+        dense_eval(y, q, C[k] * th, ytmp)
+        for i in range(y.shape[0]):
+            z[k, i] = ytmp[i] - y[i]
+
+
+@njit(cache=True, inline='always')
+def step_to_switch(rhs, t, y, h, th_stop, p, s, opt, fnewt, eta, eta_new, ts, ys, hl, io,
+                   w, cnt):
+    """Redo the trial step [t, t + h] so that it ends exactly at the switch t + th_stop h:
+    Newton from the trial step's polynomial; when that fails, the trial step's dense value
+    at the switch and its polynomial rescaled to the shorter step (C_DENSE_FALLBACK). At
+    th_stop = 1 the trial step stands, at 0 no step is taken. Commits the step (w.y1, w.q);
+    returns (t at the switch, eta_new of the last Newton)."""
+    hs = th_stop * h
+    if hs > 0.0:
+        y1 = w.y1
+        if th_stop < 1.0:
+            substep_guess(y, w.q, th_stop, w.z, w.ytmp)
+            ok, nit, theta, eta_new = step_core(rhs, t, y, hs, p, s, w.z, w.jac, w.ar, w.pr,
+                                                w.ac, w.pc, w.scale, int(opt[O_NERR]),
+                                                int(opt[O_MAXIT]), fnewt, eta, w.ftmp,
+                                                w.ytmp, w.w0, w.w1, w.r0, w.r1, w.fst, cnt)
+            if ok:
+                poly_coeffs(w.z, w.q)
+                for i in range(y.shape[0]):
+                    y1[i] = y[i] + w.z[2, i]
+            else:
+                cnt[C_DENSE_FALLBACK] += 1
+                dense_eval(y, w.q, th_stop, y1)
+                substep_guess(y, w.q, th_stop, w.z, w.ytmp)
+                poly_coeffs(w.z, w.q)
+        commit_step(t, hs, y, y1, w.q, ts, ys, hl, io, w.ytmp)
+        t = t + hs
+    return t, eta_new
+
+
+@njit(cache=True, inline='always')
+def record_event(t, y, s, i_stop, ev_kind, maxrec, ev_t, ev_i, ev_d, ev_y, io):
+    """Log the recorded or terminal crossing i_stop at (t, y) as entry io[0] of ev_t, ev_i,
+    ev_d, ev_y (io[0] counts on past their capacity; the caller checks it). Returns
+    ST_TERMINAL for a terminal crossing, ST_RECORDS once maxrec (> 0) are logged, or GO_ON."""
+    k = io[0]
+    if k < ev_t.shape[0]:
+        ev_t[k] = t
+        ev_i[k] = i_stop
+        ev_d[k] = int(s[i_stop])
+        for i in range(y.shape[0]):
+            ev_y[k, i] = y[i]
+    io[0] = k + 1
+    if ev_kind[i_stop] == EV_TERMINAL:
+        return ST_TERMINAL
+    if maxrec > 0 and io[0] >= maxrec:
+        return ST_RECORDS
+    return GO_ON
+
+
+@njit(cache=True, inline='always')
+def take_switch(rhs, events, t, y, h, h_new, i_stop, th_stop, p, s, ev_kind, opt, fnewt,
+                eta, eta_new, zeno_k, ts, ys, hl, io, ev_t, ev_i, ev_d, ev_y, w, cnt):
+    """The crossing i_stop at th_stop stops the trial step [t, t + h]: unless the Zeno
+    guard finds chattering (mode switches only), redo the step to end there, enter the new
+    mode (all crossings up to and including i_stop flip; g0, f0 there) and log a recorded
+    or terminal crossing. The next step size is h_new, after a mode switch at most h_event
+    (adaptive steps). Returns (status, t, h, eta, zeno_k), the status ST_EVENTS (then
+    nothing else changed), that of :func:`record_event`, or GO_ON."""
+    cnt[C_EVENTS] += 1
+    switch = ev_kind[i_stop] == EV_SWITCH
+    if switch:
+        # Zeno guard: zeno_n located switches within zeno_dt means chattering contact
+        ok, zeno_k = zeno_guard(t + th_stop * h, w.zeno_ring, zeno_k, opt[O_ZENO_DT])
+        if not ok:
+            return ST_EVENTS, t, h, eta, zeno_k
+    t, eta = step_to_switch(rhs, t, y, h, th_stop, p, s, opt, fnewt, eta, eta_new, ts, ys,
+                            hl, io, w, cnt)
+    for i in range(w.s_trial.shape[0]):
+        s[i] = w.s_trial[i]
+    s[i_stop] = -s[i_stop]
+    events(t, y, p, w.g0)
+    rhs(t, y, p, s, w.f0)
+    cnt[C_FEV] += 1
+    if switch:
+        h_event = opt[O_HEVENT]
+        h = min(h_new, h_event) if (h_event > 0.0 and opt[O_FIXED] <= 0.0) else h_new
+        return GO_ON, t, h, eta, zeno_k
+    status = record_event(t, y, s, i_stop, ev_kind, int(opt[O_MAXREC]), ev_t, ev_i, ev_d,
+                          ev_y, io)
+    return status, t, h_new, eta, zeno_k
+
+
+@njit(cache=True, inline='always')
+def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind, ev_dir,
+              t_end, opt, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io, w):
+    """The step loop of :func:`integrate` from (t, y), with step size h, Newton contraction
+    estimate eta and last_rej (the last step was rejected); w.g0 and w.f0 hold the
+    switching functions and the right-hand side at the start. Returns (status, t, h, eta,
+    last_rej)."""
+    rtol, fixed = opt[O_RTOL], opt[O_FIXED]     # fixed > 0: fixed steps, no error control
+    nerr, ndyn, maxit = int(opt[O_NERR]), int(opt[O_NDYN]), int(opt[O_MAXIT])
+    fnewt = max(10.0 * UROUND / rtol, min(0.03, np.sqrt(rtol)))
+    jac, ar, pr, ac, pc, z, q, fst, f0, y1, scale, ftmp, ytmp, err, w0, w1, r0, r1, g0, g1, \
+        order = w[:21]                          # the arrays of the per-step pieces
+    steps, jac_fresh, need_jac = 0, False, True
+    zeno_k = 0
+    h_cap, cap_left = np.inf, 0      # step size at which Newton last failed, kept a while
+    while True:
+        status, h, last = next_step(t, t_end, h, steps, opt, cnt, hl, io, h_cap, cap_left)
+        if status != GO_ON:
+            return status, t, h, eta, last_rej
+        if need_jac:
+            fd_jacobian(rhs, t, y, p, s, f0, jac, ndyn, ytmp, ftmp)
+            cnt[C_JEV] += 1
+            cnt[C_FEV] += ndyn
+            jac_fresh, need_jac = True, False
+        ok, nit, theta, eta_new = trial_step(rhs, t, y, h, p, s, atol, rtol, nerr, maxit,
+                                             fnewt, eta, z, jac, ar, pr, ac, pc, scale, ftmp,
+                                             ytmp, w0, w1, r0, r1, fst, cnt)
+        steps += 1
+        cnt[C_STEPS] += 1
+        if not ok:
+            # Newton failed at this h: do not come back to it for the next 20 steps
+            cnt[C_NFAIL] += 1
+            h_cap, cap_left, h, last_rej = h, 20, h * 0.5, True
+            need_jac = need_jac or not jac_fresh
+            if h < opt[O_HMIN]:
+                return ST_HMIN, t, h, eta, last_rej
+            continue
+        en, hfac = error_test(rhs, t, y, y1, h, p, s, z, f0, jac, ar, pr, atol, rtol, nerr,
+                              last_rej or steps == 1, maxit, nit, fixed, ftmp, ytmp, err, cnt)
+        if en > 1.0:
+            cnt[C_REJ] += 1
+            h *= max(0.1, hfac)
+            last_rej = True
+            continue
+        # ---- accepted: look for switches inside [t, t + h]
+        cap_left = max(cap_left - 1, 0)
+        h_new = fixed if fixed > 0.0 else h * min(1.0 if last_rej else 4.0, max(0.2, hfac))
+        events(t + h, y1, p, g1)
+        ncross = find_crossings(s, g1, order)
+        i_stop, th_stop = -1, 2.0
+        if ncross > 0:
+            i_stop, th_stop = switch_order(events, mode_key, t, h, y, p, s, ncross, ev_kind,
+                                           ev_dir, w, cnt)
+        if i_stop < 0:         # no crossing changes the right-hand side: the step stands
+            t = accept_whole_step(rhs, t, h, last, t_end, y, y1, p, s, z, q, f0, g0, g1,
+                                  order, ncross, ts, ys, hl, io, ytmp, cnt)
+            eta, h, last_rej, jac_fresh = eta_new, h_new, False, False
+            need_jac = need_jac or theta > THETA_JAC
+            continue
+        # ---- a crossing stops the step: redo it to end there, enter the new mode
+        status, t, h, eta, zeno_k = take_switch(rhs, events, t, y, h, h_new, i_stop, th_stop,
+                                                p, s, ev_kind, opt, fnewt, eta, eta_new,
+                                                zeno_k, ts, ys, hl, io, ev_t, ev_i, ev_d,
+                                                ev_y, w, cnt)
+        if status == ST_EVENTS:
+            return status, t, h, eta, last_rej
+        last_rej = False
+        if ev_kind[i_stop] == EV_SWITCH:
+            need_jac = True
+        else:
+            jac_fresh = False
+        if status != GO_ON:
+            return status, t, h, eta, last_rej
+        if not all_finite(y):
+            return ST_NAN, t, h, eta, last_rej
+
+
+# 22 positional arguments: numba compiles integrate for one explicit signature (so that the
+# model functions can be FunctionType arguments: one compiled, disk-cached integrator for
+# every model), and such a signature takes neither keywords, defaults nor a struct.
 @njit(types.int64(RHS_T, EVENTS_T, KEY_T, F8A, F8A, F8A, F8A, F8A, types.int64[::1],
                   types.int64[::1], types.float64, F8A, F8A, types.int64[::1],
                   F8A, types.int64[::1], types.int64[::1], types.float64[:, ::1],
@@ -418,8 +821,9 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
               cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io):
     """Integrate from tv[0] to t_end in place (tv[0], y, s, mem are updated).
 
-    :param ev_kind: per switching function: 0 switch (mode change located), 1 record
-        (located and logged when crossing in ev_dir), 2 terminal (located, logged, stops).
+    :param ev_kind: per switching function: EV_SWITCH (0) mode change located, EV_RECORD
+        (1) located and logged when crossing in ev_dir, EV_TERMINAL (2) located, logged,
+        stops.
     :param ev_dir: +1, -1 or 0 (both): crossing direction that records or terminates.
     :param ev_t, ev_i, ev_d, ev_y: log of recorded events (time, index, direction, state);
         io[0] is the number already in the log and is advanced.
@@ -430,291 +834,18 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
         the call with ST_LOGFULL before the next step.
     :returns: a status code ST_*.
     """
-    n = y.shape[0]
-    m = ev_kind.shape[0]
-    rtol = opt[O_RTOL]
-    hmax = opt[O_HMAX]
-    hmin = opt[O_HMIN]
-    nerr = int(opt[O_NERR])
-    ndyn = int(opt[O_NDYN])
-    maxit = int(opt[O_MAXIT])
-    maxsteps = int(opt[O_MAXSTEPS])
-    maxevents = int(opt[O_MAXEVENTS])
-    maxrec = int(opt[O_MAXREC])
-    fnewt = max(10.0 * UROUND / rtol, min(0.03, np.sqrt(rtol)))
-    tol_t = 1e-12
-
-    jac = np.zeros((n, n))
-    ar = np.empty((ndyn, ndyn))
-    ac = np.empty((ndyn, ndyn), dtype=np.complex128)
-    pr = np.empty(ndyn, dtype=np.int64)
-    pc = np.empty(ndyn, dtype=np.int64)
-    z = np.zeros((3, n))
-    q = np.zeros((3, n))
-    fst = np.zeros((3, n))
-    f0 = np.empty(n)
-    ftmp = np.empty(n)
-    ytmp = np.empty(n)
-    ytmp2 = np.empty(n)
-    y1 = np.empty(n)
-    err = np.empty(n)
-    w0 = np.empty(n)
-    w1 = np.empty(n, dtype=np.complex128)
-    r0 = np.empty(n)
-    r1 = np.empty(n, dtype=np.complex128)
-    scale = np.empty(n)
-    g0 = np.empty(m)
-    g1 = np.empty(m)
-    gtmp = np.empty(m)
-    s_trial = np.empty(m)
-    th_cross = np.empty(m)
-    order = np.empty(m, dtype=np.int64)
-    zeno_n = max(1, int(opt[O_ZENO_N]))
-    zeno_dt = opt[O_ZENO_DT]
-    zeno_ring = np.full(zeno_n, -np.inf)
-    zeno_k = 0
-    fixed = opt[O_FIXED]          # > 0: constant steps of this size, no error control
-
+    w = new_work(y.shape[0], ev_kind.shape[0], int(opt[O_NDYN]), max(1, int(opt[O_ZENO_N])))
     t = tv[0]
-    h = mem[M_H]
-    if not (h > 0.0):
-        h = opt[O_HINIT]
-    if fixed > 0.0:
-        h = fixed
-    eta = mem[M_ETA]
-    last_rej = mem[M_LAST_REJ] > 0.0
-    steps = 0
-    status = ST_DONE
-    events(t, y, p, g0)
-    rhs(t, y, p, s, f0)
+    h = mem[M_H] if mem[M_H] > 0.0 else opt[O_HINIT]
+    if opt[O_FIXED] > 0.0:
+        h = opt[O_FIXED]
+    events(t, y, p, w.g0)
+    rhs(t, y, p, s, w.f0)
     cnt[C_FEV] += 1
-    jac_fresh = False
-    need_jac = True
-    h_cap = np.inf        # step size at which Newton last failed, kept for a while
-    cap_left = 0
-    while True:
-        if t >= t_end:
-            status = ST_DONE
-            break
-        if steps >= maxsteps:
-            status = ST_MAXSTEPS
-            break
-        if cnt[C_EVENTS] >= maxevents:
-            status = ST_EVENTS
-            break
-        if hl.shape[0] > 0 and io[2] >= hl.shape[0]:
-            status = ST_LOGFULL
-            break
-        h = min(h, hmax)
-        if cap_left > 0:
-            h = min(h, 0.8 * h_cap)
-        last = False
-        if t + h >= t_end or t + 1.0001 * h >= t_end:
-            h = t_end - t
-            last = True
-        if h < hmin and not last:
-            status = ST_HMIN
-            break
-        if need_jac:
-            fd_jacobian(rhs, t, y, p, s, f0, jac, ndyn, ytmp, ftmp)
-            cnt[C_JEV] += 1
-            cnt[C_FEV] += ndyn
-            jac_fresh = True
-            need_jac = False
-        for i in range(n):
-            scale[i] = atol[i] + rtol * abs(y[i])
-        # initial guess: zero stage increments (safe across switches)
-        for k in range(3):
-            for i in range(n):
-                z[k, i] = 0.0
-        ok, nit, theta, eta_new = step_core(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc,
-                                            scale, nerr, maxit, fnewt, eta, ftmp, ytmp,
-                                            w0, w1, r0, r1, fst, cnt)
-        steps += 1
-        cnt[C_STEPS] += 1
-        if not ok:
-            cnt[C_NFAIL] += 1
-            # Newton failed at this h: do not come back to it for the next 20 steps
-            h_cap = h
-            cap_left = 20
-            h *= 0.5
-            if not jac_fresh:
-                need_jac = True
-            last_rej = True
-            if h < hmin:
-                status = ST_HMIN
-                break
-            continue
-        for i in range(n):
-            y1[i] = y[i] + z[2, i]
-        en = error_norm(rhs, t, y, y1, h, p, s, z, f0, jac, ar, pr, atol, rtol, nerr,
-                        last_rej or steps == 1, ftmp, ytmp, err, cnt)
-        fac = 0.9 * (2 * maxit + 1) / (2 * maxit + nit)
-        if not np.isfinite(en):
-            en = 1e10
-        hfac = fac * max(en, 1e-10) ** -0.25
-        if fixed > 0.0:
-            en = 0.0
-            hfac = 1.0
-        if en > 1.0:
-            cnt[C_REJ] += 1
-            h *= max(0.1, hfac)
-            last_rej = True
-            continue
-        # ---- tentatively accepted: look for switches inside [t, t + h]
-        if cap_left > 0:
-            cap_left -= 1
-        h_new = h * min(4.0 if not last_rej else 1.0, max(0.2, hfac))
-        if fixed > 0.0:
-            h_new = fixed
-        events(t + h, y1, p, g1)
-        ncross = 0
-        for i in range(m):
-            if _sgn(g1[i], s[i]) != s[i]:
-                order[ncross] = i
-                ncross += 1
-        th_stop = 2.0
-        i_stop = -1
-        if ncross > 0:
-            poly_coeffs(z, q)
-            for c in range(ncross):
-                i = order[c]
-                if _sgn(g0[i], s[i]) == _sgn(g1[i], s[i]):
-                    th_cross[i] = 0.0        # no bracket: it recrossed at the start
-                    cnt[C_UNLOC] += 1
-                else:
-                    th_cross[i] = locate_root(events, t, h, y, q, p, i, g0[i], g1[i],
-                                              ytmp, gtmp, tol_t)
-            # insertion sort of the crossings by time
-            for a in range(1, ncross):
-                key = order[a]
-                b = a - 1
-                while b >= 0 and th_cross[order[b]] > th_cross[key]:
-                    order[b + 1] = order[b]
-                    b -= 1
-                order[b + 1] = key
-            for i in range(m):
-                s_trial[i] = s[i]
-            key0 = mode_key(s_trial)
-            for c in range(ncross):
-                i = order[c]
-                newsign = -s_trial[i]
-                if ev_kind[i] == 0:
-                    s_trial[i] = newsign
-                    key1 = mode_key(s_trial)
-                    if key1 != key0:
-                        i_stop = i
-                        th_stop = th_cross[i]
-                        s_trial[i] = -newsign
-                        break
-                    s_trial[i] = newsign   # an irrelevant crossing: pass through it
-                else:
-                    if ev_dir[i] == 0 or ev_dir[i] == int(newsign):
-                        i_stop = i
-                        th_stop = th_cross[i]
-                        break
-                    s_trial[i] = newsign
-        if i_stop < 0:
-            # no switch changes the right-hand side: accept the whole step
-            for c in range(ncross):
-                s[order[c]] = -s[order[c]]
-            t_new = t + h
-            if ncross == 0:
-                poly_coeffs(z, q)
-            emit_samples(t, h, y, q, ts, ys, io, ytmp)
-            log_step(hl, io, t, h, y, q)
-            for i in range(n):
-                y[i] = y1[i]
-            for i in range(m):
-                g0[i] = g1[i]
-            t = t_new
-            if last:
-                t = t_end
-            rhs(t, y, p, s, f0)
-            cnt[C_FEV] += 1
-            eta = eta_new
-            jac_fresh = False
-            if theta > THETA_JAC:
-                need_jac = True
-            last_rej = False
-            h = h_new
-            continue
-        # ---- a switch at th_stop: redo the step so that it ends exactly there
-        cnt[C_EVENTS] += 1
-        # Zeno guard: zeno_n located switches within zeno_dt means chattering contact
-        t_ev = t + th_stop * h
-        if ev_kind[i_stop] == 0:
-            if t_ev - zeno_ring[zeno_k] < zeno_dt:
-                status = ST_EVENTS
-                break
-            zeno_ring[zeno_k] = t_ev
-            zeno_k = (zeno_k + 1) % zeno_n
-        hs = th_stop * h
-        if hs > 0.0:
-            if th_stop < 1.0:
-                for k in range(3):
-                    dense_eval(y, q, C[k] * th_stop, ytmp)
-                    for i in range(n):
-                        z[k, i] = ytmp[i] - y[i]
-                ok, nit, theta, eta_new = step_core(rhs, t, y, hs, p, s, z, jac, ar, pr, ac,
-                                                    pc, scale, nerr, maxit, fnewt, eta, ftmp,
-                                                    ytmp, w0, w1, r0, r1, fst, cnt)
-                if ok:
-                    poly_coeffs(z, q)
-                    for i in range(n):
-                        y1[i] = y[i] + z[2, i]
-                else:
-                    # the re-step failed: keep the original step's dense value at the
-                    # switch, and its polynomial rescaled to [t, t + hs] for the samples
-                    cnt[C_DENSE_FALLBACK] += 1
-                    dense_eval(y, q, th_stop, y1)
-                    for k in range(3):
-                        dense_eval(y, q, C[k] * th_stop, ytmp)
-                        for i in range(n):
-                            z[k, i] = ytmp[i] - y[i]
-                    poly_coeffs(z, q)
-            emit_samples(t, hs, y, q, ts, ys, io, ytmp)
-            log_step(hl, io, t, hs, y, q)
-            for i in range(n):
-                y[i] = y1[i]
-            t = t + hs
-        # apply all crossings up to and including the stopping one
-        for i in range(m):
-            s[i] = s_trial[i]
-        s[i_stop] = -s[i_stop]
-        events(t, y, p, g0)
-        rhs(t, y, p, s, f0)
-        cnt[C_FEV] += 1
-        if ev_kind[i_stop] == 0:
-            need_jac = True
-            h = min(h_new, opt[O_HEVENT]) if (opt[O_HEVENT] > 0.0 and fixed <= 0.0) else h_new
-        else:
-            h = h_new
-            jac_fresh = False
-        last_rej = False
-        eta = eta_new
-        if ev_kind[i_stop] != 0:
-            k = io[0]
-            if k < ev_t.shape[0]:
-                ev_t[k] = t
-                ev_i[k] = i_stop
-                ev_d[k] = int(s[i_stop])
-                for i in range(n):
-                    ev_y[k, i] = y[i]
-            io[0] = k + 1
-            if ev_kind[i_stop] == 2:
-                status = ST_TERMINAL
-                break
-            if maxrec > 0 and io[0] >= maxrec:
-                status = ST_RECORDS
-                break
-        ok_state = True
-        for i in range(n):
-            if not np.isfinite(y[i]):
-                ok_state = False
-        if not ok_state:
-            status = ST_NAN
-            break
+    status, t, h, eta, last_rej = step_loop(rhs, events, mode_key, t, h, mem[M_ETA],
+                                            mem[M_LAST_REJ] > 0.0, y, p, s, atol, ev_kind,
+                                            ev_dir, t_end, opt, cnt, ev_t, ev_i, ev_d, ev_y,
+                                            ts, ys, hl, io, w)
     tv[0] = t
     mem[M_H] = h
     mem[M_ETA] = eta
