@@ -4,8 +4,11 @@ import numpy as np
 import pytest
 from numba import njit
 
+from walker_sim.analysis.passive import default_initial_state
 from walker_sim.core.radau import Radau
 from walker_sim.core.radau_kernels import EVENTS_SIG, KEY_SIG, RHS_SIG
+from walker_sim.core.walker_model import P_TAU_R, WalkerModel
+from walker_sim.core.walker_params import WalkerParams
 
 
 # --- test models -------------------------------------------------------------------------
@@ -77,6 +80,20 @@ class Switched:
     event_kind = np.array([0])
     event_dir = np.array([0])
     atol = np.ones(2)
+
+
+@njit(RHS_SIG, cache=True)
+def ramp_rhs(t, y, p, s, out):
+    # y' = p[0], a constant rate: from near the largest double, y overflows to inf
+    out[0] = p[0]
+
+
+class Ramp:
+    rhs, events, mode_key = ramp_rhs, pr_events, no_modes
+    n_state, n_dyn, n_err = 1, 1, 1
+    event_kind = np.array([0])
+    event_dir = np.array([0])
+    atol = np.ones(1)
 
 
 # --- tests -------------------------------------------------------------------------------
@@ -167,3 +184,52 @@ def test_bad_inputs_are_refused():
         integ.reset(0.0, [np.nan, 0.0, 0.0], np.array([1.0]))
     with pytest.raises(ValueError, match='shape'):
         integ.reset(0.0, [0.0, 0.0], np.array([1.0]))
+
+
+@pytest.mark.parametrize('bound', [False, True])
+def test_nan_hip_input_stops_with_nan_status(bound):
+    # A NaN hip input (as a diverging CPG would send it) makes the right-hand side NaN at a
+    # finite state. No step size can help, so the call must report a non-finite right-hand
+    # side (ST_NAN = -3) before any step, not shrink the step down to hmin (ST_HMIN = -1).
+    params = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
+    model = WalkerModel(params)
+    p = model.param_vector()
+    y0, _, _ = default_initial_state(params)
+    integ = Radau(model, rtol=1e-8, bound=bound)
+    integ.reset(0.0, y0, p)
+    assert integ.advance(0.2, p).status == 0
+    y_good, steps = integ.y.copy(), integ.stats()['steps']
+    p_nan = p.copy()
+    p_nan[P_TAU_R] = np.nan
+    res = integ.advance(0.4, p_nan)
+    assert res.status == -3, res.message
+    assert not res.ok
+    assert 'right-hand side' in res.message and 'non-finite' in res.message
+    # stopped where it was, state untouched, no step tried
+    assert res.t == 0.2 and np.array_equal(integ.y, y_good)
+    assert integ.stats()['steps'] == steps
+    # and it goes on from there once the input is finite again
+    assert integ.advance(0.4, p).status == 0 and integ.t == 0.4
+
+
+@pytest.mark.parametrize('fixed_step', [0.0, 0.25])
+def test_step_that_overflows_stops_with_nan_status(fixed_step):
+    # y' = 1e307 from y = 1.7e308 passes the largest double at t = 0.977 s. Every stage
+    # value is finite (the rate is constant), Newton converges, and the error estimate,
+    # scaled by |y1| = inf, is 0 (fixed steps skip it anyway): the step that overflows is
+    # accepted. The call must stop there with ST_NAN at the last finite state, not go on
+    # to t_end in inf and report success.
+    integ = Radau(Ramp, rtol=1e-6, hmax=1.0 if fixed_step > 0.0 else 0.02,
+                  fixed_step=fixed_step)
+    p = np.array([1e307])
+    integ.reset(0.0, [1.7e308], p)
+    res = integ.advance(10.0, p)
+    assert res.status == -3, res.message
+    assert 'non-finite' in res.message
+    assert np.all(np.isfinite(integ.y))
+    t_overflow = (np.finfo(float).max - 1.7e308) / 1e307
+    if fixed_step > 0.0:
+        assert res.t == 0.75      # the step to 1.0 overflowed
+    else:
+        assert t_overflow - 0.02 <= res.t < t_overflow
+    assert integ.y[0] == pytest.approx(1.7e308 + res.t * 1e307, rel=1e-12)

@@ -29,7 +29,7 @@ STATUS_TEXT = {
     3: 'the step log is full',
     -1: 'the step size fell below its minimum',
     -2: 'the step budget of the call was used up',
-    -3: 'the state became non-finite (NaN or inf)',
+    -3: 'the right-hand side or the state became non-finite (NaN or inf)',
     -4: 'chattering: too many switching events in a short time',
 }
 

@@ -86,7 +86,7 @@ ST_RECORDS = 2       # the requested number of recorded events was reached
 ST_LOGFULL = 3       # the step log is full (drain it and call again)
 ST_HMIN = -1         # step size fell below hmin (Newton or error test kept failing)
 ST_MAXSTEPS = -2     # step budget of this call used up
-ST_NAN = -3          # non-finite state
+ST_NAN = -3          # non-finite right-hand side, or an accepted step overflowed
 ST_EVENTS = -4       # event budget used up (chattering)
 GO_ON = 100          # not a status: what the step helpers return while the loop goes on
 
@@ -463,14 +463,17 @@ def all_finite(v):
 
 
 @njit(cache=True, inline='always')
-def next_step(t, t_end, h, steps, opt, cnt, hl, io, h_cap, cap_left):
-    """Whether and how far to step next: the status that ends the call (t_end reached, the
-    step or event budget used up, the step log full, the step size below hmin) or GO_ON,
-    and the step size, at most hmax, below 0.8 h_cap while a Newton failure at h_cap is
-    recent (cap_left > 0), and ending exactly at t_end once that is (nearly) reached.
-    Returns (status, h, last)."""
+def next_step(t, t_end, h, f0, steps, opt, cnt, hl, io, h_cap, cap_left):
+    """Whether and how far to step next: the status that ends the call (t_end reached,
+    f0 = f(t, y) not finite, the step or event budget used up, the step log full, the step
+    size below hmin) or GO_ON, and the step size, at most hmax, below 0.8 h_cap while a
+    Newton failure at h_cap is recent (cap_left > 0), and ending exactly at t_end once that
+    is (nearly) reached. Returns (status, h, last)."""
     if t >= t_end:
         return ST_DONE, h, False
+    if not all_finite(f0):
+        # a NaN parameter or input, say: Newton would fail at every step size down to hmin
+        return ST_NAN, h, False
     if steps >= int(opt[O_MAXSTEPS]):
         return ST_MAXSTEPS, h, False
     if cnt[C_EVENTS] >= int(opt[O_MAXEVENTS]):
@@ -599,7 +602,7 @@ def switch_order(events, mode_key, t, h, y, p, s, ncross, ev_kind, ev_dir, w, cn
 
 @njit(cache=True, inline='always')
 def commit_step(t, h, y, y1, q, ts, ys, hl, io, ytmp):
-    """Emit the samples in (t, t + h] and log the step (start y, polynomial q), then y = y1."""
+    """Emit the samples in (t, t + h], log the step (start y, polynomial q), then y = y1."""
     emit_samples(t, h, y, q, ts, ys, io, ytmp)
     log_step(hl, io, t, h, y, q)
     for i in range(y.shape[0]):
@@ -654,8 +657,9 @@ def step_to_switch(rhs, t, y, h, th_stop, p, s, opt, fnewt, eta, eta_new, ts, ys
     """Redo the trial step [t, t + h] so that it ends exactly at the switch t + th_stop h:
     Newton from the trial step's polynomial; when that fails, the trial step's dense value
     at the switch and its polynomial rescaled to the shorter step (C_DENSE_FALLBACK). At
-    th_stop = 1 the trial step stands, at 0 no step is taken. Commits the step (w.y1, w.q);
-    returns (t at the switch, eta_new of the last Newton)."""
+    th_stop = 1 the trial step stands, at 0 no step is taken. Commits the step (w.y1, w.q)
+    unless its end state is not finite; returns (finite, t at the switch, eta_new of the
+    last Newton)."""
     hs = th_stop * h
     if hs > 0.0:
         y1 = w.y1
@@ -674,9 +678,11 @@ def step_to_switch(rhs, t, y, h, th_stop, p, s, opt, fnewt, eta, eta_new, ts, ys
                 dense_eval(y, w.q, th_stop, y1)
                 substep_guess(y, w.q, th_stop, w.z, w.ytmp)
                 poly_coeffs(w.z, w.q)
+            if not all_finite(y1):
+                return False, t, eta_new
         commit_step(t, hs, y, y1, w.q, ts, ys, hl, io, w.ytmp)
         t = t + hs
-    return t, eta_new
+    return True, t, eta_new
 
 
 @njit(cache=True, inline='always')
@@ -706,8 +712,9 @@ def take_switch(rhs, events, t, y, h, h_new, i_stop, th_stop, p, s, ev_kind, opt
     guard finds chattering (mode switches only), redo the step to end there, enter the new
     mode (all crossings up to and including i_stop flip; g0, f0 there) and log a recorded
     or terminal crossing. The next step size is h_new, after a mode switch at most h_event
-    (adaptive steps). Returns (status, t, h, eta, zeno_k), the status ST_EVENTS (then
-    nothing else changed), that of :func:`record_event`, or GO_ON."""
+    (adaptive steps). Returns (status, t, h, eta, zeno_k), the status ST_EVENTS or ST_NAN
+    (the redone step is not finite; either way t, y, s are unchanged), that of
+    :func:`record_event`, or GO_ON."""
     cnt[C_EVENTS] += 1
     switch = ev_kind[i_stop] == EV_SWITCH
     if switch:
@@ -715,8 +722,11 @@ def take_switch(rhs, events, t, y, h, h_new, i_stop, th_stop, p, s, ev_kind, opt
         ok, zeno_k = zeno_guard(t + th_stop * h, w.zeno_ring, zeno_k, opt[O_ZENO_DT])
         if not ok:
             return ST_EVENTS, t, h, eta, zeno_k
-    t, eta = step_to_switch(rhs, t, y, h, th_stop, p, s, opt, fnewt, eta, eta_new, ts, ys,
-                            hl, io, w, cnt)
+    ok, t_sw, eta_sw = step_to_switch(rhs, t, y, h, th_stop, p, s, opt, fnewt, eta, eta_new,
+                                      ts, ys, hl, io, w, cnt)
+    if not ok:
+        return ST_NAN, t, h, eta, zeno_k
+    t, eta = t_sw, eta_sw
     for i in range(w.s_trial.shape[0]):
         s[i] = w.s_trial[i]
     s[i_stop] = -s[i_stop]
@@ -748,7 +758,8 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
     zeno_k = 0
     h_cap, cap_left = np.inf, 0      # step size at which Newton last failed, kept a while
     while True:
-        status, h, last = next_step(t, t_end, h, steps, opt, cnt, hl, io, h_cap, cap_left)
+        status, h, last = next_step(t, t_end, h, f0, steps, opt, cnt, hl, io, h_cap,
+                                    cap_left)
         if status != GO_ON:
             return status, t, h, eta, last_rej
         if need_jac:
@@ -776,6 +787,8 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
             h *= max(0.1, hfac)
             last_rej = True
             continue
+        if not all_finite(y1):    # an overflow: the error test, scaled by |y1|, passes it
+            return ST_NAN, t, h, eta, last_rej
         # ---- accepted: look for switches inside [t, t + h]
         cap_left = max(cap_left - 1, 0)
         h_new = fixed if fixed > 0.0 else h * min(1.0 if last_rej else 4.0, max(0.2, hfac))
@@ -796,7 +809,7 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
                                                 p, s, ev_kind, opt, fnewt, eta, eta_new,
                                                 zeno_k, ts, ys, hl, io, ev_t, ev_i, ev_d,
                                                 ev_y, w, cnt)
-        if status == ST_EVENTS:
+        if status == ST_EVENTS or status == ST_NAN:
             return status, t, h, eta, last_rej
         last_rej = False
         if ev_kind[i_stop] == EV_SWITCH:
@@ -805,8 +818,6 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
             jac_fresh = False
         if status != GO_ON:
             return status, t, h, eta, last_rej
-        if not all_finite(y):
-            return ST_NAN, t, h, eta, last_rej
 
 
 # 22 positional arguments: numba compiles integrate for one explicit signature (so that the
@@ -832,7 +843,7 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
         the collocation polynomial of the step (see :func:`dense_eval`), which a delay
         model reads its past from; io[2] is the number of rows written. A full log stops
         the call with ST_LOGFULL before the next step.
-    :returns: a status code ST_*.
+    :returns: a status code ST_*; after ST_NAN, tv[0] and y hold the last finite state.
     """
     w = new_work(y.shape[0], ev_kind.shape[0], int(opt[O_NDYN]), max(1, int(opt[O_ZENO_N])))
     t = tv[0]
