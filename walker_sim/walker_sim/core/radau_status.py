@@ -10,7 +10,7 @@ ST_RECORDS = 2       # the requested number of recorded events was reached
 ST_LOGFULL = 3       # the step log is full (drain it and call again)
 ST_HMIN = -1         # step size fell below hmin (Newton or error test kept failing)
 ST_MAXSTEPS = -2     # step budget of this call used up
-ST_NAN = -3          # non-finite state
+ST_NAN = -3          # non-finite right-hand side, or an accepted step overflowed
 ST_EVENTS = -4       # event budget used up (chattering)
 
 STATUS_TEXT = {
@@ -20,7 +20,7 @@ STATUS_TEXT = {
     ST_LOGFULL: 'the step log is full',
     ST_HMIN: 'the step size fell below its minimum',
     ST_MAXSTEPS: 'the step budget of the call was used up',
-    ST_NAN: 'the state became non-finite (NaN or inf)',
+    ST_NAN: 'the right-hand side or the state became non-finite (NaN or inf)',
     ST_EVENTS: 'chattering: too many switching events in a short time',
 }
 
