@@ -210,8 +210,11 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on():
     finally:
         probe.close()
         code, out, err = run.wait(timeout=300)
-    assert code == 0, err
+    # it went on to the end; the held commands make it not the model's: exit NOT_VALID
+    from cpg_controller.ros import exit_codes
+    assert code == exit_codes.NOT_VALID, err
     g = json.loads(out)
+    assert g['walks'] and not g['valid'] and 'max_miss_fraction' in g['invalid_reason']
     assert g['deadline_misses'] >= 2
     assert any('stale command' in d and 'cpg_left' in d for d in g['diagnostics']), \
         g['diagnostics']
