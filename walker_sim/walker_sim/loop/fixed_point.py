@@ -1,0 +1,800 @@
+"""Fixed points of the closed loop's stride map, with their Floquet multipliers (pure).
+
+The CPG-driven walker converges slowly (its largest multiplier is 0.971 at the paper's
+default, 0.998 at Sect. 3.3's slowest gait), so a transient takes hundreds to thousands of
+seconds to come within 1e-5 of its gait. Here the gait is a fixed point of the stride map
+of the *continuous* coupling (the paper's model, ``coupled_model``), found by Newton's
+method as ``stride_map`` does for the passive walker.
+
+The section is the passive walker's: theta_r - theta_l crosses zero upwards (the walker
+model's G_SECTION record event with direction +1). The map's state z (``SectionLayout``):
+
+* the walker on the section, [y_h, theta, vx_h, vy_h, omega_r, omega_l] (x_h is dropped:
+  the ground is uniform; theta_r = theta_l = theta there);
+* both CPGs, [u_F, v_F, u_E, v_E, phi], right then left;
+* the delay lines: the leg samples theta_r, theta_l, omega_r, omega_l at t* - j h,
+  j = 1..N (N = tau_c / h, h the history spacing): the delayed feedback the CPGs still have
+  to consume. Stored channel by channel (the N theta_r samples, newest first, then
+  theta_l, omega_r, omega_l).
+
+One stride from z: the history over [t* - tau_c, t*] is the N + 1 samples (those of z and
+the legs at t* itself) joined piecewise (:func:`history_segments`) and packed as segments
+of the coupled model's parameter vector; the compiled chunk driver
+``coupled_kernels.run_chunks`` integrates from t = 0 on the section (switch sign of the
+section set to +1, as ``StrideSimulator.start`` does), appending the integrator's own step
+polynomials as segments, and stops at each recorded event: the downward crossing splits
+the stride, the upward one ends it. The new delay line is read from the segments
+(``coupled_kernels.delayed``) at t*' - j h; the energy quadratures start at 0 and give
+W and E_exp of the stride.
+
+Modelling choice 1, the continuous coupling. The sampled loop (what the node graph
+computes) holds each command over a period of a fixed clock t_k = k h, so it is not
+autonomous: its stride map has the extra phase t* mod h, which advances by T/h (mod 1)
+each stride, and its gait lies on a torus with no exact fixed point. Measured
+(``scripts/fixed_point_checks.py sampled``): its converged strides jitter with that phase
+(T by 3e-7, S by 7e-7 relative at h = 1 ms, for ever) around a mean 4.6e-5 (T), 1.5e-4 (S)
+and 2.7e-6 (eta) away from the continuous coupling's fixed point, and half that at
+h = 0.5 ms (first order, the zero-order hold's h/2 lag). The continuous coupling is
+autonomous; its gait is a periodic orbit, the limit of the sampled loop as h -> 0.
+
+Modelling choice 2, the history between the samples. Joined by straight lines (the
+``linear`` option) the fixed point is second order in the spacing and noticeably off at
+h = 1 ms (S by 8e-6: the slow mode amplifies the small per-stride error by 1/(1 - mu)).
+The default ``cubic`` joins them by cubic Hermite pieces, the angles with the sampled rates
+as their exact derivatives (theta' = omega): fourth order; at h = 5 ms (N = 10 for
+tau_c = 50 ms) T, S and eta are within 2e-9, 6e-8 and 3e-9 of the limit
+(``fixed_point_checks.py spacing``), and the map has 56 instead of 216 dimensions for
+h = 1 ms. So the default spacing is tau_c / ceil(tau_c / 5 ms) (:func:`default_spacing`),
+not the control period, which the continuous coupling does not have.
+
+Newton (:func:`find_fixed_point`) uses a forward-difference Jacobian with perturbations of
+1e-5 of the scale of each block of z (walker coordinates one by one, CPG neuron states,
+CPG integrals, delayed angles, delayed rates), damped like ``stride_map.find_fixed_point``,
+and Broyden updates between Jacobians. The map's integrator runs at rtol 1e-10: the map is
+then smooth to 5e-10 of the block scales (1e-8 at rtol 1e-9), far below the
+perturbation; the largest multipliers agree to 3e-5 for perturbations of 1e-6 to 1e-4.
+The Floquet multipliers are the eigenvalues of a Jacobian computed at the fixed point;
+stable means all inside the unit circle. :func:`continue_fixed_points` follows a fixed
+point along one parameter.
+"""
+
+import dataclasses
+import math
+import time
+from typing import List, Optional, Sequence
+
+import numpy as np
+
+from cpg_controller.core.cpg_core import delay_samples
+from walker_sim.core import radau_status as rs
+from walker_sim.core import walker_model as wm
+from walker_sim.core.gait_metrics import (Crossing, StrideMetrics, converged,
+                                          stride_metrics)
+from walker_sim.core.gait_watchdog import GaitWatchdog
+from walker_sim.core.radau import Radau
+from walker_sim.core.walker_model import WalkerModel
+from walker_sim.loop import coupled_model as cm
+from walker_sim.loop.config import LoopConfig
+from walker_sim.loop.coupled_model import CoupledModel
+from walker_sim.loop.stride_map import GaitError
+from walker_sim.loop.warm_start import initial_walker_state
+
+WALKER_NAMES = ('y_h', 'theta', 'vx_h', 'vy_h', 'omega_r', 'omega_l')
+CPG_NAMES = ('u_F', 'v_F', 'u_E', 'v_E', 'phi')
+DELAY_NAMES = ('theta_r', 'theta_l', 'omega_r', 'omega_l')   # cm.HIST_COLUMNS order
+Z_CPG_R = 6
+Z_CPG_L = 11
+Z_DELAY = 16
+#: the longest default spacing of the delay-line samples [s]: tau_c / ceil(tau_c / 5 ms)
+#: (cubic history: within 5e-8 of the 1 ms spacing in S, see the module docstring)
+MAX_DEFAULT_SPACING = 5e-3
+#: the integrator tolerance of the map (tight: the Jacobian differences must see the map
+#: smooth far below the perturbation, see ``map_noise`` in scripts/fixed_point_checks.py)
+MAP_RTOL = 1e-10
+
+
+@dataclasses.dataclass(frozen=True)
+class SectionLayout:
+    """Where everything is in the stride map's state z (see the module docstring)."""
+
+    n_delay: int        # N samples per channel
+    spacing: float      # h between them [s]
+
+    @property
+    def size(self) -> int:
+        return Z_DELAY + 4 * self.n_delay
+
+    def delay(self, z) -> np.ndarray:
+        """The delay line of z as a (4, N) array: channel, sample j - 1 (t* - j h)."""
+        return np.asarray(z[Z_DELAY:], float).reshape(4, self.n_delay)
+
+    def names(self) -> List[str]:
+        out = list(WALKER_NAMES)
+        out += ['cpg_r.' + n for n in CPG_NAMES] + ['cpg_l.' + n for n in CPG_NAMES]
+        for c in DELAY_NAMES:
+            out += ['%s(t*-%dh)' % (c, j) for j in range(1, self.n_delay + 1)]
+        return out
+
+    def blocks(self) -> List[np.ndarray]:
+        """Index groups of like quantities (one perturbation and residual scale each)."""
+        n = self.n_delay
+        idx = []
+        idx += [np.array([i]) for i in range(6)]                  # walker: one each
+        idx.append(np.array([Z_CPG_R + i for i in range(4)] + [Z_CPG_L + i for i in range(4)]))
+        idx.append(np.array([Z_CPG_R + 4, Z_CPG_L + 4]))          # the integrals phi
+        if n:
+            idx.append(np.arange(Z_DELAY, Z_DELAY + 2 * n))       # delayed angles
+            idx.append(np.arange(Z_DELAY + 2 * n, Z_DELAY + 4 * n))   # delayed rates
+        return idx
+
+    def scales(self, z) -> np.ndarray:
+        """Per-component scale: max(|z_i|, 0.1) for the walker, the largest magnitude of
+        the block (at least 0.1) for the CPG states and the delay lines, so a sample that
+        happens to be near zero is perturbed like its neighbours."""
+        z = np.asarray(z, float)
+        sc = np.empty(self.size)
+        for b in self.blocks():
+            sc[b] = max(float(np.max(np.abs(z[b]))), 0.1)
+        return sc
+
+
+def delay_line_length(tau_c: float, spacing: float) -> int:
+    """N = tau_c / h for the history spacing h, or ValueError saying what is allowed."""
+    if not (spacing > 0.0 and math.isfinite(spacing)):
+        raise ValueError('history spacing = %r must be a positive number of seconds'
+                         % (spacing,))
+    try:
+        return delay_samples(tau_c, spacing)
+    except ValueError as e:
+        raise ValueError(str(e).replace('control period', 'history spacing')) from None
+
+
+def default_spacing(tau_c: float) -> float:
+    """tau_c / N with N = ceil(tau_c / MAX_DEFAULT_SPACING): at most 5 ms, and a whole
+    number of samples for every tau_c (1 for tau_c = 0, where there is no delay line)."""
+    if not (tau_c > 0.0):
+        return MAX_DEFAULT_SPACING
+    return tau_c / max(1, math.ceil(tau_c / MAX_DEFAULT_SPACING - 1e-9))
+
+
+def history_segments(v, h: float, interpolation: str = 'cubic') -> np.ndarray:
+    """History segments (rows of ``coupled_model.SEG_LEN``) joining the samples v (4, N+1;
+    channels theta_r, theta_l, omega_r, omega_l; oldest first, the last at t = 0, spacing
+    h) over [-N h, 0].
+
+    ``linear``: straight lines between the samples (error h^2/8 |x''|). ``cubic``: cubic
+    Hermite pieces, C^1; the angles take the sampled rates as their exact derivatives
+    (theta' = omega), the rates take slopes from second-order differences of their samples
+    (error O(h^4) for the angles, O(h^3) for the rates on a smooth history).
+    """
+    v = np.asarray(v, float)
+    n = v.shape[1] - 1
+    seg = np.zeros((n, cm.SEG_LEN))
+    seg[:, 0] = -h * np.arange(n, 0, -1)
+    seg[:, 1] = h
+    seg[:, 2:6] = v[:, :-1].T
+    delta = v[:, 1:] - v[:, :-1]
+    if interpolation == 'linear' or n < 2:
+        seg[:, 6:10] = delta.T
+        return seg
+    if interpolation != 'cubic':
+        raise ValueError("interpolation = %r; allowed: 'cubic', 'linear'" % (interpolation,))
+    slope = np.empty_like(v)
+    slope[0:2] = v[2:4]                                     # d theta / dt = omega
+    slope[2:4] = np.gradient(v[2:4], h, axis=1, edge_order=2)
+    ma, mb = h * slope[:, :-1], h * slope[:, 1:]
+    seg[:, 6:10] = ma.T
+    seg[:, 10:14] = (3.0 * delta - 2.0 * ma - mb).T
+    seg[:, 14:18] = (-2.0 * delta + ma + mb).T
+    return seg
+
+
+@dataclasses.dataclass
+class CoupledStride:
+    """One stride of the closed loop's map: its metrics and where it ended."""
+
+    metrics: StrideMetrics
+    z_end: np.ndarray
+    ground_work: float       # work of the ground on the walker over the stride [J]
+
+
+class CoupledStrideMap:
+    """The stride map of the continuous coupling, z -> z' (see the module docstring).
+
+    :param cfg: the closed loop (walker, both CPGs, hip moment sign); its coupling and
+        warm-start fields are not used (the map is always the continuous coupling).
+    :param spacing: the history spacing h [s] (default :func:`default_spacing`); tau_c
+        must be a whole number of it. The continuous coupling has no control period, so
+        ``cfg.control_period`` is not used.
+    :param rtol: integrator tolerance.
+    :param integrator_options: passed on to :class:`Radau` (hmax, ...).
+    """
+
+    def __init__(self, cfg: LoopConfig, spacing: Optional[float] = None,
+                 rtol: float = MAP_RTOL, history_capacity: int = 8192,
+                 interpolation: str = 'cubic', **integrator_options):
+        if not isinstance(cfg, LoopConfig):
+            raise TypeError('cfg must be a LoopConfig, got %r' % (type(cfg),))
+        h = default_spacing(cfg.cpg_right.tau_c) if spacing is None else float(spacing)
+        history_segments(np.zeros((4, 3)), 1.0, interpolation)    # checks the name
+        self.interpolation = interpolation
+        n = delay_line_length(cfg.cpg_right.tau_c, h)
+        self.cfg = cfg
+        self.layout = SectionLayout(n, h)
+        self.tau_c = cfg.cpg_right.tau_c
+        self.model = CoupledModel(cfg.walker)
+        self.head = self.model.param_vector(cfg.cpg_right, cfg.cpg_left, True,
+                                            cfg.hip_moment_sign)
+        self.cap = int(history_capacity) + n
+        self.p = np.zeros(cm.P_SEG + self.cap * cm.SEG_LEN)
+        self.integ = Radau(self.model, rtol=rtol, step_log=512, **integrator_options)
+        self.integ.set_max_records(1)
+        self._io = np.zeros(3, dtype=np.int64)
+        self._cols = np.array(cm.HIST_COLUMNS, dtype=np.int64)
+        self._ts = np.zeros(0)                   # dense-output sample times (none)
+        self._ys = np.zeros((0, cm.N_STATE))
+        self.total_mass = cfg.walker.total_mass
+        self.samples = np.zeros((4, 0))
+        self.seconds = 0.0           # simulated seconds, all calls together
+        self.strides = 0             # strides simulated, all calls together
+
+    # -- the state on the section <-> the integrator's state and history ---------------
+    def load(self, z) -> None:
+        """Start the integrator at t = 0 on the section in state z (history included)."""
+        z = np.asarray(z, float)
+        lay = self.layout
+        if z.shape != (lay.size,):
+            raise ValueError('z has shape %s, expected (%d,) for N = %d delay samples'
+                             % (z.shape, lay.size, lay.n_delay))
+        if not np.all(np.isfinite(z)):
+            raise ValueError('z is not finite')
+        zw = z[:6]
+        walker = WalkerModel.state(0.0, zw[0], zw[1], zw[1], zw[2], zw[3], zw[4], zw[5])
+        y = CoupledModel.state(walker, z[Z_CPG_R:Z_CPG_R + 5], z[Z_CPG_L:Z_CPG_L + 5])
+        p = self.p
+        p[:cm.P_SEG] = self.head
+        n, h = lay.n_delay, lay.spacing
+        if n:
+            # samples v_j at t = -j h, j = 0..N (v_0: the legs now), oldest first
+            now = np.array([y[c] for c in cm.HIST_COLUMNS])
+            v = np.concatenate([lay.delay(z)[:, ::-1], now[:, None]], axis=1)   # (4, N+1)
+            seg = history_segments(v, h, self.interpolation)
+            p[cm.P_SEG:cm.P_SEG + n * cm.SEG_LEN] = seg.ravel()
+            # before the first segment (never read: t - tau_c >= -tau_c), the oldest sample
+            p[cm.P_HIST:cm.P_HIST + 4] = v[0, 0], v[2, 0], v[1, 0], v[3, 0]
+        p[cm.P_NSEG] = n
+        self.integ.reset(0.0, y, p)
+        self.integ.s[wm.G_SECTION] = 1.0      # on the section, just crossed upwards
+
+    def read(self, t: float, y) -> np.ndarray:
+        """z of the integrator's state y on the section at time t (the delay line from the
+        history segments in p)."""
+        lay = self.layout
+        z = np.empty(lay.size)
+        z[:6] = (y[wm.Y_H], 0.5 * (y[wm.TH_R] + y[wm.TH_L]), y[wm.VX_H], y[wm.VY_H],
+                 y[wm.OM_R], y[wm.OM_L])
+        z[Z_CPG_R:Z_CPG_R + 5] = y[cm.CPG_R:cm.CPG_R + 5]
+        z[Z_CPG_L:Z_CPG_L + 5] = y[cm.CPG_L:cm.CPG_L + 5]
+        if lay.n_delay:
+            z[Z_DELAY:] = self.sample_history(t, y, lay.spacing * np.arange(1, lay.n_delay + 1)
+                                              ).ravel()
+        return z
+
+    def sample_history(self, t: float, y, lags) -> np.ndarray:
+        """The leg states (4, len(lags)) at t - lag for lags in [0, tau_c], from p."""
+        delayed = cm.kernels().delayed
+        yy = np.ascontiguousarray(y, dtype=float)
+        out = np.empty((4, len(lags)))
+        for i, lag in enumerate(lags):
+            out[:, i] = delayed(t - lag + self.tau_c, yy, self.p)
+        return out
+
+    # -- integrating ---------------------------------------------------------------------
+    def _run(self, t_stop: float, max_records: int) -> int:
+        """run_chunks to t_stop (or the max_records-th recorded event); the status. Dense
+        output goes to ``self._ts``/``self._ys`` (the next sample: ``self._io[1]``)."""
+        integ = self.integ
+        integ.set_max_records(max_records)
+        self._io[0] = 0
+        self._io[2] = 0
+        tv, y, p, s, atol, ev_kind, ev_dir = integ.kernel_args(self.p)
+        ck = cm.kernels()
+        model = self.model
+        status = ck.run_chunks(model.rhs, model.events, model.mode_key, tv, y, p, s, atol,
+                               ev_kind, ev_dir, float(t_stop), *integ.log_args(), self._ts,
+                               self._ys, integ.step_log, self._io, self._cols, self.cap)
+        if status == ck.HISTORY_FULL:
+            # thousands of steps within tau_c: what a chattering contact does (a walker
+            # that came to rest); a stall like the integrator's own Zeno guard
+            raise GaitError('stall: more than %d integrator steps within tau_c at t = %.3f '
+                            's (the contact chatters: the walker came to rest or rolls '
+                            'back)' % (self.cap, integ.t))
+        return int(status)
+
+    def next_crossing(self, watchdog: GaitWatchdog, t_limit: float):
+        """Integrate to the next upward section crossing: (t, y, half) with half the
+        downward crossing (t, x_h) before it, or GaitError with the watchdog's reason."""
+        integ = self.integ
+        half = None
+        while True:
+            status = self._run(t_limit, 1)
+            if status == rs.ST_RECORDS:
+                ev = integ.recorded_events(int(self._io[0]), wm.G_SECTION)
+                if not ev:
+                    continue
+                te, _, de, ye = ev[-1]
+                if de < 0:
+                    half = (te, ye[wm.X_H])
+                    continue
+                v = watchdog.crossing(te, +1, ye[wm.X_H])
+                if v is not None:
+                    raise GaitError(v.reason)
+                return te, ye, half
+            if status == rs.ST_DONE and integ.t < t_limit:
+                continue                  # the driver's event log was nearly full
+            v = watchdog.status(status, integ.t, integ.y, integ.s)
+            if v is None:
+                v = watchdog.status(status, t_limit, integ.y, integ.s)
+            raise GaitError(v.reason if v is not None else
+                            'integration stopped: %s' % rs.message(status))
+
+    def _stride(self, index: int, t0: float, y0, watchdog) -> CoupledStride:
+        """Integrate the stride starting at the crossing (t0, y0) already loaded."""
+        t1, y1, half = self.next_crossing(watchdog, t0 + self.cfg.max_stride_time)
+        q = cm.Q0
+        c0 = Crossing(t0, 1, y0[wm.X_H], y0[q + 1], y0[q + 2], y0[q + 3], y0[q + 4])
+        c1 = Crossing(t1, 1, y1[wm.X_H], y1[q + 1], y1[q + 2], y1[q + 3], y1[q + 4])
+        ch = None if half is None else Crossing(half[0], -1, half[1], 0.0, 0.0, 0.0, 0.0)
+        st = stride_metrics(index, c0, c1, self.total_mass, ch)
+        return CoupledStride(st, self.read(t1, y1), y1[cm.W_GROUND] - y0[cm.W_GROUND])
+
+    def stride(self, z, index: int = 0, sample_times=None) -> CoupledStride:
+        """One stride of the map from z (x_h, time and the quadratures start at 0); with
+        ``sample_times`` (ascending, within the stride) the leg states there are in
+        :attr:`samples` afterwards, (4, n) in ``DELAY_NAMES`` order."""
+        self.load(z)
+        self._io[1] = 0
+        if sample_times is not None:
+            self._ts = np.ascontiguousarray(sample_times, dtype=float)
+            self._ys = np.full((len(self._ts), cm.N_STATE), np.nan)
+        watchdog = GaitWatchdog(self.model.walker.fall_height, self.cfg.max_stride_time)
+        watchdog.arm(0.0, 0.0)
+        try:
+            st = self._stride(index, 0.0, self.integ.y.copy(), watchdog)
+        finally:
+            self.seconds += self.integ.t
+            if sample_times is not None:
+                self.samples = self._ys[:, list(cm.HIST_COLUMNS)].T.copy()
+                self._ts = np.zeros(0)
+                self._ys = np.zeros((0, cm.N_STATE))
+        self.strides += 1
+        return st
+
+    def orbit_history(self, z, lags) -> np.ndarray:
+        """The leg states (4, len(lags)) ``lag`` seconds before the section on the periodic
+        orbit through the fixed point z: the stride from z at T - (lag mod T) (two strides:
+        one for T, one sampling). For a new delay line when tau_c or h changes."""
+        T = self.stride(z).metrics.T
+        lags = np.asarray(lags, float)
+        ts = np.minimum(T - np.mod(lags, T), T * (1.0 - 1e-9))   # within this stride
+        order = np.argsort(ts)
+        self.stride(z, sample_times=ts[order])
+        out = np.empty((4, len(lags)))
+        out[:, order] = self.samples
+        return out
+
+    def __call__(self, z, k: int = 1):
+        """The map applied k times (each from the resampled state the previous one
+        returned): (z_k, [CoupledStride, ...]). Raises GaitError when it falls or stalls."""
+        out = []
+        for i in range(k):
+            st = self.stride(z, i)
+            out.append(st)
+            z = st.z_end
+        return z, out
+
+
+@dataclasses.dataclass
+class TransientStart:
+    """Where a continuous-coupling transient left the map: a starting point for Newton."""
+
+    z: np.ndarray
+    strides: List[StrideMetrics]
+    converged: bool
+    seconds: float            # simulated, warm start included [s]
+
+
+def transient_start(smap: CoupledStrideMap, y0=None, until_converged: float = 1e-2,
+                    max_duration: float = 30.0) -> TransientStart:
+    """The continuous coupling from the warm start (as ``closed_loop.run_continuous``: the
+    passive gait, ``cfg.warmup`` s open loop on the warm-start slope, then closed) until
+    its strides are within ``until_converged`` of their limit (``gait_metrics.converged``)
+    or ``max_duration`` closed-loop seconds have passed; z at the last upward crossing."""
+    cfg = smap.cfg
+    if y0 is None:
+        y0, _ = initial_walker_state(cfg)
+    history = (tuple(cfg.history), tuple(cfg.history))
+    closed = cfg.warmup <= 0.0
+    p = smap.p
+    p[:cm.P_SEG] = CoupledModel(cfg.start_walker).param_vector(
+        cfg.cpg_right, cfg.cpg_left, closed, cfg.hip_moment_sign, history)
+    integ = smap.integ
+    integ.reset(0.0, CoupledModel.state(y0), p)
+    watchdog = GaitWatchdog(smap.model.walker.fall_height, cfg.max_stride_time)
+    try:
+        while not closed and integ.t < cfg.warmup:
+            status = smap._run(cfg.warmup, 0)
+            if status != rs.ST_DONE:
+                v = watchdog.status(status, integ.t, integ.y, integ.s)
+                raise GaitError('during the warm start: %s' % (
+                    v.reason if v else rs.message(status)))
+        p[:cm.P_SEG] = smap.head              # closed, on the run's own slope
+        watchdog.arm(integ.t)
+        t0, y0c, _ = smap.next_crossing(watchdog, integ.t + cfg.max_stride_time)
+        strides = []
+        while True:
+            st = smap._stride(len(strides), t0, y0c, watchdog)
+            strides.append(st.metrics)
+            t0, y0c = integ.t, integ.y.copy()
+            if converged(strides, until_converged) or t0 - cfg.warmup >= max_duration:
+                break
+    finally:
+        smap.seconds += integ.t
+    return TransientStart(st.z_end, strides, converged(strides, until_converged), integ.t)
+
+
+def map_jacobian(smap: CoupledStrideMap, z, rel_step: float = 1e-5, base=None):
+    """(P(z), its stride, DP(z)) by forward differences: column i perturbed by rel_step
+    times the scale of its block (``SectionLayout.scales``). ``base``: the stride from z,
+    when already known."""
+    z = np.asarray(z, float)
+    if base is None:
+        base = smap.stride(z)
+    f0 = base.z_end
+    dz = rel_step * smap.layout.scales(z)
+    jac = np.empty((len(z), len(z)))
+    for i in range(len(z)):
+        zp = z.copy()
+        zp[i] += dz[i]
+        jac[:, i] = (smap.stride(zp).z_end - f0) / dz[i]
+    return f0, base, jac
+
+
+class FixedPointError(GaitError):
+    """Newton found no fixed point (the reason says why). ``seconds_simulated``: what
+    the attempt simulated (set by :func:`closed_loop_fixed_point`)."""
+
+    seconds_simulated = 0.0
+
+
+@dataclasses.dataclass
+class FixedPoint:
+    """A fixed point of the closed loop's stride map: the periodic gait of the continuous
+    coupling, with its Floquet multipliers."""
+
+    config: LoopConfig
+    layout: SectionLayout
+    z: np.ndarray
+    stride: StrideMetrics        # the stride from z (T, S, W, E_exp, eta, E_m, ...)
+    multipliers: np.ndarray      # eigenvalues of DP(z), complex, largest |mu| first
+    residual: float              # max |P(z) - z| in block scales
+    newton_iterations: int
+    jacobians: int               # forward-difference Jacobians computed
+    seconds_simulated: float     # all of it: start transient, Newton, Jacobians [s]
+    seconds_start: float         # the part spent on the start transient [s]
+    strides_simulated: int       # map evaluations (start transient not counted)
+    rtol: float
+    start: str = ''              # where Newton started
+    wall_seconds: float = 0.0
+    residuals: List[float] = dataclasses.field(default_factory=list)  # per iteration
+    interpolation: str = 'cubic'     # how the map joins the delay-line samples
+    jacobian: Optional[np.ndarray] = None   # DP(z), forward differences (multipliers)
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.max(np.abs(self.multipliers)) < 1.0)
+
+    @property
+    def abs_multipliers(self) -> np.ndarray:
+        return np.abs(self.multipliers)
+
+    @property
+    def error_bound(self) -> float:
+        """About how far z is from the exact fixed point, in block scales: the residual
+        divided by the distance of the largest multiplier from 1 (a slow mode amplifies
+        the residual)."""
+        return self.residual / max(abs(1.0 - self.multipliers[0]), 1e-12)
+
+    def summary(self) -> dict:
+        """The numbers as plain Python values (for JSON)."""
+        d = {k: getattr(self.stride, k) for k in ('T', 'S', 'v', 'f', 'W', 'E_exp', 'eta',
+                                                   'E_m', 'T1', 'S1')}
+        d.update(multipliers=[float(a) for a in self.abs_multipliers],
+                 multipliers_complex=[[float(m.real), float(m.imag)]
+                                      for m in self.multipliers],
+                 stable=self.stable, residual=self.residual, error_bound=self.error_bound,
+                 newton_iterations=self.newton_iterations, jacobians=self.jacobians,
+                 residuals=list(self.residuals),
+                 seconds_simulated=self.seconds_simulated,
+                 seconds_start=self.seconds_start,
+                 strides_simulated=self.strides_simulated,
+                 history_spacing=self.layout.spacing, delay_samples=self.layout.n_delay,
+                 history_interpolation=self.interpolation,
+                 rtol=self.rtol, start=self.start,
+                 fixed_point=dict(zip(self.layout.names(), map(float, self.z))))
+        return d
+
+
+def _stride_value(key):
+    return property(lambda self: getattr(self.stride, key),
+                    doc='%s of the stride at the fixed point (see StrideMetrics)' % key)
+
+
+for _key in ('T', 'S', 'v', 'f', 'W', 'E_exp', 'eta', 'E_m', 'T1', 'S1'):
+    setattr(FixedPoint, _key, _stride_value(_key))
+
+
+def _scaled_residual(smap, z, fz) -> float:
+    return float(np.max(np.abs(fz - z) / smap.layout.scales(z)))
+
+
+def find_fixed_point(smap: CoupledStrideMap, z0, tol: float = 1e-8, max_iter: int = 12,
+                     rel_step: float = 1e-5, max_step: float = 0.2,
+                     seconds_start: float = 0.0, start: str = '') -> FixedPoint:
+    """Newton's method on P(z) - z = 0 from z0, with a forward-difference Jacobian.
+
+    Steps longer than ``max_step`` block scales are cut back to it (as
+    ``stride_map.find_fixed_point`` damps); a step that does not lower the residual (or
+    falls) is halved, at most 5 times. Between Jacobians each accepted step updates the
+    Jacobian by Broyden's rank-one secant rule (no extra strides); a fresh forward-
+    difference Jacobian is computed when the residual falls less than twofold or no step
+    helps. Converged when the residual, max |P(z) - z| in block scales, is below ``tol``;
+    the multipliers are then the eigenvalues of a forward-difference Jacobian computed at
+    that z (never of an updated one). Raises FixedPointError otherwise.
+    """
+    t_wall = time.perf_counter()
+    sec0, str0 = smap.seconds, smap.strides
+    z = np.asarray(z0, float).copy()
+    eye = np.eye(len(z))
+    try:
+        fz, base, jac = map_jacobian(smap, z, rel_step)
+    except GaitError as e:
+        raise FixedPointError('the start of Newton does not walk: %s' % e) from None
+    fresh, jacobians = True, 1
+    res = _scaled_residual(smap, z, fz)
+    history = [res]
+    it = 0
+    while res >= tol:
+        if it >= max_iter:
+            raise FixedPointError('Newton did not converge: residual %.2e after %d '
+                                  'iterations (tolerance %.1e)' % (res, it, tol))
+        it += 1
+        sc = smap.layout.scales(z)
+        try:
+            dz = np.linalg.solve(jac - eye, z - fz)
+        except np.linalg.LinAlgError:
+            raise FixedPointError('DP - I is singular (a multiplier at 1: a fold or the '
+                                  'edge of the gait)') from None
+        big = float(np.max(np.abs(dz) / sc))
+        if big > max_step:
+            dz *= max_step / big
+        res_new, st = math.inf, None
+        for _ in range(6):
+            try:
+                st = smap.stride(z + dz)
+                res_new = _scaled_residual(smap, z + dz, st.z_end)
+            except GaitError:
+                res_new = math.inf
+            if res_new < res:
+                break
+            dz *= 0.5
+        if not res_new < res:
+            if fresh:
+                raise FixedPointError(
+                    'Newton stalled: no step lowers the residual %.2e (iteration %d)%s'
+                    % (res, it, '; that is the map\'s noise floor at rtol %g: loosen tol '
+                       'or tighten rtol' % smap.integ.rtol if res < 1e-7 else ''))
+            fz, base, jac = map_jacobian(smap, z, rel_step, base)
+            fresh, jacobians = True, jacobians + 1
+            continue
+        # Broyden: make the Jacobian map this step onto the change of P it produced
+        u = dz / sc
+        jac += np.outer(st.z_end - fz - jac @ dz, u / sc) / float(u @ u)
+        slow = res_new > 0.5 * res
+        z, fz, base, res = z + dz, st.z_end, st, res_new
+        history.append(res)
+        fresh = False
+        if res >= tol and slow:
+            fz, base, jac = map_jacobian(smap, z, rel_step, base)
+            fresh, jacobians = True, jacobians + 1
+    if not fresh:
+        fz, base, jac = map_jacobian(smap, z, rel_step, base)
+        jacobians += 1
+    mu = np.linalg.eigvals(jac)
+    mu = mu[np.argsort(-np.abs(mu), kind='stable')]
+    return FixedPoint(smap.cfg, smap.layout, z, base.metrics, mu, res, it, jacobians,
+                      seconds_start + smap.seconds - sec0, seconds_start,
+                      smap.strides - str0, smap.integ.rtol, start,
+                      time.perf_counter() - t_wall, history, smap.interpolation, jac)
+
+
+def closed_loop_fixed_point(cfg: LoopConfig, start=None, spacing: Optional[float] = None,
+                            rtol: float = MAP_RTOL, until_converged: float = 1e-2,
+                            interpolation: str = 'cubic', y0=None,
+                            max_duration: float = 30.0, **newton) -> FixedPoint:
+    """The closed loop's periodic gait (continuous coupling) as a fixed point of its
+    stride map, with its Floquet multipliers.
+
+    :param start: where Newton starts: None (the warm start of ``cfg`` and a continuous
+        transient until its strides are within ``until_converged`` of their limit), a
+        :class:`FixedPoint` (e.g. of a nearby configuration; its delay line is resampled
+        when the layout differs) or a state z of this map's layout.
+    :param spacing: the delay line's sample spacing h [s] (default :func:`default_spacing`).
+    :param until_converged, max_duration: when the start transient stops (its strides
+        within this relative distance of their limit, at most this many closed-loop
+        seconds); Newton needs no more than a rough start.
+    :param newton: options of :func:`find_fixed_point` (tol, max_iter, rel_step, ...).
+    Raises FixedPointError (a GaitError) when there is no gait, ValueError for bad input.
+    """
+    t_wall = time.perf_counter()
+    smap = CoupledStrideMap(cfg, spacing, rtol, interpolation=interpolation)
+    try:
+        z0, sec0, desc = _start_state(smap, start, y0, until_converged, max_duration)
+        res = find_fixed_point(smap, z0, seconds_start=sec0, start=desc, **newton)
+    except GaitError as e:
+        err = e if isinstance(e, FixedPointError) else FixedPointError(
+            'no gait to start from: %s' % e)
+        err.seconds_simulated = smap.seconds
+        raise err from None
+    res.wall_seconds = time.perf_counter() - t_wall
+    return res
+
+
+def _start_state(smap, start, y0, until_converged, max_duration):
+    """(z0, seconds simulated for it, description) for :func:`closed_loop_fixed_point`."""
+    if start is None:
+        ts = transient_start(smap, y0, until_converged, max_duration)
+        return ts.z, ts.seconds, (
+            'continuous transient from the warm start, %.1f s (%d closed-loop strides, '
+            '%s to %g)' % (ts.seconds, len(ts.strides),
+                           'converged' if ts.converged else 'not converged',
+                           until_converged))
+    if isinstance(start, FixedPoint):
+        sec0 = smap.seconds
+        z0 = adapt_state(start, smap)
+        return z0, smap.seconds - sec0, 'the fixed point of a nearby configuration'
+    z0 = np.asarray(start, float)
+    if z0.shape != (smap.layout.size,):
+        raise ValueError('start has shape %s, expected (%d,): the state of a map with %d '
+                         'delay samples' % (z0.shape, smap.layout.size, smap.layout.n_delay))
+    return z0, 0.0, 'a given state'
+
+
+def adapt_state(fp: FixedPoint, smap: CoupledStrideMap) -> np.ndarray:
+    """The fixed point ``fp`` as a state of ``smap``'s layout: unchanged when the layouts
+    agree, else the delay line resampled from fp's periodic orbit (a changed tau_c or h).
+    """
+    lay = smap.layout
+    if lay == fp.layout:
+        return fp.z.copy()
+    old = CoupledStrideMap(fp.config, fp.layout.spacing, fp.rtol,
+                           interpolation=fp.interpolation)
+    z = np.empty(lay.size)
+    z[:Z_DELAY] = fp.z[:Z_DELAY]
+    if lay.n_delay:
+        z[Z_DELAY:] = old.orbit_history(fp.z, lay.spacing * np.arange(1, lay.n_delay + 1)
+                                        ).ravel()
+    smap.seconds += old.seconds
+    return z
+
+
+#: the parameters :func:`continue_fixed_points` follows, with their other names
+CONTINUATION_PARAMETERS = {'hip_stiffness': 'walker', 'slope': 'walker', 'g_p': 'cpg',
+                           'tau_c': 'cpg', 'u0': 'cpg'}
+ALIASES = {'K_h': 'hip_stiffness', 'k_h': 'hip_stiffness', 'alpha': 'slope'}
+
+
+def with_parameter(cfg: LoopConfig, name: str, value: float) -> LoopConfig:
+    """``cfg`` with one parameter changed (both CPGs for a CPG parameter). ValueError with
+    the field, the value and what is allowed when the value is out of range."""
+    parameter_value(cfg, name)                  # refuses an unknown name
+    key = ALIASES.get(name, name)
+    if CONTINUATION_PARAMETERS[key] == 'walker':
+        return dataclasses.replace(cfg, walker=dataclasses.replace(cfg.walker,
+                                                                   **{key: float(value)}))
+    return dataclasses.replace(cfg, cpg_right=dataclasses.replace(cfg.cpg_right,
+                                                                  **{key: float(value)}),
+                               cpg_left=dataclasses.replace(cfg.cpg_left,
+                                                            **{key: float(value)}))
+
+
+def parameter_value(cfg: LoopConfig, name: str) -> float:
+    """The value of a continuation parameter in ``cfg`` (the right CPG's for a CPG one)."""
+    key = ALIASES.get(name, name)
+    part = CONTINUATION_PARAMETERS.get(key)
+    if part is None:
+        raise ValueError('parameter %r cannot be followed; allowed: %s' % (
+            name, ', '.join(list(CONTINUATION_PARAMETERS) + list(ALIASES))))
+    return float(getattr(cfg.walker if part == 'walker' else cfg.cpg_right, key))
+
+
+@dataclasses.dataclass
+class ContinuationPoint:
+    """One requested value of a continuation: its fixed point, or why there is none."""
+
+    value: float
+    result: Optional[FixedPoint]
+    reason: str = ''            # why there is no result ('' when there is)
+    halvings: int = 0           # steps halved on the way to this value
+
+    @property
+    def ok(self) -> bool:
+        return self.result is not None
+
+
+def continue_fixed_points(base_cfg: LoopConfig, name: str, values: Sequence[float],
+                          start=None, spacing: Optional[float] = None,
+                          rtol: float = MAP_RTOL, max_halvings: int = 4,
+                          on_point=None, **newton) -> List[ContinuationPoint]:
+    """Follow the closed loop's fixed point along one parameter (``hip_stiffness`` or
+    ``K_h``, ``slope``, ``g_p``, ``tau_c``, ``u0``) through ``values``, in order.
+
+    Each point starts from the previous fixed point (its delay line resampled when tau_c
+    changes the layout); where Newton fails, the step from the last fixed point is halved
+    (at most ``max_halvings`` times, the intermediate fixed points are not reported), and
+    a value still without a fixed point is reported with the reason, the next one starting
+    again from the last fixed point found. Stability is the multipliers' (an unstable
+    fixed point is a result, with ``stable`` False), never a walk's duration.
+
+    :param start: the first point's start: None (its warm start), a :class:`FixedPoint`
+        or a state z (see :func:`closed_loop_fixed_point`).
+    :param spacing: the delay-line spacing (default :func:`default_spacing` of each tau_c).
+    :param on_point: called with each :class:`ContinuationPoint` as it is done.
+    :returns: one :class:`ContinuationPoint` per value.
+    """
+    values = [float(v) for v in values]
+    cfgs = [with_parameter(base_cfg, name, v) for v in values]    # refuse bad values first
+    for c in cfgs:                      # and delay lines that do not fit the spacing
+        delay_line_length(c.cpg_right.tau_c, spacing or default_spacing(c.cpg_right.tau_c))
+    out = []
+    prev = start
+    prev_value = parameter_value(start.config, name) if isinstance(start, FixedPoint) else None
+    for v, cfg in zip(values, cfgs):
+        point = _continue_to(base_cfg, name, prev, prev_value, v, cfg, spacing, rtol,
+                             max_halvings, newton)
+        out.append(point)
+        if point.ok:
+            prev, prev_value = point.result, v
+        if on_point is not None:
+            on_point(point)
+    return out
+
+
+def _continue_to(base_cfg, name, prev, prev_value, value, cfg, spacing, rtol, max_halvings,
+                 newton) -> ContinuationPoint:
+    """The fixed point at ``value`` from ``prev`` (at ``prev_value``), halving the step
+    where Newton fails."""
+    if not isinstance(prev, FixedPoint):             # the first point: no step to halve
+        try:
+            return ContinuationPoint(value, closed_loop_fixed_point(
+                cfg, prev, spacing, rtol, **newton))
+        except GaitError as e:
+            return ContinuationPoint(value, None, str(e))
+    target, halvings, reason = value, 0, ''
+    while True:
+        c = cfg if target == value else with_parameter(base_cfg, name, target)
+        try:
+            res = closed_loop_fixed_point(c, prev, spacing, rtol, **newton)
+        except GaitError as e:
+            reason = str(e)
+            if halvings >= max_halvings:
+                return ContinuationPoint(value, None, '%s (at %s = %g, after halving the '
+                                         'step %d times; the last fixed point: %s = %g)'
+                                         % (reason, name, target, halvings, name,
+                                            prev_value), halvings)
+            halvings += 1
+            target = 0.5 * (prev_value + target)
+            continue
+        if target == value:
+            return ContinuationPoint(value, res, '', halvings)
+        prev, prev_value, target = res, target, value      # an intermediate point
