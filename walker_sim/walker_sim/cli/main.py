@@ -170,6 +170,13 @@ def _print_loop_stride(st):
                                                st.E_exp, st.eta, st.E_m), flush=True)
 
 
+def _loop_params(walker, cpg):
+    """The parameters of a closed-loop run, as closed-loop --json reports them."""
+    return {'hip_stiffness': walker.hip_stiffness, 'slope': walker.slope, 'g_p': cpg.g_p,
+            'g_d': cpg.g_d_effective, 'g_i': cpg.g_i_effective, 'u0': cpg.u0,
+            'k_ee': cpg.k_ee, 'tau_c': cpg.tau_c}
+
+
 def cmd_closed_loop(args):
     """The CPG-driven walker offline: warm start, then the closed loop for --duration."""
     from cpg_controller.core.cpg_params import CpgParams
@@ -183,14 +190,21 @@ def cmd_closed_loop(args):
                         g_d_follows_delay=args.g_d_follows_delay)
         cfg = cl.LoopConfig(walker=walker, cpg_right=cpg, cpg_left=cpg,
                             coupling=args.coupling, control_period=args.control_period,
-                            warmup=args.warmup, rtol=args.rtol)
+                            warmup=args.warmup,
+                            rtol=args.rtol if args.rtol is not None else 1e-8)
         from cpg_controller.core.cpg_core import delay_samples
-        if cfg.coupling == 'sampled':
+        if cfg.coupling == 'sampled' and not args.fixed_point:
             delay_samples(cpg.tau_c, cfg.control_period)
     except ValueError as e:
         _usage_error(e)
     if args.duration <= 0.0:
         _usage_error('--duration must be positive, got %g' % args.duration)
+    if args.fixed_point:
+        return _closed_loop_fixed_point(args, cfg)
+    for flag, given in (('--history-spacing', args.history_spacing is not None),
+                        ('--newton-tol', args.newton_tol is not None)):
+        if given:
+            _usage_error('%s needs --fixed-point' % flag)
     t0 = time.perf_counter()
     y0, desc = cl.initial_walker_state(cfg)
     if not args.json:
@@ -207,9 +221,7 @@ def cmd_closed_loop(args):
          'converged': res.converged, 'coupling': cfg.coupling,
          'control_period': cfg.control_period, 'warmup': cfg.warmup,
          't_closed': res.t_closed, 't_end': res.t_end, 'wall_seconds': wall,
-         'params': {'hip_stiffness': walker.hip_stiffness, 'slope': walker.slope,
-                    'g_p': cpg.g_p, 'g_d': cpg.g_d_effective, 'g_i': cpg.g_i_effective,
-                    'u0': cpg.u0, 'k_ee': cpg.k_ee, 'tau_c': cpg.tau_c},
+         'params': _loop_params(walker, cpg),
          'f_pendulum': walker.pendulum_frequency()}
     for key in ('T', 'S', 'v', 'f', 'W', 'E_exp', 'eta', 'E_m'):
         d[key] = getattr(last, key) if last is not None else None
@@ -232,6 +244,89 @@ def cmd_closed_loop(args):
         if args.plot:
             print('plot written to %s' % args.plot)
     return exit_codes.OK if res.walks else exit_codes.NO_GAIT
+
+
+def _closed_loop_fixed_point(args, cfg):
+    """closed-loop --fixed-point: the gait as a fixed point of the continuous coupling's
+    stride map (Newton) with its Floquet multipliers, instead of a long transient."""
+    from walker_sim.loop import fixed_point as fp
+    if args.plot:
+        _usage_error('--plot is not available with --fixed-point (run closed-loop without '
+                     'it for the plot)')
+    rtol = fp.MAP_RTOL if args.rtol is None else args.rtol
+    newton = {} if args.newton_tol is None else {'tol': args.newton_tol}
+    start_tol = 1e-2 if args.until_converged is None else args.until_converged
+    walker, cpg = cfg.walker, cfg.cpg_right
+    t0 = time.perf_counter()
+    try:
+        smap = fp.CoupledStrideMap(cfg, args.history_spacing, rtol)   # checks the layout
+    except ValueError as e:
+        _usage_error(e)
+    lay = smap.layout
+    if not args.json:
+        print('closed-loop fixed point (continuous coupling; delay line of %d samples at '
+              'h = %.4g s, %s; rtol %g): slope %g rad, K_h %g N m/rad, g_p %g, u0 %g, '
+              'tau_c %g s; Newton from a warm start of %g s and a continuous transient to '
+              '%g' % (lay.n_delay, lay.spacing, smap.interpolation, rtol, walker.slope,
+                      walker.hip_stiffness, cpg.g_p, cpg.u0, cpg.tau_c, cfg.warmup,
+                      start_tol), flush=True)
+    res, reason, seconds = None, '', 0.0
+    try:
+        res = fp.closed_loop_fixed_point(cfg, spacing=args.history_spacing, rtol=rtol,
+                                         until_converged=start_tol,
+                                         max_duration=args.duration, **newton)
+    except fp.GaitError as e:
+        reason = 'no fixed point: %s' % e
+        seconds = getattr(e, 'seconds_simulated', 0.0)
+    wall = time.perf_counter() - t0
+    walks = res is not None and res.stable
+    if res is not None and not res.stable:
+        reason = 'the fixed point is unstable (largest |mu| = %.4f)' % res.abs_multipliers[0]
+    if args.json:
+        print(json.dumps(_json_safe(_fixed_point_json(cfg, res, walks, reason, seconds,
+                                                      wall)), default=_json_default))
+    else:
+        _print_fixed_point(res, wall)
+        if not walks:
+            print('no gait: %s' % reason)
+            if res is None:
+                print('%.1f s simulated in %.2f s wall' % (seconds, wall))
+    return exit_codes.OK if walks else exit_codes.NO_GAIT
+
+
+def _fixed_point_json(cfg, res, walks, reason, seconds, wall):
+    """closed-loop's keys for a fixed point (its one stride), and the fixed point's own."""
+    d = {'walks': walks, 'reason': reason,
+         'kind': 'walking' if walks else ('unstable' if res is not None else 'no_gait'),
+         'converged': res is not None, 'coupling': 'continuous', 'fixed_point_method':
+         'newton', 'warmup': cfg.warmup, 'wall_seconds': wall,
+         'params': _loop_params(cfg.walker, cfg.cpg_right),
+         'f_pendulum': cfg.walker.pendulum_frequency()}
+    for key in ('T', 'S', 'v', 'f', 'W', 'E_exp', 'eta', 'E_m'):
+        d[key] = getattr(res.stride, key) if res is not None else None
+    d['strides'] = [res.stride.as_dict()] if res is not None else []
+    if res is not None:
+        d.update(res.summary())
+    else:
+        d.update(multipliers=None, stable=False, seconds_simulated=seconds)
+    return d
+
+
+def _print_fixed_point(res, wall):
+    if res is None:
+        return
+    st = res.stride
+    print('fixed point: T = %.6f s (f = %.4f 1/s), S = %.6f m, v = %.6f m/s, W = %.4e J, '
+          'E_exp = %.4e J, eta = %.4f %%, E_m = %.5f J/(kg m)'
+          % (st.T, st.f, st.S, st.v, st.W, st.E_exp, st.eta, st.E_m))
+    mu = res.abs_multipliers
+    print('Floquet multipliers |mu| (largest first, %d of %d): %s'
+          % (min(8, len(mu)), len(mu), ' '.join('%.4f' % m for m in mu[:8])))
+    print('%s: largest |mu| = %.4f; residual %.1e after %d Newton iterations, %d '
+          'Jacobians' % ('stable' if res.stable else 'unstable', mu[0], res.residual,
+                         res.newton_iterations, res.jacobians))
+    print('%.1f s simulated (%.1f s of them the start transient) in %.2f s wall'
+          % (res.seconds_simulated, res.seconds_start, wall))
 
 
 def cmd_run(args):
@@ -357,11 +452,23 @@ def _add_closed_loop(sub):
     p.add_argument('--until-converged', type=_finite_float('--until-converged'),
                    default=None, metavar='RTOL',
                    help='stop early once successive strides agree to RTOL (relative)')
-    p.add_argument('--rtol', type=_finite_float('--rtol'), default=1e-8,
-                   help='integrator tolerance (default 1e-8)')
+    p.add_argument('--rtol', type=_finite_float('--rtol'), default=None,
+                   help='integrator tolerance (default 1e-8; 1e-10 with --fixed-point)')
     p.add_argument('--plot', metavar='FILE.png',
                    help='theta, omega, M of the right leg over the last stride, and the '
                         'metrics per stride')
+    p.add_argument('--fixed-point', action='store_true',
+                   help='the gait as a fixed point of the stride map of the continuous '
+                        'coupling (Newton, Floquet multipliers) instead of a transient; '
+                        '--until-converged is then the start transient\'s tolerance '
+                        '(default 1e-2) and --duration its longest closed-loop time')
+    p.add_argument('--history-spacing', type=_finite_float('--history-spacing'),
+                   default=None, metavar='H',
+                   help='with --fixed-point: spacing of the delay-line samples [s] '
+                        '(default tau_c / ceil(tau_c / 5 ms); tau_c must be a whole number '
+                        'of it)')
+    p.add_argument('--newton-tol', type=_finite_float('--newton-tol'), default=None,
+                   help='with --fixed-point: residual tolerance of Newton (default 1e-8)')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(func=cmd_closed_loop)
 
