@@ -14,6 +14,8 @@ def pytest_configure(config):
     config.addinivalue_line('filterwarnings',
                             'ignore:module .sre_.* is deprecated:DeprecationWarning')
     config.addinivalue_line('markers', 'graph: multi-process ROS graph tests (slow)')
+    config.addinivalue_line('markers', 'slow: offline tests of more than about 20 s '
+                            '(-m "not slow" skips them)')
 
 
 @pytest.fixture
