@@ -202,7 +202,8 @@ def test_sampled_coupling_approaches_the_fixed_point_at_first_order(paper_fp):
 
 @pytest.mark.slow
 def test_continuation_halves_the_step_and_reports_where_it_ends(paper_fp):
-    # with g_p = 19 the gait is lost between K_h = 30 and 40 (the stride shrinks to rest)
+    # with g_p = 19 the gait ends in a fold near K_h = 31 (the largest multiplier goes to
+    # 1: 0.9993 at K_h = 31, scripts/fixed_point_checks.py fold); Newton finds none at 40
     (p,) = fp.continue_fixed_points(PAPER, 'K_h', [40.0], start=paper_fp, max_halvings=1)
     assert not p.ok and p.halvings == 1
     assert 'after halving the step 1 times; the last fixed point: K_h = 25' in p.reason

@@ -52,7 +52,7 @@ Newton (:func:`find_fixed_point`) uses a forward-difference Jacobian with pertur
 CPG integrals, delayed angles, delayed rates), damped like ``stride_map.find_fixed_point``,
 and Broyden updates between Jacobians. The map's integrator runs at rtol 1e-10: the map is
 then smooth to 5e-10 of the block scales (1e-8 at rtol 1e-9), far below the
-perturbation; the largest multipliers agree to 3e-5 for perturbations of 1e-6 to 1e-4.
+perturbation; the largest multipliers agree to 4e-5 for perturbations of 1e-6 to 1e-4.
 The Floquet multipliers are the eigenvalues of a Jacobian computed at the fixed point;
 stable means all inside the unit circle. :func:`continue_fixed_points` follows a fixed
 point along one parameter.
