@@ -11,6 +11,30 @@ stride map acts on z = [y_h, theta, vx_h, vy_h, omega_r, omega_l]. A periodic ga
 fixed point of P^k (k = 1 for the ordinary gait); Newton's method finds it, and the
 eigenvalues of DP^k at it (the Floquet multipliers) say whether it is stable (all inside
 the unit circle).
+
+Newton and the multipliers work in the three slow coordinates s = [theta, omega_r,
+omega_l] (:data:`SLOW_NAMES`). The other three, y_h, vx_h and vy_h, are the stance foot's
+state in the stiff contact: the foot's penetration and velocity relative to its contact
+point (:func:`contact_offsets`), which the contact forces slave to the slow state within
+the stride. The map is not differentiable in them on the scale of a finite difference: the
+one-sided damper of Eq. A.1 (B_y only while the foot moves down) switches off when the
+stance foot starts to rise during unloading, at a time that depends very sensitively on
+its creep (time constant B_y / K_y = 0.1 s, velocity near zero), and from then on the foot
+rings undamped at sqrt(K_y / m), about 300 rad/s, until heel strike. A change of y_h by
+1e-6 m shifts that ringing's phase at heel strike, so P(z) wiggles in y_h with an envelope
+proportional to the change, the same at rtol 1e-8 and 1e-12 (it is the model, not the
+integrator). Finite differences in the full z therefore gave multipliers that depended on
+the step (0.71 to 0.85 at slope 6e-3, where the transient decays by 0.583 per stride).
+Differences taken in s, with the contact offsets held (:func:`lift_slow`), agree with the
+simulated decay to 1e-3 for steps from 1e-4 to 1e-7; the three contact directions have
+multipliers of about zero and are left out. ``find_fixed_point(..., coordinates='full')``
+keeps the old six-coordinate Newton.
+
+:class:`HalfStrideMap` is the map from the upward crossing to the downward one with the
+legs swapped (the walker is symmetric), H; the stride map is P = H o H. A symmetric gait is
+a fixed point of H, so Newton on H stays on the symmetric branch through the pitchfork
+where the limping gaits branch off, and there the stride map's multipliers are the
+squares of H's.
 """
 
 import dataclasses
@@ -26,6 +50,9 @@ from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams
 
 Z_NAMES = ('y_h', 'theta', 'vx_h', 'vy_h', 'omega_r', 'omega_l')
+#: The slow section coordinates Newton and the multipliers use (indices into z).
+SLOW_NAMES = ('theta', 'omega_r', 'omega_l')
+SLOW_INDEX = (1, 4, 5)
 
 
 def full_state(z) -> np.ndarray:
@@ -37,6 +64,35 @@ def reduce_state(y) -> np.ndarray:
     """Reduced section coordinates of a full state on the section."""
     return np.array([y[wm.Y_H], 0.5 * (y[wm.TH_R] + y[wm.TH_L]), y[wm.VX_H], y[wm.VY_H],
                      y[wm.OM_R], y[wm.OM_L]])
+
+
+def mirror(z) -> np.ndarray:
+    """The reduced section state with the legs swapped (z = [..., omega_r, omega_l])."""
+    z = np.asarray(z, float)
+    return np.array([z[0], z[1], z[2], z[3], z[5], z[4]])
+
+
+def contact_offsets(z, leg_length: float = 1.0) -> np.ndarray:
+    """The stance (left) foot's state on the section: [sink below the ground [m], x and y
+    velocity [m/s]]: y_h = l cos(theta) - sink, vx_h = -l cos(theta) omega_l + u_x,
+    vy_h = -l sin(theta) omega_l + u_y."""
+    th, om = z[1], z[5]
+    return np.array([leg_length * np.cos(th) - z[0], z[2] + leg_length * np.cos(th) * om,
+                     z[3] + leg_length * np.sin(th) * om])
+
+
+def project_slow(z) -> np.ndarray:
+    """The slow coordinates s = [theta, omega_r, omega_l] of a section state."""
+    return np.array([z[1], z[4], z[5]])
+
+
+def lift_slow(s, offsets, leg_length: float = 1.0) -> np.ndarray:
+    """The section state with slow coordinates s and the stance foot's contact offsets
+    (:func:`contact_offsets`); lift_slow(project_slow(z), contact_offsets(z)) == z."""
+    th, om_r, om_l = s
+    l = leg_length
+    return np.array([l * np.cos(th) - offsets[0], th, -l * np.cos(th) * om_l + offsets[1],
+                     -l * np.sin(th) * om_l + offsets[2], om_r, om_l])
 
 
 @dataclasses.dataclass
@@ -99,13 +155,15 @@ class StrideSimulator:
         if on_section:
             self.integ.s[wm.G_SECTION] = 1.0
 
-    def next_stride(self, index: int = 0, sample_times=None):
+    def next_stride(self, index: int = 0, sample_times=None, half: bool = False):
         """Integrate to the next upward section crossing.
 
         Returns (stride or None, kind, reason, samples). Strides start at the previous
         upward crossing, so the first call after :meth:`start` from a state off the
         section returns the partial stride to the first crossing (flagged by the caller).
-        Falls and stalls are the :class:`GaitWatchdog`'s verdicts.
+        Falls and stalls are the :class:`GaitWatchdog`'s verdicts. With ``half`` it stops
+        at the next downward crossing instead and returns that half-stride (T = T1,
+        S = S1), its end state as it is (legs not swapped).
         """
         integ = self.integ
         t0 = integ.t
@@ -128,6 +186,14 @@ class StrideSimulator:
             if res.event_dir[-1] < 0:          # the left leg passes: half a stride
                 t_half = res.t
                 x_half = res.event_y[-1][wm.X_H]
+                if half:
+                    yh = res.event_y[-1]
+                    st = Stride(index, t0, t_half - t0, x_half - y0[wm.X_H], t_half - t0,
+                                x_half - y0[wm.X_H], reduce_state(yh), yh.copy())
+                    if x_half <= y0[wm.X_H]:
+                        return st, 'stall', ('stall: the half-stride went backwards '
+                                             '(S = %.4f m)' % (x_half - y0[wm.X_H])), pieces
+                    return st, 'walking', '', pieces
                 continue
             y1 = res.event_y[-1]
             if t_half is None:
@@ -189,6 +255,28 @@ class StrideMap:
         return strides[-1].z_end, strides
 
 
+class HalfStrideMap:
+    """The half-stride map H: from the upward crossing to the downward one, legs swapped
+    (:func:`mirror`), so that H(z) is again a state just after an upward crossing and the
+    stride map is P = H o H. Called like :class:`StrideMap`; the strides it returns are
+    half-strides (T, S of the half)."""
+
+    def __init__(self, params: WalkerParams, rtol: float = 1e-10, **kw):
+        self.sim = StrideSimulator(params, rtol=rtol, **kw)
+
+    def __call__(self, z, k: int = 1):
+        strides = []
+        for i in range(k):
+            self.sim.start(full_state(z), on_section=True)
+            st, kind, reason, _ = self.sim.next_stride(i, half=True)
+            if st is None or kind != 'walking':
+                raise GaitError(reason or 'the half-stride map left the walking region')
+            z = mirror(st.z_end)
+            st.z_end = z
+            strides.append(st)
+        return z, strides
+
+
 class GaitError(RuntimeError):
     """The stride map could not be evaluated (the walker fell or stalled)."""
 
@@ -200,9 +288,11 @@ class PeriodicGait:
     z: np.ndarray
     period: int
     strides: List[Stride]
-    multipliers: np.ndarray   # complex eigenvalues of DP^k
+    multipliers: np.ndarray   # complex eigenvalues of DP^k (slow coordinates, see above)
     residual: float
     newton_iterations: int
+    jacobian: Optional[np.ndarray] = None   # DP^k in the coordinates of the multipliers
+    coordinates: str = 'slow'               # 'slow' (s = SLOW_NAMES) or 'full' (z)
 
     @property
     def T(self) -> float:
@@ -235,27 +325,74 @@ def stride_jacobian(smap: StrideMap, z, k: int = 1, rel_step: float = 1e-6):
     return f0, strides, jac
 
 
-def find_fixed_point(smap: StrideMap, z0, k: int = 1, tol: float = 1e-10,
-                     max_iter: int = 12) -> PeriodicGait:
-    """Newton's method on P^k(z) - z = 0 from z0."""
+def _leg_length(smap) -> float:
+    return float(smap.sim.params.leg_length)
+
+
+def slow_jacobian(smap, z, k: int = 1, rel_step: float = 1e-5):
+    """Forward-difference Jacobian of P^k in the slow coordinates s at z, the stance
+    foot's contact offsets held at those of z (see the module docstring).
+
+    Returns (P^k(z), its strides, the 3 x 3 Jacobian ds'/ds)."""
+    z = np.asarray(z, float)
+    l = _leg_length(smap)
+    f0, strides = smap(z, k)
+    off = contact_offsets(z, l)
+    s0 = project_slow(z)
+    p0 = project_slow(f0)
+    jac = np.zeros((3, 3))
+    for j in range(3):
+        ds = rel_step * max(abs(s0[j]), 0.1)
+        sp = s0.copy()
+        sp[j] += ds
+        fj, _ = smap(lift_slow(sp, off, l), k)
+        jac[:, j] = (project_slow(fj) - p0) / ds
+    return f0, strides, jac
+
+
+def _newton_step_limit(dz, z):
+    """Damp wild steps: a Newton step larger than 20 % of the state is cut back."""
+    lim = 0.2 * max(float(np.max(np.abs(z))), 0.1)
+    big = float(np.max(np.abs(dz)))
+    return dz * (lim / big) if big > lim else dz
+
+
+def find_fixed_point(smap, z0, k: int = 1, tol: float = 1e-10,
+                     max_iter: int = 12, coordinates: str = 'slow') -> PeriodicGait:
+    """Newton's method on P^k(z) - z = 0 from z0 (``smap`` a :class:`StrideMap` or a
+    :class:`HalfStrideMap`).
+
+    ``coordinates='slow'`` (default): steps and multipliers in the slow coordinates, the
+    contact offsets of the next iterate taken from the map's output (where the contact has
+    relaxed them); converged when every one of the six coordinates of P^k(z) - z is below
+    tol. ``'full'``: the former Newton with differences in all six coordinates.
+    """
+    if coordinates not in ('slow', 'full'):
+        raise ValueError("coordinates = %r; allowed: 'slow', 'full'" % (coordinates,))
+    slow = coordinates == 'slow'
+    l = _leg_length(smap) if slow else 1.0
     z = np.asarray(z0, float).copy()
-    for it in range(1, max_iter + 1):
-        f0, strides, jac = stride_jacobian(smap, z, k)
+    res = np.inf
+    for it in range(1, max_iter + 2):
+        if slow:
+            f0, strides, jac = slow_jacobian(smap, z, k)
+        else:
+            f0, strides, jac = stride_jacobian(smap, z, k)
         r = f0 - z
         res = float(np.max(np.abs(r)))
-        if res < tol:
-            return PeriodicGait(z, k, strides, np.linalg.eigvals(jac), res, it)
-        dz = np.linalg.solve(jac - np.eye(len(z)), -r)
-        # damp wild steps: a Newton step larger than 20 % of the state is cut back
-        lim = 0.2 * max(float(np.max(np.abs(z))), 0.1)
-        big = float(np.max(np.abs(dz)))
-        if big > lim:
-            dz *= lim / big
-        z = z + dz
-    f0, strides, jac = stride_jacobian(smap, z, k)
-    res = float(np.max(np.abs(f0 - z)))
-    if res < 1e3 * tol:
-        return PeriodicGait(z, k, strides, np.linalg.eigvals(jac), res, max_iter)
+        if res < tol or (it > max_iter and res < 1e3 * tol):
+            return PeriodicGait(z, k, strides, np.linalg.eigvals(jac), res,
+                                min(it, max_iter), jac, coordinates)
+        if it > max_iter:
+            break
+        if slow:
+            s0 = project_slow(z)
+            ds = np.linalg.solve(jac - np.eye(3), -(project_slow(f0) - s0))
+            ds = _newton_step_limit(ds, s0)
+            z = lift_slow(s0 + ds, contact_offsets(f0, l), l)
+        else:
+            dz = np.linalg.solve(jac - np.eye(len(z)), -r)
+            z = z + _newton_step_limit(dz, z)
     raise GaitError('Newton on the %d-stride map did not converge (residual %.2e after %d '
                     'iterations)' % (k, res, max_iter))
 
