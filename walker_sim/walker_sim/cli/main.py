@@ -99,7 +99,12 @@ def cmd_passive(args):
         print(json.dumps(d, default=_json_default))
     else:
         print()
-        if not res.walks and res.gait is None:
+        if res.aperiodic:
+            print('aperiodic walking (from the %s):' % res.initial_state)
+            print('  %s' % res.reason)
+            print('  mean T = %.6f s   S = %.6f m (%.6f .. %.6f)   v = %.6f m/s'
+                  % (d['T'], d['S'], d['S_range'][0], d['S_range'][1], d['v']))
+        elif not res.walks and res.gait is None:
             print('no stable gait: %s' % res.reason)
         else:
             g = res.gait

@@ -5,14 +5,28 @@ Recipe (what ``cpgwalk passive`` runs):
 1. Start from the default initial state: the passive fixed point stored in ``gait_table``
    nearest to the requested (K_h, slope) (computed by ``scripts/make_gait_table.py`` from
    one heel-strike state, :func:`heel_strike_state`, by continuation), or the heel-strike
-   state itself when the table is empty.
+   state itself when the table is empty. When the requested slope is more than
+   ``CONTINUATION_STEP`` away from the stored one, follow the gait there by continuation
+   in slope (:func:`continued_initial_state`): walk ``CONTINUATION_STRIDES`` strides on
+   each intermediate slope, each from where the last one ended, so that the walker stays
+   on the stable branch as it bends through the pitchfork and the period doublings.
+   Started cold on a steep slope from a gait of a shallow one, the transient is violent:
+   from the stored gait of slope 5e-3 on 1.05e-2 the fourth stride ends with the swing
+   leg still turning forward (omega > omega_G) when its foot reaches the ground, so the
+   foot passes into it without a force (Appendix A's clearance rule), is 8.7 mm deep when
+   the leg slows below omega_G, and the 870 N of K_y then throw the walker 0.65 m up; it
+   lands, rolls back and comes to rest on both feet, where the Zeno guard stops it
+   ("chattering"). Followed by continuation it walks there, chaotically, up to 1.13e-2.
 2. Simulate up to ``max_strides`` strides and count the strides of the transient: the
    walk has converged once a stride's section state differs from the one k strides
    earlier by less than ``conv_tol`` (k = 1, or 2, 4, 8 for a period-doubled gait).
 3. Polish with Newton on the k-stride map and compute the Floquet multipliers.
 
 A fall or a stall during the transient means there is no gait from that state; the reason
-says which and when.
+says which and when. A walk that neither falls nor settles into a stable periodic gait
+walks aperiodically (the chaotic gaits beyond the period-doubling cascade of Fig. 4):
+``walks`` is true, ``gait`` None, ``aperiodic`` true, and T, S, v are the means of the
+last strides.
 """
 
 import dataclasses
@@ -20,6 +34,7 @@ from typing import Callable, List, Optional
 
 import numpy as np
 
+from walker_sim.core import walker_model as wm
 from walker_sim.loop import stride_map
 from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams
@@ -38,20 +53,80 @@ def heel_strike_state(params: WalkerParams, theta0: float = 0.13,
         omega_r=swing_ratio * omega0, omega_l=omega0)
 
 
-def default_initial_state(params: WalkerParams):
-    """(state, on_section, description) to start the passive search from."""
+#: Largest slope step [rad] of the continuation from the stored gait to the requested slope.
+CONTINUATION_STEP = 5e-4
+#: Strides walked on each intermediate slope of that continuation.
+CONTINUATION_STRIDES = 12
+
+
+def nearest_stored_gait(params: WalkerParams):
+    """The ``gait_table`` row (K_h, slope, z, T, S, |mu|) nearest to params, or None."""
     try:
         from walker_sim.loop.gait_table import TABLE
     except ImportError:
         TABLE = []
-    if TABLE:
-        def dist(row):
-            return (abs(row[0] - params.hip_stiffness) / 10.0
-                    + abs(row[1] - params.slope) / 2.6e-3)
-        row = min(TABLE, key=dist)
+    if not TABLE:
+        return None
+
+    def dist(row):
+        return (abs(row[0] - params.hip_stiffness) / 10.0
+                + abs(row[1] - params.slope) / 2.6e-3)
+    return min(TABLE, key=dist)
+
+
+def default_initial_state(params: WalkerParams):
+    """(state, on_section, description) to start the passive search from."""
+    row = nearest_stored_gait(params)
+    if row is not None:
         return (stride_map.full_state(np.array(row[2])), True,
                 'stored passive gait at K_h = %g N m/rad, slope = %g rad' % (row[0], row[1]))
     return heel_strike_state(params), False, 'heel-strike state (theta0 = 0.13 rad)'
+
+
+def continuation_slopes(slope_from: float, slope_to: float,
+                        step: float = CONTINUATION_STEP) -> List[float]:
+    """The intermediate slopes (excluding both ends) of steps of at most ``step``."""
+    n = int(np.ceil(abs(slope_to - slope_from) / step - 1e-9))
+    return [float(a) for a in np.linspace(slope_from, slope_to, n + 1)[1:-1]] if n > 1 else []
+
+
+def continued_initial_state(params: WalkerParams, rtol: float = 1e-9,
+                            step: float = CONTINUATION_STEP,
+                            strides: int = CONTINUATION_STRIDES):
+    """(state, on_section, description, error): :func:`default_initial_state`, carried
+    over to params.slope by continuation in slope when the stored gait's slope is more
+    than ``step`` away (K_h is the stored row's throughout, then params'). ``error`` is
+    None, or why the walker did not make it (it fell or stalled on an intermediate
+    slope); the state is then the last one it reached."""
+    y0, on_section, desc = default_initial_state(params)
+    row = nearest_stored_gait(params)
+    if row is None or not on_section:
+        return y0, on_section, desc, None
+    path = continuation_slopes(row[1], params.slope, step)
+    if not path:
+        return y0, on_section, desc, None
+    y = y0
+    for slope in path:
+        pr = dataclasses.replace(params, slope=slope)
+        wr = stride_map.StrideSimulator(pr, rtol=rtol).walk(y, strides, on_section=True)
+        if not wr.walks or not wr.strides:
+            return y, True, desc, ('%s while following the gait from slope %g to %g rad '
+                                   '(at %g rad)' % (wr.reason, row[1], params.slope, slope))
+        y = section_start(wr.strides[-1].y_end)
+    return y, True, ('%s, followed by continuation in slope over %d intermediate slopes '
+                     '(%d strides each)' % (desc, len(path), strides)), None
+
+
+def section_start(y_end) -> np.ndarray:
+    """A stride's end state as the start of a new walk: x_h and the quadratures zeroed."""
+    y = np.zeros_like(np.asarray(y_end, float))
+    y[:wm.N_DYN] = y_end[:wm.N_DYN]
+    y[wm.X_H] = 0.0
+    return y
+
+
+#: Strides whose means report an aperiodic walk.
+APERIODIC_MEAN_STRIDES = 32
 
 
 @dataclasses.dataclass
@@ -64,11 +139,13 @@ class PassiveResult:
     initial_state: str
     samples: Optional[np.ndarray] = None
     sample_times: Optional[np.ndarray] = None
+    aperiodic: bool = False      # walks, but settles into no stable periodic gait
 
     def as_dict(self) -> dict:
         d = {'walks': self.walks, 'reason': self.reason,
              'initial_state': self.initial_state,
              'strides_to_converge': self.strides_to_converge,
+             'aperiodic': self.aperiodic,
              'transient': [s.as_dict() for s in self.strides]}
         g = self.gait
         if g is not None:
@@ -83,6 +160,14 @@ class PassiveResult:
                       'half_strides': [{'T': s.T1, 'S': s.S1, 'T2': s.T - s.T1,
                                         'S2': s.S - s.S1} for s in g.strides],
                       'newton_residual': g.residual})
+        elif self.aperiodic:
+            last = self.strides[-APERIODIC_MEAN_STRIDES:]
+            T = float(np.mean([s.T for s in last]))
+            S = float(np.mean([s.S for s in last]))
+            d.update({'T': T, 'S': S, 'v': S / T, 'f': 1.0 / T, 'period': None,
+                      'stable': None, 'multipliers': None, 'mean_of_strides': len(last),
+                      'S_range': [float(min(s.S for s in last)),
+                                  float(max(s.S for s in last))]})
         else:
             d.update({'T': None, 'S': None, 'v': None, 'f': None, 'multipliers': None})
         return d
@@ -92,13 +177,17 @@ def find_passive_gait(params: WalkerParams, max_strides: int = 100, conv_tol: fl
                       rtol: float = 1e-9, on_stride: Optional[Callable] = None,
                       sample_dt: Optional[float] = None,
                       y0=None) -> PassiveResult:
-    """Simulate the transient from the default initial state, then Newton-polish the gait.
+    """Simulate the transient from the default initial state (carried over to the slope
+    by continuation), then Newton-polish the gait.
 
     :param on_stride: called with each transient :class:`stride_map.Stride` as it completes.
     :param sample_dt: also return the dense trajectory at this spacing [s] (for plots).
     """
     if y0 is None:
-        y0, on_section, desc = default_initial_state(params)
+        y0, on_section, desc, error = continued_initial_state(params, rtol=rtol)
+        if error is not None:
+            return PassiveResult(False, 'no periodic gait from the %s: %s' % (desc, error),
+                                 [], None, None, desc)
     else:
         on_section, desc = False, 'given state'
     sim = stride_map.StrideSimulator(params, rtol=rtol)
@@ -137,19 +226,35 @@ def find_passive_gait(params: WalkerParams, max_strides: int = 100, conv_tol: fl
     samples = np.concatenate(pieces) if pieces else None
     n_samples = 0 if samples is None else len(samples)
     sample_times = None if sample_dt is None else np.arange(n_samples) * sample_dt
+    out = dict(strides=strides, initial_state=desc, samples=samples,
+               sample_times=sample_times)
     if not walks:
         return PassiveResult(False, 'no periodic gait from the %s: %s' % (desc, reason),
-                             strides, None, None, desc, samples, sample_times)
-    if not period:
-        period = stride_map.detect_period(zs, 1e3 * conv_tol) or 1
+                             strides_to_converge=None, gait=None, **out)
+    candidate = period or stride_map.detect_period(zs, 1e3 * conv_tol)
+    aperiodic = ('walks, but aperiodically: no stable periodic gait of 1, 2, 4 or 8 '
+                 'strides within %d strides (the chaotic gait of Fig. 4); T, S, v are the '
+                 'means of the last %d' % (len(strides),
+                                           min(len(strides), APERIODIC_MEAN_STRIDES)))
+    if not candidate:
+        return PassiveResult(True, aperiodic, strides_to_converge=None, gait=None,
+                             aperiodic=True, **out)
     try:
-        g = stride_map.find_fixed_point(stride_map.StrideMap(params), zs[-1], k=period)
+        g = stride_map.find_fixed_point(stride_map.StrideMap(params), zs[-1], k=candidate)
     except stride_map.GaitError as e:
-        return PassiveResult(False, 'the walk did not settle into a periodic gait in %d '
-                             'strides and Newton failed: %s' % (len(strides), e), strides,
-                             None, None, desc, samples, sample_times)
+        if period:
+            return PassiveResult(False, 'the walk settled into a period-%d gait but Newton '
+                                 'failed: %s' % (period, e), strides_to_converge=None,
+                                 gait=None, **out)
+        return PassiveResult(True, aperiodic + ' (Newton on the %d-stride map: %s)'
+                             % (candidate, e), strides_to_converge=None, gait=None,
+                             aperiodic=True, **out)
     if not g.stable:
-        return PassiveResult(False, 'the periodic gait found is unstable (largest |multiplier|'
-                             ' %.3f)' % float(np.max(np.abs(g.multipliers))), strides,
-                             converged_at, g, desc, samples, sample_times)
-    return PassiveResult(True, '', strides, converged_at, g, desc, samples, sample_times)
+        unstable = ('the periodic gait found is unstable (largest |multiplier| %.3f)'
+                    % float(np.max(np.abs(g.multipliers))))
+        if period:
+            return PassiveResult(False, unstable, strides_to_converge=converged_at, gait=g,
+                                 **out)
+        return PassiveResult(True, '%s; %s near which it walks' % (aperiodic, unstable),
+                             strides_to_converge=None, gait=None, aperiodic=True, **out)
+    return PassiveResult(True, '', strides_to_converge=converged_at, gait=g, **out)
