@@ -12,6 +12,7 @@ Subcommands:
 * ``record``: record the graph running on the domain into a rosbag2 bag.
 * ``bag``: ``info``, ``export``, ``plot``, ``metrics`` of a recorded bag (no ROS needed).
 * ``bench``: integrator speed and accuracy against scipy's Radau.
+* ``figures``: the paper's figures (3, 4, 5 so far) and the claims table, on Dask.
 * ``python``: run a Python script or module with the workspace environment.
 """
 
@@ -288,6 +289,61 @@ def cmd_bench(args):
     return bench.main(args)
 
 
+def cmd_figures(args):
+    """Figures (CSV + PNG) and the claims table, computed on the sweep engine."""
+    import os
+    from walker_sim.analysis import claims, figures
+    from walker_sim.analysis.sweep import Sweep
+    try:
+        keys = [] if (args.claim and not args.only) else figures.parse_only(args.only)
+        claim_keys = list(args.claim or [])
+        needs = claims.claims_needs(claim_keys)
+    except ValueError as e:
+        _usage_error(e)
+    if args.workers is not None and args.workers < 1:
+        _usage_error('--workers must be at least 1, got %d' % args.workers)
+    out = os.path.abspath(args.out)
+    os.makedirs(out, exist_ok=True)
+
+    def log(msg):
+        print('[figures] %s' % msg, file=sys.stderr, flush=True)
+    t0 = time.perf_counter()
+    sweep = Sweep(out, cache_dir=args.cache, scheduler=args.scheduler, workers=args.workers)
+    ctx = figures.Context(sweep, out, quick=args.quick, log=log)
+    files = []
+    with sweep:
+        if keys:
+            files += figures.make_figures(ctx, keys)
+        if needs:
+            ctx.compute(needs)
+    wall = time.perf_counter() - t0
+    rows = claims.evaluate(ctx, claim_keys or None)
+    meta = {'figures': keys, 'quick': args.quick, 'workers': sweep.workers,
+            'scheduler': args.scheduler, 'wall_seconds': round(wall, 1),
+            'product_seconds': {k: round(v, 1) for k, v in ctx.seconds.items()},
+            'points': sweep.totals, 'warm_seconds': [round(x, 2) for x in sweep.warm_seconds],
+            'cache': sweep.cache_dir}
+    if not claim_keys:
+        md, js = os.path.join(out, 'claims.md'), os.path.join(out, 'claims.json')
+        claims.write(rows, md, js, meta)
+        files += [md, js]
+    log('wall time %.1f s (%s points computed, %s from the cache, %s failed) on %d worker%s'
+        % (wall, sweep.totals['computed'], sweep.totals['cached'], sweep.totals['failed'],
+           sweep.workers, 's' if sweep.workers > 1 else ''))
+    if args.json:
+        print(json.dumps(_json_safe({'claims': rows, 'files': files, 'meta': meta}),
+                         default=_json_default))
+    else:
+        for r in rows.values():
+            if claim_keys or r['ours'] is not None:
+                print('%-26s paper %-10s ours %-12s %s' % (
+                    r['key'], claims._fmt(r['paper']), claims._fmt(r['ours']),
+                    '' if r['agrees'] is None else ('agrees' if r['agrees'] else 'differs')))
+        for f in files:
+            print('wrote %s' % f)
+    return exit_codes.OK
+
+
 def cmd_python(args):
     sys.argv = [args.script] + args.args
     if args.script == '-m':
@@ -445,6 +501,35 @@ def _add_bench(sub):
     p.set_defaults(func=cmd_bench)
 
 
+def _scheduler(text):
+    if text in ('local', 'inline') or '://' in text or ':' in text:
+        return text
+    raise argparse.ArgumentTypeError("--scheduler must be 'local', 'inline' or a scheduler "
+                                     "address such as tcp://HOST:8786, got %r" % text)
+
+
+def _add_figures(sub):
+    p = sub.add_parser('figures', help="the paper's figures and the claims table, on Dask")
+    p.add_argument('--only', metavar='3,4,5', help='comma-separated figures (default: all '
+                                                   'registered)')
+    p.add_argument('--claim', action='append', metavar='KEY',
+                   help='compute and print one claim alone (repeatable); with --only, '
+                        'besides the figures')
+    p.add_argument('--out', default='figures', metavar='DIR',
+                   help='output folder for figN.png, figN.csv, claims.md, claims.json '
+                        '(default ./figures)')
+    p.add_argument('--cache', metavar='DIR', help='point cache (default DIR/cache)')
+    p.add_argument('--quick', action='store_true', help='coarse grids (CI): about a minute')
+    p.add_argument('--scheduler', type=_scheduler, default='local',
+                   help="'local' (a LocalCluster, default), 'inline' (no Dask) or a "
+                        "scheduler address tcp://HOST:8786")
+    p.add_argument('--workers', type=int, default=None,
+                   help='LocalCluster worker processes, one thread each (default: cores)')
+    p.add_argument('--json', action='store_true',
+                   help='print one JSON object: claims, files written, timing')
+    p.set_defaults(func=cmd_figures)
+
+
 def _add_python(sub):
     p = sub.add_parser('python', help='run a script with the workspace environment')
     p.add_argument('script')
@@ -455,7 +540,8 @@ def _add_python(sub):
 def build_parser():
     ap = argparse.ArgumentParser(prog='cpgwalk', description=__doc__.split('\n\n')[0])
     sub = ap.add_subparsers(dest='command', required=True)
-    for add in (_add_passive, _add_demo, _add_cpg_frequency, _add_closed_loop, _add_run, _add_param, _add_record, _add_bag, _add_bench, _add_python):
+    for add in (_add_passive, _add_demo, _add_cpg_frequency, _add_closed_loop, _add_run,
+                _add_param, _add_record, _add_bag, _add_bench, _add_figures, _add_python):
         add(sub)
     return ap
 
