@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from walker_sim.loop import stride_map
-from walker_sim.loop.passive_gait import default_initial_state, find_passive_gait
+from walker_sim.loop.passive_gait import (continued_initial_state, default_initial_state,
+                                          find_passive_gait)
 from walker_sim.core.walker_params import WalkerParams
 
 
@@ -78,3 +79,35 @@ def test_no_stable_gait_below_the_smallest_slope():
     assert not res.walks
     assert res.reason
     assert 'fall' in res.reason or 'stall' in res.reason or 'unstable' in res.reason
+
+
+def test_multiplier_is_the_simulated_decay_rate():
+    # the slow-coordinate Floquet multiplier equals the rate at which a perturbation of
+    # the gait decays in simulation (the full six-coordinate differences did not: the
+    # stiff contact makes the map rough in y_h, see loop/stride_map.py)
+    params = WalkerParams(slope=6e-3, hip_stiffness=0.0)
+    y0, _, _, err = continued_initial_state(params)
+    assert err is None
+    g = stride_map.find_fixed_point(stride_map.StrideMap(params), stride_map.reduce_state(y0))
+    mu = float(np.max(np.abs(g.multipliers)))
+    z = g.z.copy()
+    z[1] += 1e-4
+    wr = stride_map.StrideSimulator(params, rtol=1e-10).walk(stride_map.full_state(z), 14,
+                                                             on_section=True)
+    d = [float(np.max(np.abs(s.z_end - g.z))) for s in wr.strides]
+    assert d[-1] / d[-2] == pytest.approx(mu, abs=5e-3)
+    assert 0.55 < mu < 0.62
+
+
+def test_steep_slope_is_reached_by_continuation_not_a_cold_start():
+    # from the stored gait of slope 5e-3 a cold start on 1.05e-2 ends in 'chattering'
+    # (the walker is thrown up, lands and comes to rest); followed over in slope steps it
+    # walks there (chaotically, Fig. 4)
+    params = WalkerParams(slope=1.05e-2, hip_stiffness=0.0)
+    y_cold, on_section, _ = default_initial_state(params)
+    cold = stride_map.StrideSimulator(params).walk(y_cold, 10, on_section=on_section)
+    assert not cold.walks and 'chattering' in cold.reason
+    y0, _, desc, err = continued_initial_state(params)
+    assert err is None and 'continuation' in desc
+    wr = stride_map.StrideSimulator(params).walk(y0, 20, on_section=True)
+    assert wr.walks, wr.reason

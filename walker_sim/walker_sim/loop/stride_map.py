@@ -329,9 +329,11 @@ def _leg_length(smap) -> float:
     return float(smap.sim.params.leg_length)
 
 
-def slow_jacobian(smap, z, k: int = 1, rel_step: float = 1e-5):
-    """Forward-difference Jacobian of P^k in the slow coordinates s at z, the stance
-    foot's contact offsets held at those of z (see the module docstring).
+def slow_jacobian(smap, z, k: int = 1, rel_step: float = 1e-5, central: bool = False):
+    """Finite-difference Jacobian of P^k in the slow coordinates s at z, the stance
+    foot's contact offsets held at those of z (see the module docstring): forward
+    differences (3 more evaluations of P^k), or central ones (6; error O(step^2) instead
+    of O(step), for multipliers near a bifurcation, where the map is strongly curved).
 
     Returns (P^k(z), its strides, the 3 x 3 Jacobian ds'/ds)."""
     z = np.asarray(z, float)
@@ -346,7 +348,13 @@ def slow_jacobian(smap, z, k: int = 1, rel_step: float = 1e-5):
         sp = s0.copy()
         sp[j] += ds
         fj, _ = smap(lift_slow(sp, off, l), k)
-        jac[:, j] = (project_slow(fj) - p0) / ds
+        if central:
+            sm_ = s0.copy()
+            sm_[j] -= ds
+            fm, _ = smap(lift_slow(sm_, off, l), k)
+            jac[:, j] = (project_slow(fj) - project_slow(fm)) / (2.0 * ds)
+        else:
+            jac[:, j] = (project_slow(fj) - p0) / ds
     return f0, strides, jac
 
 
@@ -358,14 +366,19 @@ def _newton_step_limit(dz, z):
 
 
 def find_fixed_point(smap, z0, k: int = 1, tol: float = 1e-10,
-                     max_iter: int = 12, coordinates: str = 'slow') -> PeriodicGait:
+                     max_iter: int = 12, coordinates: str = 'slow',
+                     multiplier_step: float = 1e-4) -> PeriodicGait:
     """Newton's method on P^k(z) - z = 0 from z0 (``smap`` a :class:`StrideMap` or a
     :class:`HalfStrideMap`).
 
-    ``coordinates='slow'`` (default): steps and multipliers in the slow coordinates, the
-    contact offsets of the next iterate taken from the map's output (where the contact has
-    relaxed them); converged when every one of the six coordinates of P^k(z) - z is below
-    tol. ``'full'``: the former Newton with differences in all six coordinates.
+    ``coordinates='slow'`` (default): steps in the slow coordinates (forward differences),
+    the contact offsets of the next iterate taken from the map's output (where the contact
+    has relaxed them); converged when every one of the six coordinates of P^k(z) - z is
+    below tol. The multipliers are then those of central differences of relative step
+    ``multiplier_step``: near the period doublings the map is so curved that forward
+    differences of step 1e-5 put the multiplier 4e-4 off (1e-4: 4e-3), while central
+    differences of step 1e-5 to 1e-3 agree to 5e-5 at rtol 1e-9 to 1e-11.
+    ``'full'``: the former Newton with forward differences in all six coordinates.
     """
     if coordinates not in ('slow', 'full'):
         raise ValueError("coordinates = %r; allowed: 'slow', 'full'" % (coordinates,))
@@ -381,6 +394,8 @@ def find_fixed_point(smap, z0, k: int = 1, tol: float = 1e-10,
         r = f0 - z
         res = float(np.max(np.abs(r)))
         if res < tol or (it > max_iter and res < 1e3 * tol):
+            if slow and multiplier_step:
+                _, _, jac = slow_jacobian(smap, z, k, rel_step=multiplier_step, central=True)
             return PeriodicGait(z, k, strides, np.linalg.eigvals(jac), res,
                                 min(it, max_iter), jac, coordinates)
         if it > max_iter:
