@@ -14,6 +14,8 @@ def pytest_configure(config):
     config.addinivalue_line('filterwarnings',
                             'ignore:module .sre_.* is deprecated:DeprecationWarning')
     config.addinivalue_line('markers', 'graph: multi-process ROS graph tests (slow)')
+    config.addinivalue_line('markers', 'slow: takes more than about 30 s (deselect with '
+                                       '-m "not slow")')
 
 
 @pytest.fixture

@@ -431,7 +431,7 @@ def bifurcation_list(ctx):
 _PERIOD_COLOR = {1: 'C0', 2: 'C1', 4: 'C2', 8: 'C3', 16: 'C4'}
 
 
-def _fig4_panel(ax, ctx, zoom=None):
+def _fig4_panel(ax, ctx, zoom=None, main=False):
     pts = ctx.data['slope_sweep']['points']
     first = True
     for p in pts:
@@ -459,7 +459,7 @@ def _fig4_panel(ax, ctx, zoom=None):
     for name, slope, lo, hi in bifurcation_list(ctx):
         if zoom and not (zoom[0] <= slope <= zoom[1]):
             continue
-        if not zoom and name in ('PD3', 'PD4'):
+        if main and name in ('PD3', 'PD4'):       # too close to PD2: see the zoom
             continue
         ax.axvline(slope * 1e3, color='0.35', lw=0.8, ls='-', zorder=1)
         ax.text(slope * 1e3, 0.98, name + ' ', rotation=90, va='top', ha='right',
@@ -472,9 +472,13 @@ def _fig4_panel(ax, ctx, zoom=None):
                          % (fb['geometric'], fb['n'], fb['n'], fb['n'] - 1))
     ax.axvline(PAPER['alpha_chaos'] * 1e3, color='0.5', ls='--', lw=1,
                label=r'paper: $\alpha_{chaos}$ = 0.0103 rad')
-    if not zoom or zoom[1] >= PAPER['max_slope']:
+    if main:
         ax.axvline(PAPER['max_slope'] * 1e3, color='0.5', ls=':', lw=1.2,
                    label='paper: largest slope 0.0114 rad')
+        ours = ((ctx.data.get('slope_limits') or {}).get('max') or {}).get('slope')
+        if ours is not None:
+            ax.axvline(ours * 1e3, color='C3', ls=':', lw=1.2,
+                       label='ours: largest slope %.5f rad' % ours)
 
 
 def _fig4_plot(ctx, path):
@@ -484,7 +488,7 @@ def _fig4_plot(ctx, path):
     pts = ctx.data['slope_sweep']['points']
     lo = min([p['slope'] for p in pts if p['slope'] >= 5e-3] or [5e-3])
     main = (max(4.9e-3, lo - 1e-4), 1.17e-2)
-    _fig4_panel(ax, ctx, zoom=main)
+    _fig4_panel(ax, ctx, zoom=main, main=True)
     ax.set_xlim(main[0] * 1e3, main[1] * 1e3)
     ax.set_ylabel(r'largest $\theta_r$ per stride [rad]')
     ax.set_title('Fig. 4: route to chaos of the passive walker (K_h = 0)')
@@ -517,7 +521,7 @@ def _fig4_plot(ctx, path):
 
 register_figure(Figure(
     '4', 'Route to chaos: largest theta_r per stride against the slope',
-    needs=('slope_sweep', 'bifurcations'), rows=_fig4_rows, plot=_fig4_plot,
+    needs=('slope_sweep', 'slope_limits', 'bifurcations'), rows=_fig4_rows, plot=_fig4_plot,
     csv_columns=('source', 'slope_rad', 'period', 'stable', 'stride', 'theta_r_max_rad',
                  'mu_real_min', 'mu_real_max'),
     doc='the stable gaits of the slope sweep and the branches followed to locate PF and '

@@ -1,0 +1,191 @@
+"""The figure machinery: bifurcations located on the multipliers, the Dask sweep with its
+cache and failures, `cpgwalk figures` and its claims (Sect. 3.1, Figs. 3 to 5)."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from walker_sim.analysis import claims as claims_mod
+from walker_sim.analysis import route_to_chaos as rc
+from walker_sim.analysis.sweep import Chain, Sweep, Task
+
+#: The claim keys claims.json documents (README, "Figures and claims").
+DOCUMENTED_KEYS = (
+    'f_cpg', 'pdw_min_slope', 'pdw_max_slope', 'pitchfork_slope', 'pd1_slope', 'pd2_slope',
+    'pd3_slope', 'pd4_slope', 'alpha_chaos', 'f_pdw_kh10', 't_invariant_with_slope',
+    'f_pdw_below_f_pend', 'eta_min_speed_matched', 'eta_kh61', 'kh_min_no_di',
+    'eta_min_no_di', 'eta_top_no_di', 'eta_top_no_delay', 'eta_bottom_no_delay',
+    'kh_min_no_delay', 'max_delay', 'speed_v_min', 'speed_v_max', 'speed_s_min',
+    'speed_s_max', 'fig10_kh_range_gp2', 'fig10_kh_range_gp20', 'fig10_kh_range_gp60',
+    'fig10_kh_range_gp100')
+COARSE = dict(rtol=1e-9, newton_tol=1e-9, method='bisect')
+
+
+@pytest.fixture(scope='module')
+def pitchfork():
+    """The pitchfork from a coarse grid (steps of 5e-4 rad), narrowed to 2e-5 rad."""
+    return rc.locate_pitchfork(None, slope_start=7e-3, step=5e-4, tol=2e-5, **COARSE)
+
+
+def test_pitchfork_is_a_multiplier_through_plus_one(pitchfork):
+    value, state = pitchfork
+    lo, hi = value['bracket']
+    assert hi - lo <= 2e-5
+    mu_lo, mu_hi = value['mu_at_bracket']
+    # the symmetric gait's largest real stride-map multiplier crosses +1 in the bracket
+    assert mu_lo < 1.0 < mu_hi
+    assert lo <= value['slope'] <= hi
+    assert 7.0e-3 < value['slope'] < 7.5e-3
+    # past it the walker limps: a stable period-1 gait whose half-strides differ
+    seed = value['limping_seed']
+    assert seed['stable'] and seed['period'] == 1
+    assert abs(2 * seed['strides'][0]['S1'] - seed['S']) > 1e-4
+    assert state['k'] == 1 and state['slope'] > value['slope']
+
+
+def test_first_period_doubling_is_a_multiplier_through_minus_one(pitchfork):
+    _, state = pitchfork
+    value, nxt = rc.locate_period_doubling(state, 1, tol=2e-5, first_step=5e-4,
+                                           switch=False, **COARSE)
+    lo, hi = value['bracket']
+    assert hi - lo <= 2e-5
+    mu_lo, mu_hi = value['mu_at_bracket']
+    assert mu_lo > -1.0 > mu_hi          # the limping gait's multiplier leaves through -1
+    assert 9.3e-3 < value['slope'] < 9.9e-3
+    assert nxt is None and value['switch'] is None
+
+
+def test_feigenbaum_both_readings_of_eq5():
+    fb = rc.feigenbaum([0.0095929, 0.0101243, 0.0102330, 0.0102561])
+    gap = 0.0102561 - 0.0102330
+    assert fb['eq5_literal'] == pytest.approx(gap / (rc.FEIGENBAUM_DELTA - 1))
+    assert fb['geometric'] == pytest.approx(0.0102561 + gap / (rc.FEIGENBAUM_DELTA - 1))
+    assert fb['delta_estimates'][-1] == pytest.approx((0.0102330 - 0.0101243) / gap)
+
+
+def test_locate_crossing_keeps_a_bracket():
+    for method in ('bisect', 'illinois'):
+        root, lo, hi, n = rc.locate_crossing(lambda x: x ** 3 - 0.001, 0.0, -0.001, 1.0,
+                                             0.999, 1e-9, method)
+        assert lo <= 0.1 <= hi and hi - lo <= 1e-9 and root == pytest.approx(0.1, abs=1e-9)
+
+
+def _sweep_items():
+    # three slopes of a continuation, a point that stalls (4e-4 rad: below the smallest
+    # slope) and a point whose parameters are refused (an exception, not an outcome)
+    chain = Chain(rc.attractor, [{'slope': a, 'settle': 6, 'record': 4, 'periods': (1,)}
+                                 for a in (2.6e-3, 2.4e-3, 2.2e-3)], label='chain')
+    return [chain,
+            Task(rc.passive_gait_point, {'slope': 4e-4, 'hip_stiffness': 0.0,
+                                         'max_strides': 40}),
+            Task(rc.passive_gait_point, {'slope': 0.5, 'hip_stiffness': 0.0})]
+
+
+def test_sweep_on_a_local_cluster_caches_and_records_failures(tmp_path):
+    with Sweep(str(tmp_path), workers=2, progress=False) as sweep:
+        chain, stall, bad = sweep.run(_sweep_items())
+        first = dict(sweep.stats)
+        assert sweep.client is not None and len(sweep.warm_seconds) == 2
+    assert first == {'computed': 5, 'cached': 0, 'failed': 2, 'skipped': 0}
+    assert [r.ok for r in chain] == [True, True, True]
+    assert [r.value['kind'] for r in chain] == ['periodic'] * 3
+    assert chain[0].value['S'] > chain[1].value['S'] > chain[2].value['S']
+    assert not stall.ok and ('stall' in stall.reason or 'fall' in stall.reason)
+    assert not bad.ok and bad.reason.startswith('error: ValueError') and 'slope' in bad.reason
+    # the rerun loads everything deterministic from the cache and starts no cluster; the
+    # exception is tried again
+    with Sweep(str(tmp_path), workers=2, progress=False) as sweep:
+        chain2, stall2, bad2 = sweep.run(_sweep_items())
+        assert sweep.stats == {'computed': 1, 'cached': 4, 'failed': 2, 'skipped': 0}
+    assert all(r.cached for r in chain2) and stall2.cached and not bad2.cached
+    assert [r.value['S'] for r in chain2] == [r.value['S'] for r in chain]
+    assert stall2.reason == stall.reason
+    # a fully deterministic sweep reruns with nothing computed at all
+    with Sweep(str(tmp_path), workers=2, progress=False) as sweep:
+        sweep.run(_sweep_items()[:2])
+        assert sweep.stats['computed'] == 0 and sweep.client is None
+
+
+def test_a_failed_chain_point_hands_its_state_on(tmp_path):
+    pts = [{'slope': 2.6e-3, 'settle': 4, 'record': 2, 'periods': (1,)},
+           {'slope': 0.5},                       # refused: an exception
+           {'slope': 2.4e-3, 'settle': 4, 'record': 2, 'periods': (1,)}]
+    with Sweep(str(tmp_path), scheduler='inline', progress=False) as sweep:
+        (res,) = sweep.run([Chain(rc.attractor, pts)])
+    assert [r.ok for r in res] == [True, False, True]
+    assert res[1].reason.startswith('error: ValueError')
+    np.testing.assert_array_equal(res[1].state, res[0].state)
+
+
+@pytest.fixture(scope='module')
+def quick_fig3(tmp_path_factory, request):
+    from conftest import CPGWALK
+    import subprocess
+    out = tmp_path_factory.mktemp('figs')
+    r = subprocess.run([CPGWALK, 'figures', '--only', '3', '--quick', '--out', str(out),
+                        '--workers', '2', '--json'], capture_output=True, text=True,
+                       timeout=600, cwd='/')
+    return out, r
+
+
+@pytest.mark.slow
+def test_cpgwalk_figures_only_3_quick_writes_its_files(quick_fig3):
+    out, r = quick_fig3
+    assert r.returncode == 0, r.stderr[-2000:]
+    d = json.loads(r.stdout)
+    for name in ('fig3.png', 'fig3.csv', 'claims.json', 'claims.md'):
+        assert os.path.join(str(out), name) in d['files']
+        assert (out / name).stat().st_size > 0
+    assert (out / 'fig3.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    header = (out / 'fig3.csv').read_text().splitlines()[0]
+    assert header.startswith('slope_rad,kind,period')
+    assert 'points |' in r.stderr                 # the progress bar went to stderr
+    table = json.loads((out / 'claims.json').read_text())
+    rows = table['claims']
+    assert set(DOCUMENTED_KEYS) <= set(rows)
+    for key in DOCUMENTED_KEYS:
+        row = rows[key]
+        for col in ('paper', 'ours', 'difference', 'note', 'command'):
+            assert col in row, (key, col)
+        if row['ours'] is None:
+            assert row['note'], key                # null always says why
+    assert rows['eta_kh61']['note'] == claims_mod.PENDING_CLOSED_LOOP
+    assert rows['pitchfork_slope']['ours'] is None     # Fig. 4 was not run
+    assert 'cpgwalk figures --claim pitchfork_slope' in rows['pitchfork_slope']['note']
+    assert table['meta']['workers'] == 2 and table['meta']['wall_seconds'] > 0
+
+
+@pytest.mark.slow
+def test_claims_of_fig3_match_the_paper(quick_fig3):
+    out, r = quick_fig3
+    rows = json.loads((out / 'claims.json').read_text())['claims']
+    assert rows['f_cpg']['ours'] == pytest.approx(0.62, abs=0.005)
+    # the fold of the symmetric gait (quick: bisection to 1e-6 rad)
+    assert rows['pdw_min_slope']['ours'] == pytest.approx(6.44e-4, abs=2e-6)
+    # the end of the chaotic attractor (quick: 100 strides, bisection to 2e-5 rad)
+    assert rows['pdw_max_slope']['ours'] == pytest.approx(0.0114, abs=1e-4)
+    # T almost invariant: within a few percent over all stable slopes
+    assert 0.0 < rows['t_invariant_with_slope']['ours'] < 0.05
+
+
+def test_claim_f_pdw_kh10_alone(cpgwalk, tmp_path):
+    r = cpgwalk('figures', '--claim', 'f_pdw_kh10', '--quick', '--out', str(tmp_path),
+                '--workers', '2', '--json')
+    assert r.returncode == 0, r.stderr[-2000:]
+    d = json.loads(r.stdout)
+    row = d['claims']['f_pdw_kh10']
+    assert list(d['claims']) == ['f_pdw_kh10']
+    assert row['ours'] == pytest.approx(2.0, abs=0.01)     # Sect. 3.2.3 (and README)
+    assert row['agrees'] is True
+    assert not (tmp_path / 'claims.json').exists()        # --claim alone prints only
+
+
+def test_figures_refuses_unknown_figure_and_claim(cpgwalk):
+    r = cpgwalk('figures', '--only', '3,11')
+    assert r.returncode == 2 and 'no figure 11' in r.stderr
+    r = cpgwalk('figures', '--claim', 'nope')
+    assert r.returncode == 2 and 'no claim nope' in r.stderr
+    r = cpgwalk('figures', '--scheduler', 'mars')
+    assert r.returncode == 2 and '--scheduler' in r.stderr
