@@ -312,7 +312,8 @@ class Sweep:
 
     :param out_dir: where results go; the cache defaults to ``<out_dir>/cache``.
     :param scheduler: ``'local'``, ``'inline'`` or a scheduler address.
-    :param workers: LocalCluster worker processes (default :func:`default_workers`).
+    :param workers: LocalCluster worker processes (default :func:`default_workers`); with a
+        scheduler address, the number of its workers once connected.
     :param warmup: functions every worker runs before any task (default: walker kernels).
     :param progress: show the tqdm bar on stderr.
     """
@@ -493,6 +494,8 @@ class Sweep:
         if not names:
             client.wait_for_workers(1)
             names = sorted(client.scheduler_info()['workers'])
+        if self.scheduler != 'local':
+            self.workers = len(names)      # what the scheduler has, not our default
         first = client.run(_warm_all, self.warmup, workers=names[:1])
         rest = client.run(_warm_all, self.warmup, workers=names[1:]) if names[1:] else {}
         self.warm_seconds = [float(v) for v in list(first.values()) + list(rest.values())]

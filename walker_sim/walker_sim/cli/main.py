@@ -289,6 +289,17 @@ def cmd_bench(args):
     return bench.main(args)
 
 
+def _interruptible():
+    """Ctrl-C and SIGTERM stop a long computation cleanly (KeyboardInterrupt), also when
+    this process was started with SIGINT ignored (a background job of a script)."""
+    import signal
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, stop)
+
+
 def cmd_figures(args):
     """Figures (CSV + PNG) and the claims table, computed on the sweep engine."""
     import os
@@ -311,11 +322,17 @@ def cmd_figures(args):
     sweep = Sweep(out, cache_dir=args.cache, scheduler=args.scheduler, workers=args.workers)
     ctx = figures.Context(sweep, out, quick=args.quick, log=log)
     files = []
-    with sweep:
-        if keys:
-            files += figures.make_figures(ctx, keys)
-        if needs:
-            ctx.compute(needs)
+    _interruptible()
+    try:
+        with sweep:
+            if keys:
+                files += figures.make_figures(ctx, keys)
+            if needs:
+                ctx.compute(needs)
+    except KeyboardInterrupt:
+        log('interrupted: the points finished so far are cached in %s; the same command '
+            'resumes from them' % sweep.cache_dir)
+        return exit_codes.INTERRUPTED
     wall = time.perf_counter() - t0
     rows = claims.evaluate(ctx, claim_keys or None)
     meta = {'figures': keys, 'quick': args.quick, 'workers': sweep.workers,
