@@ -335,7 +335,7 @@ def evaluate(ctx, keys: Optional[Sequence[str]] = None) -> Dict[str, dict]:
     return rows
 
 
-def _fmt(x):
+def fmt_value(x):
     if x is None:
         return '-'
     if isinstance(x, bool):
@@ -349,15 +349,15 @@ def to_markdown(rows: Dict[str, dict]) -> str:
     out = ['| key | where | claim | paper | ours | difference | agrees to the paper\'s '
            'digits | note | command |', '|---|---|---|---|---|---|---|---|---|']
     for r in rows.values():
-        diff = r['difference']
-        d = '-' if diff is None else ('%+.3g' % diff + (' (%+.2f %%)' % (100 * r['relative_difference'])
-                                                      if r['relative_difference'] is not None
-                                                      else ''))
+        diff, rel = r['difference'], r['relative_difference']
+        d = '-' if diff is None else '%+.3g' % diff
+        if diff is not None and rel is not None:
+            d += ' (%+.2f %%)' % (100 * rel)
         unit = (' ' + r['unit']) if r['unit'] and r['unit'] != '%' else r['unit']
-        paper = _fmt(r['paper']) + (unit if r['paper'] is not None else '')
-        ours = _fmt(r['ours']) + (unit if _number(r['ours']) else '')
+        paper = fmt_value(r['paper']) + (unit if r['paper'] is not None else '')
+        ours = fmt_value(r['ours']) + (unit if _number(r['ours']) else '')
         out.append('| %s | %s | %s | %s | %s | %s | %s | %s | %s |' % (
-            r['key'], r['where'], r['claim'], paper, ours, d, _fmt(r['agrees']),
+            r['key'], r['where'], r['claim'], paper, ours, d, fmt_value(r['agrees']),
             r['note'].replace('|', '/'), ('`%s`' % r['command']) if r['command'] else '-'))
     return '\n'.join(out) + '\n'
 

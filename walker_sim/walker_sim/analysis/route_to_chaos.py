@@ -32,9 +32,7 @@ falsi, which never leaves the bracket and falls back to a bisection step when on
 stalls; the result is the final bracket's root estimate and its width.
 """
 
-import dataclasses
-import math
-from typing import Callable, List, Optional
+from typing import Callable, List
 
 import numpy as np
 
@@ -377,7 +375,6 @@ def locate_pitchfork(state, slope_start: float = 6e-3, step: float = 5e-4,
     fa, fb = f(a), f(b)
     root, lo, hi, n = locate_crossing(f, a, fa, b, fb, tol, method)
     # the limping gait past it: the symmetric one pushed along the antisymmetric mode
-    g_hi = branch.solve(hi)[0]
     alpha_s = root + switch_offset
     params_s = walker(alpha_s)
     g_s, _ = branch.solve(alpha_s)
@@ -396,7 +393,6 @@ def locate_pitchfork(state, slope_start: float = 6e-3, step: float = 5e-4,
              'mu_at_bracket': [branch.solve(lo)[1]['mu_real_max'],
                                branch.solve(hi)[1]['mu_real_max']],
              'symmetric_branch': branch.records(), 'limping_seed': summ_l}
-    del g_hi
     return value, {'slope': alpha_s, 'z': g_l.z, 'k': 1, 'history': [root]}
 
 

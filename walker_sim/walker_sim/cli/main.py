@@ -354,7 +354,7 @@ def cmd_figures(args):
         for r in rows.values():
             if claim_keys or r['ours'] is not None:
                 print('%-26s paper %-10s ours %-12s %s' % (
-                    r['key'], claims._fmt(r['paper']), claims._fmt(r['ours']),
+                    r['key'], claims.fmt_value(r['paper']), claims.fmt_value(r['ours']),
                     '' if r['agrees'] is None else ('agrees' if r['agrees'] else 'differs')))
         for f in files:
             print('wrote %s' % f)
