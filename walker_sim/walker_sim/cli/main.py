@@ -527,6 +527,17 @@ def cmd_bench(args):
     return bench.main(args)
 
 
+def _interruptible():
+    """Ctrl-C and SIGTERM stop a long computation cleanly (KeyboardInterrupt), also when
+    this process was started with SIGINT ignored (a background job of a script)."""
+    import signal
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, stop)
+
+
 def cmd_figures(args):
     """Figures (CSV + PNG) and the claims table, computed on the sweep engine."""
     import os
@@ -549,11 +560,17 @@ def cmd_figures(args):
     sweep = Sweep(out, cache_dir=args.cache, scheduler=args.scheduler, workers=args.workers)
     ctx = figures.Context(sweep, out, quick=args.quick, log=log)
     files = []
-    with sweep:
-        if keys:
-            files += figures.make_figures(ctx, keys)
-        if needs:
-            ctx.compute(needs)
+    _interruptible()
+    try:
+        with sweep:
+            if keys:
+                files += figures.make_figures(ctx, keys)
+            if needs:
+                ctx.compute(needs)
+    except KeyboardInterrupt:
+        log('interrupted: the points finished so far are cached in %s; the same command '
+            'resumes from them' % sweep.cache_dir)
+        return exit_codes.INTERRUPTED
     wall = time.perf_counter() - t0
     rows = claims.evaluate(ctx, claim_keys or None)
     meta = {'figures': keys, 'quick': args.quick, 'workers': sweep.workers,
@@ -575,7 +592,7 @@ def cmd_figures(args):
         for r in rows.values():
             if claim_keys or r['ours'] is not None:
                 print('%-26s paper %-10s ours %-12s %s' % (
-                    r['key'], claims._fmt(r['paper']), claims._fmt(r['ours']),
+                    r['key'], claims.fmt_value(r['paper']), claims.fmt_value(r['ours']),
                     '' if r['agrees'] is None else ('agrees' if r['agrees'] else 'differs')))
         for f in files:
             print('wrote %s' % f)
