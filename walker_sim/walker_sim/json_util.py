@@ -12,3 +12,15 @@ def json_safe(o):
     if isinstance(o, (list, tuple)):
         return [json_safe(v) for v in o]
     return o
+
+
+def json_default(o):
+    """``json.dumps(default=...)`` for numpy scalars and arrays."""
+    import numpy as np
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.bool_):
+        return bool(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))

@@ -16,6 +16,8 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from walker_sim.json_util import json_default as _json_default
+
 PENDING_CLOSED_LOOP = 'not computed yet: needs the closed-loop fixed points (Figs. 6-10)'
 
 
@@ -375,11 +377,3 @@ def write(rows: Dict[str, dict], md_path: str, json_path: str, meta: dict) -> No
         f.write('\n')
 
 
-def _json_default(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.bool_):
-        return bool(o)
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o))

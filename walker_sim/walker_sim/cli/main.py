@@ -32,6 +32,7 @@ import numpy as np
 from cpg_controller.core.cpg_params import CpgParams
 from cpg_controller.ros import exit_codes
 from walker_sim.core.walker_params import WalkerParams
+from walker_sim.json_util import json_default as _json_default
 from walker_sim.json_util import json_safe as _json_safe
 
 _CPG = CpgParams()                                  # Appendix C defaults
@@ -173,14 +174,6 @@ def _print_stride(st):
           flush=True)
 
 
-def _json_default(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.bool_):
-        return bool(o)
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o))
 
 
 def cmd_passive(args):

@@ -7,25 +7,24 @@ here, so the sampled and the continuous coupling share one source of Eqs. C.1 to
 from numba import njit, types
 
 from cpg_controller.core import cpg_core
+# offsets inside one CPG's parameter tuple and state (cpg_core.PARAM_NAMES, STATE_NAMES)
+from cpg_controller.core.cpg_core import (P_BETA as BETA, P_G_D as G_D, P_G_I as G_I,  # noqa: F401
+                                          P_G_P as G_P, P_K_EE as K_EE, P_K_EF as K_EF,
+                                          P_TAU_A as TAU_A, P_TAU_I as TAU_I,
+                                          P_TAU_R as TAU_R, P_U0 as U0, P_W as W, PHI, U_E,
+                                          U_F, V_E, V_F)
 from walker_sim.loop.coupled_model import (CPG_L, CPG_R, P_CLOSED, P_CPG_L, P_CPG_R, P_HIST,
                                            P_NSEG, P_SEG, P_SIGN, P_TAU_C, Q0, SEG_LEN)
 from walker_sim.core.radau_kernels import EVENTS_T, F8A, KEY_T, RHS_SIG, RHS_T, integrate
 from walker_sim.core.radau_status import ST_DONE, ST_LOGFULL
-
-#: run_chunks' status when p has no room for more history (beyond the integrator's ST_*)
-HISTORY_FULL = 4
 from walker_sim.core.walker_kernels import walker_rhs_core
 from walker_sim.core.walker_model import OM_L, OM_R, TH_L, TH_R
 
 rates = cpg_core.rates
 moment = cpg_core.moment
-# offsets inside one CPG's parameter block (cpg_core.PARAM_NAMES order)
-TAU_R, TAU_A, TAU_I, BETA, W = (cpg_core.P_TAU_R, cpg_core.P_TAU_A, cpg_core.P_TAU_I,
-                                cpg_core.P_BETA, cpg_core.P_W)
-K_EE, K_EF, U0, G_P, G_D, G_I = (cpg_core.P_K_EE, cpg_core.P_K_EF, cpg_core.P_U0,
-                                 cpg_core.P_G_P, cpg_core.P_G_D, cpg_core.P_G_I)
-U_F, V_F, U_E, V_E, PHI = (cpg_core.U_F, cpg_core.V_F, cpg_core.U_E, cpg_core.V_E,
-                           cpg_core.PHI)
+
+#: run_chunks' status when p has no room for more history (beyond the integrator's ST_*)
+HISTORY_FULL = 4
 
 
 @njit(cache=True)

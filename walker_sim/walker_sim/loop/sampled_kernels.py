@@ -12,18 +12,18 @@ import numpy as np
 from numba import njit, types
 
 from cpg_controller.core import cpg_core
+# offsets inside one CPG's parameter tuple and state (cpg_core.PARAM_NAMES, STATE_NAMES)
+from cpg_controller.core.cpg_core import (P_BETA as BETA, P_G_D as G_D, P_G_I as G_I,  # noqa: F401
+                                          P_G_P as G_P, P_K_EE as K_EE, P_K_EF as K_EF,
+                                          P_TAU_A as TAU_A, P_TAU_I as TAU_I,
+                                          P_TAU_R as TAU_R, P_U0 as U0, P_W as W, PHI, U_E,
+                                          U_F, V_E, V_F)
 from walker_sim.core.radau_kernels import EVENTS_T, F8A, KEY_T, RHS_T, integrate
 from walker_sim.core.radau_status import ST_DONE
 from walker_sim.core.walker_model import OM_R, P_TAU_L, P_TAU_R, TH_R
 
 rk4_advance = cpg_core.rk4_advance
 moment = cpg_core.moment
-TAU_R, TAU_A, TAU_I, BETA, W = (cpg_core.P_TAU_R, cpg_core.P_TAU_A, cpg_core.P_TAU_I,
-                                cpg_core.P_BETA, cpg_core.P_W)
-K_EE, K_EF, U0, G_P, G_D, G_I = (cpg_core.P_K_EE, cpg_core.P_K_EF, cpg_core.P_U0,
-                                 cpg_core.P_G_P, cpg_core.P_G_D, cpg_core.P_G_I)
-U_F, V_F, U_E, V_E, PHI = (cpg_core.U_F, cpg_core.V_F, cpg_core.U_E, cpg_core.V_E,
-                           cpg_core.PHI)
 
 
 @njit(cache=True)
