@@ -181,3 +181,14 @@ class Probe:
     def close(self):
         self.node.destroy_node()
         self.rclpy.shutdown(context=self.ctx)
+
+
+def cli(capsys, *args):
+    """`cpgwalk ARGS` in-process: (exit code, stdout, stderr)."""
+    from walker_sim.cli.main import main
+    try:
+        code = main([str(a) for a in args])
+    except SystemExit as e:
+        code = e.code
+    out, err = capsys.readouterr()
+    return code, out, err

@@ -9,9 +9,9 @@ import shutil
 
 import pytest
 
+from conftest import cli
 from walker_sim.bag.reader import BagReader
 from walker_sim.bag.writer import BagWriter, qos_dict
-from walker_sim.cli.main import main
 
 H = 1e-3                 # control period [s]
 HALF_STRIDE = 0.25       # [s]
@@ -88,16 +88,6 @@ def write_walk(directory, seconds=1.5, joint_states=True, crossings=True, metric
 def walk(tmp_path_factory):
     """A complete bag with 2 strides (upward crossings at 0.1, 0.6, 1.1 s)."""
     return write_walk(tmp_path_factory.mktemp('walk') / 'walk')
-
-
-def cli(capsys, *args):
-    """`cpgwalk ARGS` in-process: (exit code, stdout, stderr)."""
-    try:
-        code = main([str(a) for a in args])
-    except SystemExit as e:
-        code = e.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def one_error_line(err):

@@ -9,17 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from walker_sim.cli.main import main
-
-
-def cli(capsys, *args):
-    """`cpgwalk ARGS` in-process: (exit code, stdout, stderr)."""
-    try:
-        code = main([str(a) for a in args])
-    except SystemExit as e:
-        code = e.code
-    out, err = capsys.readouterr()
-    return code, out, err
+from conftest import cli
 
 
 def one_line(err):
