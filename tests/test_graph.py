@@ -192,8 +192,11 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on():
     # lockstep must not wait forever for a lost command: after stale_timeout the walker
     # reports it, holds the previous command (a deadline miss) and continues
     domain = fresh_domain()
+    # max_miss_fraction 0: however many periods the stop costs (it depends on the
+    # machine), any held command makes the run not the model's
     run = Run(domain, '--duration', '6', '--set', 'walker_sim.warmup=1.0', '--set',
-              'walker_sim.stale_timeout=0.5', '--json')
+              'walker_sim.stale_timeout=0.5', '--set', 'walker_sim.max_miss_fraction=0.0',
+              '--json')
     probe = Probe(domain)
     try:
         probe.wait_strides(2, timeout=120)
@@ -214,7 +217,7 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on():
     from cpg_controller.ros import exit_codes
     assert code == exit_codes.NOT_VALID, err
     g = json.loads(out)
-    assert g['walks'] and not g['valid'] and 'max_miss_fraction' in g['invalid_reason']
+    assert g['walks'] and not g['valid'] and 'max_miss_fraction = 0' in g['invalid_reason']
     assert g['deadline_misses'] >= 2
     assert any('stale command' in d and 'cpg_left' in d for d in g['diagnostics']), \
         g['diagnostics']
