@@ -279,26 +279,36 @@ class BulkReader:
 
     def _read_file(self, path, want, fields, acc):
         with open(path, 'rb') as fh:
-            self.summary_channels = self._summary_channels(fh)
-            fh.seek(0)
-            data = fh.read()
-        self._walk(path, memoryview(data), want, fields, acc)
+            data = memoryview(fh.read())
+        self.summary_channels = self._summary_channels(data)
+        self._walk(path, data, want, fields, acc)
 
-    def _summary_channels(self, fh) -> bool:
-        """Schemas and channels from the file's summary, when it has one."""
-        from mcap.exceptions import McapError
-        from mcap.reader import SeekingReader
-        try:
-            summary = SeekingReader(fh).get_summary()
-        except (McapError, struct.error, EOFError, ValueError, KeyError):
+    def _summary_channels(self, buf) -> bool:
+        """Schemas and channels from the file's summary section, when it has one (the
+        footer, at the end before the closing magic, says where it starts)."""
+        n = len(buf)
+        foot = n - len(MCAP_MAGIC) - 29
+        if foot < len(MCAP_MAGIC) or bytes(buf[n - len(MCAP_MAGIC):]) != MCAP_MAGIC or \
+                buf[foot] != OP_FOOTER:
             return False
-        if summary is None or not summary.channels:
+        start = struct.unpack_from('<Q', buf, foot + 9)[0]
+        if not start or start >= foot:
             return False
-        for s in summary.schemas.values():
-            self.schemas[s.id] = Schema(s.id, s.name, s.encoding, s.data)
-        for c in summary.channels.values():
-            self.channels[c.id] = Channel(c.id, c.schema_id, c.topic, c.message_encoding)
-        return True
+        pos, found = start, False
+        while pos + 9 <= foot:
+            op = buf[pos]
+            ln = struct.unpack_from('<Q', buf, pos + 1)[0]
+            if pos + 9 + ln > foot:
+                return False
+            if op == OP_SCHEMA:
+                sc = _parse_schema(buf, pos + 9)
+                self.schemas[sc.id] = sc
+            elif op == OP_CHANNEL:
+                c = _parse_channel(buf, pos + 9)
+                self.channels[c.id] = c
+                found = True
+            pos += 9 + ln
+        return found
 
     def _walk(self, path, buf, want, fields, acc):
         """The top-level records in file order: definitions at once, then the chunks
@@ -410,6 +420,21 @@ class BulkReader:
         data = pending[2] if len(pending) > 2 else self._decompress(body)
         self.chunks_decompressed += 1
         buf = np.frombuffer(data, np.uint8)
+        if index and self.summary_channels:
+            # every channel is known: only the wanted channels' records are looked at
+            for cid, arr in index.items():
+                if len(arr) > 1 and not (np.diff(arr[:, 1].astype(np.int64)) > 0).all():
+                    arr = arr[np.argsort(arr[:, 1], kind='stable')]
+                self._count(cid, arr[:, 0])
+                ch = self.channels.get(cid)
+                if ch is None or ch.topic not in want or not len(arr):
+                    continue
+                offs = arr[:, 1].astype(np.int64)
+                if offs[-1] + MESSAGE_HEAD > len(data):
+                    raise _Damaged('a message index points outside its chunk')
+                rec_lens, _, log, pub = _heads(buf, offs)
+                self._acc_for(cid, want, fields, acc).add(buf, offs, rec_lens, log, pub)
+            return
         if index:
             offs = np.sort(np.concatenate([a[:, 1] for a in index.values()]).astype(np.int64))
             if len(offs) and (offs[-1] + MESSAGE_HEAD > len(data) or offs[0] < 0):
@@ -512,3 +537,63 @@ class BulkReader:
 
 class _Damaged(Exception):
     pass
+
+
+OP_STATISTICS = 0x0B
+
+
+def read_summary(path: str) -> Optional[dict]:
+    """What ``bag info`` needs from an MCAP file's summary section, read from its end
+    (footer, then the summary: schemas, channels, statistics), without touching the data:
+    {'message_count', 'start_ns', 'end_ns', 'chunk_count', 'topics': {topic: {'type',
+    'count'}}}; None when the file has no summary or no statistics (a recording that did
+    not finish)."""
+    size = os.path.getsize(path)
+    tail = len(MCAP_MAGIC) + 29
+    if size < len(MCAP_MAGIC) + tail:
+        return None
+    with open(path, 'rb') as fh:
+        fh.seek(size - tail)
+        foot = fh.read(tail)
+        if foot[-len(MCAP_MAGIC):] != MCAP_MAGIC or foot[0] != OP_FOOTER:
+            return None
+        start = struct.unpack_from('<Q', foot, 9)[0]
+        if not start or start >= size - tail:
+            return None
+        fh.seek(start)
+        buf = fh.read(size - tail - start)
+    schemas, channels, stats = {}, {}, None
+    pos = 0
+    while pos + 9 <= len(buf):
+        op = buf[pos]
+        ln = struct.unpack_from('<Q', buf, pos + 1)[0]
+        if pos + 9 + ln > len(buf):
+            return None
+        body = pos + 9
+        if op == OP_SCHEMA:
+            sc = _parse_schema(buf, body)
+            schemas[sc.id] = sc
+        elif op == OP_CHANNEL:
+            c = _parse_channel(buf, body)
+            channels[c.id] = c
+        elif op == OP_STATISTICS:
+            count, _, _, _, _, chunks, t0, t1 = struct.unpack_from('<QHIIIIQQ', buf, body)
+            p = body + struct.calcsize('<QHIIIIQQ')
+            mlen = struct.unpack_from('<I', buf, p)[0]
+            per = {}
+            for q in range(p + 4, p + 4 + mlen, 10):
+                cid, cnt = struct.unpack_from('<HQ', buf, q)
+                per[cid] = cnt
+            stats = (count, chunks, t0, t1, per)
+        pos = body + ln
+    if stats is None:
+        return None
+    count, chunks, t0, t1, per = stats
+    topics = {}
+    for cid, c in channels.items():
+        sch = schemas.get(c.schema_id)
+        t = topics.setdefault(c.topic, {'type': sch.name if sch else '?', 'count': 0})
+        t['count'] += int(per.get(cid, 0))
+    return {'message_count': int(count), 'start_ns': int(t0) if count else None,
+            'end_ns': int(t1) if count else None, 'chunk_count': int(chunks),
+            'topics': topics}

@@ -216,7 +216,18 @@ class BagReader:
             pass
         return self.topics
 
-    def info(self) -> dict:
+    def info(self, scan: bool = False) -> dict:
+        """Files, size, duration, start and end, and per topic type, count, rate and size.
+
+        From each file's MCAP summary (statistics and channels, read from the end of the
+        file: milliseconds for any size) when every file has one, else, or with ``scan``,
+        by reading every record (:meth:`scan`; a recorder that was killed leaves no
+        summary). Per-topic sizes are known only from a scan (``bytes`` None otherwise);
+        ``source`` says which it was."""
+        if not scan:
+            out = self._info_from_summary()
+            if out is not None:
+                return out
         topics = self.scan()
         firsts = [t.first_ns for t in topics.values() if t.first_ns is not None]
         lasts = [t.last_ns for t in topics.values() if t.last_ns is not None]
@@ -226,11 +237,40 @@ class BagReader:
                'file_bytes': sum(os.path.getsize(f) for f in self.files),
                'storage': 'mcap', 'duration': dur, 'start_ns': start, 'end_ns': end,
                'message_count': sum(t.count for t in topics.values()),
-               'truncated': self.truncated, 'warning': self.warning, 'topics': []}
+               'truncated': self.truncated, 'warning': self.warning, 'source': 'scan',
+               'topics': []}
         for t in sorted(topics.values(), key=lambda t: t.name):
             out['topics'].append({'name': t.name, 'type': t.type, 'count': t.count,
                                   'rate': t.count / dur if dur > 0 else math.nan,
                                   'bytes': t.bytes})
+        return out
+
+    def _info_from_summary(self) -> Optional[dict]:
+        from walker_sim.bag.bulk import read_summary
+        sums = [read_summary(f) for f in self.files]
+        if any(x is None for x in sums):
+            return None
+        self.damage = []
+        topics: Dict[str, dict] = {}
+        for x in sums:
+            for name, t in x['topics'].items():
+                topics.setdefault(name, {'type': t['type'], 'count': 0})['count'] += t['count']
+        firsts = [x['start_ns'] for x in sums if x['start_ns'] is not None]
+        lasts = [x['end_ns'] for x in sums if x['end_ns'] is not None]
+        start, end = (min(firsts), max(lasts)) if firsts else (None, None)
+        dur = (end - start) * 1e-9 if firsts else 0.0
+        self.topics = {n: TopicInfo(n, t['type'], t['count']) for n, t in topics.items()}
+        out = {'path': self.path, 'files': self.files,
+               'file_bytes': sum(os.path.getsize(f) for f in self.files),
+               'storage': 'mcap', 'duration': dur, 'start_ns': start, 'end_ns': end,
+               'message_count': sum(x['message_count'] for x in sums),
+               'truncated': False, 'warning': self.warning, 'source': 'summary',
+               'topics': []}
+        for name in sorted(topics):
+            t = topics[name]
+            out['topics'].append({'name': name, 'type': t['type'], 'count': t['count'],
+                                  'rate': t['count'] / dur if dur > 0 else math.nan,
+                                  'bytes': None})
         return out
 
 

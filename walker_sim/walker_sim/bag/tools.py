@@ -69,9 +69,9 @@ def _warn(reader):
         print('cpgwalk: warning: %s' % reader.warning, file=sys.stderr)
 
 
-def info(path, as_json=False) -> int:
+def info(path, as_json=False, scan=False) -> int:
     r = BagReader(path)
-    d = r.info()
+    d = r.info(scan=scan)
     _warn(r)
     if as_json:
         print(json.dumps(_json_safe(d), default=lambda o: None))
@@ -91,53 +91,197 @@ def info(path, as_json=False) -> int:
     print('End:               %s' % when(d['end_ns']))
     print('Messages:          %d%s' % (d['message_count'],
                                        '  (truncated file)' if d['truncated'] else ''))
+    print('Read from:         %s' % ('the MCAP summary' if d['source'] == 'summary' else
+                                     'a scan of every record'))
     print('Topic information:')
     w = max([len(t['name']) for t in d['topics']] + [5])
     for t in d['topics']:
-        print('  %-*s  %-36s  count %8d  rate %9.2f Hz  size %10.1f KiB'
-              % (w, t['name'], t['type'], t['count'], t['rate'], t['bytes'] / 1024.0))
+        size = '-' if t['bytes'] is None else '%.1f KiB' % (t['bytes'] / 1024.0)
+        print('  %-*s  %-36s  count %8d  rate %9.2f Hz  size %14s'
+              % (w, t['name'], t['type'], t['count'], t['rate'], size))
     return 0
 
 
-def export(path, topic, out=None) -> int:
+EXPORT_FORMATS = ('csv', 'parquet')
+
+
+def export(path, topic, out=None, fmt='csv', per_message=False) -> int:
+    """One topic's messages as a table: a column per field (flattened as
+    ``header.stamp.sec``, ``position[0]``), after ``log_time_ns`` and ``publish_time_ns``;
+    CSV (to ``out`` or stdout) or Parquet (to ``out``). Decoded in bulk where the topic
+    has a fixed layout; ``per_message`` decodes each message into an object instead (the
+    older path; the same table)."""
+    if fmt not in EXPORT_FORMATS:
+        raise BagError('--format %r; allowed: %s' % (fmt, ', '.join(EXPORT_FORMATS)))
+    if fmt == 'parquet' and not out:
+        raise BagError('--format parquet needs --out FILE (Parquet is not written to '
+                       'stdout)')
     r = BagReader(path)
     _require_topic(r, topic, path, 'the export was asked for')
-    rows: List[dict] = []
-    for t, log_ns, pub_ns, m in r.messages([topic]):
-        row = {'log_time_ns': log_ns, 'publish_time_ns': pub_ns}
-        row.update(flatten(m))
-        rows.append(row)
+    if per_message:
+        names, cols, n = _table_per_message(r, topic)
+    else:
+        from walker_sim.bag.bulk import BulkReader
+        b = BulkReader(r.files)
+        tab = b.read([topic]).get(topic)
+        r.topics, r.damage = b.topics, b.damage
+        if tab is None:
+            names, cols, n = [], {}, 0
+        else:
+            names = ['log_time_ns', 'publish_time_ns'] + list(tab.columns)
+            cols = dict(tab.columns, log_time_ns=tab.log_time, publish_time_ns=tab.publish_time)
+            n = len(tab)
     _warn(r)
     if topic not in r.topics:
         raise BagError('%s has no topic %s, which the export was asked for; its topics: %s'
                        % (path, topic, _topics_text(r.topics)))
-    if not rows:
+    if not n:
         raise BagError('%s has the topic %s but no message on it%s: nothing to export'
                        % (path, topic, ' that could be read' if r.truncated else ''))
-    fields = []
-    for row in rows:
-        for k in row:
-            if k not in fields:
-                fields.append(k)
-    fh = open(out, 'w', newline='') if out else sys.stdout
-    try:
-        w = csv.DictWriter(fh, fieldnames=fields, extrasaction='ignore')
-        w.writeheader()
-        w.writerows(rows)
-    finally:
-        if out:
-            fh.close()
+    if fmt == 'parquet':
+        _write_parquet(out, names, cols)
+    else:
+        _write_csv(out, names, cols)
     if out:
-        print('%d messages of %s written to %s (%d columns)' % (len(rows), topic, out,
-                                                                 len(fields)),
+        print('%d messages of %s written to %s (%d columns)' % (n, topic, out, len(names)),
               file=sys.stderr)
     return 0
 
 
-def recompute(path, total_mass=DEFAULT_TOTAL_MASS) -> dict:
+def _table_per_message(r, topic):
+    rows: List[dict] = []
+    for _, log_ns, pub_ns, m in r.messages([topic]):
+        row = {'log_time_ns': log_ns, 'publish_time_ns': pub_ns}
+        row.update(flatten(m))
+        rows.append(row)
+    names = []
+    seen = set()
+    for row in rows:
+        for k in row:
+            if k not in seen:
+                seen.add(k)
+                names.append(k)
+    return names, {k: [row.get(k) for row in rows] for k in names}, len(rows)
+
+
+def _python_values(col) -> list:
+    return col.tolist() if hasattr(col, 'tolist') else list(col)
+
+
+def _write_csv(out, names, cols):
+    fh = open(out, 'w', newline='') if out else sys.stdout
+    try:
+        w = csv.writer(fh)
+        w.writerow(names)
+        w.writerows(zip(*[_python_values(cols[k]) for k in names]))
+    finally:
+        if out:
+            fh.close()
+
+
+def _write_parquet(out, names, cols):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    arrays = []
+    for k in names:
+        col = cols[k]
+        if isinstance(col, np.ndarray) and col.dtype != object:
+            arrays.append(pa.array(col))
+            continue
+        vals = _python_values(col)
+        try:
+            arrays.append(pa.array(vals))
+        except (pa.ArrowInvalid, pa.ArrowTypeError):
+            # mixed types in one column (a per-message topic): as text
+            arrays.append(pa.array([None if v is None else str(v) for v in vals]))
+    pq.write_table(pa.Table.from_arrays(arrays, names=names), out)
+
+
+#: the /walker/state fields the sampled estimate reads
+STATE_FIELDS = ('header.stamp.sec', 'header.stamp.nanosec', 'theta_right', 'theta_left',
+                'x_hip', 'hip_work_right', 'hip_work_left', 'energy_right', 'energy_left',
+                'loop_closed')
+CROSSING_FIELDS = ('time', 'direction', 'loop_closed', 'x_hip', 'work_right', 'work_left',
+                   'energy_right', 'energy_left')
+
+
+def recompute(path, total_mass=DEFAULT_TOTAL_MASS, per_message=False) -> dict:
     """Stride metrics from the bag: exact (from /gait/crossings, as the monitor) and
     sampled (crossings interpolated between /walker/state samples), and the recorded
-    /gait/metrics, compared stride by stride."""
+    /gait/metrics, compared stride by stride.
+
+    The topics are decoded in bulk (:mod:`walker_sim.bag.bulk`); ``per_message`` takes
+    the older path that decodes every message into an object (the same numbers, ten
+    times slower; kept for the benchmark and the test that compares the two)."""
+    if per_message:
+        return _recompute_per_message(path, total_mass)
+    from walker_sim.bag.bulk import BulkReader
+    r = BagReader(path)
+    b = BulkReader(r.files)
+    fields = {'/walker/state': STATE_FIELDS, '/gait/crossings': CROSSING_FIELDS,
+              '/gait/metrics': [f for _, f in METRIC_KEYS] + ['stride_index', 't_end']}
+    tabs = b.read(['/gait/crossings', '/gait/metrics', '/walker/state'], fields)
+    r.topics, r.damage = b.topics, b.damage
+    exact = StrideTracker(total_mass)
+    restarts, done = 0, []
+    cr = tabs.get('/gait/crossings')
+    if cr is not None:
+        for (t, direction, closed, x, wr, wl, er, el) in cr.rows(CROSSING_FIELDS):
+            if not closed:
+                continue
+            last = exact.last_crossing_time
+            if last is not None and t <= last:
+                restarts += 1                  # sim time went back: a new run
+                done += exact.strides
+                exact = StrideTracker(total_mass)
+            exact.add(Crossing(t, int(direction), x, wr, wl, er, el))
+    recorded = []
+    gm = tabs.get('/gait/metrics')
+    if gm is not None:
+        names = [f for _, f in METRIC_KEYS]
+        for row in gm.rows(names + ['stride_index', 't_end']):
+            recorded.append({k: v for (k, _), v in zip(METRIC_KEYS, row)}
+                            | {'index': row[-2], 't_end': row[-1]})
+    sampled = StrideTracker(total_mass)
+    ws = tabs.get('/walker/state')
+    if ws is not None and len(ws):
+        _sampled_crossings(ws, sampled)
+    return _compare(path, r, done + exact.strides, sampled.strides, recorded, restarts)
+
+
+def _sampled_crossings(ws, sampled):
+    """The crossings interpolated between /walker/state samples (as the per-message path
+    does, sample by sample): found with numpy, interpolated in Python floats."""
+    c = ws.columns
+    sec = c['header.stamp.sec'].astype(np.int64)
+    nsec = c['header.stamp.nanosec'].astype(np.int64)
+    ns = sec * 1_000_000_000 + nsec
+    d = c['theta_right'] - c['theta_left']
+    closed = c['loop_closed'].astype(bool)
+    n = len(ns)
+    start = 0
+    back = np.nonzero(ns[1:] <= ns[:-1])[0]
+    if len(back):
+        start = int(back[-1]) + 1              # the last run: sampled strides start over
+    i = np.arange(start + 1, n)
+    cross = closed[i] & ((d[i - 1] < 0.0) != (d[i] < 0.0))
+    keys = ('x_hip', 'hip_work_right', 'hip_work_left', 'energy_right', 'energy_left')
+    for k in i[cross].tolist():
+        prev = [stamp_seconds_of(sec[k - 1], nsec[k - 1]), float(d[k - 1])] + \
+            [float(c[key][k - 1]) for key in keys]
+        cur = [stamp_seconds_of(sec[k], nsec[k]), float(d[k])] + \
+            [float(c[key][k]) for key in keys]
+        a = prev[1] / (prev[1] - cur[1])
+        vals = [p + a * (q - p) for p, q in zip(prev, cur)]
+        sampled.add(Crossing(vals[0], 1 if cur[1] >= 0.0 else -1, *vals[2:7]))
+
+
+def stamp_seconds_of(sec, nsec) -> float:
+    """builtin_interfaces/Time (sec, nanosec) as float seconds, as ``stamp_seconds``."""
+    return int(sec) + 1e-9 * int(nsec)
+
+
+def _recompute_per_message(path, total_mass) -> dict:
     r = BagReader(path)
     exact, sampled = StrideTracker(total_mass), StrideTracker(total_mass)
     recorded = []
@@ -169,9 +313,13 @@ def recompute(path, total_mass=DEFAULT_TOTAL_MASS) -> dict:
                 vals = [p + a * (c - p) for p, c in zip(prev[:7], cur[:7])]
                 sampled.add(Crossing(vals[0], 1 if cur[1] >= 0.0 else -1, *vals[2:7]))
             prev = cur
+    return _compare(path, r, done + exact.strides, sampled.strides, recorded, restarts)
+
+
+def _compare(path, r, exact_strides, sampled_strides, recorded, restarts) -> dict:
     _warn(r)
-    ex = [dict(s.as_dict()) for s in done + exact.strides]
-    sa = [dict(s.as_dict()) for s in sampled.strides]
+    ex = [dict(s.as_dict()) for s in exact_strides]
+    sa = [dict(s.as_dict()) for s in sampled_strides]
 
     def worst(a, b):
         # strides paired by their end time (a recorder that attached late has the latched
@@ -205,9 +353,9 @@ def _no_stride_reason(reader, path, n_strides) -> str:
             'two upward crossings after the loop closed' % (path, ti.count))
 
 
-def metrics(path, as_json=False, total_mass=DEFAULT_TOTAL_MASS) -> int:
+def metrics(path, as_json=False, total_mass=DEFAULT_TOTAL_MASS, per_message=False) -> int:
     """Print the recomputed strides; exit code 1 (no gait found) when there is none."""
-    d = recompute(path, total_mass)
+    d = recompute(path, total_mass, per_message)
     code = 1 if d['reason'] else 0
     if as_json:
         print(json.dumps(_json_safe(d), default=lambda o: None))

@@ -501,12 +501,13 @@ def cmd_bag(args):
     from walker_sim.bag.writer import BagError
     try:
         if args.bag_command == 'info':
-            return tools.info(args.path, args.json)
+            return tools.info(args.path, args.json, args.scan)
         if args.bag_command == 'export':
-            return tools.export(args.path, args.topic, args.csv)
+            return tools.export(args.path, args.topic, args.out or args.csv, args.format,
+                                args.per_message)
         if args.bag_command == 'plot':
             return tools.plot(args.path, args.out, args.stride)
-        return tools.metrics(args.path, args.json, args.total_mass)
+        return tools.metrics(args.path, args.json, args.total_mass, args.per_message)
     except tools.NoStride as e:
         print('cpgwalk: %s' % e, file=sys.stderr)
         return exit_codes.NO_GAIT
@@ -763,11 +764,20 @@ def _add_bag(sub):
                                      'size')
     q.add_argument('path', help='bag directory, or an .mcap file')
     q.add_argument('--json', action='store_true')
-    q = bsub.add_parser('export', help="one topic's decoded messages as CSV")
+    q.add_argument('--scan', action='store_true',
+                   help='read every record instead of the MCAP summary (also gives the '
+                        'size per topic; what is done anyway when a file has no summary)')
+    q = bsub.add_parser('export', help="one topic's decoded messages as CSV or Parquet")
     q.add_argument('path')
     q.add_argument('--topic', required=True)
+    q.add_argument('--format', choices=('csv', 'parquet'), default='csv',
+                   help='csv (default) or parquet (needs --out)')
+    q.add_argument('--out', metavar='FILE', type=_writable_file('--out'),
+                   help='output file (default for csv: stdout)')
     q.add_argument('--csv', metavar='FILE', type=_writable_file('--csv'),
-                   help='output file (default: stdout)')
+                   help='the same as --format csv --out FILE')
+    q.add_argument('--per-message', action='store_true',
+                   help='decode message by message (the older, slower path; same table)')
     q = bsub.add_parser('plot', help='one stride as in Fig. 6 (theta, omega, M of each '
                                      'leg); S, v, T, eta, E_m and latencies per stride')
     q.add_argument('path')
@@ -787,6 +797,8 @@ def _add_bag(sub):
                    default=DEFAULT_TOTAL_MASS,
                    help='2 m_f + m_h [kg] for E_m (default %g, the WalkerParams default)'
                    % DEFAULT_TOTAL_MASS)
+    q.add_argument('--per-message', action='store_true',
+                   help='decode message by message (the older, slower path; same numbers)')
     p.set_defaults(func=cmd_bag)
 
 
