@@ -155,6 +155,9 @@ def bench_case(kh, duration, our_tols, scipy_tols):
 
 
 def main(args):
+    if getattr(args, 'bag', None):
+        from walker_sim.analysis import bench_bag
+        return bench_bag.main_reading(args.bag, getattr(args, 'json', False))
     quick = getattr(args, 'quick', False)
     duration = 6.0 if quick else 30.0
     our_tols = [1e-6, 1e-8] if quick else [1e-5, 1e-6, 1e-7, 1e-8, 1e-9]

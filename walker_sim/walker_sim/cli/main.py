@@ -806,6 +806,9 @@ def _add_bench(sub):
     p = sub.add_parser('bench', help='integrator speed and accuracy against scipy Radau')
     p.add_argument('--quick', action='store_true', help='short runs (for tests)')
     p.add_argument('--no-graph', action='store_true', help='skip the node-graph part')
+    p.add_argument('--bag', metavar='DIR',
+                   help='only the bag-reading part, on this bag: bag info, metrics and '
+                        'export by the older path and by the current one, with ratios')
     p.add_argument('--json', action='store_true')
     p.set_defaults(func=cmd_bench)
 
