@@ -32,6 +32,7 @@ setup(
             'walker_sim = walker_sim.nodes.walker_sim_node:main',
             'monitor = walker_sim.nodes.monitor_node:main',
             'recorder = walker_sim.nodes.recorder_node:main',
+            'foxglove_bridge = walker_sim.nodes.foxglove_bridge:main',
         ],
     },
 )

@@ -729,8 +729,23 @@ def _add_run(sub):
                                      'log/cpgwalk-run-<time>-<pid>)')
     p.add_argument('--record', metavar='DIR',
                    help='record every topic into the rosbag2 bag DIR (a new folder)')
+    p.add_argument('--foxglove', nargs='?', const=8765, default=None, metavar='PORT',
+                   type=_port,
+                   help='serve the running graph to Foxglove on ws://127.0.0.1:PORT '
+                        '(default 8765; layout: config/foxglove_layout.json)')
     p.add_argument('--json', action='store_true', help='print one JSON summary object')
     p.set_defaults(func=cmd_run)
+
+
+def _port(text):
+    try:
+        port = int(text)
+    except ValueError:
+        port = -1
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError('--foxglove = %r; allowed: a TCP port from 1 to '
+                                         '65535' % text)
+    return port
 
 
 def _add_param(sub):

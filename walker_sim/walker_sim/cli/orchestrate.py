@@ -50,6 +50,7 @@ NODES = (  # (name, package, executable, fixed arguments)
 )
 NODE_NAMES = tuple(n[0] for n in NODES)
 RECORDER = ('recorder', 'walker_sim', 'recorder', [])
+FOXGLOVE = ('foxglove_bridge', 'walker_sim', 'foxglove_bridge', [])
 MAX_DOMAIN_ID = 232          # the largest ROS_DOMAIN_ID the DDS port mapping allows
 WALKER_STOPPED = 'the walker stopped: '   # walker_sim's old diagnostic text (fallback)
 
@@ -88,11 +89,13 @@ class Plan:
     discovery: str = 'localhost'
     connect_timeout: float = 60.0
     as_json: bool = False          # --json: the object on stdout, progress on stderr
+    foxglove: Optional[int] = None  # --foxglove PORT: the live view's bridge, or None
 
     @property
     def expected(self) -> Tuple[str, ...]:
         """The nodes that must be in the graph before the run counts as connected."""
-        return NODE_NAMES + (('recorder',) if self.record else ())
+        return NODE_NAMES + (('recorder',) if self.record else ()) + \
+            (('foxglove_bridge',) if self.foxglove is not None else ())
 
     @property
     def recorder_report(self) -> str:
@@ -102,7 +105,8 @@ class Plan:
     def nodes(self) -> List[Tuple[str, str, str, List[str]]]:
         """(name, package, executable, arguments) in start order: the recorder first, so
         that it listens before walker_sim publishes its first sample."""
-        nodes = [RECORDER] if self.record else []
+        nodes = ([RECORDER] if self.record else []) + \
+            ([FOXGLOVE] if self.foxglove is not None else [])
         return [(name, pkg, exe, fixed + self.sets.get(name, []))
                 for name, pkg, exe, fixed in nodes + list(NODES)]
 
@@ -219,8 +223,12 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
         # recorded on sim time: log times from /clock, the time base of the stamps
         sets['recorder'] = ['-p', 'use_sim_time:=true', '-p', 'directory:=%s' % record,
                             '-p', 'report_file:=%s' % recorder_report_file(log_dir)]
+    foxglove = getattr(args, 'foxglove', None)
+    if foxglove is not None:
+        # the live view on sim time, as the bag: log times from /clock
+        sets['foxglove_bridge'] = ['-p', 'use_sim_time:=true', '-p', 'port:=%d' % foxglove]
     return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
-                timeout, bool(args.json))
+                timeout, bool(args.json), foxglove)
 
 
 def free_domain(tries: int = 8) -> int:

@@ -108,3 +108,27 @@ class RecorderOptions:
 
     def __post_init__(self):
         validate(self)
+
+
+#: what the live view serves by default: the stick figure and its frame, the legs'
+#: states, the commands, the metrics and the diagnostics
+FOXGLOVE_TOPICS = ('/walker/markers,/tf_static,/joint_states,/walker/state,'
+                   '/cpg_left/command,/cpg_right/command,/cpg_left/state,/cpg_right/state,'
+                   '/gait/metrics,/gait/crossings,/diagnostics,/clock')
+
+
+@dataclasses.dataclass(frozen=True)
+class FoxgloveOptions:
+    """Parameters of the Foxglove bridge node."""
+
+    port: int = param(8765, '-', 'TCP port of the Foxglove WebSocket server (0: any free '
+                      'one, printed at start-up).', 0, 65535)
+    host: str = param('127.0.0.1', '-', 'Address to listen on (127.0.0.1: this machine '
+                      'only).')
+    topics: str = param(FOXGLOVE_TOPICS, '-', 'Comma-separated topics to serve; empty: '
+                        'every topic.')
+    discovery_period: float = param(0.2, 's', 'How often to look for new topics.', 0.01,
+                                    60.0)
+
+    def __post_init__(self):
+        validate(self)

@@ -51,7 +51,7 @@ from walker_sim.core.walker_params import PAPER_RUN, WalkerParams
 from walker_sim.core.walker_stepper import WalkerStepper
 from walker_sim.loop.config import LoopConfig
 from walker_sim.loop.warm_start import initial_walker_state, stored_walker_state
-from walker_sim.nodes.markers import stick_figure
+from walker_sim.nodes.markers import ground_transform, stick_figure
 from walker_sim.nodes.options import SimNodeOptions
 
 #: a reliable reader may be seconds behind at the end (a recorder): wait this long for
@@ -116,6 +116,12 @@ class WalkerSimNode(Node):
             # as deep as the other sample topics: a recorder seconds behind loses nothing
             self.pub_markers = self.create_publisher(MarkerArray, '/walker/markers',
                                                      sample_qos(depth))
+            # world -> ground for the markers' frame, latched as tf2's static broadcaster
+            # does; published again when the slope in use changes
+            from tf2_msgs.msg import TFMessage
+            self.pub_tf_static = self.create_publisher(TFMessage, '/tf_static',
+                                                       latched_qos(1))
+            self._tf_slope = None
         self.subs = [self.create_subscription(
             HipEffortCommand, '/cpg_%s/command' % leg,
             lambda m, leg=leg: self._on_command(leg, m), latched_qos(depth)) for leg in LEGS]
@@ -184,6 +190,9 @@ class WalkerSimNode(Node):
         set_stamp(self._clock_msg.clock, t_ns)
         self.pub_clock.publish(self._clock_msg)
         if self.marker_every and k % self.marker_every == 0:
+            if self.walker.params.slope != self._tf_slope:
+                self._tf_slope = self.walker.params.slope
+                self.pub_tf_static.publish(ground_transform(t_ns, self._tf_slope))
             self.pub_markers.publish(stick_figure(
                 t_ns, self.walker.params.slope, (ws.x_hip, ws.y_hip),
                 (ws.foot_x_right, ws.foot_y_right, ws.foot_x_left, ws.foot_y_left),
