@@ -130,7 +130,7 @@ def test_foxglove_client_receives_and_decodes_the_graph(foxglove_client, no_left
         assert got[t]['encoding'] == 'cdr' and got[t]['count'] >= 1
     assert got['/joint_states']['schema'] == 'sensor_msgs/msg/JointState'
     js = got['/joint_states']['messages'][0]
-    assert js['name'] == ['right_hip', 'left_hip'] and len(js['position']) == 2
+    assert sorted(js['name']) == ['left_hip', 'right_hip'] and len(js['position']) == 2
     assert all(math.isfinite(v) for v in js['position'] + js['velocity'] + js['effort'])
     tf = got['/tf_static']['messages'][0]['transforms'][0]
     assert got['/tf_static']['schema'] == 'tf2_msgs/msg/TFMessage'

@@ -47,7 +47,8 @@ client.on("message", ({ subscriptionId, data }) => {
     const bytes = new Uint8Array(data.buffer, data.byteOffset, data.byteLength);
     t.messages.push(r.reader.readMessage(bytes));
   }
-  if ([...want].every((w) => (out.topics[w]?.count ?? 0) >= keep)) done(0);
+  // a latched topic (/tf_static) may carry one message only: one of each is enough
+  if ([...want].every((w) => (out.topics[w]?.count ?? 0) >= 1)) done(0);
 });
 client.on("error", (e) => { out.error = String(e?.message ?? e); });
 setTimeout(() => done(1), Number(timeoutText) * 1000);
