@@ -5,7 +5,6 @@ bags are written here with BagWriter from messages serialized by rclpy: no graph
 import csv
 import json
 import math
-import shutil
 
 import numpy as np
 import pytest

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import Run, env_for, fresh_domain, node_pids
+from conftest import Run, fresh_domain, node_pids
 
 HERE = Path(__file__).resolve().parent
 #: the npm packages of the client, exact versions
