@@ -32,6 +32,7 @@ setup(
             'walker_sim = walker_sim.nodes.walker_sim_node:main',
             'monitor = walker_sim.nodes.monitor_node:main',
             'recorder = walker_sim.nodes.recorder_node:main',
+            'composed = walker_sim.cli.composed:main',
         ],
     },
 )

@@ -24,3 +24,19 @@ float64 work_right          # [J]
 float64 work_left           # [J]
 float64 energy_right        # [J]
 float64 energy_left         # [J]
+
+# The loop's measured latencies over the control periods since the previous crossing, for
+# the per-stride summary (the monitor's p50/p99 and slack), so that no reader needs the
+# 1 kHz /walker/state for them. One entry per period (its sample published after the
+# previous crossing, up to this one), right and left leg interleaved; empty before the
+# loop closes and when passive; NaN where not measured (a held command). The same values
+# as the *_latency_* and round_trip_* fields of /walker/state.
+#   state_latency      sample published by the walker -> received by the CPG [s]
+#   command_latency    command published by the CPG -> received by the walker [s]
+#   round_trip         sample published -> its command received [s]
+#   deadline_misses    cumulative count of periods that held a previous command, as in
+#                      /walker/state at the crossing [-]
+float64[] state_latency     # [s]
+float64[] command_latency   # [s]
+float64[] round_trip        # [s]
+uint32 deadline_misses      # [-] cumulative

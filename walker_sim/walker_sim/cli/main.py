@@ -728,6 +728,9 @@ def _add_run(sub):
                                      'log/cpgwalk-run-<time>-<pid>)')
     p.add_argument('--record', metavar='DIR',
                    help='record every topic into the rosbag2 bag DIR (a new folder)')
+    p.add_argument('--composed', action='store_true',
+                   help='all four nodes in one process on one executor (still over the '
+                        'rmw transport; the recorder stays a process of its own)')
     p.add_argument('--json', action='store_true', help='print one JSON summary object')
     p.set_defaults(func=cmd_run)
 

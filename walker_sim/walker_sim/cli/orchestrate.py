@@ -88,6 +88,7 @@ class Plan:
     discovery: str = 'localhost'
     connect_timeout: float = 60.0
     as_json: bool = False          # --json: the object on stdout, progress on stderr
+    composed: bool = False         # --composed: the four nodes in one process
 
     @property
     def expected(self) -> Tuple[str, ...]:
@@ -103,13 +104,29 @@ class Plan:
         """(name, package, executable, arguments) in start order: the recorder first, so
         that it listens before walker_sim publishes its first sample."""
         nodes = [RECORDER] if self.record else []
-        return [(name, pkg, exe, fixed + self.sets.get(name, []))
-                for name, pkg, exe, fixed in nodes + list(NODES)]
+        out = [(name, pkg, exe, fixed + self.sets.get(name, []))
+               for name, pkg, exe, fixed in nodes + list(NODES)]
+        if self.composed:       # cli.composed: one process, one --node block per node
+            out = out[:len(nodes)] + [composed_entry(self.params_file, out[len(nodes):])]
+        return out
 
     def banner(self) -> str:
         return ('cpgwalk run: domain %d (ROS_DOMAIN_ID=%d to attach), %s discovery, %s mode, '
                 'params %s, logs in %s' % (self.domain, self.domain, self.discovery,
                                            self.mode, self.params_file, self.log_dir))
+
+
+COMPOSED = 'composed'         # the process name (and executable) of --composed
+
+
+def composed_entry(params_file, nodes):
+    """The (name, package, executable, arguments) of the composed process that holds
+    ``nodes`` ((name, package, executable, arguments) each), for ``cli.composed``."""
+    from walker_sim.cli import composed
+    blocks = [(name, ['--ros-args', '-r', '__node:=%s' % name]
+               + (['--params-file', params_file] if params_file else []) + args)
+              for name, _, _, args in nodes]
+    return (COMPOSED, 'walker_sim', COMPOSED, composed.command('', blocks)[1:])
 
 
 def recorder_report_file(log_dir: str) -> str:
@@ -166,7 +183,7 @@ def _walker_args(args, record: Optional[str]) -> List[str]:
     if args.duration is not None:
         ours += ['-p', 'duration:=%r' % float(args.duration)]
     if record:      # the walker starts once the recorder listens too
-        ours += ['-p', 'min_subscribers:=3', '-p', 'min_state_subscribers:=2',
+        ours += ['-p', 'min_subscribers:=3', '-p', 'min_state_subscribers:=1',
                  '-p', 'min_clock_subscribers:=1']
     return ours
 
@@ -220,7 +237,7 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
         sets['recorder'] = ['-p', 'use_sim_time:=true', '-p', 'directory:=%s' % record,
                             '-p', 'report_file:=%s' % recorder_report_file(log_dir)]
     return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
-                timeout, bool(args.json))
+                timeout, bool(args.json), bool(getattr(args, 'composed', False)))
 
 
 def free_domain(tries: int = 8) -> int:
@@ -276,6 +293,8 @@ class Graph:
             if self.plan.params_file:
                 cmd += ['--params-file', self.plan.params_file]
             cmd += extra
+            if name == COMPOSED:        # its --node blocks carry the per-node arguments
+                cmd = [path] + extra
             log = os.path.join(self.plan.log_dir, name + '.log')
             # no preexec_fn: forking with DDS threads running may deadlock in the child;
             # the node sets its parent-death signal itself (node_main, CPGWALK_PARENT_PID)
@@ -607,7 +626,7 @@ class Supervisor:
             dead = self.graph.dead()
             if dead is None:
                 continue
-            if dead.name != 'walker_sim':
+            if dead.name not in ('walker_sim', COMPOSED):
                 raise _NodeDied(dead)
             out.cpu_end_time = now       # the CPU shares count until walker_sim ended
             return self.walker_ended(dead)

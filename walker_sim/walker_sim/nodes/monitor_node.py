@@ -3,8 +3,9 @@
 A thin ROS adapter over ``core.gait_metrics``: the exact Poincare-section crossings from
 ``/gait/crossings`` go into a :class:`StrideTracker` (the same one the offline closed loop
 uses), so the published S, T, v, W, E_exp, eta and E_m equal the offline model's. The
-latencies the walker measured for every applied command (``/walker/state``) are summarised
-per stride: p50/p99 of sample -> CPG and CPG -> walker, the smallest slack left inside
+latencies the walker measured for every applied command (carried by each crossing for the
+periods since the previous one; with ``latency_source: walker_state`` read from the 1 kHz
+``/walker/state`` instead, as before) are summarised per stride: p50/p99 of sample -> CPG and CPG -> walker, the smallest slack left inside
 tau_c (tau_c minus the worst round trip) and the deadline misses. Publishes
 ``cpg_msgs/GaitMetrics`` on ``/gait/metrics`` and a status per stride on ``/diagnostics``
 (WARN when the stride had deadline misses, or in realtime a negative slack).
@@ -44,10 +45,12 @@ class MonitorNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(SectionCrossing, '/gait/crossings', self._on_crossing,
                                  latched_qos())
-        # best effort: a lost state only drops one latency sample, and a best-effort
-        # reader spares the 1 kHz walker the acknowledgements
-        self.create_subscription(WalkerState, '/walker/state', self._on_state,
-                                 best_effort_qos(self.opts.qos_depth))
+        self.from_crossings = self.opts.latency_source == 'crossings'
+        if not self.from_crossings:
+            # best effort: a lost state only drops one latency sample, and a best-effort
+            # reader spares the 1 kHz walker the acknowledgements
+            self.create_subscription(WalkerState, '/walker/state', self._on_state,
+                                     best_effort_qos(self.opts.qos_depth))
 
     def _on_state(self, m):
         if not m.loop_closed:
@@ -60,6 +63,11 @@ class MonitorNode(Node):
     def _on_crossing(self, m):
         if not m.loop_closed:
             return
+        if self.from_crossings:     # the periods since the previous crossing
+            self.lat_state.extend(m.state_latency)
+            self.lat_cmd.extend(m.command_latency)
+            self.round_trip.extend(m.round_trip)
+            self.misses_total = m.deadline_misses
         last = self.tracker.last_crossing_time
         if last is not None and m.time <= last:
             # sim time went back: a new walker run; start over

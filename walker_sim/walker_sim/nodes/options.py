@@ -51,9 +51,9 @@ class SimNodeOptions:
                            'command subscriptions (>= N + 1; deep enough that a reader which '
                            'falls seconds behind, such as a recorder starting up, loses '
                            'nothing).', 1, 1000000)
-    min_state_subscribers: int = param(1, '-', 'Start once /walker/state has this many '
-                                       'subscribers (the monitor; 2 with a recorder).', 0,
-                                       100)
+    min_state_subscribers: int = param(0, '-', 'Start once /walker/state has this many '
+                                       'subscribers (1 with a recorder; +1 for a monitor '
+                                       'with latency_source walker_state).', 0, 100)
     min_clock_subscribers: int = param(0, '-', 'Start once /clock has this many '
                                        'subscribers (1 with a recorder).', 0, 100)
     max_miss_fraction: float = param(1e-3, '-', 'A run whose closed-loop periods missed '
@@ -79,6 +79,11 @@ class MonitorOptions:
     convergence_tol: float = param(1e-4, '-', 'Relative tolerance of the converged flag.',
                                    0.0, 1.0, low_open=True)
     qos_depth: int = param(1000, '-', 'Queue depth of /walker/state.', 1, 100000)
+    latency_source: str = param('crossings', '-', 'Where the per-stride latencies come '
+                                'from: crossings (the lists each /gait/crossings message '
+                                'carries) or walker_state (the 1 kHz /walker/state, the '
+                                'old way: one more 1 kHz reader).',
+                                choices=('crossings', 'walker_state'))
     mode: str = param('realtime', '-', 'The walker\'s mode: in realtime a negative slack '
                       '(a round trip longer than tau_c) is a WARN; in lockstep it is queueing '
                       '(the walker runs ahead) and reported at OK.',

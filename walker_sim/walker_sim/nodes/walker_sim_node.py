@@ -47,6 +47,7 @@ from cpg_controller.ros.stamps import period_ns, seconds_ns, set_stamp, stamp_ns
 from walker_sim.core import walker_model as wm
 from walker_sim.core.command_buffer import CommandBuffer, LEGS
 from walker_sim.core.gait_watchdog import GaitWatchdog
+from walker_sim.core.latency_log import LatencyLog
 from walker_sim.core.walker_params import PAPER_RUN, WalkerParams
 from walker_sim.core.walker_stepper import WalkerStepper
 from walker_sim.loop.config import LoopConfig
@@ -81,6 +82,7 @@ class WalkerSimNode(Node):
                       else None)
         self.closed = False
         self.commands = CommandBuffer(LEGS, ring=max(min(o.qos_depth, 100000), 16))
+        self.latencies = LatencyLog()   # handed out with each crossing (the monitor's)
         self._miss_report = -1e9    # steady-clock time of the last miss report
         self._pending_walker = None
         self._close = (0, 0)        # (period, misses so far) when the loop closed
@@ -181,6 +183,8 @@ class WalkerSimNode(Node):
         self.pub_js.publish(js)
         ws = self._walker_state(k, t_ns, y)
         self.pub_ws.publish(ws)
+        if self.closed:
+            self.latencies.add(applied['right'].latency, applied['left'].latency)
         set_stamp(self._clock_msg.clock, t_ns)
         self.pub_clock.publish(self._clock_msg)
         if self.marker_every and k % self.marker_every == 0:
@@ -227,6 +231,8 @@ class WalkerSimNode(Node):
         m.x_hip = float(y[wm.X_H])
         m.work_right, m.work_left = float(y[wm.W_HIP_R]), float(y[wm.W_HIP_L])
         m.energy_right, m.energy_left = float(y[wm.E_ABS_R]), float(y[wm.E_ABS_L])
+        m.state_latency, m.command_latency, m.round_trip = self.latencies.take()
+        m.deadline_misses = self.commands.misses
         self.pub_cross.publish(m)
 
     def diagnose(self, level, message, **values):
