@@ -516,6 +516,12 @@ def cmd_bag(args):
 
 
 def cmd_bench(args):
+    if args.lockstep:
+        from walker_sim.analysis import bench_lockstep
+        return bench_lockstep.main(args)
+    if args.passive:
+        from walker_sim.analysis import bench_passive
+        return bench_passive.main(args)
     from walker_sim.analysis import bench
     return bench.main(args)
 
@@ -797,6 +803,16 @@ def _add_bench(sub):
     p = sub.add_parser('bench', help='integrator speed and accuracy against scipy Radau')
     p.add_argument('--quick', action='store_true', help='short runs (for tests)')
     p.add_argument('--no-graph', action='store_true', help='skip the node-graph part')
+    p.add_argument('--lockstep', action='store_true',
+                   help='only the lockstep graph: separate processes before/after, composed, '
+                        'and the offline loop (analysis/bench_lockstep.py)')
+    p.add_argument('--passive', action='store_true',
+                   help='only passive walking at K_h = 10, integrator settings before and '
+                        'after (analysis/bench_passive.py)')
+    p.add_argument('--repeat', type=_int_at_least('--repeat', 1), default=1,
+                   help='with --lockstep: rounds of runs, the best of each kept (default 1)')
+    p.add_argument('--realtime-check', action='store_true',
+                   help='with --lockstep: a short realtime run before and after')
     p.add_argument('--json', action='store_true')
     p.set_defaults(func=cmd_bench)
 

@@ -67,7 +67,8 @@ class Radau:
                  h_event: float = 1e-5, max_steps: int = 10_000_000,
                  max_events: int = 10_000_000, newton_maxit: int = 7,
                  zeno_events: int = 200, zeno_window: float = 0.01,
-                 fixed_step: float = 0.0,
+                 fixed_step: float = 0.0, theta_jac: float = 1e-3,
+                 h_event_adapt: bool = False,
                  log_capacity: int = 4096, step_log: int = 0, bound: bool = False):
         if not (0.0 < rtol < 1e-2):
             raise ValueError('rtol = %r out of range; allowed: 0 < rtol < 1e-2' % (rtol,))
@@ -97,7 +98,12 @@ class Radau:
         self.opt[k.O_ZENO_N] = zeno_events
         self.opt[k.O_ZENO_DT] = zeno_window
         self.opt[k.O_FIXED] = fixed_step
-        self.mem = np.zeros(k.N_MEM)
+        # theta_jac: a Newton contraction slower than this asks for a new Jacobian;
+        # h_event_adapt: the first step after a switch is the one that worked after the
+        # previous switch of that function (kept in mem), not h_event (radau_kernels)
+        self.opt[k.O_THETA_JAC] = theta_jac
+        self.opt[k.O_HEV_ADAPT] = 1.0 if h_event_adapt else 0.0
+        self.mem = np.zeros(k.N_MEM + len(model.event_kind))
         self.counters = np.zeros(k.N_CNT, dtype=np.int64)
         self.ev_kind = np.ascontiguousarray(model.event_kind, dtype=np.int64)
         self.ev_dir = np.ascontiguousarray(model.event_dir, dtype=np.int64)

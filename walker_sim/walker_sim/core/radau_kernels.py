@@ -95,11 +95,17 @@ TOL_T = 1e-12        # time tolerance of a located switch [s]
 
 # Layout of the float option vector.
 O_RTOL, O_HMAX, O_HMIN, O_HINIT, O_HEVENT, O_NERR, O_MAXSTEPS, O_MAXEVENTS, O_MAXIT, \
-    O_NDYN, O_MAXREC, O_ZENO_N, O_ZENO_DT, O_FIXED = range(14)
-N_OPT = 14
+    O_NDYN, O_MAXREC, O_ZENO_N, O_ZENO_DT, O_FIXED, O_THETA_JAC, O_HEV_ADAPT = range(16)
+N_OPT = 16
+# O_THETA_JAC: recompute the Jacobian after a step whose Newton contracted slower than
+# this (THETA_JAC by default). O_HEV_ADAPT > 0: the first step after a mode switch starts
+# from the first step accepted after the previous switch of the same function (kept in
+# mem[N_MEM + i]), instead of h_event each time: the contact transient after an impact
+# is then entered at about the step size it needs, without the rejections and Newton
+# failures of coming down from h_event.
 # Layout of the float memory vector carried from call to call.
 M_H, M_ETA, M_JOK, M_LAST_REJ = range(4)
-N_MEM = 4
+N_MEM = 4            # then, with O_HEV_ADAPT, one first-step size per switching function
 # Counters.
 C_STEPS, C_REJ, C_FEV, C_JEV, C_LU, C_EVENTS, C_NFAIL, C_UNLOC, C_DENSE_FALLBACK = range(9)
 N_CNT = 9
@@ -740,7 +746,7 @@ def take_switch(rhs, events, t, y, h, h_new, i_stop, th_stop, p, s, ev_kind, opt
 
 @njit(cache=True, inline='always')
 def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind, ev_dir,
-              t_end, opt, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io, w):
+              t_end, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io, w):
     """The step loop of :func:`integrate` from (t, y), with step size h, Newton contraction
     estimate eta and last_rej (the last step was rejected); w.g0 and w.f0 hold the
     switching functions and the right-hand side at the start. Returns (status, t, h, eta,
@@ -748,6 +754,9 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
     rtol, fixed = opt[O_RTOL], opt[O_FIXED]     # fixed > 0: fixed steps, no error control
     nerr, ndyn, maxit = int(opt[O_NERR]), int(opt[O_NDYN]), int(opt[O_MAXIT])
     fnewt = max(10.0 * UROUND / rtol, min(0.03, np.sqrt(rtol)))
+    theta_jac = opt[O_THETA_JAC] if opt[O_THETA_JAC] > 0.0 else THETA_JAC
+    adapt = opt[O_HEV_ADAPT] > 0.0 and fixed <= 0.0 and mem.shape[0] >= N_MEM + s.shape[0]
+    after = -1           # the switch the step being tried follows (adapt), else -1
     jac, ar, pr, ac, pc, z, q, fst, f0, y1, scale, ftmp, ytmp, err, w0, w1, r0, r1, g0, g1, \
         order = w[:21]                          # the arrays of the per-step pieces
     steps, jac_fresh, need_jac = 0, False, True
@@ -785,6 +794,7 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
             continue
         if not all_finite(y1):    # an overflow: the error test, scaled by |y1|, passes it
             return ST_NAN, t, h, eta, last_rej
+        h_first = h
         # ---- accepted: look for switches inside [t, t + h]
         cap_left = max(cap_left - 1, 0)
         h_new = fixed if fixed > 0.0 else h * min(1.0 if last_rej else 4.0, max(0.2, hfac))
@@ -797,8 +807,12 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
         if i_stop < 0:         # no crossing changes the right-hand side: the step stands
             t = accept_whole_step(rhs, t, h, last, t_end, y, y1, p, s, z, q, f0, g0, g1,
                                   order, ncross, ts, ys, hl, io, ytmp, cnt)
+            if after >= 0:      # the first step after that switch: start there next time
+                h_cap_ev = opt[O_HEVENT] if opt[O_HEVENT] > 0.0 else opt[O_HMAX]
+                mem[N_MEM + after] = min(h_new, 2.0 * h_first, h_cap_ev)
+                after = -1
             eta, h, last_rej, jac_fresh = eta_new, h_new, False, False
-            need_jac = need_jac or theta > THETA_JAC
+            need_jac = need_jac or theta > theta_jac
             continue
         # ---- a crossing stops the step: redo it to end there, enter the new mode
         status, t, h, eta, zeno_k = take_switch(rhs, events, t, y, h, h_new, i_stop, th_stop,
@@ -810,6 +824,10 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
         last_rej = False
         if ev_kind[i_stop] == EV_SWITCH:
             need_jac = True
+            if adapt:
+                if mem[N_MEM + i_stop] > 0.0:
+                    h = mem[N_MEM + i_stop]
+                after = i_stop
         else:
             jac_fresh = False
         if status != GO_ON:
@@ -851,7 +869,8 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
     cnt[C_FEV] += 1
     status, t, h, eta, last_rej = step_loop(rhs, events, mode_key, t, h, mem[M_ETA],
                                             mem[M_LAST_REJ] > 0.0, y, p, s, atol, ev_kind,
-                                            ev_dir, t_end, opt, cnt, ev_t, ev_i, ev_d, ev_y,
+                                            ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d,
+                                            ev_y,
                                             ts, ys, hl, io, w)
     tv[0] = t
     mem[M_H] = h

@@ -1,0 +1,162 @@
+"""Issue 12, sections 1 and 4: the composed graph, the topics the loop no longer needs per
+period, the integrator's settings after a switch, and the benchmark commands (smoke: no
+timing is asserted; the figures are the benchmark's business)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from conftest import Run, fresh_domain
+from test_nodes import ros, ros_domain  # noqa: F401  (the in-process ROS fixtures)
+from walker_sim.cli import composed
+from walker_sim.core import walker_model as wm
+from walker_sim.core.command_buffer import Latency
+from walker_sim.core.latency_log import LatencyLog
+from walker_sim.core.radau import Radau
+from walker_sim.core.walker_model import WalkerModel
+from walker_sim.core.walker_params import WalkerParams
+from walker_sim.loop.passive_gait import default_initial_state
+
+
+# -- composed: the command line -----------------------------------------------------------
+
+def test_composed_blocks_parse_and_round_trip():
+    blocks = [('monitor', ['--ros-args', '-r', '__node:=monitor']),
+              ('walker_sim', ['--ros-args', '-p', 'duration:=1.0'])]
+    cmd = composed.command('/x/composed', blocks)
+    assert cmd[0] == '/x/composed'
+    assert composed.parse_blocks(cmd[1:]) == blocks
+
+
+@pytest.mark.parametrize('argv,needle', [
+    ([], 'no --node blocks'),
+    (['--ros-args'], 'expected --node NAME'),
+    (['--node', 'plant', '--ros-args'], "unknown node; allowed: monitor"),
+    (['--node', 'monitor', '--node', 'monitor'], 'given twice'),
+    (['--node', 'monitor'], 'no --node walker_sim'),
+])
+def test_composed_refuses_a_bad_command_line(argv, needle, capsys):
+    assert composed.main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count('\n') == 1
+
+
+def test_latency_log_hands_out_each_period_once_right_then_left():
+    log = LatencyLog()
+    log.add(Latency(1.0, 2.0, 3.0), Latency(4.0, 5.0, 6.0))
+    log.add(Latency(), Latency(7.0, 8.0, 9.0))
+    state, command, rt = log.take()
+    assert state[:2] == [1.0, 4.0] and math.isnan(state[2]) and state[3] == 7.0
+    assert command == [2.0, 5.0, command[2], 8.0] and rt[-1] == 9.0
+    assert log.take() == ([], [], [])
+
+
+def test_monitor_takes_the_latencies_from_the_crossings(ros):
+    """Default latency_source: the per-stride p50/p99, slack and misses come from the
+    lists each crossing carries (no /walker/state reader)."""
+    from cpg_msgs.msg import GaitMetrics, SectionCrossing
+    from cpg_controller.ros.qos import latched_qos
+    from walker_sim.nodes.monitor_node import MonitorNode
+    node = ros.add(MonitorNode(context=ros.ctx))
+    assert node.from_crossings
+    assert '/walker/state' not in [s.topic_name for s in node.subscriptions]
+    out = []
+    ros.probe.create_subscription(GaitMetrics, '/gait/metrics', out.append, latched_qos())
+    pub = ros.probe.create_publisher(SectionCrossing, '/gait/crossings', latched_qos())
+    ros.spin_until(lambda: pub.get_subscription_count() > 0)
+    rows = [(0.0, 1, [9.0, 9.0], 0), (0.25, -1, [1e-3, 2e-3], 1), (0.5, 1, [3e-3, 4e-3], 3)]
+    for t, d, lat, misses in rows:
+        pub.publish(SectionCrossing(time=t, direction=d, loop_closed=True, x_hip=t,
+                                    state_latency=lat, command_latency=lat, round_trip=lat,
+                                    deadline_misses=misses))
+    ros.spin_until(lambda: len(out) == 1)
+    m = out[0]
+    # the values before the first stride (9.0) do not count; those of both halves do
+    assert m.round_trip_p50 == pytest.approx(np.percentile([1e-3, 2e-3, 3e-3, 4e-3], 50))
+    assert m.slack_min == pytest.approx(0.05 - 4e-3)
+    assert m.deadline_misses == 3
+
+
+# -- the integrator: the first step after a switch ------------------------------------------
+
+def _walk(rtol, duration=6.0, **opts):
+    params = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
+    model = WalkerModel(params)
+    p = model.param_vector()
+    y0, _, _ = default_initial_state(params)
+    integ = Radau(model, rtol=rtol, log_capacity=10000, **opts)
+    integ.reset(0.0, y0, p)
+    integ.s[wm.G_SECTION] = 1.0
+    res = integ.advance(duration, p)
+    assert res.status == 0, res.message
+    up = [(t, y) for t, i, d, y in zip(res.event_t, res.event_index, res.event_dir,
+                                       res.event_y) if i == wm.G_SECTION and d > 0]
+    (t0, ya), (t1, yb) = up[-2], up[-1]
+    e = float(np.sum(model.energy(integ.y, p)) - np.sum(model.energy(y0, p)))
+    return (t1 - t0, yb[wm.X_H] - ya[wm.X_H], integ.y[wm.W_GROUND], e, integ.stats())
+
+
+def test_adaptive_first_step_after_a_switch_keeps_the_gait_and_the_energy_balance():
+    T_ref, S_ref, Wg_ref, _, _ = _walk(1e-11)
+    errs = []
+    for rtol in (4e-5, 2e-5, 1e-5):
+        T, S, W_g, dE, st = _walk(rtol, atol_scale=5e-3, h_event_adapt=True)
+        errs.append(max(abs(T - T_ref) / T_ref, abs(S - S_ref) / S_ref))
+        # passive: what the walker lost went into the ground, to the tolerance's order
+        assert dE == pytest.approx(W_g, rel=1e-4)
+        assert W_g == pytest.approx(Wg_ref, rel=1e-4)
+    assert errs[-1] < 1e-5 and errs[-1] < errs[0], errs
+    # fewer rejected steps than when every switch starts from h_event
+    *_, st_old = _walk(1e-5, atol_scale=5e-3)
+    assert st['rejected'] < st_old['rejected']
+
+
+def test_adaptive_first_step_is_off_by_default_so_old_numbers_stay():
+    a = _walk(1e-6, duration=2.0)
+    b = _walk(1e-6, duration=2.0, h_event_adapt=False, theta_jac=1e-3)
+    assert a[:4] == b[:4]
+
+
+# -- the benchmark commands -----------------------------------------------------------------
+
+def test_bench_passive_runs(cpgwalk):
+    r = cpgwalk('bench', '--passive', '--quick', '--json', timeout=900)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert {row['label'] for row in d['rows']} == {'before', 'after'}
+    assert all(row['strides'] > 5 and row['x_realtime'] > 0 for row in d['rows'])
+
+
+@pytest.mark.graph
+@pytest.mark.slow
+@pytest.mark.usefixtures('no_leftover_nodes')
+def test_bench_lockstep_runs(cpgwalk):
+    r = cpgwalk('bench', '--lockstep', '--quick', timeout=1800)
+    assert r.returncode == 0, r.stderr
+    assert 'composed' in r.stdout and 'offline sampled loop' in r.stdout
+    assert ' NO ' not in r.stdout           # every layout computed the same strides
+
+
+# -- composed: the graph ----------------------------------------------------------------
+
+@pytest.mark.graph
+@pytest.mark.usefixtures('no_leftover_nodes')
+def test_composed_graph_equals_the_offline_sampled_loop(cpgwalk):
+    run = Run(fresh_domain(), '--composed', '--duration', '4', '--set',
+              'walker_sim.warmup=3.0', '--json')
+    code, out, err = run.wait(timeout=300)
+    assert code == 0, err
+    g = json.loads(out)
+    assert set(g['cpu_seconds']) == {'composed'}         # one process
+    r = cpgwalk('closed-loop', '--duration', '4', '--warmup', '3', '--json')
+    assert r.returncode == 0, r.stderr
+    o = json.loads(r.stdout)
+    assert len(g['strides']) == len(o['strides']) >= 6
+    for a, b in zip(g['strides'], o['strides']):
+        assert a['index'] == b['index']
+        for key in ('t_start', 't_end', 'T', 'S', 'W', 'E_exp', 'eta', 'E_m'):
+            assert a[key] == b[key], key                # to the bit
+        assert math.isfinite(a['round_trip_p99'])       # latencies from the crossings
+    assert g['deadline_misses'] == 0 and g['walks']

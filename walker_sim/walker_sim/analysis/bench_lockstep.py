@@ -1,0 +1,178 @@
+"""`cpgwalk bench --lockstep`: the lockstep graph's throughput, before and after, beside the
+offline loop, in one command.
+
+Runs ``cpgwalk run`` in lockstep on the paper's default case (the same warm start and
+closed-loop interval each time, a free domain each) in these layouts:
+
+* ``separate, 1 kHz readers (before)``: four processes with the topics as they were: the
+  monitor reads the 1 kHz ``/walker/state`` (``monitor.latency_source=walker_state``) and
+  walker_sim fills and publishes ``/walker/state``, ``/clock`` and ``/walker/markers`` also
+  without a reader (``walker_sim.publish_unread=true``): the baseline;
+* ``separate``: four processes, the defaults (latencies with the crossings, unread topics
+  skipped);
+* ``composed``: the defaults, all four nodes in one process on one executor
+  (``cpgwalk run --composed``);
+
+and the offline sampled closed loop over the same simulated interval (compiled, and
+period by period in Python: the graph's arithmetic without transport). Steps per second
+and sim seconds per wall second are walker_sim's own figures for its loop (from the first
+period to the last, start-up excluded); CPU microseconds per step add up the CPU time of
+every process of the graph (what the loop costs, whatever share of the cores it got); the ratios are to the baseline of the same
+command. Every run's strides are compared with the first one's: the numbers must be the
+same to the bit whatever the layout (the column ``same``). With ``--realtime-check`` a
+short realtime run before and after (the misses and the round-trip p99) is added, since
+the changes must not make realtime worse.
+
+Runs on a shared machine see different load; the layouts are run in turn (not at once),
+and ``--repeat`` runs the whole round more than once and keeps each layout's best.
+"""
+
+import dataclasses
+import json
+import os
+import subprocess
+import time
+
+from walker_sim.analysis import bench_loop
+from walker_sim.json_util import json_safe
+from walker_sim.loop import closed_loop as cl
+
+BEFORE = ['--set', 'monitor.latency_source=walker_state',
+          '--set', 'walker_sim.min_state_subscribers=1',
+          '--set', 'walker_sim.publish_unread=true']
+LAYOUTS = (  # (label, extra `cpgwalk run` arguments)
+    ('separate, 1 kHz readers (before)', BEFORE),
+    ('separate', []),
+    ('composed', ['--composed']),
+)
+STRIDE_KEYS = ('t_start', 't_end', 'T', 'S', 'W', 'E_exp', 'eta', 'E_m')
+
+
+def _cpgwalk():
+    return os.path.join(os.environ.get('CPGWALK_ROOT', ''), 'scripts', 'cpgwalk')
+
+
+def graph_run(extra, mode, duration, warmup, timeout=900):
+    """One `cpgwalk run --json` on a free domain; its JSON object."""
+    env = dict(os.environ)
+    env.pop('ROS_DOMAIN_ID', None)
+    # a benchmark measures the misses, it does not judge them: no validity threshold
+    cmd = [_cpgwalk(), 'run', '--mode', mode, '--duration', repr(float(duration)),
+           '--set', 'walker_sim.warmup=%r' % float(warmup),
+           '--set', 'walker_sim.max_miss_fraction=1.0', '--json'] + list(extra)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
+    if r.returncode != 0:
+        raise RuntimeError('%s failed (%d): %s' % (' '.join(cmd[1:]), r.returncode,
+                                                    r.stderr[-2000:]))
+    return json.loads(r.stdout)
+
+
+def strides_of(g):
+    return [tuple(s[k] for k in STRIDE_KEYS) for s in g['strides']]
+
+
+def lockstep_row(label, g):
+    rep = g['walker_sim']
+    wall = float(rep['loop_wall_seconds'])
+    periods = int(rep['periods'])
+    share = g.get('cpu_share', {})
+    return {'layout': label, 'periods': periods, 'loop_wall_seconds': wall,
+            'cpu_us_per_step': (1e6 * sum(share.values()) * wall / periods
+                                if share else float('nan')),
+            'steps_per_second': periods / wall,
+            'x_realtime': float(rep['x_realtime']),
+            'wait_seconds': float(rep.get('wait_seconds', 'nan')),
+            'deadline_misses': g['deadline_misses'], 'cpu_share': g.get('cpu_share', {}),
+            'strides': len(g['strides'])}
+
+
+def offline(duration, warmup):
+    """The offline sampled loop over the same interval: (compiled, per period in Python)
+    sim seconds per wall second, and its strides."""
+    cfg = dataclasses.replace(bench_loop.base_config(), warmup=warmup)
+    y0, _ = cl.initial_walker_state(cfg)
+    cl.run_sampled(cfg, 0.5, y0=y0, reference=True)        # compile outside the timing
+    t0 = time.perf_counter()
+    cl.run_sampled(cfg, duration, y0=y0)
+    w_kernel = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    cl.run_sampled(cfg, duration, y0=y0, reference=True)
+    w_python = time.perf_counter() - t0
+    sim = duration + warmup
+    return {'compiled_x_realtime': sim / w_kernel, 'python_x_realtime': sim / w_python,
+            'compiled_steps_per_second': sim / cfg.control_period / w_kernel,
+            'python_steps_per_second': sim / cfg.control_period / w_python}
+
+
+def run(quick=False, repeat=1, realtime_check=False):
+    duration, warmup = (3.0, 1.0) if quick else (10.0, 2.0)
+    best = {}
+    ref = None
+    same = {}
+    for _ in range(max(1, repeat)):
+        for label, extra in LAYOUTS:
+            g = graph_run(extra, 'lockstep', duration, warmup)
+            row = lockstep_row(label, g)
+            s = strides_of(g)
+            ref = s if ref is None else ref
+            same[label] = same.get(label, True) and s == ref and len(s) > 0
+            if label not in best or row['steps_per_second'] > best[label]['steps_per_second']:
+                best[label] = row
+    rows = [best[label] for label, _ in LAYOUTS]
+    base = rows[0]['steps_per_second']
+    for r in rows:
+        r['ratio_to_before'] = r['steps_per_second'] / base
+        r['same_strides'] = same[r['layout']]
+    out = {'sim_seconds': duration + warmup, 'rows': rows,
+           'offline': offline(duration, warmup)}
+    for r in rows:
+        r['ratio_to_offline_compiled'] = r['x_realtime'] / out['offline']['compiled_x_realtime']
+    if realtime_check:
+        rt_dur = 3.0 if quick else 15.0
+        out['realtime'] = []
+        for label, extra in (LAYOUTS[0], LAYOUTS[1]):
+            g = graph_run(extra, 'realtime', rt_dur, 1.0)
+            out['realtime'].append({'layout': label, 'sim_seconds': rt_dur + 1.0,
+                                    'deadline_misses': g['deadline_misses'],
+                                    'round_trip_p99_ms': g['latency_ms']['round_trip_p99'],
+                                    'round_trip_p50_ms': g['latency_ms']['round_trip_p50'],
+                                    'cpu_share': g.get('cpu_share', {})})
+    return out
+
+
+def print_table(res):
+    print('Lockstep node graph, paper default (K_h = 10, g_p = 19, h = 1 ms, tau_c = 50 ms), '
+          '%g s simulated per run (warm start included); Fast DDS on localhost'
+          % res['sim_seconds'])
+    print('  %-34s %9s %10s %9s %11s %9s %7s %6s  %s' % (
+        'layout', 'steps/s', 'x realtime', 'vs before', 'vs offline', 'CPU us/st', 'misses',
+        'same', 'CPU share of one core'))
+    for r in res['rows']:
+        print('  %-34s %9.0f %10.2f %8.2fx %11.3f %9.0f %7d %6s  %s' % (
+            r['layout'], r['steps_per_second'], r['x_realtime'], r['ratio_to_before'],
+            r['ratio_to_offline_compiled'], r['cpu_us_per_step'], r['deadline_misses'],
+            'yes' if r['same_strides'] else 'NO', ', '.join(
+                '%s %.0f %%' % (k, 100 * v) for k, v in r['cpu_share'].items())))
+    off = res['offline']
+    print('  %-34s %9.0f %10.2f' % ('offline sampled loop, compiled', off[
+        'compiled_steps_per_second'], off['compiled_x_realtime']))
+    print('  %-34s %9.0f %10.2f' % ('offline, per period in Python', off[
+        'python_steps_per_second'], off['python_x_realtime']))
+    print('  (same: the strides equal the first run\'s to the bit; vs offline: x realtime over '
+          'the compiled offline loop\'s; CPU us/st: CPU time of all the graph\'s processes per '
+          'control period, from the first stride on)')
+    for r in res.get('realtime', []):
+        print('  realtime %g s, %s: deadline misses %d, round trip p50/p99 %s/%s ms' % (
+            r['sim_seconds'], r['layout'], r['deadline_misses'],
+            *('n/a' if x is None else '%.2f' % x
+              for x in (r['round_trip_p50_ms'], r['round_trip_p99_ms']))))
+
+
+def main(args):
+    res = run(quick=getattr(args, 'quick', False), repeat=getattr(args, 'repeat', 1),
+              realtime_check=getattr(args, 'realtime_check', False))
+    if getattr(args, 'json', False):
+        print(json.dumps(json_safe(res)))
+    else:
+        print_table(res)
+    return 0

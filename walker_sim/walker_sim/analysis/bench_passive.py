@@ -1,0 +1,144 @@
+"""`cpgwalk bench --passive`: passive walking at K_h = 10, the integrator's settings before
+and after, against the goal of 500x real time at a relative error of 1e-5 or better.
+
+Where the time went (``cpgwalk bench``): the contact transient after each impact, entered
+at h_event = 1e-5 s and cut down by rejections and Newton failures to about 1e-8 s, then
+resolved step by step; and an error norm whose absolute tolerance (``model.atol * rtol``)
+was far above the scale of the contact (the static sinking m g / K_y is about 1e-4 m), so
+that rtol = 1e-5 resolved the contact badly (errors of 3e-3) and rtol = 1e-6 was needed.
+
+The settings measured here:
+
+* ``before``: Radau at rtol 1e-6 and 5e-7, the defaults (the fastest setting with an error
+  of 1e-5 or less before);
+* ``after``: rtol r with the absolute tolerances scaled by ``atol_scale`` (so the contact
+  is resolved by its absolute scale and the swing by rtol) and ``h_event_adapt`` (the first
+  step after a switch is the one that worked after that switch the last time, instead of
+  h_event), at r and r / 2 (atol halved with it) to show the metrics converge.
+
+Errors are those of the last stride's T and S and of the ground dissipation quadrature
+W_g at the end, against the defaults at rtol 1e-12; speed is simulated seconds per CPU
+second of this process (best of the repeats; one thread): on a shared machine a process
+may get a fraction of a core, and its wall time then says more about the others' load
+than about the integrator (with the whole core, CPU and wall time agree). Alternatives measured and not kept
+are in the README's benchmark section.
+"""
+
+import json
+import time
+
+import numpy as np
+
+from walker_sim.analysis import bench
+from walker_sim.core import walker_model as wm
+from walker_sim.core.radau import Radau
+from walker_sim.core.walker_model import WalkerModel
+from walker_sim.core.walker_params import WalkerParams
+from walker_sim.json_util import json_safe
+
+#: (label, Radau options): each setting at a tolerance and at half of it (rtol and the
+#: absolute tolerances rtol * atol_scale * model.atol both halved)
+BEFORE = (('before', dict(rtol=1e-6)), ('before', dict(rtol=5e-7)))
+AFTER = (('after', dict(rtol=2e-5, atol_scale=5e-3, h_event_adapt=True)),
+         ('after', dict(rtol=1e-5, atol_scale=5e-3, h_event_adapt=True)))
+GOAL_X, GOAL_ERR = 500.0, 1e-5
+
+
+def start_state(params):
+    """The settled passive gait on the section, as ``bench.bench_case`` starts from."""
+    from walker_sim.loop import stride_map
+    from walker_sim.loop.passive_gait import default_initial_state
+    y0, on_section, _ = default_initial_state(params)
+    if not on_section:
+        raise RuntimeError('bench needs the stored gait table (scripts/make_gait_table.py)')
+    smap = stride_map.StrideMap(params, rtol=1e-11)
+    z = stride_map.reduce_state(y0)
+    for _ in range(3):
+        z, _ = smap(z)
+    return stride_map.full_state(z)
+
+
+def run_one(params, y0, duration, repeats, **opts):
+    model = WalkerModel(params)
+    p = model.param_vector()
+    best = float('inf')
+    for _ in range(repeats):
+        integ = Radau(model, log_capacity=100000, **opts)
+        integ.reset(0.0, y0, p)
+        integ.s[wm.G_SECTION] = 1.0
+        t0 = time.process_time()
+        res = integ.advance(duration, p)
+        best = min(best, time.process_time() - t0)
+    T, S, n = bench._last_stride(res.event_t, res.event_index, res.event_dir, res.event_y)
+    st = integ.stats()
+    return {'wall': best, 'T': T, 'S': S, 'W_g': float(integ.y[wm.W_GROUND]),
+            'strides': n - 1, 'steps': st['steps'], 'rejected': st['rejected'],
+            'newton_failures': st['newton_failures'], 'jacobians': st['jacobians'],
+            'status': res.status}
+
+
+def run(quick=False):
+    duration = 6.0 if quick else 30.0
+    repeats = 2 if quick else 5
+    params = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
+    y0 = start_state(params)
+    ref = run_one(params, y0, duration, 1, rtol=1e-12)
+    rows = []
+    for label, opts in BEFORE + AFTER:
+        r = run_one(params, y0, duration, repeats, **opts)
+        r.update(label=label, opts={k: v for k, v in opts.items()},
+                 err_T=abs(r['T'] - ref['T']) / abs(ref['T']),
+                 err_S=abs(r['S'] - ref['S']) / abs(ref['S']),
+                 err_W_g=abs(r['W_g'] - ref['W_g']) / abs(ref['W_g']),
+                 x_realtime=duration / r['wall'])
+        r['err'] = max(r['err_T'], r['err_S'])
+        rows.append(r)
+    out = {'duration': duration, 'reference': ref, 'rows': rows}
+    for label in ('before', 'after'):
+        rs = [r for r in rows if r['label'] == label]
+        ok = [r for r in rs if r['err'] <= GOAL_ERR]
+        out[label] = max(ok, key=lambda r: r['x_realtime']) if ok else None
+        # convergence: how much the metrics move when the tolerance is halved
+        out['halving_' + label] = max(abs(rs[0]['T'] - rs[1]['T']) / abs(ref['T']),
+                                      abs(rs[0]['S'] - rs[1]['S']) / abs(ref['S']))
+    if out['before'] and out['after']:
+        out['ratio'] = out['after']['x_realtime'] / out['before']['x_realtime']
+    return out
+
+
+def _opts(o):
+    return ', '.join('%s=%s' % (k, ('%g' % v) if isinstance(v, float) else v)
+                     for k, v in o.items())
+
+
+def print_table(res):
+    print('Passive walking, K_h = 10 N m/rad, slope 2.6e-3 rad, %g s simulated per run; '
+          'errors relative to rtol = 1e-12 (T = %.9f s, S = %.9f m)'
+          % (res['duration'], res['reference']['T'], res['reference']['S']))
+    print('  (x realtime: simulated seconds per CPU second of the integrating process)')
+    print('  %-7s %-50s %7s %5s %6s %10s %9s %9s %9s' % (
+        'setting', 'Radau options', 'steps', 'rej', 'Nfail', 'x realtime', 'err T,S',
+        'err W_g', 'strides'))
+    for r in res['rows']:
+        print('  %-7s %-50s %7d %5d %6d %10.1f %9.1e %9.1e %9d' % (
+            r['label'], _opts(r['opts']), r['steps'], r['rejected'], r['newton_failures'],
+            r['x_realtime'], r['err'], r['err_W_g'], r['strides']))
+    b, a = res['before'], res['after']
+
+    def fig(r):
+        return ('%.0fx (%s, error %.1e)' % (r['x_realtime'], _opts(r['opts']), r['err'])
+                if r else 'none within the error')
+    print('  fastest with error <= %g: before %s; after %s' % (GOAL_ERR, fig(b), fig(a)))
+    if 'ratio' in res:
+        print('  after / before = %.2fx (goal: %gx real time)' % (res['ratio'], GOAL_X))
+    print('  halving the tolerance moves T, S by %.1e (before) and %.1e (after)'
+          % (res['halving_before'], res['halving_after']))
+
+
+def main(args):
+    res = run(quick=getattr(args, 'quick', False))
+    if getattr(args, 'json', False):
+        print(json.dumps(json_safe(res)))
+    else:
+        print_table(res)
+    return 0
