@@ -61,7 +61,9 @@ def graph_run(extra, mode, duration, warmup, timeout=900):
            '--set', 'walker_sim.warmup=%r' % float(warmup),
            '--set', 'walker_sim.max_miss_fraction=1.0', '--json'] + list(extra)
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
-    if r.returncode != 0:
+    # 5: it walked but missed more deadlines than max_miss_fraction (counted per leg, so
+    # a realtime run on a starved machine can pass 100 %): a measurement all the same
+    if r.returncode not in (0, 5):
         raise RuntimeError('%s failed (%d): %s' % (' '.join(cmd[1:]), r.returncode,
                                                     r.stderr[-2000:]))
     return json.loads(r.stdout)
