@@ -17,9 +17,9 @@ and the offline sampled closed loop over the same simulated interval (compiled, 
 period by period in Python: the graph's arithmetic without transport). Steps per second
 and sim seconds per wall second are walker_sim's own figures for its loop (from the first
 period to the last, start-up excluded); CPU microseconds per step add up the CPU time of
-every process of the graph (what the loop costs, whatever share of the cores it got); the ratios are to the baseline of the same
-command. Every run's strides are compared with the first one's: the numbers must be the
-same to the bit whatever the layout (the column ``same``). With ``--realtime-check`` a
+every process of the graph (what the loop costs, whatever share of the cores it got); the
+ratios are to the baseline of the same command. Every run's strides are compared with the
+first one's: the numbers must be the same to the bit whatever the layout (column ``same``). With ``--realtime-check`` a
 short realtime run before and after (the misses and the round-trip p99) is added, since
 the changes must not make realtime worse.
 

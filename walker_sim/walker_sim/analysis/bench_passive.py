@@ -20,7 +20,8 @@ Errors are those of the last stride's T and S and of the ground dissipation quad
 W_g at the end, against the defaults at rtol 1e-12; speed is simulated seconds per CPU
 second of this process (best of the repeats; one thread): on a shared machine a process
 may get a fraction of a core, and its wall time then says more about the others' load
-than about the integrator (with the whole core, CPU and wall time agree). Alternatives measured and not kept
+than about the integrator (with the whole core, CPU and wall time agree).
+Alternatives measured and not kept
 are in the README's benchmark section.
 """
 

@@ -5,8 +5,9 @@ A thin ROS adapter over ``core.gait_metrics``: the exact Poincare-section crossi
 uses), so the published S, T, v, W, E_exp, eta and E_m equal the offline model's. The
 latencies the walker measured for every applied command (carried by each crossing for the
 periods since the previous one; with ``latency_source: walker_state`` read from the 1 kHz
-``/walker/state`` instead, as before) are summarised per stride: p50/p99 of sample -> CPG and CPG -> walker, the smallest slack left inside
-tau_c (tau_c minus the worst round trip) and the deadline misses. Publishes
+``/walker/state`` instead, as before) are summarised per stride: p50/p99 of sample -> CPG
+and CPG -> walker, the smallest slack left inside tau_c (tau_c minus the worst round trip)
+and the deadline misses. Publishes
 ``cpg_msgs/GaitMetrics`` on ``/gait/metrics`` and a status per stride on ``/diagnostics``
 (WARN when the stride had deadline misses, or in realtime a negative slack).
 """
