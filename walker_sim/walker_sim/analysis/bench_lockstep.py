@@ -19,9 +19,9 @@ and sim seconds per wall second are walker_sim's own figures for its loop (from 
 period to the last, start-up excluded); CPU microseconds per step add up the CPU time of
 every process of the graph (what the loop costs, whatever share of the cores it got); the
 ratios are to the baseline of the same command. Every run's strides are compared with the
-first one's: the numbers must be the same to the bit whatever the layout (column ``same``). With ``--realtime-check`` a
-short realtime run before and after (the misses and the round-trip p99) is added, since
-the changes must not make realtime worse.
+first one's: the numbers must be the same to the bit whatever the layout (column
+``same``). With ``--realtime-check`` a short realtime run before and after (the misses and
+the round-trip p99) is added, since the changes must not make realtime worse.
 
 Runs on a shared machine see different load; the layouts are run in turn (not at once),
 and ``--repeat`` runs the whole round more than once and keeps each layout's best.
