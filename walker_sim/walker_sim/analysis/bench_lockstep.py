@@ -6,8 +6,8 @@ closed-loop interval each time, a free domain each) in these layouts:
 
 * ``separate, 1 kHz readers (before)``: four processes with the topics as they were: the
   monitor reads the 1 kHz ``/walker/state`` (``monitor.latency_source=walker_state``) and
-  walker_sim fills and publishes ``/walker/state``, ``/clock`` and ``/walker/markers`` also
-  without a reader (``walker_sim.publish_unread=true``): the baseline;
+  walker_sim fills and publishes ``/walker/state`` and ``/clock`` also without a reader
+  (``walker_sim.publish_unread=true``): the baseline;
 * ``separate``: four processes, the defaults (latencies with the crossings, unread topics
   skipped);
 * ``composed``: the defaults, all four nodes in one process on one executor

@@ -60,11 +60,10 @@ class SimNodeOptions:
                                      'their command in more than this fraction is marked '
                                      'not valid (its numbers are not the delayed model\'s).',
                                      0.0, 1.0)
-    publish_unread: bool = param(False, '-', 'Fill and publish /walker/state, /clock and '
-                                 '/walker/markers also while they have no subscriber (looked '
-                                 'up every 50 periods); false: skip them then (a reader '
-                                 'gets every sample from at most 50 periods after it '
-                                 'matched).')
+    publish_unread: bool = param(False, '-', 'Fill and publish /walker/state and /clock '
+                                 'also while they have no subscriber (looked up every 50 '
+                                 'periods); false: skip them then (a reader gets every '
+                                 'sample from at most 50 periods after it matched).')
     marker_period: float = param(0.04, 's', 'Sim-time period of the stick figure on '
                                  '/walker/markers (visualization_msgs/MarkerArray); 0: '
                                  'off.', 0.0, 10.0)

@@ -55,9 +55,9 @@ from walker_sim.loop.warm_start import initial_walker_state, stored_walker_state
 from walker_sim.nodes.markers import stick_figure
 from walker_sim.nodes.options import SimNodeOptions
 
-#: how often (control periods) the walker looks whether /walker/state, /clock and
-#: /walker/markers have readers; a topic without one is not filled or published
-#: (``publish_unread`` keeps publishing them)
+#: how often (control periods) the walker looks whether /walker/state and /clock have
+#: readers; a topic without one is not filled or published (``publish_unread`` keeps
+#: publishing them). The markers (every 40 periods) always go out, as before.
 READER_CHECK = 50
 
 #: a reliable reader may be seconds behind at the end (a recorder): wait this long for
@@ -88,7 +88,7 @@ class WalkerSimNode(Node):
         self.closed = False
         self.commands = CommandBuffer(LEGS, ring=max(min(o.qos_depth, 100000), 16))
         self.latencies = LatencyLog()   # handed out with each crossing (the monitor's)
-        self._read = (True, True, True)     # /walker/state, /clock, /walker/markers read?
+        self._read = (True, True)           # /walker/state, /clock read?
         self._miss_report = -1e9    # steady-clock time of the last miss report
         self._pending_walker = None
         self._close = (0, 0)        # (period, misses so far) when the loop closed
@@ -190,10 +190,9 @@ class WalkerSimNode(Node):
         if self.closed:
             self.latencies.add(applied['right'].latency, applied['left'].latency)
         if k % READER_CHECK == 0:
-            self._read = tuple(self.opts.publish_unread or (p is not None and
-                                                            p.get_subscription_count() > 0)
-                               for p in (self.pub_ws, self.pub_clock, self.pub_markers))
-        markers = self.marker_every and k % self.marker_every == 0 and self._read[2]
+            self._read = tuple(self.opts.publish_unread or p.get_subscription_count() > 0
+                               for p in (self.pub_ws, self.pub_clock))
+        markers = self.marker_every and k % self.marker_every == 0
         if self._read[0] or markers:
             ws = self._walker_state(k, t_ns, y)
             if self._read[0]:
