@@ -33,6 +33,7 @@ setup(
             'monitor = walker_sim.nodes.monitor_node:main',
             'recorder = walker_sim.nodes.recorder_node:main',
             'foxglove_bridge = walker_sim.nodes.foxglove_bridge:main',
+            'composed = walker_sim.cli.composed:main',
         ],
     },
 )

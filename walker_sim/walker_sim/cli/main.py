@@ -517,6 +517,12 @@ def cmd_bag(args):
 
 
 def cmd_bench(args):
+    if args.lockstep:
+        from walker_sim.analysis import bench_lockstep
+        return bench_lockstep.main(args)
+    if args.passive:
+        from walker_sim.analysis import bench_passive
+        return bench_passive.main(args)
     from walker_sim.analysis import bench
     return bench.main(args)
 
@@ -733,6 +739,9 @@ def _add_run(sub):
                    type=_port,
                    help='serve the running graph to Foxglove on ws://127.0.0.1:PORT '
                         '(default 8765; layout: config/foxglove_layout.json)')
+    p.add_argument('--composed', action='store_true',
+                   help='all four nodes in one process on one executor (still over the '
+                        'rmw transport; the recorder stays a process of its own)')
     p.add_argument('--json', action='store_true', help='print one JSON summary object')
     p.set_defaults(func=cmd_run)
 
@@ -824,6 +833,16 @@ def _add_bench(sub):
     p.add_argument('--bag', metavar='DIR',
                    help='only the bag-reading part, on this bag: bag info, metrics and '
                         'export by the older path and by the current one, with ratios')
+    p.add_argument('--lockstep', action='store_true',
+                   help='only the lockstep graph: separate processes before/after, composed, '
+                        'and the offline loop (analysis/bench_lockstep.py)')
+    p.add_argument('--passive', action='store_true',
+                   help='only passive walking at K_h = 10, integrator settings before and '
+                        'after (analysis/bench_passive.py)')
+    p.add_argument('--repeat', type=_int_at_least('--repeat', 1), default=1,
+                   help='with --lockstep: rounds of runs, the best of each kept (default 1)')
+    p.add_argument('--realtime-check', action='store_true',
+                   help='with --lockstep: a short realtime run before and after')
     p.add_argument('--json', action='store_true')
     p.set_defaults(func=cmd_bench)
 

@@ -47,12 +47,18 @@ from cpg_controller.ros.stamps import period_ns, seconds_ns, set_stamp, stamp_ns
 from walker_sim.core import walker_model as wm
 from walker_sim.core.command_buffer import CommandBuffer, LEGS
 from walker_sim.core.gait_watchdog import GaitWatchdog
+from walker_sim.core.latency_log import LatencyLog
 from walker_sim.core.walker_params import PAPER_RUN, WalkerParams
 from walker_sim.core.walker_stepper import WalkerStepper
 from walker_sim.loop.config import LoopConfig
 from walker_sim.loop.warm_start import initial_walker_state, stored_walker_state
 from walker_sim.nodes.markers import ground_transform, stick_figure
 from walker_sim.nodes.options import SimNodeOptions
+
+#: how often (control periods) the walker looks whether /walker/state and /clock have
+#: readers; a topic without one is not filled or published (``publish_unread`` keeps
+#: publishing them). The markers (every 40 periods) always go out, as before.
+READER_CHECK = 50
 
 #: a reliable reader may be seconds behind at the end (a recorder): wait this long for
 #: the acknowledgement of the last messages before exiting [s]
@@ -81,6 +87,8 @@ class WalkerSimNode(Node):
                       else None)
         self.closed = False
         self.commands = CommandBuffer(LEGS, ring=max(min(o.qos_depth, 100000), 16))
+        self.latencies = LatencyLog()   # handed out with each crossing (the monitor's)
+        self._read = (True, True)           # /walker/state, /clock read?
         self._miss_report = -1e9    # steady-clock time of the last miss report
         self._pending_walker = None
         self._close = (0, 0)        # (period, misses so far) when the loop closed
@@ -185,11 +193,20 @@ class WalkerSimNode(Node):
                      else [0.0, 0.0])
         self.commands.sample_published(k, time.time_ns())
         self.pub_js.publish(js)
-        ws = self._walker_state(k, t_ns, y)
-        self.pub_ws.publish(ws)
-        set_stamp(self._clock_msg.clock, t_ns)
-        self.pub_clock.publish(self._clock_msg)
-        if self.marker_every and k % self.marker_every == 0:
+        if self.closed:
+            self.latencies.add(applied['right'].latency, applied['left'].latency)
+        if k % READER_CHECK == 0:
+            self._read = tuple(self.opts.publish_unread or p.get_subscription_count() > 0
+                               for p in (self.pub_ws, self.pub_clock))
+        markers = self.marker_every and k % self.marker_every == 0
+        if self._read[0] or markers:
+            ws = self._walker_state(k, t_ns, y)
+            if self._read[0]:
+                self.pub_ws.publish(ws)
+        if self._read[1]:
+            set_stamp(self._clock_msg.clock, t_ns)
+            self.pub_clock.publish(self._clock_msg)
+        if markers:
             if self.walker.params.slope != self._tf_slope:
                 self._tf_slope = self.walker.params.slope
                 self.pub_tf_static.publish(ground_transform(t_ns, self._tf_slope))
@@ -236,6 +253,8 @@ class WalkerSimNode(Node):
         m.x_hip = float(y[wm.X_H])
         m.work_right, m.work_left = float(y[wm.W_HIP_R]), float(y[wm.W_HIP_L])
         m.energy_right, m.energy_left = float(y[wm.E_ABS_R]), float(y[wm.E_ABS_L])
+        m.state_latency, m.command_latency, m.round_trip = self.latencies.take()
+        m.deadline_misses = self.commands.misses
         self.pub_cross.publish(m)
 
     def diagnose(self, level, message, **values):
