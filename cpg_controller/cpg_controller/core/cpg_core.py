@@ -175,6 +175,7 @@ class CpgStepper:
         hist = tuple(float(v) for v in history)
         if len(hist) != 2 or not all(math.isfinite(v) for v in hist):
             raise ValueError('history must be (theta, omega), finite, got %r' % (history,))
+        self.x0 = x0
         self.x = x0                 # state at t_j, j = self.next_command - 1 once started
         self.prev = hist            # the newest sample used so far (sample k - 1)
         self.next_sample = 0        # index k of the sample step() expects next
@@ -209,6 +210,25 @@ class CpgStepper:
         k = self.next_sample
         self.next_sample += 1
         return k + self.n_delay, m
+
+    def restart_at(self, k: int, history, fresh: bool = False) -> list:
+        """Re-synchronise with a walker already at period k (README: "Realtime"): the
+        delay line starts again at t_k, with the leg at ``history`` = (theta, omega) for
+        all t < t_k. ``fresh``: from the initial state x0, exactly as a CpgStepper started
+        at period k; else the oscillator keeps its state. Returns the N commands
+        (period, M) for periods k .. k+N-1 that follow from that history; the sample of
+        period k comes next."""
+        if fresh:
+            self.x = self.x0
+        hist = tuple(float(v) for v in history)
+        if len(hist) != 2 or not all(math.isfinite(v) for v in hist):
+            raise ValueError('history must be (theta, omega), finite, got %r' % (history,))
+        if int(k) < 0:
+            raise ValueError('restart period k = %r; allowed: k >= 0' % (k,))
+        self.first = True
+        self.prev = hist
+        self.next_sample = int(k)
+        return [(int(k) + j, self._emit(hist)) for j in range(self.n_delay)]
 
     def set_params(self, params: CpgParams) -> None:
         """Switch to new parameters from the next step on (live change; the state and the

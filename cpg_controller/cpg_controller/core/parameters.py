@@ -12,13 +12,13 @@ This module lives in ``cpg_controller`` because ``walker_sim`` depends on
 
 import dataclasses
 import math
-from typing import Any, Dict, Iterator, Optional, Tuple
+from typing import Any, Callable, Dict, Iterator, Optional, Tuple
 
 
 def param(default: Any, unit: str, meaning: str, low: Optional[float] = None,
           high: Optional[float] = None, low_open: bool = False, high_open: bool = False,
           live: bool = False, choices: Optional[Tuple[str, ...]] = None,
-          nan_ok: bool = False):
+          nan_ok: bool = False, convert=None):
     """Declare a dataclass field with its unit, range and meaning.
 
     :param default: default value (its Python type is the parameter's type).
@@ -31,10 +31,12 @@ def param(default: Any, unit: str, meaning: str, low: Optional[float] = None,
     :param live: True when a running node may change it.
     :param choices: allowed values of a string parameter.
     :param nan_ok: NaN is allowed and means "derived from other fields" (see its meaning).
+    :param convert: ``convert(value) -> value`` applied before the type check, for a
+        parameter given in more than one form (a CPU list as 1, [0, 1] or '0,1').
     """
     meta = {'unit': unit, 'meaning': meaning, 'low': low, 'high': high,
             'low_open': low_open, 'high_open': high_open, 'live': live, 'choices': choices,
-            'nan_ok': nan_ok}
+            'nan_ok': nan_ok, 'convert': convert}
     return dataclasses.field(default=default, metadata=meta)
 
 
@@ -54,6 +56,7 @@ class FieldSpec:
     live: bool
     choices: Optional[Tuple[str, ...]]
     nan_ok: bool = False
+    convert: Optional[Callable[[Any], Any]] = None
 
     def allowed(self) -> str:
         """Describe the allowed values in words, e.g. '0 < x <= 10'."""
@@ -84,7 +87,7 @@ def specs(cls_or_obj) -> Iterator[FieldSpec]:
         yield FieldSpec(f.name, typ, f.default, m.get('unit', '-'), m.get('meaning', ''),
                         m.get('low'), m.get('high'), m.get('low_open', False),
                         m.get('high_open', False), m.get('live', False), m.get('choices'),
-                        m.get('nan_ok', False))
+                        m.get('nan_ok', False), m.get('convert'))
 
 
 def spec_map(cls_or_obj) -> Dict[str, FieldSpec]:
@@ -99,6 +102,8 @@ def check_value(spec: FieldSpec, value: Any, owner: str = '') -> Any:
     for a number; NaN and infinities are rejected.
     """
     where = '%s.%s' % (owner, spec.name) if owner else spec.name
+    if spec.convert is not None:
+        value = spec.convert(value)
     if spec.type is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError('%s = %r is not a number; allowed: %s'

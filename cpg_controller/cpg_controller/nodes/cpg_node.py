@@ -22,6 +22,7 @@ from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import PAPER_RUN, CpgParams
 from cpg_controller.nodes.options import CpgNodeOptions
 from cpg_controller.ros import params as ros_params
+from cpg_controller.ros import realtime
 from cpg_controller.ros.node_main import run_node
 from cpg_controller.ros.qos import latched_qos, sample_qos
 from cpg_controller.ros.stamps import period_ns, set_stamp, stamp_ns
@@ -66,6 +67,8 @@ class CpgNode(Node):
     def _on_set(self, params):
         """A live change, applied from the next sample, or (with ``apply_from_sample``
         in the same request) staged for that sample."""
+        if realtime.owns_all(params):
+            return ros_params.result(True)      # node_main's realtime settings
         at = next((p.value for p in params if p.name == 'apply_from_sample'), -1)
         new, reason = ros_params.check_changes(self.params, params)
         if new is None:
@@ -158,12 +161,8 @@ class CpgNode(Node):
                     'or restarted walker?); ignored' % (k, self.stepper.next_sample),
                     throttle_duration_sec=1.0)
             return                                  # a duplicate or an old sample
-        if k - self.stepper.next_sample > self.opts.qos_depth:
-            self.get_logger().error(
-                'sample of period %d while period %d is next: more than %d periods lost, or '
-                'another walker; ignored' % (k, self.stepper.next_sample, self.opts.qos_depth),
-                throttle_duration_sec=1.0)
-            return
+        if k - self.stepper.next_sample > self.stepper.n_delay:
+            self._resync(k, theta, omega)       # restarted, or more than N samples lost
         if self._pre:
             self._publish_pre_commands(force=True)
         while self.stepper.next_sample < k:         # a lost sample: hold the previous one
@@ -187,6 +186,31 @@ class CpgNode(Node):
         self._command(step, m, k, received)
         if self.samples_seen % self.opts.state_decimation == 0:
             self._publish_state(msg.header.stamp, m)
+
+    def _resync(self, k, theta, omega):
+        """Follow the walker's period counter: restart the delay line at its period k
+        (``CpgStepper.restart_at``; from x0 when this node has stepped no sample yet, i.e.
+        it was restarted while the walker ran), send the N commands that history implies,
+        and report it on /diagnostics (WARN, ``event: resync``)."""
+        fresh = self.samples_seen == 0
+        lost = k - self.stepper.next_sample
+        self._pre = []                          # the start-up history is past
+        for step, m in self.stepper.restart_at(k, (theta, omega), fresh=fresh):
+            self._command(step, m, -1, 0)
+        msg = ('re-synchronised with the walker at period %d (t = %.3f s): %s; commands '
+               'from period %d on' % (k, k * self.stepper.h, 'started while the walker ran'
+                                      if fresh else '%d samples lost' % lost, k))
+        self.get_logger().warning(msg)
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        st = DiagnosticStatus(level=DiagnosticStatus.WARN, name=self.get_name(), message=msg,
+                              hardware_id=self.get_name())
+        st.values = [KeyValue(key='event', value='resync'), KeyValue(key='period', value=str(k)),
+                     KeyValue(key='fresh', value=str(fresh).lower()),
+                     KeyValue(key='samples_lost', value=str(lost)),
+                     KeyValue(key='wall_time', value='%.6f' % time.time())]
+        arr.status = [st]
+        self.pub_diag.publish(arr)
 
     def _publish_state(self, stamp, m):
         x = self.stepper.x

@@ -15,6 +15,10 @@ A node started by `cpgwalk run` dies with it: the orchestrator puts its PID in
 when its parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``; set here rather than in a
 ``preexec_fn``, which can deadlock when the parent forks with DDS threads running), then
 checks that this parent is still the one that started it.
+
+Once the node is built, it declares and applies its realtime settings (SCHED_FIFO priority,
+memory locking, CPU affinity, garbage collection on a timer: ``ros.realtime``) before it
+spins, so that everything after start-up runs with them.
 """
 
 import os
@@ -28,6 +32,7 @@ from rclpy.executors import ExternalShutdownException
 from cpg_controller.core.parameters import specs
 from cpg_controller.ros import exit_codes
 from cpg_controller.ros import overrides
+from cpg_controller.ros import realtime
 
 PARENT_PID_ENV = 'CPGWALK_PARENT_PID'
 PR_SET_PDEATHSIG = 1
@@ -129,6 +134,7 @@ def run_node(factory, label: str, run=None, on_exit=None, args=None, schemas=())
     :param schemas: ((dataclass, defaults or None), ...) the node declares, for ``--help``.
     """
     argv = sys.argv[1:] if args is None else list(args)
+    schemas = tuple(schemas) + ((realtime.RealtimeOptions, None),)
     head = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
     if '-h' in head or '--help' in head:
         try:
@@ -142,13 +148,15 @@ def run_node(factory, label: str, run=None, on_exit=None, args=None, schemas=())
     code = _init(label, args)
     if code != exit_codes.OK:
         return code
-    node = None
+    node = rt = None
     try:
         node = factory()
+        rt = realtime.Realtime(node)        # every node's realtime settings (README)
         warn_undeclared(node, label, args)
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
         executor.add_node(node)
+        rt.apply()                          # start-up done: from here on it is the loop
         code = run(node, executor) if run is not None else spin_forever(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         code = exit_codes.OK
@@ -157,6 +165,8 @@ def run_node(factory, label: str, run=None, on_exit=None, args=None, schemas=())
         code = exit_codes.BAD_ARGUMENTS
     finally:
         if node is not None:
+            if rt is not None:
+                rt.close()
             if on_exit is not None:
                 on_exit(node)
             node.destroy_node()

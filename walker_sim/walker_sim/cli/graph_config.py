@@ -14,6 +14,7 @@ from typing import Dict, List, Tuple
 from cpg_controller.core.cpg_params import CpgParams
 from cpg_controller.core.parameters import FieldSpec, check_value, specs
 from cpg_controller.nodes.options import CpgNodeOptions
+from cpg_controller.nodes.realtime_options import RealtimeOptions
 from cpg_controller.ros.overrides import (ParamFileError, flatten, load_params_file, nearest,
                                           parse_value)
 from walker_sim.core.walker_params import WalkerParams
@@ -27,6 +28,8 @@ NODE_SCHEMAS = {
     'monitor': (MonitorOptions,),
     'recorder': (RecorderOptions,),
 }
+for _node in NODE_SCHEMAS:      # every node also declares its realtime settings (node_main)
+    NODE_SCHEMAS[_node] += (RealtimeOptions,)
 #: parameters rclpy declares on every node
 BUILTIN = {'use_sim_time': bool, 'start_type_description_service': bool}
 

@@ -729,6 +729,8 @@ def _add_run(sub):
     p.add_argument('--record', metavar='DIR',
                    help='record every topic into the rosbag2 bag DIR (a new folder)')
     p.add_argument('--json', action='store_true', help='print one JSON summary object')
+    from walker_sim.cli import deploy
+    deploy.add_arguments(p)         # --rt-priority, --lock-memory, --cpu-affinity, ...
     p.set_defaults(func=cmd_run)
 
 

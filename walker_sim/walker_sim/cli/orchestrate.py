@@ -39,6 +39,7 @@ from rclpy.node import Node
 
 from cpg_controller.ros import exit_codes
 from cpg_controller.ros.node_main import PARENT_PID_ENV
+from walker_sim.cli import deploy
 from walker_sim.cli import graph_config
 from walker_sim.json_util import json_safe as _json_safe
 
@@ -88,6 +89,7 @@ class Plan:
     discovery: str = 'localhost'
     connect_timeout: float = 60.0
     as_json: bool = False          # --json: the object on stdout, progress on stderr
+    respawn: bool = False          # --respawn: a dead CPG is restarted (cli.deploy)
 
     @property
     def expected(self) -> Tuple[str, ...]:
@@ -202,7 +204,18 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
     record = check_new_bag_dir(record) if record else None
     sets['walker_sim'] = _walker_args(args, record) + sets.get('walker_sim', [])
     sets['monitor'] = ['-p', 'mode:=%s' % args.mode] + sets.get('monitor', [])
+    try:        # realtime settings and DDS Security (cli.deploy), before the user's --set
+        extra = deploy.realtime_sets(args)
+        security = deploy.secure_env(args, environ)
+    except ValueError as e:
+        raise PlanError(str(e))
+    if security:
+        everyone = NODE_NAMES + ('recorder',)
+        extra = {n: deploy.enclave_sets(everyone)[n] + extra.get(n, []) for n in everyone}
+    for n, a in extra.items():
+        sets[n] = a + sets.get(n, [])
     env = dict(environ)
+    env.update(security)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = ('LOCALHOST' if args.discovery == 'localhost'
                                             else 'SUBNET')
     env[PARENT_PID_ENV] = str(os.getpid())     # the nodes die with us (node_main)
@@ -217,10 +230,11 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
         time.strftime('%Y%m%d-%H%M%S'), os.getpid()))
     if record:
         # recorded on sim time: log times from /clock, the time base of the stamps
-        sets['recorder'] = ['-p', 'use_sim_time:=true', '-p', 'directory:=%s' % record,
-                            '-p', 'report_file:=%s' % recorder_report_file(log_dir)]
+        sets['recorder'] = sets.get('recorder', []) + [
+            '-p', 'use_sim_time:=true', '-p', 'directory:=%s' % record,
+            '-p', 'report_file:=%s' % recorder_report_file(log_dir)]
     return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
-                timeout, bool(args.json))
+                timeout, bool(args.json), bool(getattr(args, 'respawn', False)))
 
 
 def free_domain(tries: int = 8) -> int:
@@ -255,6 +269,7 @@ class Child:
     proc: subprocess.Popen
     log_path: str
     cpu: float = 0.0      # CPU seconds used, last sampled while it ran
+    cmd: Optional[List[str]] = None     # its command line (a respawn runs it again)
 
 
 class Graph:
@@ -283,7 +298,7 @@ class Graph:
                 proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT,
                                         stdin=subprocess.DEVNULL, env=self.plan.env,
                                         start_new_session=True)
-            self.children.append(Child(name, proc, log))
+            self.children.append(Child(name, proc, log, cmd=cmd))
 
     def sample_cpu(self) -> None:
         """Remember each running child's CPU seconds (user + system, from /proc)."""
@@ -428,6 +443,7 @@ class Watcher(Node):
         self.diagnostics: List[str] = []
         self.sim_report: Dict[str, str] = {}
         self.walker_outcome: Optional[WalkerOutcome] = None
+        self.events: List[Tuple[float, str, Dict[str, str]]] = []  # (monotonic, node, kv)
         from cpg_msgs.msg import GaitMetrics
         from diagnostic_msgs.msg import DiagnosticArray
         from cpg_controller.ros.qos import latched_qos
@@ -447,6 +463,8 @@ class Watcher(Node):
 
     def on_status(self, st) -> None:
         kv = {v.key: v.value for v in st.values}
+        if 'event' in kv:
+            self.events.append((time.monotonic(), st.name, kv))
         if st.name == 'walker_sim' and (st.message.startswith('finished')
                                         or kv.get('outcome') == 'finished'):
             self.sim_report.update(kv)
@@ -482,6 +500,7 @@ class Outcome:
     cpu_mark_time: Optional[float] = None   # monotonic time of that mark
     cpu_end_time: Optional[float] = None    # the last CPU sample while walker_sim ran
     failed: Optional[str] = None            # the node that died, if one did
+    outages: List[dict] = dataclasses.field(default_factory=list)   # --respawn
 
 
 class _NodeDied(Exception):
@@ -506,6 +525,7 @@ class Supervisor:
         self.say = say
         self.signals: List[int] = []
         self.outcome = Outcome()
+        self.respawner = None
 
     def on_signal(self, signum, frame) -> None:
         self.signals.append(signum)
@@ -518,6 +538,8 @@ class Supervisor:
         old_int = signal.signal(signal.SIGINT, self.on_signal)
         out = self.outcome
         t_wall = time.monotonic()
+        if self.plan.respawn:
+            self.respawner = deploy.Respawner(self.graph, self.watcher, self.say, t_wall)
         try:
             self.check_domain_is_ours()
             self.graph.start()
@@ -539,6 +561,9 @@ class Supervisor:
             signal.signal(signal.SIGTERM, old_term)
             signal.signal(signal.SIGINT, old_int)
         out.wall_seconds = time.monotonic() - t_wall
+        if self.respawner is not None:
+            self.respawner.poll()
+            out.outages = [o.as_dict() for o in self.respawner.outages]
         return out
 
     def node_died(self, e: '_NodeDied') -> None:
@@ -604,10 +629,14 @@ class Supervisor:
                 out.cpu_mark_time = now
             if self.signals:
                 raise _Interrupted()
+            if self.respawner is not None:
+                self.respawner.poll()
             dead = self.graph.dead()
             if dead is None:
                 continue
             if dead.name != 'walker_sim':
+                if self.respawner is not None and self.respawner.revive(dead):
+                    continue
                 raise _NodeDied(dead)
             out.cpu_end_time = now       # the CPU shares count until walker_sim ended
             return self.walker_ended(dead)
@@ -732,6 +761,8 @@ def build_result(plan: Plan, outcome: Outcome, watcher, children: List[Child] = 
     if plan.record:
         result['recording'] = recording_report(recorder or {}, plan.record, sim_report)
     result.update(cpu_report(outcome, list(children)))
+    if plan.respawn:
+        result['outages'] = outcome.outages
     return result
 
 
@@ -759,6 +790,9 @@ def summary_lines(result: dict, outcome: Outcome, record: Optional[str] = None) 
                      % (num(lat['state_p50']), num(lat['state_p99']), num(lat['command_p50']),
                         num(lat['command_p99']), num(s['slack_min_ms']),
                         s['deadline_misses']))
+    for o in result.get('outages', []):
+        lines.append(deploy.Outage(o['node'], o['died_s'], o['returncode'], o['respawned_s'],
+                                   o['back_s'], o['resync_period']).line())
     if not outcome.walks:
         lines.append('the walker stopped: %s' % outcome.reason)
     if not result.get('valid', True):
@@ -785,7 +819,7 @@ def run(args) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=plan.domain)
+    rclpy.init(args=deploy.watcher_args(plan), context=ctx, domain_id=plan.domain)
     watcher = Watcher(ctx, say=None if plan.as_json else say)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(watcher)

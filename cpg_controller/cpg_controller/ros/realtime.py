@@ -1,0 +1,223 @@
+"""Realtime settings a node applies to its own process (ROS layer; README: "Realtime").
+
+Every node of the workspace declares ``nodes.realtime_options.RealtimeOptions`` and
+``node_main.run_node`` applies them once the node is built (its start-up work, such as the
+walker's compile and warm start, done) and its executor exists, just before it spins:
+
+* ``rt_priority`` > 0: SCHED_FIFO at that priority for every thread the process has then.
+  The loop thread is the main thread: it runs the executor, so every callback and, in
+  walker_sim, the paced loop itself. The middleware's threads (Fast DDS's shared-memory and
+  UDP receivers, its event thread) are included on purpose: they hand each message to the
+  executor, and a receiver left at normal priority delays the loop as much as a loop
+  thread left there. Threads started later inherit the policy of the thread that starts
+  them.
+* ``cpu_affinity``: the same threads restricted to those CPUs.
+* ``lock_memory``: ``mlockall(MCL_CURRENT | MCL_FUTURE)``.
+* ``gc_period`` > 0: one full collection, then ``gc.freeze()`` (the start-up objects are
+  never scanned again), automatic collection off, and a full collection every
+  ``gc_period`` seconds from a timer of the node's executor, so it runs between callbacks
+  (in walker_sim: in the wait before the next period), never inside one. How long each
+  took is measured and logged when the node ends.
+
+When the host refuses a setting (no permission, no such CPU, not enough lockable memory),
+the node logs a warning naming the setting and the reason, reports it on /diagnostics
+(WARN), and goes on without it.
+"""
+
+import ctypes
+import dataclasses
+import errno
+import gc
+import os
+import sys
+import time
+from typing import Callable, List, Sequence
+
+from cpg_controller.core.parameters import specs
+from cpg_controller.nodes.realtime_options import RealtimeOptions
+
+MCL_CURRENT = 1
+MCL_FUTURE = 2
+REPORT_DELAY = 2.0     # [s] after start-up, the refusals go out on /diagnostics
+
+
+@dataclasses.dataclass(frozen=True)
+class Setting:
+    """How one realtime setting went: ``ok`` False means the host refused it."""
+
+    name: str
+    ok: bool
+    detail: str
+
+
+class HostOps:
+    """The operating-system calls the settings need (Linux); tests substitute their own."""
+
+    def thread_ids(self) -> List[int]:
+        return sorted(int(t) for t in os.listdir('/proc/self/task'))
+
+    def set_fifo(self, tid: int, priority: int) -> None:
+        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+
+    def set_affinity(self, tid: int, cpus: Sequence[int]) -> None:
+        os.sched_setaffinity(tid, cpus)
+
+    def lock_all(self) -> None:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
+            e = ctypes.get_errno()
+            raise OSError(e, os.strerror(e))
+
+    def locked_kib(self) -> int:
+        try:
+            with open('/proc/self/status') as fh:
+                for line in fh:
+                    if line.startswith('VmLck:'):
+                        return int(line.split()[1])
+        except (OSError, ValueError, IndexError):
+            pass
+        return -1
+
+
+def _why(e: OSError) -> str:
+    name = errno.errorcode.get(e.errno, '') if e.errno else ''
+    return '%s%s' % ('%s: ' % name if name else '', e.strerror or e)
+
+
+def _each_thread(ops: HostOps, call: Callable[[int], None]):
+    """call(tid) for every thread; (threads done, first refusal or None). A thread that
+    ended meanwhile does not count."""
+    done, refused = 0, None
+    for tid in ops.thread_ids():
+        try:
+            call(tid)
+            done += 1
+        except ProcessLookupError:
+            continue
+        except OSError as e:
+            refused = refused or e
+    return done, refused
+
+
+def apply_host(opts: RealtimeOptions, ops: HostOps = None) -> List[Setting]:
+    """Apply the process-wide settings of ``opts`` (priority, affinity, memory lock);
+    one :class:`Setting` for each one asked for. Never raises for a refusal."""
+    ops = ops or HostOps()
+    out = []
+    if opts.cpus:
+        done, e = _each_thread(ops, lambda t: ops.set_affinity(t, opts.cpus))
+        out.append(Setting('cpu_affinity', e is None,
+                           'CPUs %s for %d threads' % (opts.cpu_affinity, done) if e is None
+                           else 'CPUs %s refused by the host (%s)' % (opts.cpu_affinity,
+                                                                      _why(e))))
+    if opts.rt_priority > 0:
+        done, e = _each_thread(ops, lambda t: ops.set_fifo(t, opts.rt_priority))
+        if e is None:
+            out.append(Setting('rt_priority', True, 'SCHED_FIFO priority %d for %d threads'
+                               % (opts.rt_priority, done)))
+        else:
+            out.append(Setting('rt_priority', False, 'SCHED_FIFO priority %d refused by the '
+                               'host (%s)%s; normal scheduling' % (
+                                   opts.rt_priority, _why(e),
+                                   ' after %d threads' % done if done else '')))
+    if opts.lock_memory:
+        try:
+            ops.lock_all()
+            out.append(Setting('lock_memory', True, 'memory locked (%d MiB now)'
+                               % (ops.locked_kib() // 1024)))
+        except OSError as e:
+            out.append(Setting('lock_memory', False, 'mlockall refused by the host (%s); '
+                               'memory not locked' % _why(e)))
+    return out
+
+
+def owns_all(params) -> bool:
+    """Whether every parameter of a set request is one of the realtime settings (which a
+    node's own on-set callback sees when they are declared, and leaves alone)."""
+    names = {s.name for s in specs(RealtimeOptions)}
+    return all(p.name in names for p in params)
+
+
+class GcTimer:
+    """Garbage collection out of the callbacks: freeze, disable, collect on a timer."""
+
+    def __init__(self, node, period: float):
+        self.count = 0
+        self.total = 0.0          # [s]
+        self.longest = 0.0        # [s]
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        self.frozen = gc.get_freeze_count()
+        self.timer = node.create_timer(period, self.collect)
+
+    def collect(self) -> None:
+        t0 = time.perf_counter()
+        gc.collect()
+        dt = time.perf_counter() - t0
+        self.count += 1
+        self.total += dt
+        self.longest = max(self.longest, dt)
+
+    def summary(self) -> str:
+        return ('%d collections, longest %.3f ms, mean %.3f ms (%d start-up objects frozen)'
+                % (self.count, 1e3 * self.longest, 1e3 * self.total / max(self.count, 1),
+                   self.frozen))
+
+
+class Realtime:
+    """A node's realtime settings: declared at construction, applied by :meth:`apply`."""
+
+    def __init__(self, node):
+        from cpg_controller.ros import params as ros_params
+        self.node = node
+        self.opts = ros_params.declare(node, RealtimeOptions)
+        self.settings: List[Setting] = []
+        self.gc = None
+
+    def apply(self, ops: HostOps = None) -> List[Setting]:
+        """Apply every setting asked for; log (and report) each, refusals as warnings."""
+        log = self.node.get_logger()
+        self.settings = apply_host(self.opts, ops)
+        if self.opts.gc_period > 0:
+            self.gc = GcTimer(self.node, self.opts.gc_period)
+            self.settings.append(Setting('gc_period', True, 'gc frozen (%d objects), '
+                                         'collected every %g s from a timer'
+                                         % (self.gc.frozen, self.opts.gc_period)))
+        for s in self.settings:
+            if s.ok:
+                log.info('realtime: %s: %s' % (s.name, s.detail))
+            else:
+                log.warning('realtime: %s: %s' % (s.name, s.detail))
+        if any(not s.ok for s in self.settings):
+            # on /diagnostics once the graph had time to match the publisher
+            from diagnostic_msgs.msg import DiagnosticArray
+            self._pub = self.node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+            self._once = self.node.create_timer(REPORT_DELAY, self._report)
+        return self.settings
+
+    def _report(self) -> None:
+        self._once.cancel()
+        refused = [s for s in self.settings if not s.ok]
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        arr = DiagnosticArray()
+        arr.header.stamp = self.node.get_clock().now().to_msg()
+        name = self.node.get_name()
+        st = DiagnosticStatus(level=DiagnosticStatus.WARN, name=name, hardware_id=name,
+                              message='realtime settings refused by the host: %s' % '; '.join(
+                                  '%s: %s' % (s.name, s.detail) for s in refused))
+        st.values = [KeyValue(key='event', value='realtime_refused')] + [
+            KeyValue(key=s.name, value=('applied: ' if s.ok else 'refused: ') + s.detail)
+            for s in self.settings]
+        arr.status = [st]
+        self._pub.publish(arr)
+
+    def close(self) -> None:
+        """Log the collector's record (and turn automatic collection back on)."""
+        if self.gc is not None:
+            text = 'realtime: gc: %s' % self.gc.summary()
+            if self.node.context.ok():
+                self.node.get_logger().info(text)
+            else:                   # shut down (Ctrl-C): /rosout is gone, the log is not
+                print('[%s] %s' % (self.node.get_name(), text), file=sys.stderr, flush=True)
+            gc.enable()
