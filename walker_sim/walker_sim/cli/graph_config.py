@@ -18,11 +18,12 @@ from cpg_controller.nodes.realtime_options import RealtimeOptions
 from cpg_controller.ros.overrides import (ParamFileError, flatten, load_params_file, nearest,
                                           parse_value)
 from walker_sim.core.walker_params import WalkerParams
+from walker_sim.nodes.timing import LoopTimingOptions
 from walker_sim.nodes.options import MonitorOptions, RecorderOptions, SimNodeOptions
 
 #: node name -> the core schemas it declares its parameters from
 NODE_SCHEMAS = {
-    'walker_sim': (SimNodeOptions, WalkerParams),
+    'walker_sim': (SimNodeOptions, WalkerParams, LoopTimingOptions),
     'cpg_left': (CpgNodeOptions, CpgParams),
     'cpg_right': (CpgNodeOptions, CpgParams),
     'monitor': (MonitorOptions,),

@@ -516,6 +516,9 @@ def cmd_bag(args):
 
 
 def cmd_bench(args):
+    if args.target == 'realtime':
+        from walker_sim.analysis import bench_realtime
+        return bench_realtime.main(args)
     from walker_sim.analysis import bench
     return bench.main(args)
 
@@ -793,7 +796,13 @@ def _add_bag(sub):
 
 
 def _add_bench(sub):
-    p = sub.add_parser('bench', help='integrator speed and accuracy against scipy Radau')
+    p = sub.add_parser('bench', help='integrator speed and accuracy against scipy Radau; '
+                                     '`bench realtime`: the graph\'s realtime timing beside '
+                                     'the host\'s wake-up latency')
+    p.add_argument('target', nargs='?', choices=('integrator', 'realtime'),
+                   default='integrator', help='what to measure (default integrator)')
+    from walker_sim.analysis import bench_realtime_cli
+    bench_realtime_cli.add_arguments(p)
     p.add_argument('--quick', action='store_true', help='short runs (for tests)')
     p.add_argument('--no-graph', action='store_true', help='skip the node-graph part')
     p.add_argument('--json', action='store_true')

@@ -52,6 +52,7 @@ from walker_sim.core.walker_stepper import WalkerStepper
 from walker_sim.loop.config import LoopConfig
 from walker_sim.loop.warm_start import initial_walker_state, stored_walker_state
 from walker_sim.nodes.markers import stick_figure
+from walker_sim.nodes import timing
 from walker_sim.nodes.options import SimNodeOptions
 
 #: a reliable reader may be seconds behind at the end (a recorder): wait this long for
@@ -66,6 +67,7 @@ class WalkerSimNode(Node):
         super().__init__('walker_sim', **kwargs)
         self.opts = ros_params.declare(self, SimNodeOptions)
         self.walker_params = ros_params.declare(self, WalkerParams, defaults=PAPER_RUN)
+        self.timing_opts = ros_params.declare(self, timing.LoopTimingOptions)
         o = self.opts
         self.h = o.control_period
         self.h_ns = period_ns(o.control_period)
@@ -81,6 +83,8 @@ class WalkerSimNode(Node):
                       else None)
         self.closed = False
         self.commands = CommandBuffer(LEGS, ring=max(min(o.qos_depth, 100000), 16))
+        self.timing = timing.recorder(self.timing_opts, None if self.n_end is None
+                                      else self.n_end + 1)
         self._miss_report = -1e9    # steady-clock time of the last miss report
         self._pending_walker = None
         self._close = (0, 0)        # (period, misses so far) when the loop closed
@@ -286,6 +290,7 @@ class WalkerSimNode(Node):
                 return self._stopped(executor, verdict)
             if self.realtime:       # publish the next sample at its wall-clock time
                 self._spin_until(executor, None, wall0 + (k + 1) * self.pace)
+                self.timing.wake(k + 1, time.monotonic() - (wall0 + (k + 1) * self.pace))
             self._publish_sample()
         return self.finish(executor, time.monotonic() - wall0)
 
@@ -307,6 +312,7 @@ class WalkerSimNode(Node):
         left = self.commands.take('left', k)
         if self.realtime and not (right.fresh and left.fresh):
             self._report_miss(k)
+        self.timing.applied(k, right, left)
         return right.effort, left.effort
 
     def _wait_lockstep(self, executor, k):
@@ -413,7 +419,11 @@ class WalkerSimNode(Node):
 
 def main(args=None):
     return run_node(WalkerSimNode, 'walker_sim', run=lambda node, ex: node.run(ex),
-                    args=args, schemas=((SimNodeOptions, None), (WalkerParams, PAPER_RUN)))
+                    on_exit=lambda node: node.timing.save(
+                        node.timing_opts.timing_file, control_period=node.h,
+                        closed_from=node.n_warm, speed_factor=node.opts.speed_factor),
+                    args=args, schemas=((SimNodeOptions, None), (WalkerParams, PAPER_RUN),
+                                        (timing.LoopTimingOptions, None)))
 
 
 if __name__ == '__main__':
