@@ -46,8 +46,11 @@ def parse_cpu_list(text: str) -> Tuple[int, ...]:
 
 def cpu_list_text(value):
     """A CPU list in any form a parameter can hold it, as its text: 1 -> '1', [0, 2] ->
-    '0,2'; a string is kept; anything else is returned as it is (and refused as not a
-    string)."""
+    '0,2'; a string is kept once :func:`parse_cpu_list` accepts it (ValueError if not);
+    anything else is returned as it is (and refused as not a string)."""
+    if isinstance(value, str):
+        parse_cpu_list(value)
+        return value
     if isinstance(value, bool):
         return value
     if isinstance(value, int):
