@@ -6,7 +6,9 @@ the stepper once and publishes the command for period k + N on ``~/command``
 (``cpg_msgs/HipEffortCommand``, stamped t_{k+N}); every ``state_decimation``-th sample it
 publishes its internal state on ``~/state``. The N commands the defined history implies
 (periods 0 .. N-1) go out as soon as the walker's subscription is matched, so the walker
-can start. Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless set), ``k_ee``.
+can start. A sample more than N periods ahead of the one expected (the node was restarted
+while the walker ran, or lost samples) re-synchronises it with the walker's period counter
+(``_resync``). Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless set), ``k_ee``.
 """
 
 import sys
@@ -205,7 +207,8 @@ class CpgNode(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         st = DiagnosticStatus(level=DiagnosticStatus.WARN, name=self.get_name(), message=msg,
                               hardware_id=self.get_name())
-        st.values = [KeyValue(key='event', value='resync'), KeyValue(key='period', value=str(k)),
+        st.values = [KeyValue(key='event', value='resync'),
+                     KeyValue(key='period', value=str(k)),
                      KeyValue(key='fresh', value=str(fresh).lower()),
                      KeyValue(key='samples_lost', value=str(lost)),
                      KeyValue(key='wall_time', value='%.6f' % time.time())]

@@ -6,6 +6,7 @@ ends; the realtime benchmark reads it. Empty (the default): a recorder that keep
 """
 
 import dataclasses
+import sys
 
 from cpg_controller.core.parameters import param, validate
 from walker_sim.core.loop_timing import LoopTiming
@@ -38,6 +39,18 @@ class NoTiming:
 
     def save(self, path, **meta):
         pass
+
+
+def save(rec, path: str, **meta) -> None:
+    """Write the record ``rec`` to ``path`` if one was asked for; a file that cannot be
+    written is one error line on stderr (the run's results stand)."""
+    if not path:
+        return
+    try:
+        rec.save(path, **meta)
+    except OSError as e:
+        print('walker_sim: error: timing_file %s could not be written: %s' % (path, e),
+              file=sys.stderr, flush=True)
 
 
 def recorder(opts: LoopTimingOptions, periods):

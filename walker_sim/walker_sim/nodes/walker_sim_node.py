@@ -14,6 +14,8 @@ Modes: ``lockstep`` never steps past a command it lacks (it waits; after ``stale
 seconds of steady-clock waiting it reports a stale command on ``/diagnostics`` and holds
 the previous one, counted as a deadline miss); ``realtime`` is paced by the wall clock
 (times ``speed_factor``) and holds the previous command when one is late (a deadline miss).
+With ``timing_file`` set it keeps the loop's per-period timing (``nodes.timing``) for the
+realtime benchmark.
 
 Start-up: the passive gait with the run's K_h on ``warmup_slope`` and ``warmup`` seconds
 of open loop (the CPGs are driven, their moments not applied), then the loop closes on
@@ -419,8 +421,8 @@ class WalkerSimNode(Node):
 
 def main(args=None):
     return run_node(WalkerSimNode, 'walker_sim', run=lambda node, ex: node.run(ex),
-                    on_exit=lambda node: node.timing.save(
-                        node.timing_opts.timing_file, control_period=node.h,
+                    on_exit=lambda node: timing.save(
+                        node.timing, node.timing_opts.timing_file, control_period=node.h,
                         closed_from=node.n_warm, speed_factor=node.opts.speed_factor),
                     args=args, schemas=((SimNodeOptions, None), (WalkerParams, PAPER_RUN),
                                         (timing.LoopTimingOptions, None)))
