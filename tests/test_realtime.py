@@ -426,3 +426,34 @@ def test_a_killed_cpg_is_respawned_the_outage_reported_and_the_walker_uses_it_ag
     after = [s for s, t in zip(strides, t_end) if t > period * 1e-3 + 1.0]
     assert after, 'no stride after the re-sync'
     assert all(re.search(r'misses (\d+)', s).group(1) == '0' for s in after[-3:]), after
+
+
+def test_the_wakeup_probe_measures_each_absolute_sleep():
+    from walker_sim.analysis import wakeup_probe
+    t0 = time.monotonic()
+    lat = wakeup_probe.measure(1e-3, 0.05)
+    assert lat.shape == (50,) and np.all(np.isfinite(lat)) and np.all(lat >= 0.0)
+    assert time.monotonic() - t0 >= 0.05 - 1e-3        # it slept to each absolute time
+
+
+@pytest.mark.graph
+@pytest.mark.slow
+def test_bench_realtime_prints_the_graph_beside_the_host(tmp_path):
+    r = subprocess.run([os.path.join(ROOT, 'scripts', 'cpgwalk'), 'bench', 'realtime',
+                        '--duration', '3', '--warmup', '0.5', '--rt-priority', '10',
+                        '--host-tool', 'probe', '--keep', str(tmp_path), '--json'],
+                       capture_output=True, text=True, timeout=400)
+    assert r.returncode == 0, r.stderr[-3000:]
+    import json
+    res = json.loads(r.stdout)
+    assert res['host_tool'].startswith('wakeup_probe') and res['host']['n'] > 1000
+    g = res['graph']
+    assert g['periods'] == 3000 and g['round_trip']['n'] + g['deadline_misses'] >= 5900
+    for key in ('wake', 'round_trip', 'sample_to_command', 'command_to_walker'):
+        s = g[key]
+        assert s['p50'] <= s['p99'] <= s['p99.9'] <= s['max'] and s['too_late'] <= s['late']
+    assert set(res['goals']) == {'no_deadline_miss', 'round_trip_p99_le_1ms',
+                                 'round_trip_max_within_2ms_of_host_max'}
+    from walker_sim.analysis import bench_realtime
+    text = bench_realtime.table(res)
+    assert 'host wake-up: probe' in text and 'round trip' in text and 'goals:' in text

@@ -78,8 +78,9 @@ class RealtimeOptions:
     gc_period: float = param(1.0, 's', 'Garbage collection: > 0: after start-up the objects '
                              'are frozen (gc.freeze), automatic collection is off and a '
                              'collection runs every gc_period seconds from a timer, between '
-                             'callbacks; 0: Python\'s automatic collection, which may pause '
-                             'any callback.', 0.0, 3600.0)
+                             'callbacks (the young generations; every 60th a full one); 0: '
+                             'Python\'s automatic collection, which may pause any '
+                             'callback.', 0.0, 3600.0)
 
     def __post_init__(self):
         validate(self)

@@ -15,7 +15,8 @@ walker's compile and warm start, done) and its executor exists, just before it s
 * ``lock_memory``: ``mlockall(MCL_CURRENT | MCL_FUTURE)``.
 * ``gc_period`` > 0: one full collection, then ``gc.freeze()`` (the start-up objects are
   never scanned again), automatic collection off, and a full collection every
-  ``gc_period`` seconds from a timer of the node's executor, so it runs between callbacks
+  ``gc_period`` seconds from a timer of the node's executor (the young generations; every
+  60th time all of them), so it runs between callbacks
   (in walker_sim: in the wait before the next period), never inside one. How long each
   took is measured and logged when the node ends.
 
@@ -38,6 +39,7 @@ from cpg_controller.nodes.realtime_options import RealtimeOptions
 
 MCL_CURRENT = 1
 MCL_FUTURE = 2
+FULL_EVERY = 60        # every 60th collection is a full one (generation 2)
 REPORT_DELAY = 2.0     # [s] after start-up, the refusals go out on /diagnostics
 
 
@@ -139,9 +141,12 @@ def owns_all(params) -> bool:
 
 
 class GcTimer:
-    """Garbage collection out of the callbacks: freeze, disable, collect on a timer."""
+    """Garbage collection out of the callbacks: freeze, disable, collect on a timer: the
+    young generations at each tick, everything at every :data:`FULL_EVERY`-th (what a
+    node keeps for long, such as the monitor's strides, is scanned only then)."""
 
     def __init__(self, node, period: float):
+        self.ticks = 0
         self.count = 0
         self.total = 0.0          # [s]
         self.longest = 0.0        # [s]
@@ -152,8 +157,9 @@ class GcTimer:
         self.timer = node.create_timer(period, self.collect)
 
     def collect(self) -> None:
+        self.ticks += 1
         t0 = time.perf_counter()
-        gc.collect()
+        gc.collect(2 if self.ticks % FULL_EVERY == 0 else 1)
         dt = time.perf_counter() - t0
         self.count += 1
         self.total += dt

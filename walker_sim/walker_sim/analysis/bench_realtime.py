@@ -2,7 +2,8 @@
 
 One command, two measurements at the same time and the same SCHED_FIFO priority:
 
-* the host: ``cyclictest -m -p P -i 1000`` (Debian package rt-tests) when it is installed,
+* the host: ``cyclictest -m -S -p P -i 1000`` (Debian package rt-tests; a thread on each
+  CPU, since the graph runs on all of them) when it is installed,
   else ``analysis.wakeup_probe`` (a thread of our own measuring its clock_nanosleep
   overshoot at 1 kHz, an upper bound of the host's figure);
 * the graph: ``cpgwalk run --mode realtime --rt-priority P --lock-memory`` for
@@ -64,10 +65,10 @@ class Host:
         self.npz = os.path.join(workdir, 'probe.npz')
         self.log = open(os.path.join(workdir, 'host.log'), 'wb')
         if self.cyclictest:
-            cmd = [self.cyclictest, '-m', '-p', str(priority), '-i', '1000', '-q',
+            cmd = [self.cyclictest, '-m', '-S', '-p', str(priority), '-i', '1000', '-q',
                    '-h', str(HIST_US), '--histfile=%s' % self.hist,
                    '-D', '%ds' % int(math.ceil(duration))]
-            self.name = 'cyclictest -m -p %d -i 1000' % priority
+            self.name = 'cyclictest -m -S -p %d -i 1000 (a thread on each CPU)' % priority
         else:
             cmd = [sys.executable, '-m', 'walker_sim.analysis.wakeup_probe', '--priority',
                    str(priority), '--duration', repr(float(duration)), '--out', self.npz]
@@ -92,19 +93,20 @@ class Host:
 
 
 def read_cyclictest(path: str) -> dict:
-    """The summary of a cyclictest histogram file (-h, one thread; 1 us bins)."""
+    """The summary of a cyclictest histogram file (-h; 1 us bins; one column per thread,
+    pooled: -S runs a thread on each CPU)."""
     counts = np.zeros(HIST_US, dtype=np.int64)
     overflow, maximum = 0, math.nan
     with open(path) as fh:
         for line in fh:
             if line.startswith('# Max Latencies:'):
-                maximum = 1e-6 * int(line.split(':')[1].split()[0])
+                maximum = 1e-6 * max(int(x) for x in line.split(':')[1].split())
             elif line.startswith('# Histogram Overflows:'):
-                overflow = int(line.split(':')[1].split()[0])
+                overflow = sum(int(x) for x in line.split(':')[1].split())
             elif line[:1].isdigit():
-                us, n = line.split()[:2]
+                us, *n = line.split()
                 if int(us) < HIST_US:
-                    counts[int(us)] = int(n)
+                    counts[int(us)] = sum(int(x) for x in n)
     return loop_timing.histogram_summary(counts, 1e-6, overflow, maximum, 1e-3)
 
 
