@@ -46,6 +46,7 @@ def test_a_bad_cpu_list_is_refused_with_what_is_allowed(text):
 def test_cpu_affinity_takes_an_integer_an_array_or_a_list_text():
     assert cpu_list_text(1) == '1' and cpu_list_text([0, 1]) == '0,1'
     assert cpu_list_text('0-1') == '0-1' and cpu_list_text(True) is True
+    assert cpu_list_text('[0, 1]') == '0, 1'                 # as `--set ...=[0, 1]` gives it
     assert RealtimeOptions(cpu_affinity=[1]).cpus == (1,)       # via the schema's convert
     for bad in (dict(rt_priority=100), dict(rt_priority=-1), dict(gc_period=-1.0),
                 dict(cpu_affinity='a'), dict(cpu_affinity=True), dict(lock_memory=1)):

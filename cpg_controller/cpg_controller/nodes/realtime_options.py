@@ -46,11 +46,15 @@ def parse_cpu_list(text: str) -> Tuple[int, ...]:
 
 def cpu_list_text(value):
     """A CPU list in any form a parameter can hold it, as its text: 1 -> '1', [0, 2] ->
-    '0,2'; a string is kept once :func:`parse_cpu_list` accepts it (ValueError if not);
+    '0,2', '[0, 2]' -> '0, 2'; a string is kept once :func:`parse_cpu_list` accepts it
+    (ValueError if not);
     anything else is returned as it is (and refused as not a string)."""
     if isinstance(value, str):
-        parse_cpu_list(value)
-        return value
+        text = value.strip()
+        if text.startswith('[') and text.endswith(']'):     # '[0, 1]' as a --set gives it
+            text = text[1:-1]
+        parse_cpu_list(text)
+        return text
     if isinstance(value, bool):
         return value
     if isinstance(value, int):
