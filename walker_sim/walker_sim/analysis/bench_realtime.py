@@ -16,8 +16,10 @@ One command, two measurements at the same time and the same SCHED_FIFO priority:
 Printed side by side: p50, p99, p99.9, max and the iRobot ros2-performance counts (late:
 above 20 % of the period; too late: above one period), then the goals (README: "Realtime"):
 no deadline miss, round trip p99 <= 1 ms, round trip max within 2 ms of the host's max.
-The closed-loop periods count (the warm start is left out); the load average before and
-after is printed with them, since the machine may be shared.
+The closed-loop periods count (the warm start is left out), and the host's measurement
+runs from the first stride to the end of the run, so both cover the same interval (a
+start-up stall, such as the nodes locking their memory, is in neither); the load average
+before and after is printed with them, since the machine may be shared.
 """
 
 import json
@@ -28,7 +30,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import time
 
 import numpy as np
 
@@ -110,31 +111,67 @@ def read_cyclictest(path: str) -> dict:
     return loop_timing.histogram_summary(counts, 1e-6, overflow, maximum, 1e-3)
 
 
-def graph_run(priority, duration, warmup, timing_file, extra=(), on_connected=None,
+def graph_run(priority, duration, warmup, timing_file, extra=(), on_started=None,
               timeout=None):
-    """`cpgwalk run` in realtime with the given priority; its --json result."""
+    """`cpgwalk run` in realtime with the given priority; (exit code, its --json result).
+
+    ``on_started()`` is called when the first stride arrives on /gait/metrics (the loop
+    is closed and running), so that the host's measurement covers the same interval."""
+    from walker_sim.cli import orchestrate
     env = dict(os.environ)
-    env.pop('ROS_DOMAIN_ID', None)
+    domain = orchestrate.free_domain()
+    env['ROS_DOMAIN_ID'] = str(domain)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     cmd = [_cpgwalk(), 'run', '--mode', 'realtime', '--duration', repr(float(duration)),
            '--set', 'walker_sim.warmup=%r' % float(warmup),
            '--set', 'walker_sim.max_miss_fraction=1.0',      # measured here, not judged
            '--set', 'walker_sim.timing_file=%s' % timing_file, '--json'] + list(extra)
     if priority > 0:
         cmd += ['--rt-priority', str(priority), '--lock-memory']
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, start_new_session=True)
-    err = []
-    for line in proc.stderr:        # progress (--json): start the host's side when connected
-        err.append(line)
-        if line.startswith('graph connected'):
-            break
-    if on_connected is not None:
-        on_connected()
-    out, rest = proc.communicate(timeout=timeout)
-    if not out.strip():
-        raise RuntimeError('cpgwalk run failed (%d): %s' % (proc.returncode,
-                                                             (''.join(err) + rest)[-2000:]))
-    return proc.returncode, json.loads(out)
+    base = os.path.splitext(timing_file)[0]
+    with open(base + '.json', 'w') as out, open(base + '.log', 'w') as err:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, env=env,
+                                start_new_session=True)
+        try:
+            _wait_first_stride(proc, domain, on_started)
+            proc.wait(timeout=timeout)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGTERM)
+                proc.wait()
+    with open(base + '.json') as fh:
+        text = fh.read()
+    if not text.strip():
+        with open(base + '.log') as fh:
+            raise RuntimeError('cpgwalk run failed (%d): %s' % (proc.returncode,
+                                                                 fh.read()[-2000:]))
+    return proc.returncode, json.loads(text)
+
+
+def _wait_first_stride(proc, domain, on_started) -> None:
+    """Until the run's first stride (then ``on_started()``) or its end."""
+    if on_started is None:
+        return
+    import rclpy
+    from cpg_msgs.msg import GaitMetrics
+    from rclpy.executors import SingleThreadedExecutor
+    from cpg_controller.ros.qos import latched_qos
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node('cpgwalk_bench', context=ctx)
+    got = []
+    node.create_subscription(GaitMetrics, '/gait/metrics', got.append, latched_qos())
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        while not got and proc.poll() is None:
+            ex.spin_once(timeout_sec=0.1)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    if got:
+        on_started()
 
 
 def graph_figures(path: str) -> dict:
@@ -169,11 +206,11 @@ def run(duration=600.0, priority=80, warmup=2.0, tool='auto', baseline=False, ke
            'load_before': _loadavg(), 'workdir': work}
     host = []
 
-    def start_host():       # the host's measurement covers the warm start and the run
-        host.append(Host(priority, duration + warmup + 60.0, work, tool))
+    def start_host():       # from the first stride: the closed loop's interval
+        host.append(Host(priority, duration + 60.0, work, tool))
     timing_file = os.path.join(work, 'timing.npz')
     try:
-        code, g = graph_run(priority, duration, warmup, timing_file, on_connected=start_host)
+        code, g = graph_run(priority, duration, warmup, timing_file, on_started=start_host)
     finally:
         hs = host[0].stop() if host else None
     res['host_tool'] = host[0].name if host else None
