@@ -14,19 +14,23 @@ from typing import Dict, List, Tuple
 from cpg_controller.core.cpg_params import CpgParams
 from cpg_controller.core.parameters import FieldSpec, check_value, specs
 from cpg_controller.nodes.options import CpgNodeOptions
+from cpg_controller.nodes.realtime_options import RealtimeOptions
 from cpg_controller.ros.overrides import (ParamFileError, flatten, load_params_file, nearest,
                                           parse_value)
 from walker_sim.core.walker_params import WalkerParams
+from walker_sim.nodes.timing import LoopTimingOptions
 from walker_sim.nodes.options import MonitorOptions, RecorderOptions, SimNodeOptions
 
 #: node name -> the core schemas it declares its parameters from
 NODE_SCHEMAS = {
-    'walker_sim': (SimNodeOptions, WalkerParams),
+    'walker_sim': (SimNodeOptions, WalkerParams, LoopTimingOptions),
     'cpg_left': (CpgNodeOptions, CpgParams),
     'cpg_right': (CpgNodeOptions, CpgParams),
     'monitor': (MonitorOptions,),
     'recorder': (RecorderOptions,),
 }
+for _node in NODE_SCHEMAS:      # every node also declares its realtime settings (node_main)
+    NODE_SCHEMAS[_node] += (RealtimeOptions,)
 #: parameters rclpy declares on every node
 BUILTIN = {'use_sim_time': bool, 'start_type_description_service': bool}
 

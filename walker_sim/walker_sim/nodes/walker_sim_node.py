@@ -14,6 +14,8 @@ Modes: ``lockstep`` never steps past a command it lacks (it waits; after ``stale
 seconds of steady-clock waiting it reports a stale command on ``/diagnostics`` and holds
 the previous one, counted as a deadline miss); ``realtime`` is paced by the wall clock
 (times ``speed_factor``) and holds the previous command when one is late (a deadline miss).
+With ``timing_file`` set it keeps the loop's per-period timing (``nodes.timing``) for the
+realtime benchmark.
 
 Start-up: the passive gait with the run's K_h on ``warmup_slope`` and ``warmup`` seconds
 of open loop (the CPGs are driven, their moments not applied), then the loop closes on
@@ -53,6 +55,7 @@ from walker_sim.core.walker_stepper import WalkerStepper
 from walker_sim.loop.config import LoopConfig
 from walker_sim.loop.warm_start import initial_walker_state, stored_walker_state
 from walker_sim.nodes.markers import ground_transform, stick_figure
+from walker_sim.nodes import timing
 from walker_sim.nodes.options import SimNodeOptions
 
 #: how often (control periods) the walker looks whether /walker/state and /clock have
@@ -72,6 +75,7 @@ class WalkerSimNode(Node):
         super().__init__('walker_sim', **kwargs)
         self.opts = ros_params.declare(self, SimNodeOptions)
         self.walker_params = ros_params.declare(self, WalkerParams, defaults=PAPER_RUN)
+        self.timing_opts = ros_params.declare(self, timing.LoopTimingOptions)
         o = self.opts
         self.h = o.control_period
         self.h_ns = period_ns(o.control_period)
@@ -89,6 +93,8 @@ class WalkerSimNode(Node):
         self.commands = CommandBuffer(LEGS, ring=max(min(o.qos_depth, 100000), 16))
         self.latencies = LatencyLog()   # handed out with each crossing (the monitor's)
         self._read = (True, True)           # /walker/state, /clock read?
+        self.timing = timing.recorder(self.timing_opts, None if self.n_end is None
+                                      else self.n_end + 1)
         self._miss_report = -1e9    # steady-clock time of the last miss report
         self._pending_walker = None
         self._close = (0, 0)        # (period, misses so far) when the loop closed
@@ -314,6 +320,7 @@ class WalkerSimNode(Node):
                 return self._stopped(executor, verdict)
             if self.realtime:       # publish the next sample at its wall-clock time
                 self._spin_until(executor, None, wall0 + (k + 1) * self.pace)
+                self.timing.wake(k + 1, time.monotonic() - (wall0 + (k + 1) * self.pace))
             self._publish_sample()
         return self.finish(executor, time.monotonic() - wall0)
 
@@ -335,6 +342,7 @@ class WalkerSimNode(Node):
         left = self.commands.take('left', k)
         if self.realtime and not (right.fresh and left.fresh):
             self._report_miss(k)
+        self.timing.applied(k, right, left)
         return right.effort, left.effort
 
     def _wait_lockstep(self, executor, k):
@@ -441,7 +449,11 @@ class WalkerSimNode(Node):
 
 def main(args=None):
     return run_node(WalkerSimNode, 'walker_sim', run=lambda node, ex: node.run(ex),
-                    args=args, schemas=((SimNodeOptions, None), (WalkerParams, PAPER_RUN)))
+                    on_exit=lambda node: timing.save(
+                        node.timing, node.timing_opts.timing_file, control_period=node.h,
+                        closed_from=node.n_warm, speed_factor=node.opts.speed_factor),
+                    args=args, schemas=((SimNodeOptions, None), (WalkerParams, PAPER_RUN),
+                                        (timing.LoopTimingOptions, None)))
 
 
 if __name__ == '__main__':
