@@ -136,7 +136,9 @@ def walker_node(ros):
     from walker_sim.nodes.walker_sim_node import WalkerSimNode
     node = ros.add(WalkerSimNode(context=ros.ctx, parameter_overrides=[
         Parameter('initial_state', value='stored'), Parameter('warmup', value=0.0),
-        Parameter('stale_timeout', value=0.2), Parameter('marker_period', value=0.0)]))
+        Parameter('stale_timeout', value=0.2), Parameter('marker_period', value=0.0),
+        # the probe publishes the commands of both hips: trust any single publisher
+        Parameter('command_publisher', value='')]))
     return node
 
 
@@ -183,9 +185,11 @@ def test_walker_node_applies_the_commands_of_each_period_and_holds_missing_ones(
         assert node.advance(m_r, m_l) is None
         ref.step(-m_r, -m_l)                   # tau_j = -M_j (README: the sign of M_j)
         assert (node.walker.y == ref.y).all() and node.walker.k == k + 1
-    # lockstep: it waits stale_timeout (0.2 s) for the missing command, then holds
+    # lockstep: it waits stale_timeout (0.2 s) for the missing command, then the command
+    # watchdog (cmd_timeout 0.01 s, on_timeout zero) puts that hip in the safe state
     m_r, m_l = node.acquire(ros.ex, 3)
-    assert (m_r, m_l) == (0.4, -0.2 * 3) and node.commands.misses == 1
+    assert (m_r, m_l) == (0.4, 0.0) and node.commands.misses == 1
+    assert node.guard.sup.hips['left'].tripped and not node.guard.sup.hips['right'].tripped
     # a command for a period already applied is late: counted, never applied
     send('left', 1, 99.0)
     ros.spin_until(lambda: node.commands.late == 1)

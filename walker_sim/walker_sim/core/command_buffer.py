@@ -107,3 +107,7 @@ class CommandBuffer:
             lat = Latency(command=(c.received_ns - c.published_ns) * 1e-9)
         self.applied[leg] = Applied(c.effort, k, lat, True)
         return self.applied[leg]
+
+    def queued(self, leg: str, step: int) -> bool:
+        """A command for (leg, step) is waiting to be applied."""
+        return step in self._pending[leg]

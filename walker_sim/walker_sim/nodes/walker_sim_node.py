@@ -46,13 +46,14 @@ from cpg_controller.ros.qos import latched_qos, sample_qos
 from cpg_controller.ros.stamps import period_ns, seconds_ns, set_stamp, stamp_ns
 from walker_sim.core import walker_model as wm
 from walker_sim.core.command_buffer import CommandBuffer, LEGS
-from walker_sim.core.gait_watchdog import GaitWatchdog
+from walker_sim.core.gait_watchdog import GaitWatchdog, Outcome, Verdict
 from walker_sim.core.walker_params import PAPER_RUN, WalkerParams
 from walker_sim.core.walker_stepper import WalkerStepper
 from walker_sim.loop.config import LoopConfig
 from walker_sim.loop.warm_start import initial_walker_state, stored_walker_state
 from walker_sim.nodes.markers import stick_figure
 from walker_sim.nodes.options import SimNodeOptions
+from walker_sim.nodes.safety_guard import SafetyGuard
 
 #: a reliable reader may be seconds behind at the end (a recorder): wait this long for
 #: the acknowledgement of the last messages before exiting [s]
@@ -93,6 +94,8 @@ class WalkerSimNode(Node):
                  if self.n_warm > 0 else self.walker_params)
         self.walker = WalkerStepper(start, self.h, y0, rtol=o.rtol)
         self.watchdog = GaitWatchdog(self.walker.model.fall_height)
+        self.guard = SafetyGuard(self, LEGS, self.subs, self.walker_params.leg_length,
+                                 HIP_MOMENT_SIGN)
         # compile the bound integrator now (about 1.5 s), not inside the paced loop
         WalkerStepper(start, self.h, y0, rtol=o.rtol).step(0.0, 0.0)
         self.add_on_set_parameters_callback(self._on_set)
@@ -139,6 +142,10 @@ class WalkerSimNode(Node):
         new, reason = ros_params.check_changes(self.walker_params, params)
         if new is None:
             return ros_params.result(False, reason)
+        safety, reason = self.guard.check_set(params)
+        if safety is None:
+            return ros_params.result(False, reason)
+        self.guard.commit(safety)
         if new is not self.walker_params:
             self.walker_params = new
             self._pending_walker = new      # applied at the next period boundary
@@ -159,6 +166,8 @@ class WalkerSimNode(Node):
     def _on_command(self, leg, m):
         if not self.context.ok():
             return                  # shutting down
+        if not self.guard.admit(leg, m, self.commands, stamp_ns, self.h_ns):
+            return                  # refused, counted and reported (never applied)
         self.commands.put(leg, m.step, m.effort, m.feedback_step, stamp_ns(m.sample_received),
                           stamp_ns(m.published), time.time_ns(), self.walker.k)
         if self._wake is not None and not self._wake.done() \
@@ -170,12 +179,12 @@ class WalkerSimNode(Node):
         k = self.walker.k
         t_ns = k * self.h_ns
         y = self.walker.y
-        applied = self.commands.applied
+        applied = self.guard.applied       # what the safety layer let through [N m]
         js = self._js            # message objects are refilled: publish serialises them
         set_stamp(js.header.stamp, t_ns)
         js.position = [float(y[wm.TH_L]), float(y[wm.TH_R])]
         js.velocity = [float(y[wm.OM_L]), float(y[wm.OM_R])]
-        js.effort = ([applied['left'].effort, applied['right'].effort] if self.closed
+        js.effort = ([applied['left'], applied['right']] if self.closed
                      else [0.0, 0.0])
         self.commands.sample_published(k, time.time_ns())
         self.pub_js.publish(js)
@@ -208,7 +217,9 @@ class WalkerSimNode(Node):
         ws.energy_right, ws.energy_left = e_r, e_l
         ws.loop_closed = self.closed or not self.use_cpg
         r, lft = self.commands.applied['right'], self.commands.applied['left']
-        ws.moment_right, ws.moment_left = (r.effort, lft.effort) if self.closed else (0.0, 0.0)
+        ws.moment_right, ws.moment_left = ((self.guard.applied['right'],
+                                            self.guard.applied['left']) if self.closed
+                                           else (0.0, 0.0))
         ws.command_step_right, ws.command_step_left = r.step, lft.step
         ws.state_latency_right, ws.command_latency_right, ws.round_trip_right = (
             r.latency.state, r.latency.command, r.latency.round_trip)
@@ -298,6 +309,7 @@ class WalkerSimNode(Node):
             self.closed = True
             self.walker.set_params(self.walker_params)
             self.watchdog.arm(self.walker.t)
+            self.guard.arm()
             self._close = (k, self.commands.misses)     # what counts for validity
         if self.realtime:           # what arrived by now counts; later is a deadline miss
             self._spin_until(executor, k, time.monotonic())
@@ -307,7 +319,9 @@ class WalkerSimNode(Node):
         left = self.commands.take('left', k)
         if self.realtime and not (right.fresh and left.fresh):
             self._report_miss(k)
-        return right.effort, left.effort
+        if not self.closed:
+            return right.effort, left.effort
+        return self.guard.apply(right, left)        # watchdog, latches and limits
 
     def _wait_lockstep(self, executor, k):
         """Wait for period k's commands, collecting the pipeline up to half its depth on
@@ -323,7 +337,12 @@ class WalkerSimNode(Node):
                           self.opts.stale_timeout))
                 self.get_logger().error(msg)
                 self.diagnose(DiagnosticStatus.WARN, msg, period=k)
+                self.guard.lockstep_done()
                 return
+            if self.closed:
+                self.guard.lockstep_waiting(self.commands.missing(k),
+                                            time.monotonic() - t_wait)
+        self.guard.lockstep_done()
 
     def _report_miss(self, k):
         """At most one report per second (steady clock), with the running count."""
@@ -344,6 +363,10 @@ class WalkerSimNode(Node):
         for t, d, y in res.crossings:
             self._publish_crossing(t, d, y)
             self.watchdog.crossing(t, d, y[wm.X_H])
+        fell = self.guard.fall(self.walker.model, self.walker.integ.s)
+        if fell is not None:
+            return Verdict(Outcome.FALL, self.walker.integ.t, 'fall (safety supervisor): '
+                           '%s' % fell)
         return self.watchdog.status(res.status, self.walker.integ.t, self.walker.y,
                                     self.walker.integ.s)
 
@@ -364,7 +387,7 @@ class WalkerSimNode(Node):
         self.diagnose(DiagnosticStatus.ERROR, 'the walker stopped: %s' % verdict.reason,
                       outcome=verdict.outcome.value, reason=verdict.reason,
                       t='%.6f' % verdict.t, periods=self.walker.k,
-                      deadline_misses=self.commands.misses)
+                      deadline_misses=self.commands.misses, **self.guard.summary())
         self._flush(executor)
         return exit_codes.NO_GAIT
 
@@ -392,7 +415,8 @@ class WalkerSimNode(Node):
                       deadline_misses=c.misses, late_commands=c.late,
                       periods=self.walker.k, loop_wall_seconds='%.6f' % loop_wall,
                       lookahead=c.lookahead, wait_seconds='%.6f' % self.wait_seconds,
-                      x_realtime='%.4f' % (self.walker.t / max(loop_wall, 1e-9)))
+                      x_realtime='%.4f' % (self.walker.t / max(loop_wall, 1e-9)),
+                      **self.guard.summary())
         self.get_logger().info('finished at t = %.3f s; deadline misses %d%s'
                                % (self.walker.t, c.misses, '' if valid else '; ' + why))
         self._flush(executor)
