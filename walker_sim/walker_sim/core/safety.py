@@ -9,7 +9,8 @@ controllers and the actuators. Per hip and per control period, in this order:
    wrong period (its header stamp is not its step's time, it claims a sample the walker
    has not published yet, its lead step - feedback_step is not the pipeline's N, or it
    repeats a period already queued) is refused, counted by reason and never applied. A
-   command from an unexpected publisher (``publisher_ok``) is refused the same way.
+   well-formed command on a topic with an unexpected publisher (``publisher_ok``) is
+   refused the same way (wrong_publisher).
 2. **Command watchdog** (:meth:`watchdog`): a hip whose last fresh command is older than
    ``cmd_timeout`` (steady clock) is tripped: ``on_timeout = zero`` applies no torque on
    that hip (the passive walker), ``hold`` keeps the last command. A fresh command
@@ -166,11 +167,13 @@ class SafetySupervisor:
     # -- 1. at the door -------------------------------------------------------------------
     def check_command(self, leg: str, step: int, effort: float, stamp_ns: int, h_ns: int,
                       feedback_step: int, from_sample: bool, last_sample: int,
-                      queued: bool) -> Optional[str]:
+                      queued: bool, publisher_ok: bool = True) -> Optional[str]:
         """None to accept, or the refusal reason (counted). ``from_sample``: the command
         says it was computed from a sample (else it is one of the defined history's);
         ``last_sample``: the last sample period the walker published; ``queued``: a
-        command for (leg, step) is queued. The pipeline depth N is learnt from the first
+        command for (leg, step) is queued; ``publisher_ok``: the topic's publisher is the
+        expected one (the content is judged first, so a rogue's NaN counts as non_finite).
+        The pipeline depth N is learnt from the first
         accepted sample-based command."""
         why = None
         lookahead = self.lookahead
@@ -187,6 +190,8 @@ class SafetySupervisor:
         elif not from_sample and (self.hips[leg].pipeline_started
                                   or (lookahead is not None and step >= lookahead)):
             why = 'wrong_stamp'          # history commands come only before the pipeline
+        elif not publisher_ok:
+            why = 'wrong_publisher'
         elif queued:
             why = 'duplicate'
         if why is None:

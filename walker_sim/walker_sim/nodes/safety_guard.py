@@ -108,18 +108,15 @@ class SafetyGuard:
 
     def admit(self, leg: str, m, commands, stamp_ns, h_ns) -> bool:
         """Whether the command message ``m`` for ``leg`` may go into the buffer."""
-        if not self._publisher_trusted(leg):
-            self.sup.refuse(leg, 'wrong_publisher')
-            self._report_refusal(leg, 'wrong_publisher', m, self._why[leg])
-            return False
+        trusted = self._publisher_trusted(leg)
         from_sample = stamp_ns(m.sample_received) > 0
         why = self.sup.check_command(leg, int(m.step), float(m.effort),
                                      stamp_ns(m.header.stamp), h_ns, int(m.feedback_step),
                                      from_sample, self.node.walker.k,
-                                     commands.queued(leg, int(m.step)))
+                                     commands.queued(leg, int(m.step)), trusted)
         if why is None:
             return True
-        self._report_refusal(leg, why, m, '')
+        self._report_refusal(leg, why, m, self._why[leg] if why == 'wrong_publisher' else '')
         return False
 
     def _report_refusal(self, leg, why, m, text):

@@ -1,0 +1,278 @@
+"""Faults survived, each with real processes (issue 11, section 3): a stopped CPG, a rogue
+command publisher, the emergency stop and reset, a fall, and a parameter fuzz.
+
+Every test runs on a ROS domain of its own with discovery on localhost and ends every
+process it started by its PID (conftest).
+"""
+
+import json
+import math
+import os
+import random
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+
+from conftest import ROOT, Probe, Run, env_for, fresh_domain
+from cpg_controller.ros import exit_codes
+
+pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph,
+              pytest.mark.slow]
+
+
+def pid_of(domain, node):
+    """The PID of the process running ``node`` on ``domain``."""
+    out = subprocess.run(['pgrep', '-f', '__node:=%s' % node], capture_output=True,
+                         text=True).stdout.split()
+    pids = [int(p) for p in out if os.path.exists('/proc/%s/environ' % p) and
+            ('ROS_DOMAIN_ID=%d' % domain).encode() in
+            open('/proc/%s/environ' % p, 'rb').read().split(b'\0')]
+    assert len(pids) == 1, out
+    return pids[0]
+
+
+class SafetyProbe(Probe):
+    """The probe, plus the safety events of /diagnostics and the applied moments."""
+
+    def __init__(self, domain):
+        super().__init__(domain)
+        from cpg_msgs.msg import WalkerState
+        from diagnostic_msgs.msg import DiagnosticArray
+        from cpg_controller.ros.qos import sample_qos
+        self.events = []
+        self.states = []
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
+        self.node.create_subscription(WalkerState, '/walker/state', self._on_state,
+                                      sample_qos(10000))
+
+    def _on_diag(self, arr):
+        for st in arr.status:
+            if st.name == 'walker_sim/safety':
+                kv = {v.key: v.value for v in st.values}
+                kv['message'] = st.message
+                self.events.append(kv)
+
+    def _on_state(self, m):
+        self.states.append((m.step, m.moment_right, m.moment_left, m.loop_closed))
+
+    def trigger(self, service):
+        from std_srvs.srv import Trigger
+        cli = self.node.create_client(Trigger, service)
+        assert cli.wait_for_service(timeout_sec=10.0), service
+        fut = cli.call_async(Trigger.Request())
+        self.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+        assert fut.done(), 'no answer from %s' % service
+        return fut.result()
+
+    def wait_for(self, pred, timeout, what):
+        t0 = time.monotonic()
+        while not pred():
+            assert time.monotonic() - t0 < timeout, what
+            self.ex.spin_once(timeout_sec=0.05)
+
+
+def test_a_stopped_cpg_trips_its_hip_to_zero_and_the_walker_goes_on_passively():
+    # realtime: SIGSTOP of cpg_left for 0.3 s. Its hip must go to zero torque once its last
+    # fresh command is cmd_timeout old, the walker goes on, and when the CPG continues it
+    # catches up with the samples it missed and its commands are accepted again.
+    domain = fresh_domain()
+    run = Run(domain, '--mode', 'realtime', '--duration', '6', '--set',
+              'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
+    probe = SafetyProbe(domain)
+    try:
+        probe.wait_strides(2, timeout=120)
+        pid = pid_of(domain, 'cpg_left')
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(0.3)
+        os.kill(pid, signal.SIGCONT)
+        probe.wait_for(lambda: any(e['event'] == 'accepted_again' and e['leg'] == 'left'
+                                   for e in probe.events), 30, 'no accepted_again event')
+    finally:
+        code, out, err = run.wait(timeout=300)
+        probe.close()
+    assert code == exit_codes.OK, err
+    g = json.loads(out)
+    assert g['walks'], g['reason']
+    trips = [e for e in probe.events if e['event'] == 'tripped' and e['leg'] == 'left']
+    assert trips, probe.events
+    waited = float(re.search(r'no fresh command for ([0-9.]+) s', trips[0]['message'])[1])
+    # the watchdog looks once per period: the trip comes at the first period past the
+    # timeout (0.01 s); a walker that is itself descheduled looks a little later
+    assert 0.01 < waited < 0.01 + 0.05, trips[0]
+    assert int(g['walker_sim']['trips_left']) >= 1
+    # while tripped the left hip applied exactly zero, the right one its CPG's moment
+    k_trip = int(trips[0]['period'])
+    after = [s for s in probe.states if s[0] in range(k_trip + 1, k_trip + 20)]
+    assert after and all(s[2] == 0.0 for s in after) and any(s[1] != 0.0 for s in after)
+
+
+def test_a_rogue_publisher_is_refused_counted_and_the_walker_is_unharmed():
+    from cpg_msgs.msg import HipEffortCommand
+    from cpg_controller.ros.qos import latched_qos
+    from cpg_controller.ros.stamps import set_stamp
+    domain = fresh_domain()
+    run = Run(domain, '--mode', 'realtime', '--duration', '6', '--set',
+              'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
+    probe = SafetyProbe(domain)
+    try:
+        probe.wait_strides(2, timeout=120)
+        pub = probe.node.create_publisher(HipEffortCommand, '/cpg_left/command',
+                                          latched_qos(100))
+        k = max(s[0] for s in probe.states)
+        bad = [(k + 50, math.nan, k + 50), (k + 51, math.inf, k + 51), (k + 52, 1e9, k + 52),
+               (k + 53, 0.01, k + 60),           # stamped for another period
+               (k + 10 ** 6, 0.01, k + 10 ** 6),  # for a sample not yet published
+               (k + 54, 0.01, k + 54)]           # well formed, but a second publisher
+        probe.wait_for(lambda: pub.get_subscription_count() > 0, 10, 'not matched')
+        probe.spin(0.2)
+        for step, effort, stamp_step in bad * 3:
+            m = HipEffortCommand(joint_name='left_hip', step=step, effort=effort,
+                                 feedback_step=step - 50)
+            set_stamp(m.header.stamp, stamp_step * 1_000_000)
+            set_stamp(m.sample_received, time.time_ns())
+            set_stamp(m.published, time.time_ns())
+            pub.publish(m)
+            probe.spin(0.01)
+        probe.spin(0.5)
+        probe.node.destroy_publisher(pub)
+        probe.wait_for(lambda: any(e['event'] == 'accepted_again' and e['leg'] == 'left'
+                                   for e in probe.events), 30, 'left never accepted again')
+    finally:
+        code, out, err = run.wait(timeout=300)
+        probe.close()
+    assert code == exit_codes.OK, err
+    g = json.loads(out)
+    assert g['walks'], g['reason']
+    w = g['walker_sim']
+    assert int(w['refused_non_finite_left']) == 6
+    assert int(w['refused_out_of_range_left']) == 3
+    assert int(w['refused_wrong_stamp_left']) == 6
+    # the rogue's well-formed ones and the real CPG's while the rogue was on the topic
+    assert int(w['refused_wrong_publisher_left']) >= 3
+    assert int(w['refused_non_finite_right']) == 0 == int(w['refused_wrong_publisher_right'])
+    assert any(e['event'] == 'wrong_publisher' for e in probe.events)
+    # nothing the rogue sent was applied: every applied moment is a CPG's (finite, small)
+    assert all(math.isfinite(s[2]) and abs(s[2]) < 1.0 for s in probe.states)
+
+
+def test_emergency_stop_latches_zero_torque_and_reset_releases_it():
+    domain = fresh_domain()
+    run = Run(domain, '--duration', '40', '--set', 'walker_sim.warmup=1.0', '--json')
+    probe = SafetyProbe(domain)
+    try:
+        probe.wait_strides(2, timeout=120)
+        r = probe.trigger('/walker_sim/emergency_stop')
+        assert r.success, r.message
+        n = len(probe.states)
+        probe.wait_for(lambda: len(probe.states) > n + 3000, 60, 'the walker stopped')
+        stopped = [s for s in probe.states[n + 100:]]
+        assert all(s[1] == 0.0 and s[2] == 0.0 for s in stopped), 'torque after the stop'
+        r = probe.trigger('/walker_sim/reset')
+        assert r.success, r.message
+        n = len(probe.states)
+        probe.wait_for(lambda: len(probe.states) > n + 500, 60, 'the walker stopped')
+        assert any(s[1] != 0.0 for s in probe.states[n + 100:]), 'no torque after reset'
+        kinds = [e['event'] for e in probe.events]
+        assert 'emergency_stop' in kinds and 'reset' in kinds
+    finally:
+        run.kill()
+        probe.close()
+
+
+def test_a_slope_the_gait_cannot_take_latches_the_safe_state_and_exits_1():
+    domain = fresh_domain()
+    run = Run(domain, '--duration', '30', '--set', 'walker_sim.warmup=1.0', '--set',
+              'walker_sim.slope=0.15', '--json')
+    code, out, err = run.wait(timeout=300)
+    assert code == exit_codes.NO_GAIT, err
+    g = json.loads(out)
+    assert not g['walks'] and g['reason'].startswith('fall'), g['reason']
+    assert 'safety supervisor' in g['reason'] and 'hip sank' in g['reason'], g['reason']
+    assert any('the walker stopped: fall' in d for d in g['diagnostics'])
+
+
+# -- the parameter fuzz -----------------------------------------------------------------
+FUZZ_VALUES = [math.nan, math.inf, -math.inf, 1e308, -1e308, 0, 1, -1, 2 ** 62, 0.5, -0.5,
+               1e-12, 3.0, 100.0, True, False, '', 'zero', 'hold', 'left', 'nan', 'lockstep',
+               [1.0, 2.0], [1, 2], ['a'], [True]]
+
+
+def _start(exe, *args, domain):
+    return subprocess.Popen([exe, '--ros-args', *args], env=env_for(domain),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+
+
+def test_a_parameter_fuzz_is_answered_and_refusals_change_nothing():
+    from rclpy.parameter import Parameter, parameter_value_to_python
+    from rclpy.parameter_client import AsyncParameterClient
+    domain = fresh_domain()
+    cpg = os.path.join(ROOT, 'install', 'cpg_controller', 'lib', 'cpg_controller', 'cpg')
+    sim = os.path.join(ROOT, 'install', 'walker_sim', 'lib', 'walker_sim', 'walker_sim')
+    procs = {'cpg_left': _start(cpg, '-p', 'leg:=left', '-r', '__node:=cpg_left',
+                                domain=domain),
+             'cpg_right': _start(cpg, '-p', 'leg:=right', '-r', '__node:=cpg_right',
+                                 domain=domain),
+             # waits for a graph that never comes, answering its parameter services
+             'walker_sim': _start(sim, '-p', 'min_subscribers:=100', '-p',
+                                  'connect_timeout:=1000.0', '-p', 'initial_state:=stored',
+                                  domain=domain)}
+    probe = Probe(domain)
+    rng = random.Random(11)
+    answered = 0
+    try:
+        for name in procs:
+            cli = AsyncParameterClient(probe.node, name)
+            assert cli.wait_for_services(timeout_sec=60.0), name
+            fut = cli.list_parameters()
+            probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+            names = [n for n in fut.result().result.names if not n.startswith('qos_')
+                     and n != 'use_sim_time']
+            for i in range(120):
+                pname = rng.choice(names + ['no_such_parameter', 'u0 ', 'max_effort.x'])
+                value = rng.choice(FUZZ_VALUES)
+                known = pname in names
+                if known:
+                    fut = cli.get_parameters([pname])
+                    probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+                    before = parameter_value_to_python(fut.result().values[0])
+                try:
+                    prm = Parameter(pname, value=value)
+                except Exception:
+                    continue        # not a ROS parameter value at all: nothing to send
+                fut = cli.set_parameters([prm])
+                probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+                assert fut.done(), 'no answer from %s to %s = %r' % (name, pname, value)
+                answered += 1
+                res = fut.result().results[0]
+                if not known:
+                    assert not res.successful
+                    continue
+                fut = cli.get_parameters([pname])
+                probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+                after = parameter_value_to_python(fut.result().values[0])
+                if res.successful:
+                    assert after == value or (isinstance(value, int) and after == float(value)), \
+                        (name, pname, value, after)
+                else:
+                    assert res.reason, (name, pname, value)
+                    assert after == before or (after != after and before != before), \
+                        (name, pname, value, before, after)
+            assert procs[name].poll() is None, '%s died' % name
+    finally:
+        probe.close()
+        for p in procs.values():
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGINT)
+        for p in procs.values():
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+    assert answered >= 300
+    for name, p in procs.items():
+        assert p.returncode in (0, -signal.SIGINT), (name, p.returncode)
