@@ -6,7 +6,8 @@ the stepper once and publishes the command for period k + N on ``~/command``
 (``cpg_msgs/HipEffortCommand``, stamped t_{k+N}); every ``state_decimation``-th sample it
 publishes its internal state on ``~/state``. The N commands the defined history implies
 (periods 0 .. N-1) go out as soon as the walker's subscription is matched, so the walker
-can start. Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless set), ``k_ee``.
+can start. Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless set), ``k_ee``; with
+``ramp_time`` > 0 a change of u0, g_p or k_ee is ramped (``core.ramp.LiveParams``).
 """
 
 import sys
@@ -20,6 +21,7 @@ from sensor_msgs.msg import JointState
 from cpg_controller.core import cpg_core
 from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import PAPER_RUN, CpgParams
+from cpg_controller.core.ramp import LiveParams, ramp_samples
 from cpg_controller.nodes.options import CpgNodeOptions
 from cpg_controller.ros import params as ros_params
 from cpg_controller.ros.node_main import run_node
@@ -43,6 +45,8 @@ class CpgNode(Node):
                                        defaults=node_defaults(self.get_name()))
         self.params = ros_params.declare(self, CpgParams, defaults=PAPER_RUN)
         self.stepper = CpgStepper(self.params, self.opts.control_period)
+        self.live = LiveParams(self.params, ramp_samples(self.opts.ramp_time,
+                                                         self.opts.control_period))
         self.h_ns = period_ns(self.opts.control_period)
         self.joint = '%s_hip' % self.opts.leg
         self.samples_missed = 0
@@ -70,6 +74,9 @@ class CpgNode(Node):
         new, reason = ros_params.check_changes(self.params, params)
         if new is None:
             return ros_params.result(False, reason)
+        opts, reason = ros_params.check_changes(self.opts, params)
+        if opts is None:
+            return ros_params.result(False, reason)
         if new.tau_c != self.params.tau_c:
             return ros_params.result(False, 'tau_c cannot change while running (it sets the '
                                      'pipeline depth N = %d); restart with the new tau_c'
@@ -80,7 +87,10 @@ class CpgNode(Node):
                                          at, self.stepper.next_sample,
                                          self.stepper.next_sample))
         changes = ', '.join('%s = %r' % (p.name, p.value) for p in params
-                            if p.name != 'apply_from_sample')
+                            if p.name not in ('apply_from_sample', 'ramp_time'))
+        if opts.ramp_time != self.opts.ramp_time:
+            self.live.n_ramp = ramp_samples(opts.ramp_time, self.opts.control_period)
+        self.opts = opts
         self.params = new
         self._staged = (max(at, self.stepper.next_sample), new, changes)
         if at < 0:
@@ -91,17 +101,25 @@ class CpgNode(Node):
         return ros_params.result(True)
 
     def _apply_staged(self):
-        """Apply the staged change once its sample is the next one; report it (the first
-        sample stepped with the new values: what an offline replay needs)."""
-        if self._staged is None or self.stepper.next_sample < self._staged[0]:
-            return
+        """Before each step: apply the staged change once its sample is the next one and
+        report it (the first sample stepped with the new values, and the ramp's length:
+        what an offline replay needs); then the parameters of this sample (a ramp's)."""
+        if self._staged is not None and self.stepper.next_sample >= self._staged[0]:
+            self._report_staged()
+        p = self.live.at(self.stepper.next_sample)
+        if p is not self.stepper.params:
+            self.stepper.set_params(p)
+
+    def _report_staged(self):
         k, new, changes = self._staged
         self._staged = None
         if not changes:
             return
-        self.stepper.set_params(new)
-        msg = 'parameters set: %s; applied from sample %d (t = %.6f s)' % (
-            changes, self.stepper.next_sample, self.stepper.next_sample * self.stepper.h)
+        self.live.change(self.stepper.next_sample, new)
+        ramp = self.live.n_ramp if self.live.ramping else 0
+        msg = 'parameters set: %s; applied from sample %d (t = %.6f s)%s' % (
+            changes, self.stepper.next_sample, self.stepper.next_sample * self.stepper.h,
+            '; ramped over %d samples' % ramp if ramp > 1 else '')
         self.get_logger().info(msg)
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
@@ -109,7 +127,8 @@ class CpgNode(Node):
                               hardware_id=self.get_name())
         st.values = [KeyValue(key='event', value='parameter_change'),
                      KeyValue(key='applied_from_sample', value=str(self.stepper.next_sample)),
-                     KeyValue(key='changes', value=changes)]
+                     KeyValue(key='changes', value=changes),
+                     KeyValue(key='ramp_samples', value=str(ramp))]
         arr.status = [st]
         self.pub_diag.publish(arr)
 

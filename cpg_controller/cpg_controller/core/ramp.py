@@ -1,0 +1,112 @@
+"""Ramped live changes of the parameters that step the hip torque (pure: no ROS import).
+
+A live change of ``u0``, ``g_p`` or ``k_ee`` changes the CPG's output at once: the torque
+steps. With a ramp time T_r the CPG node instead goes there linearly over n = round(T_r /
+h) samples: the sample j of the ramp (j = 0 .. n-1, counted from the sample the change
+applies from) is stepped with
+
+    p_j = p_from + (p_to - p_from) (j + 1) / n        for p in u0, g_p, k_ee
+
+and the last one, j = n - 1, with exactly p_to; every other field changes at once (n = 0
+or 1: a step, as without a ramp). A change during a ramp starts a new ramp from the values
+in use at that sample. g_d and g_i follow g_p along the ramp when they follow it (NaN).
+
+:class:`LiveParams` is the one implementation: the CPG node asks it for the parameters of
+each sample, and :func:`schedule` replays a list of changes offline into the per-period
+changes ``loop.sampled.run_sampled(changes=...)`` applies, so the offline loop computes
+the same numbers as the graph.
+"""
+
+import dataclasses
+from typing import List, Optional, Sequence, Tuple
+
+from cpg_controller.core.cpg_params import CpgParams
+
+#: the parameters whose change steps the torque, ramped
+RAMPED = ('u0', 'g_p', 'k_ee')
+
+
+def ramp_samples(ramp_time: float, control_period: float) -> int:
+    """n: the number of samples a ramp of ``ramp_time`` [s] takes at period h [s]."""
+    if not ramp_time >= 0.0:
+        raise ValueError('ramp_time = %r must be >= 0 s' % (ramp_time,))
+    return int(round(ramp_time / control_period))
+
+
+class LiveParams:
+    """The CPG parameters per sample, with ramped changes (see the module docstring).
+
+    :param params: the parameters in use before any change.
+    :param n_ramp: samples per ramp (0 or 1: step changes).
+    """
+
+    def __init__(self, params: CpgParams, n_ramp: int = 0):
+        self.current = params           # the parameters of the last sample asked for
+        self.n_ramp = int(n_ramp)
+        self._ramp: Optional[Tuple[int, CpgParams, CpgParams, int]] = None  # k0, from, to, n
+        self.target = params
+
+    @property
+    def ramping(self) -> bool:
+        return self._ramp is not None
+
+    def change(self, k0: int, target: CpgParams) -> None:
+        """From sample ``k0`` on, go to ``target`` (ramped when a ramped field changes)."""
+        self.target = target
+        moved = any(getattr(target, f) != getattr(self.current, f) for f in RAMPED)
+        if self.n_ramp > 1 and moved:
+            self._ramp = (int(k0), self.current, target, self.n_ramp)
+        else:
+            self._ramp = (int(k0), self.current, target, 1)
+
+    def at(self, k: int) -> CpgParams:
+        """The parameters to step sample k with (k must not go back during a ramp)."""
+        if self._ramp is None:
+            return self.current
+        k0, p0, p1, n = self._ramp
+        if k < k0:
+            return self.current
+        j = k - k0
+        if j >= n - 1:
+            self._ramp = None
+            self.current = p1
+            return p1
+        a = (j + 1) / n
+        values = {f: getattr(p0, f) + (getattr(p1, f) - getattr(p0, f)) * a for f in RAMPED}
+        self.current = dataclasses.replace(p1, **values)
+        return self.current
+
+
+def schedule(initial: CpgParams, changes: Sequence[Tuple[int, CpgParams]], n_ramp: int,
+             end: Optional[int] = None) -> List[Tuple[int, CpgParams]]:
+    """Replay ``changes`` [(k0, target), ...] (sorted by k0) for one leg: the samples at
+    which the parameters in use change and their new values, [(k, params), ...], as
+    :class:`LiveParams` gives them in the node. ``end``: the last sample to look at
+    (default: until the last ramp is done)."""
+    live = LiveParams(initial, n_ramp)
+    out = []
+    todo = list(changes)
+    k = todo[0][0] if todo else 0
+    last = live.current
+    while todo or live.ramping:
+        if end is not None and k > end:
+            break
+        while todo and todo[0][0] <= k:
+            live.change(*todo.pop(0))
+        p = live.at(k)
+        if p is not last:
+            out.append((k, p))
+            last = p
+        k += 1
+    return out
+
+
+def sampled_changes(h: float, right: Sequence[Tuple[int, CpgParams]],
+                    left: Sequence[Tuple[int, CpgParams]]) -> list:
+    """Both legs' schedules as ``run_sampled(changes=...)`` takes them: [(t, cpg_right,
+    cpg_left, None), ...] at t = k h, one entry per sample at which either leg changes."""
+    by_k = {}
+    for leg, sched in ((0, right), (1, left)):
+        for k, p in sched:
+            by_k.setdefault(k, [None, None])[leg] = p
+    return [(k * h, r, lf, None) for k, (r, lf) in sorted(by_k.items())]
