@@ -67,10 +67,20 @@ class SafetyProbe(Probe):
         assert fut.done(), 'no answer from %s' % service
         return fut.result()
 
+    def wait_state(self, k, timeout=60):
+        """Until the probe has taken the walker's state of period k (it may lag)."""
+        self.wait_for(lambda: self.states and self.states[-1][0] >= k, timeout,
+                      'no state of period %d' % k)
+
+    def event(self, kind, leg=None):
+        return next((e for e in self.events if e['event'] == kind
+                     and (leg is None or e['leg'] == leg)), None)
+
     def wait_for(self, pred, timeout, what):
         t0 = time.monotonic()
         while not pred():
-            assert time.monotonic() - t0 < timeout, what
+            assert time.monotonic() - t0 < timeout, '%s; safety events: %s' % (
+                what, self.events[-10:])
             self.ex.spin_once(timeout_sec=0.05)
 
 
@@ -79,7 +89,7 @@ def test_a_stopped_cpg_trips_its_hip_to_zero_and_the_walker_goes_on_passively():
     # fresh command is cmd_timeout old, the walker goes on, and when the CPG continues it
     # catches up with the samples it missed and its commands are accepted again.
     domain = fresh_domain()
-    run = Run(domain, '--mode', 'realtime', '--duration', '6', '--set',
+    run = Run(domain, '--mode', 'realtime', '--duration', '12', '--set',
               'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
     probe = SafetyProbe(domain)
     try:
@@ -90,6 +100,7 @@ def test_a_stopped_cpg_trips_its_hip_to_zero_and_the_walker_goes_on_passively():
         os.kill(pid, signal.SIGCONT)
         probe.wait_for(lambda: any(e['event'] == 'accepted_again' and e['leg'] == 'left'
                                    for e in probe.events), 30, 'no accepted_again event')
+        probe.wait_state(int(probe.event('tripped', 'left')['period']) + 20)
     finally:
         code, out, err = run.wait(timeout=300)
         probe.close()
@@ -114,7 +125,7 @@ def test_a_rogue_publisher_is_refused_counted_and_the_walker_is_unharmed():
     from cpg_controller.ros.qos import latched_qos
     from cpg_controller.ros.stamps import set_stamp
     domain = fresh_domain()
-    run = Run(domain, '--mode', 'realtime', '--duration', '6', '--set',
+    run = Run(domain, '--mode', 'realtime', '--duration', '12', '--set',
               'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
     probe = SafetyProbe(domain)
     try:
@@ -166,15 +177,23 @@ def test_emergency_stop_latches_zero_torque_and_reset_releases_it():
         probe.wait_strides(2, timeout=120)
         r = probe.trigger('/walker_sim/emergency_stop')
         assert r.success, r.message
-        n = len(probe.states)
-        probe.wait_for(lambda: len(probe.states) > n + 3000, 60, 'the walker stopped')
-        stopped = [s for s in probe.states[n + 100:]]
+        probe.wait_for(lambda: probe.event('emergency_stop'), 30, 'no emergency_stop event')
+        k_stop = int(probe.event('emergency_stop')['period'])
+        # (not too long: on level ground the passive walker slows down and stops)
+        probe.wait_state(k_stop + 200)
+        stopped = [s for s in probe.states if s[0] > k_stop]
+        assert len(stopped) >= 200
         assert all(s[1] == 0.0 and s[2] == 0.0 for s in stopped), 'torque after the stop'
         r = probe.trigger('/walker_sim/reset')
         assert r.success, r.message
-        n = len(probe.states)
-        probe.wait_for(lambda: len(probe.states) > n + 500, 60, 'the walker stopped')
-        assert any(s[1] != 0.0 for s in probe.states[n + 100:]), 'no torque after reset'
+        probe.wait_for(lambda: probe.event('reset'), 30, 'no reset event')
+        k_reset = int(probe.event('reset')['period'])
+        probe.wait_state(k_reset + 500)
+        after = [s for s in probe.states if s[0] > k_reset + 1]
+        # the CPGs' moments again (a Matsuoka moment is exactly 0 only while both of its
+        # neurons are silent)
+        assert sum(s[1] != 0.0 for s in after) > 0.5 * len(after)
+        assert sum(s[2] != 0.0 for s in after) > 0.5 * len(after)
         kinds = [e['event'] for e in probe.events]
         assert 'emergency_stop' in kinds and 'reset' in kinds
     finally:

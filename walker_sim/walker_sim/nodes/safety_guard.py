@@ -77,8 +77,14 @@ class SafetyGuard:
     def _event(self, ev, level=DiagnosticStatus.WARN):
         if ev is None:
             return
+        # (rclpy fixes the severity per call site: one line per severity)
         log = self.node.get_logger()
-        (log.error if level >= DiagnosticStatus.ERROR else log.warning)(ev.text)
+        if level >= DiagnosticStatus.ERROR:
+            log.error(ev.text)
+        elif level >= DiagnosticStatus.WARN:
+            log.warning(ev.text)
+        else:
+            log.info(ev.text)
         self.publish(level, ev.kind, ev.text, leg=ev.leg)
 
     # -- commands at the door -------------------------------------------------------------
