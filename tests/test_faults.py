@@ -120,6 +120,47 @@ def test_a_stopped_cpg_trips_its_hip_to_zero_and_the_walker_goes_on_passively():
     assert after and all(s[2] == 0.0 for s in after) and any(s[1] != 0.0 for s in after)
 
 
+def test_a_deactivated_cpg_sends_nothing_and_its_hip_is_safe_until_activated():
+    # managed lifecycle: deactivate cpg_left through its standard lifecycle service; its
+    # hip trips to zero torque; activated again, its commands are accepted again
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+    domain = fresh_domain()
+    run = Run(domain, '--mode', 'realtime', '--duration', '12', '--set',
+              'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
+    probe = SafetyProbe(domain)
+
+    def call(srv, name, req):
+        cli = probe.node.create_client(srv, name)
+        assert cli.wait_for_service(timeout_sec=10.0), name
+        fut = cli.call_async(req)
+        probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+        assert fut.done(), name
+        return fut.result()
+    try:
+        probe.wait_strides(2, timeout=120)
+        assert call(GetState, '/cpg_left/get_state', GetState.Request()).current_state.label \
+            == 'active'
+        r = call(ChangeState, '/cpg_left/change_state',
+                 ChangeState.Request(transition=Transition(id=Transition.TRANSITION_DEACTIVATE)))
+        assert r.success
+        probe.wait_for(lambda: probe.event('tripped', 'left'), 30, 'left never tripped')
+        probe.spin(0.3)
+        r = call(ChangeState, '/cpg_left/change_state',
+                 ChangeState.Request(transition=Transition(id=Transition.TRANSITION_ACTIVATE)))
+        assert r.success
+        probe.wait_for(lambda: probe.event('accepted_again', 'left'), 30, 'not accepted again')
+        k_trip = int(probe.event('tripped', 'left')['period'])
+        probe.wait_state(k_trip + 100)
+    finally:
+        code, out, err = run.wait(timeout=300)
+        probe.close()
+    assert code == exit_codes.OK, err
+    assert json.loads(out)['walks']
+    after = [s for s in probe.states if s[0] in range(k_trip + 1, k_trip + 100)]
+    assert len(after) == 99 and all(s[2] == 0.0 for s in after)
+
+
 def test_a_rogue_publisher_is_refused_counted_and_the_walker_is_unharmed():
     from cpg_msgs.msg import HipEffortCommand
     from cpg_controller.ros.qos import latched_qos

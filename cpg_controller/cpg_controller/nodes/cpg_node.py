@@ -15,7 +15,6 @@ import time
 
 from cpg_msgs.msg import CpgState, HipEffortCommand
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from cpg_controller.core import cpg_core
@@ -24,6 +23,7 @@ from cpg_controller.core.cpg_params import PAPER_RUN, CpgParams
 from cpg_controller.core.ramp import LiveParams, ramp_samples
 from cpg_controller.nodes.options import CpgNodeOptions
 from cpg_controller.ros import params as ros_params
+from cpg_controller.ros.lifecycle import ManagedController
 from cpg_controller.ros.node_main import run_node
 from cpg_controller.ros.qos import latched_qos, sample_qos
 from cpg_controller.ros.stamps import period_ns, set_stamp, stamp_ns
@@ -35,8 +35,9 @@ def node_defaults(name: str) -> CpgNodeOptions:
     return CpgNodeOptions(leg='right' if name.endswith('right') else 'left')
 
 
-class CpgNode(Node):
-    """One leg's CPG over real transport (see the module docstring)."""
+class CpgNode(ManagedController):
+    """One leg's CPG over real transport (see the module docstring); a managed node
+    (``ros.lifecycle``): only while active it sends commands."""
 
     def __init__(self, **kwargs):
         super().__init__('cpg', **kwargs)
@@ -65,6 +66,8 @@ class CpgNode(Node):
             'CPG %s: h = %g s, tau_c = %g s (N = %d), g_p = %g, u0 = %g'
             % (self.opts.leg, self.opts.control_period, self.params.tau_c,
                self.stepper.n_delay, self.params.g_p, self.params.u0))
+        if self.opts.autostart:
+            self.autostart()
 
     # -- parameters -----------------------------------------------------------------------
     def _on_set(self, params):
@@ -134,6 +137,8 @@ class CpgNode(Node):
 
     # -- commands -------------------------------------------------------------------------
     def _command(self, step, effort, feedback_step, received_ns):
+        if not self.active:
+            return                # inactive (lifecycle): steps, sends nothing
         msg = self._cmd_msg       # one message object, refilled (publish serialises it)
         set_stamp(msg.header.stamp, step * self.h_ns)
         msg.joint_name = self.joint
@@ -153,7 +158,7 @@ class CpgNode(Node):
 
     def _publish_pre_commands(self, force=False):
         """The commands of the defined history, once the walker listens (or now)."""
-        if self._pre and (force or self.pub_cmd.get_subscription_count() > 0):
+        if self._pre and self.active and (force or self.pub_cmd.get_subscription_count() > 0):
             for step, m in self._pre:
                 self._command(step, m, -1, 0)
             self._pre = []
@@ -183,8 +188,10 @@ class CpgNode(Node):
                 'another walker; ignored' % (k, self.stepper.next_sample, self.opts.qos_depth),
                 throttle_duration_sec=1.0)
             return
-        if self._pre:
+        if self._pre and self.active:
             self._publish_pre_commands(force=True)
+        elif self._pre:
+            self._pre = []          # the walker started without us: the history is past
         while self.stepper.next_sample < k:         # a lost sample: hold the previous one
             self.samples_missed += 1
             self._apply_staged()

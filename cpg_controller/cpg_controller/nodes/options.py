@@ -27,6 +27,9 @@ class CpgNodeOptions:
                                    'on, so that several nodes change at one period '
                                    '(cpgwalk param set cpg_left,cpg_right ...); -1: from '
                                    'the next sample.', -1, 1 << 62, live=True)
+    autostart: bool = param(True, '-', 'Managed lifecycle: configure and activate at '
+                            'start-up; false: wait for a lifecycle manager (only an active '
+                            'CPG sends commands).')
     ramp_time: float = param(0.0, 's', 'Live changes of u0, g_p and k_ee go linearly to the '
                              'new value over this time (core.ramp); 0: a step.', 0.0, 60.0,
                              live=True)
