@@ -16,12 +16,13 @@ from cpg_controller.core.parameters import FieldSpec, check_value, specs
 from cpg_controller.nodes.options import CpgNodeOptions
 from cpg_controller.ros.overrides import (ParamFileError, flatten, load_params_file, nearest,
                                           parse_value)
+from walker_sim.core.safety import SafetyParams
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.nodes.options import MonitorOptions, RecorderOptions, SimNodeOptions
 
 #: node name -> the core schemas it declares its parameters from
 NODE_SCHEMAS = {
-    'walker_sim': (SimNodeOptions, WalkerParams),
+    'walker_sim': (SimNodeOptions, WalkerParams, SafetyParams),
     'cpg_left': (CpgNodeOptions, CpgParams),
     'cpg_right': (CpgNodeOptions, CpgParams),
     'monitor': (MonitorOptions,),

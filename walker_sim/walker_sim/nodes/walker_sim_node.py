@@ -47,6 +47,7 @@ from cpg_controller.ros.stamps import period_ns, seconds_ns, set_stamp, stamp_ns
 from walker_sim.core import walker_model as wm
 from walker_sim.core.command_buffer import CommandBuffer, LEGS
 from walker_sim.core.gait_watchdog import GaitWatchdog, Outcome, Verdict
+from walker_sim.core.safety import SafetyParams
 from walker_sim.core.walker_params import PAPER_RUN, WalkerParams
 from walker_sim.core.walker_stepper import WalkerStepper
 from walker_sim.loop.config import LoopConfig
@@ -437,7 +438,8 @@ class WalkerSimNode(Node):
 
 def main(args=None):
     return run_node(WalkerSimNode, 'walker_sim', run=lambda node, ex: node.run(ex),
-                    args=args, schemas=((SimNodeOptions, None), (WalkerParams, PAPER_RUN)))
+                    args=args, schemas=((SimNodeOptions, None), (WalkerParams, PAPER_RUN),
+                                        (SafetyParams, None)))
 
 
 if __name__ == '__main__':
