@@ -8,7 +8,8 @@ publishes its internal state on ``~/state``. The N commands the defined history 
 (periods 0 .. N-1) go out as soon as the walker's subscription is matched, so the walker
 can start. A sample more than N periods ahead of the one expected (the node was restarted
 while the walker ran, or lost samples) re-synchronises it with the walker's period counter
-(``_resync``). Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless set), ``k_ee``.
+(``_resync``). Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless set), ``k_ee``; with
+``ramp_time`` > 0 a change of u0, g_p or k_ee is ramped (``core.ramp.LiveParams``).
 """
 
 import sys
@@ -16,15 +17,16 @@ import time
 
 from cpg_msgs.msg import CpgState, HipEffortCommand
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from cpg_controller.core import cpg_core
 from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import PAPER_RUN, CpgParams
+from cpg_controller.core.ramp import LiveParams, ramp_samples
 from cpg_controller.nodes.options import CpgNodeOptions
 from cpg_controller.ros import params as ros_params
 from cpg_controller.ros import realtime
+from cpg_controller.ros.lifecycle import ManagedController
 from cpg_controller.ros.node_main import run_node
 from cpg_controller.ros.qos import latched_qos, sample_qos
 from cpg_controller.ros.stamps import period_ns, set_stamp, stamp_ns
@@ -36,8 +38,9 @@ def node_defaults(name: str) -> CpgNodeOptions:
     return CpgNodeOptions(leg='right' if name.endswith('right') else 'left')
 
 
-class CpgNode(Node):
-    """One leg's CPG over real transport (see the module docstring)."""
+class CpgNode(ManagedController):
+    """One leg's CPG over real transport (see the module docstring); a managed node
+    (``ros.lifecycle``): only while active it sends commands."""
 
     def __init__(self, **kwargs):
         super().__init__('cpg', **kwargs)
@@ -46,6 +49,8 @@ class CpgNode(Node):
                                        defaults=node_defaults(self.get_name()))
         self.params = ros_params.declare(self, CpgParams, defaults=PAPER_RUN)
         self.stepper = CpgStepper(self.params, self.opts.control_period)
+        self.live = LiveParams(self.params, ramp_samples(self.opts.ramp_time,
+                                                         self.opts.control_period))
         self.h_ns = period_ns(self.opts.control_period)
         self.joint = '%s_hip' % self.opts.leg
         self.samples_missed = 0
@@ -64,6 +69,8 @@ class CpgNode(Node):
             'CPG %s: h = %g s, tau_c = %g s (N = %d), g_p = %g, u0 = %g'
             % (self.opts.leg, self.opts.control_period, self.params.tau_c,
                self.stepper.n_delay, self.params.g_p, self.params.u0))
+        if self.opts.autostart:
+            self.autostart()
 
     # -- parameters -----------------------------------------------------------------------
     def _on_set(self, params):
@@ -75,6 +82,9 @@ class CpgNode(Node):
         new, reason = ros_params.check_changes(self.params, params)
         if new is None:
             return ros_params.result(False, reason)
+        opts, reason = ros_params.check_changes(self.opts, params)
+        if opts is None:
+            return ros_params.result(False, reason)
         if new.tau_c != self.params.tau_c:
             return ros_params.result(False, 'tau_c cannot change while running (it sets the '
                                      'pipeline depth N = %d); restart with the new tau_c'
@@ -85,7 +95,10 @@ class CpgNode(Node):
                                          at, self.stepper.next_sample,
                                          self.stepper.next_sample))
         changes = ', '.join('%s = %r' % (p.name, p.value) for p in params
-                            if p.name != 'apply_from_sample')
+                            if p.name not in ('apply_from_sample', 'ramp_time'))
+        if opts.ramp_time != self.opts.ramp_time:
+            self.live.n_ramp = ramp_samples(opts.ramp_time, self.opts.control_period)
+        self.opts = opts
         self.params = new
         self._staged = (max(at, self.stepper.next_sample), new, changes)
         if at < 0:
@@ -96,17 +109,25 @@ class CpgNode(Node):
         return ros_params.result(True)
 
     def _apply_staged(self):
-        """Apply the staged change once its sample is the next one; report it (the first
-        sample stepped with the new values: what an offline replay needs)."""
-        if self._staged is None or self.stepper.next_sample < self._staged[0]:
-            return
+        """Before each step: apply the staged change once its sample is the next one and
+        report it (the first sample stepped with the new values, and the ramp's length:
+        what an offline replay needs); then the parameters of this sample (a ramp's)."""
+        if self._staged is not None and self.stepper.next_sample >= self._staged[0]:
+            self._report_staged()
+        p = self.live.at(self.stepper.next_sample)
+        if p is not self.stepper.params:
+            self.stepper.set_params(p)
+
+    def _report_staged(self):
         k, new, changes = self._staged
         self._staged = None
         if not changes:
             return
-        self.stepper.set_params(new)
-        msg = 'parameters set: %s; applied from sample %d (t = %.6f s)' % (
-            changes, self.stepper.next_sample, self.stepper.next_sample * self.stepper.h)
+        self.live.change(self.stepper.next_sample, new)
+        ramp = self.live.n_ramp if self.live.ramping else 0
+        msg = 'parameters set: %s; applied from sample %d (t = %.6f s)%s' % (
+            changes, self.stepper.next_sample, self.stepper.next_sample * self.stepper.h,
+            '; ramped over %d samples' % ramp if ramp > 1 else '')
         self.get_logger().info(msg)
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
@@ -114,12 +135,15 @@ class CpgNode(Node):
                               hardware_id=self.get_name())
         st.values = [KeyValue(key='event', value='parameter_change'),
                      KeyValue(key='applied_from_sample', value=str(self.stepper.next_sample)),
-                     KeyValue(key='changes', value=changes)]
+                     KeyValue(key='changes', value=changes),
+                     KeyValue(key='ramp_samples', value=str(ramp))]
         arr.status = [st]
         self.pub_diag.publish(arr)
 
     # -- commands -------------------------------------------------------------------------
     def _command(self, step, effort, feedback_step, received_ns):
+        if not self.active:
+            return                # inactive (lifecycle): steps, sends nothing
         msg = self._cmd_msg       # one message object, refilled (publish serialises it)
         set_stamp(msg.header.stamp, step * self.h_ns)
         msg.joint_name = self.joint
@@ -139,7 +163,7 @@ class CpgNode(Node):
 
     def _publish_pre_commands(self, force=False):
         """The commands of the defined history, once the walker listens (or now)."""
-        if self._pre and (force or self.pub_cmd.get_subscription_count() > 0):
+        if self._pre and self.active and (force or self.pub_cmd.get_subscription_count() > 0):
             for step, m in self._pre:
                 self._command(step, m, -1, 0)
             self._pre = []
@@ -165,8 +189,10 @@ class CpgNode(Node):
             return                                  # a duplicate or an old sample
         if k - self.stepper.next_sample > self.stepper.n_delay:
             self._resync(k, theta, omega)       # restarted, or more than N samples lost
-        if self._pre:
+        if self._pre and self.active:
             self._publish_pre_commands(force=True)
+        elif self._pre:
+            self._pre = []          # the walker started without us: the history is past
         while self.stepper.next_sample < k:         # a lost sample: hold the previous one
             self.samples_missed += 1
             self._apply_staged()

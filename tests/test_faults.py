@@ -1,0 +1,370 @@
+"""Faults survived, each with real processes (issue 11, section 3): a stopped CPG, a rogue
+command publisher, the emergency stop and reset, a fall, and a parameter fuzz.
+
+Every test runs on a ROS domain of its own with discovery on localhost and ends every
+process it started by its PID (conftest).
+"""
+
+import json
+import math
+import os
+import random
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+
+from conftest import ROOT, Probe, Run, env_for, fresh_domain
+from cpg_controller.ros import exit_codes
+
+pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph,
+              pytest.mark.slow]
+
+
+def pid_of(domain, node):
+    """The PID of the process running ``node`` on ``domain``."""
+    out = subprocess.run(['pgrep', '-f', '__node:=%s' % node], capture_output=True,
+                         text=True).stdout.split()
+    pids = [int(p) for p in out if os.path.exists('/proc/%s/environ' % p) and
+            ('ROS_DOMAIN_ID=%d' % domain).encode() in
+            open('/proc/%s/environ' % p, 'rb').read().split(b'\0')]
+    assert len(pids) == 1, out
+    return pids[0]
+
+
+class SafetyProbe(Probe):
+    """The probe, plus the safety events of /diagnostics and the applied moments."""
+
+    def __init__(self, domain):
+        super().__init__(domain)
+        from cpg_msgs.msg import WalkerState
+        from diagnostic_msgs.msg import DiagnosticArray
+        from cpg_controller.ros.qos import sample_qos
+        self.events = []
+        self.states = []
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
+        self.node.create_subscription(WalkerState, '/walker/state', self._on_state,
+                                      sample_qos(10000))
+
+    def _on_diag(self, arr):
+        for st in arr.status:
+            if st.name == 'walker_sim/safety':
+                kv = {v.key: v.value for v in st.values}
+                kv['message'] = st.message
+                self.events.append(kv)
+
+    def _on_state(self, m):
+        self.states.append((m.step, m.moment_right, m.moment_left, m.loop_closed))
+
+    def trigger(self, service):
+        from std_srvs.srv import Trigger
+        cli = self.node.create_client(Trigger, service)
+        assert cli.wait_for_service(timeout_sec=10.0), service
+        fut = cli.call_async(Trigger.Request())
+        self.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+        assert fut.done(), 'no answer from %s' % service
+        return fut.result()
+
+    def wait_state(self, k, timeout=60):
+        """Until the probe has taken the walker's state of period k (it may lag)."""
+        self.wait_for(lambda: self.states and self.states[-1][0] >= k, timeout,
+                      'no state of period %d' % k)
+
+    def event(self, kind, leg=None, since=0):
+        """The first event of ``kind`` (for ``leg``) from index ``since`` of the events."""
+        return next((e for e in self.events[since:] if e['event'] == kind
+                     and (leg is None or e['leg'] == leg)), None)
+
+    def wait_for(self, pred, timeout, what):
+        t0 = time.monotonic()
+        while not pred():
+            assert time.monotonic() - t0 < timeout, '%s; safety events: %s' % (
+                what, self.events[-10:])
+            self.ex.spin_once(timeout_sec=0.05)
+
+
+def longest_zero_run(states, col):
+    """(first, last) period of the longest run of exactly zero applied moment in column
+    ``col`` (1: right, 2: left) of the closed loop's states, by period."""
+    best, start, prev = (0, -1), None, None
+    for k, *m, closed in sorted(set(states)):
+        zero = closed and m[col - 1] == 0.0
+        if zero and (start is None or k != prev + 1):
+            start = k
+        elif not zero:
+            start = None
+        if start is not None and k - start > best[1] - best[0]:
+            best = (start, k)
+        prev = k
+    return best
+
+
+def realtime_silence(domain, silence, resume):
+    """A realtime run in which ``silence(pid_of_cpg_left)`` makes cpg_left send nothing
+    for 0.3 s and ``resume(pid)`` ends that; the run's result, the probe's states and
+    events, and the left hip's longest zero-torque run."""
+    run = Run(domain, '--mode', 'realtime', '--duration', '12', '--set',
+              'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
+    probe = SafetyProbe(domain)
+    try:
+        probe.wait_strides(2, timeout=120)
+        pid = pid_of(domain, 'cpg_left')
+        silence(probe, pid)
+        time.sleep(0.3)
+        resume(probe, pid)
+        probe.spin(0.5)
+        k = max(s[0] for s in probe.states)
+        probe.wait_state(k + 1500)      # the probe lags: the whole silence and after
+    finally:
+        code, out, err = run.wait(timeout=300)
+        probe.close()
+    # OK, or NOT_VALID when a loaded host made the walker miss most periods: the safety
+    # behaviour is what is judged here
+    assert code in (exit_codes.OK, exit_codes.NOT_VALID), err
+    g = json.loads(out)
+    assert g['walks'], g['reason']
+    return g, probe, longest_zero_run(probe.states, 2)
+
+
+def check_silence(probe, first, last):
+    """The left hip was at zero torque in the states [first, last] (the state of period k
+    carries the moment applied over period k - 1), a silence of 0.1 to 0.3 s (a
+    loaded host trips hips for a few ms now and then: those runs are much shorter), tripped
+    at its start and accepted again at its end (a Matsuoka moment is itself exactly zero
+    while both its neurons are silent, which may lengthen the run on either side), and the
+    CPG's moments came back."""
+    # (the CPG's commands run N = 50 periods ahead, so the hip has commands for the first
+    # 50 ms of the silence; and the timing of signals and services on a loaded host varies)
+    assert 100 <= last - first <= 2000, (first, last)
+    trip = [e for e in probe.events if e['event'] == 'tripped' and e['leg'] == 'left'
+            and first - 1 <= int(e['period']) <= last]
+    assert trip, (first, [e for e in probe.events if e['leg'] == 'left'][:20])
+    assert any(e['event'] == 'accepted_again' and e['leg'] == 'left'
+               and first <= int(e['period']) <= last for e in probe.events)
+    back = [s for s in probe.states if last + 1 <= s[0] < last + 1000]
+    assert len(back) > 500 and sum(s[2] != 0.0 for s in back) > 0.5 * len(back)
+    return trip[0]
+
+
+def test_a_stopped_cpg_trips_its_hip_to_zero_and_the_walker_goes_on_passively():
+    # realtime: SIGSTOP of cpg_left for 0.3 s. Its hip must go to zero torque once its last
+    # fresh command is cmd_timeout old, the walker goes on, and when the CPG continues it
+    # catches up with the samples it missed and its commands are accepted again.
+    domain = fresh_domain()
+    g, probe, (first, last) = realtime_silence(
+        domain, lambda probe, pid: os.kill(pid, signal.SIGSTOP),
+        lambda probe, pid: os.kill(pid, signal.SIGCONT))
+    trip = check_silence(probe, first, last)
+    waited = float(re.search(r'no fresh command for ([0-9.]+) s', trip['message'])[1])
+    # the watchdog looks once per period: the trip comes at the first period past the
+    # timeout (0.01 s); a walker that is itself descheduled looks a little later
+    assert 0.01 < waited < 0.01 + 0.05, trip
+    assert int(g['walker_sim']['trips_left']) >= 1
+
+
+def test_a_deactivated_cpg_sends_nothing_and_its_hip_is_safe_until_activated():
+    # managed lifecycle: deactivate cpg_left through its standard lifecycle service; its
+    # hip trips to zero torque; activated again, its commands are accepted again
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    def call(probe, srv, name, req):
+        cli = probe.node.create_client(srv, name)
+        assert cli.wait_for_service(timeout_sec=10.0), name
+        fut = cli.call_async(req)
+        probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+        assert fut.done(), name
+        return fut.result()
+
+    def transition(probe, tid):
+        r = call(probe, ChangeState, '/cpg_left/change_state',
+                 ChangeState.Request(transition=Transition(id=tid)))
+        assert r.success
+
+    def deactivate(probe, pid):
+        assert call(probe, GetState, '/cpg_left/get_state',
+                    GetState.Request()).current_state.label == 'active'
+        transition(probe, Transition.TRANSITION_DEACTIVATE)
+    g, probe, (first, last) = realtime_silence(
+        fresh_domain(), deactivate,
+        lambda probe, pid: transition(probe, Transition.TRANSITION_ACTIVATE))
+    check_silence(probe, first, last)
+
+
+def test_a_rogue_publisher_is_refused_counted_and_the_walker_is_unharmed():
+    from cpg_msgs.msg import HipEffortCommand
+    from cpg_controller.ros.qos import latched_qos
+    from cpg_controller.ros.stamps import set_stamp
+    domain = fresh_domain()
+    run = Run(domain, '--mode', 'realtime', '--duration', '12', '--set',
+              'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
+    probe = SafetyProbe(domain)
+    try:
+        probe.wait_strides(2, timeout=120)
+        pub = probe.node.create_publisher(HipEffortCommand, '/cpg_left/command',
+                                          latched_qos(100))
+        k = max(s[0] for s in probe.states)
+        bad = [(k + 50, math.nan, k + 50), (k + 51, math.inf, k + 51), (k + 52, 1e9, k + 52),
+               (k + 53, 0.01, k + 60),           # stamped for another period
+               (k + 10 ** 6, 0.01, k + 10 ** 6),  # for a sample not yet published
+               (k + 54, 0.01, k + 54)]           # well formed, but a second publisher
+        probe.wait_for(lambda: pub.get_subscription_count() > 0, 10, 'not matched')
+        probe.spin(0.2)
+        for step, effort, stamp_step in bad * 3:
+            m = HipEffortCommand(joint_name='left_hip', step=step, effort=effort,
+                                 feedback_step=step - 50)
+            set_stamp(m.header.stamp, stamp_step * 1_000_000)
+            set_stamp(m.sample_received, time.time_ns())
+            set_stamp(m.published, time.time_ns())
+            pub.publish(m)
+            probe.spin(0.01)
+        probe.spin(0.5)
+        probe.node.destroy_publisher(pub)
+        probe.wait_for(lambda: any(e['event'] == 'accepted_again' and e['leg'] == 'left'
+                                   for e in probe.events), 30, 'left never accepted again')
+    finally:
+        code, out, err = run.wait(timeout=300)
+        probe.close()
+    assert code == exit_codes.OK, err
+    g = json.loads(out)
+    assert g['walks'], g['reason']
+    w = g['walker_sim']
+    assert int(w['refused_non_finite_left']) == 6
+    assert int(w['refused_out_of_range_left']) == 3
+    assert int(w['refused_wrong_stamp_left']) == 6
+    # the rogue's well-formed ones and the real CPG's while the rogue was on the topic
+    assert int(w['refused_wrong_publisher_left']) >= 3
+    assert int(w['refused_non_finite_right']) == 0 == int(w['refused_wrong_publisher_right'])
+    assert any(e['event'] == 'wrong_publisher' for e in probe.events)
+    # nothing the rogue sent was applied: every applied moment is a CPG's (finite, small)
+    assert all(math.isfinite(s[2]) and abs(s[2]) < 1.0 for s in probe.states)
+
+
+def test_emergency_stop_latches_zero_torque_and_reset_releases_it():
+    domain = fresh_domain()
+    run = Run(domain, '--duration', '40', '--set', 'walker_sim.warmup=1.0', '--json')
+    probe = SafetyProbe(domain)
+    try:
+        probe.wait_strides(2, timeout=120)
+        r = probe.trigger('/walker_sim/emergency_stop')
+        assert r.success, r.message
+        probe.wait_for(lambda: probe.event('emergency_stop'), 30, 'no emergency_stop event')
+        k_stop = int(probe.event('emergency_stop')['period'])
+        # (not too long: on level ground the passive walker slows down and stops)
+        probe.wait_state(k_stop + 200)
+        stopped = [s for s in probe.states if s[0] > k_stop]
+        assert len(stopped) >= 200
+        assert all(s[1] == 0.0 and s[2] == 0.0 for s in stopped), 'torque after the stop'
+        r = probe.trigger('/walker_sim/reset')
+        assert r.success, r.message
+        probe.wait_for(lambda: probe.event('reset'), 30, 'no reset event')
+        k_reset = int(probe.event('reset')['period'])
+        probe.wait_state(k_reset + 500)
+        after = [s for s in probe.states if s[0] > k_reset + 1]
+        # the CPGs' moments again (a Matsuoka moment is exactly 0 only while both of its
+        # neurons are silent)
+        assert sum(s[1] != 0.0 for s in after) > 0.5 * len(after)
+        assert sum(s[2] != 0.0 for s in after) > 0.5 * len(after)
+        kinds = [e['event'] for e in probe.events]
+        assert 'emergency_stop' in kinds and 'reset' in kinds
+    finally:
+        run.kill()
+        probe.close()
+
+
+def test_a_slope_the_gait_cannot_take_latches_the_safe_state_and_exits_1():
+    domain = fresh_domain()
+    run = Run(domain, '--duration', '30', '--set', 'walker_sim.warmup=1.0', '--set',
+              'walker_sim.slope=0.15', '--json')
+    code, out, err = run.wait(timeout=300)
+    assert code == exit_codes.NO_GAIT, err
+    g = json.loads(out)
+    assert not g['walks'] and g['reason'].startswith('fall'), g['reason']
+    assert 'safety supervisor' in g['reason'] and 'hip sank' in g['reason'], g['reason']
+    assert any('the walker stopped: fall' in d for d in g['diagnostics'])
+
+
+# -- the parameter fuzz -----------------------------------------------------------------
+FUZZ_VALUES = [math.nan, math.inf, -math.inf, 1e308, -1e308, 0, 1, -1, 2 ** 62, 0.5, -0.5,
+               1e-12, 3.0, 100.0, True, False, '', 'zero', 'hold', 'left', 'nan', 'lockstep',
+               [1.0, 2.0], [1, 2], ['a'], [True]]
+
+
+def _start(exe, *args, domain):
+    return subprocess.Popen([exe, '--ros-args', *args], env=env_for(domain),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+
+
+def test_a_parameter_fuzz_is_answered_and_refusals_change_nothing():
+    from rclpy.parameter import Parameter, parameter_value_to_python
+    from rclpy.parameter_client import AsyncParameterClient
+    domain = fresh_domain()
+    cpg = os.path.join(ROOT, 'install', 'cpg_controller', 'lib', 'cpg_controller', 'cpg')
+    sim = os.path.join(ROOT, 'install', 'walker_sim', 'lib', 'walker_sim', 'walker_sim')
+    procs = {'cpg_left': _start(cpg, '-p', 'leg:=left', '-r', '__node:=cpg_left',
+                                domain=domain),
+             'cpg_right': _start(cpg, '-p', 'leg:=right', '-r', '__node:=cpg_right',
+                                 domain=domain),
+             # waits for a graph that never comes, answering its parameter services
+             'walker_sim': _start(sim, '-p', 'min_subscribers:=100', '-p',
+                                  'connect_timeout:=1000.0', '-p', 'initial_state:=stored',
+                                  domain=domain)}
+    probe = Probe(domain)
+    rng = random.Random(11)
+    answered = 0
+    try:
+        for name in procs:
+            cli = AsyncParameterClient(probe.node, name)
+            assert cli.wait_for_services(timeout_sec=60.0), name
+            fut = cli.list_parameters()
+            probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+            names = [n for n in fut.result().result.names if not n.startswith('qos_')
+                     and n != 'use_sim_time']
+            for i in range(120):
+                pname = rng.choice(names + ['no_such_parameter', 'u0 ', 'max_effort.x'])
+                value = rng.choice(FUZZ_VALUES)
+                known = pname in names
+                if known:
+                    fut = cli.get_parameters([pname])
+                    probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+                    before = parameter_value_to_python(fut.result().values[0])
+                try:
+                    prm = Parameter(pname, value=value)
+                except Exception:
+                    continue        # not a ROS parameter value at all: nothing to send
+                fut = cli.set_parameters([prm])
+                probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+                assert fut.done(), 'no answer from %s to %s = %r' % (name, pname, value)
+                answered += 1
+                res = fut.result().results[0]
+                if not known:
+                    assert not res.successful
+                    continue
+                fut = cli.get_parameters([pname])
+                probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+                after = parameter_value_to_python(fut.result().values[0])
+                if res.successful:
+                    assert after == value or (isinstance(value, int) and after == float(value)), \
+                        (name, pname, value, after)
+                else:
+                    assert res.reason, (name, pname, value)
+                    assert after == before or (after != after and before != before), \
+                        (name, pname, value, before, after)
+            assert procs[name].poll() is None, '%s died' % name
+    finally:
+        probe.close()
+        for p in procs.values():
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGINT)
+        for p in procs.values():
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+    assert answered >= 300
+    for name, p in procs.items():
+        assert p.returncode in (0, -signal.SIGINT), (name, p.returncode)
