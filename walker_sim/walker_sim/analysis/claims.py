@@ -250,41 +250,232 @@ register_claim(Claim('v_rises_with_kh', 'Sect. 3.1, Fig. 5',
                      'the walker walks faster for a higher K_h', True, '', ('kh_sweep',),
                      _monotone('v', True), _cmd('v_rises_with_kh')))
 
-for _key, _where, _text, _paper, _unit in (
-        ('eta_min_speed_matched', 'Sect. 3.2.1, Fig. 8',
-         'speed-matched CPG walking: minimal eta 96.9 % at K_h = 0', 96.9, '%'),
-        ('eta_kh61', 'Sect. 3.2.1, Fig. 6b', 'eta = 99.4 % at K_h = 61.05 N m/rad', 99.4, '%'),
-        ('kh_min_no_di', 'Sect. 3.2.2, Fig. 7',
-         'without g_d, g_i: minimal K_h for stable gait 0.05 N m/rad', 0.05, 'N m/rad'),
-        ('eta_min_no_di', 'Sect. 3.2.2, Fig. 8',
-         'without g_d, g_i: eta down to 66.8 % at the lowest stride length', 66.8, '%'),
-        ('eta_top_no_di', 'Sect. 3.2.2, Fig. 8',
-         'without g_d, g_i: eta 58.3 % at the highest stride frequency', 58.3, '%'),
-        ('eta_top_no_delay', 'Sect. 3.2.2, Fig. 8',
-         'without g_d, g_i, tau_c: minimal eta 99.97 % at the highest stride frequency',
-         99.97, '%'),
-        ('eta_bottom_no_delay', 'Sect. 3.2.2, Fig. 8',
-         'without g_d, g_i, tau_c: eta 62.5 % at the lowest stride frequency', 62.5, '%'),
-        ('kh_min_no_delay', 'Sect. 3.2.2, Fig. 7',
-         'without g_d, g_i, tau_c: minimal K_h 0.15 N m/rad', 0.15, 'N m/rad'),
-        ('max_delay', 'Sect. 3.2.3, Fig. 9',
-         'largest delay for stable walking (g_d proportional to tau_c): 0.244 s', 0.244, 's'),
-        ('speed_v_min', 'Sect. 3.3', 'g_p = 20, K_h = 5, u0 = 0.12: v = 0.28 m/s', 0.28,
-         'm/s'),
-        ('speed_v_max', 'Sect. 3.3', 'g_p = 20, K_h = 5, u0 = 8.19: v = 0.75 m/s', 0.75,
-         'm/s'),
-        ('speed_s_min', 'Sect. 3.3', 'g_p = 20, K_h = 5, u0 = 0.12: S = 0.20 m', 0.20, 'm'),
-        ('speed_s_max', 'Sect. 3.3', 'g_p = 20, K_h = 5, u0 = 8.19: S = 0.54 m', 0.54, 'm'),
-        ('fig10_kh_range_gp2', 'Sect. 3.3, Fig. 10',
-         'range of K_h with stable gait for g_p = 2 (plotted, not stated)', None, 'N m/rad'),
-        ('fig10_kh_range_gp20', 'Sect. 3.3, Fig. 10',
-         'range of K_h with stable gait for g_p = 20 (plotted, not stated)', None, 'N m/rad'),
-        ('fig10_kh_range_gp60', 'Sect. 3.3, Fig. 10',
-         'range of K_h with stable gait for g_p = 60 (plotted, not stated)', None, 'N m/rad'),
-        ('fig10_kh_range_gp100', 'Sect. 3.3, Fig. 10',
-         'range of K_h with stable gait for g_p = 100 (plotted, not stated)', None,
-         'N m/rad')):
-    register_claim(Claim(_key, _where, _text, _paper, _unit, pending=PENDING_CLOSED_LOOP))
+# -- Sect. 3.2, 3.3: the closed loop's fixed points (Figs. 6 to 10) -----------------------
+
+def _curve(ctx, curve, stable=True):
+    pts = ctx.data['speed_matched']['curves'].get(curve, [])
+    return [p for p in pts if p.get('stable')] if stable else pts
+
+
+def _sm_failure(ctx, curve):
+    f = [x for x in ctx.data['speed_matched']['failures'] if x['curve'] == curve]
+    return ('; failures: ' + '; '.join('K_h %g: %s' % (x['hip_stiffness'], x['reason'])
+                                       for x in f[:2])) if f else ''
+
+
+def _eta_min(curve):
+    def get(ctx):
+        pts = _curve(ctx, curve)
+        if not pts:
+            return None, 'no stable speed-matched gait' + _sm_failure(ctx, curve)
+        p = min(pts, key=lambda p: p['eta'])
+        return p['eta'], ('smallest eta over the %d stable speed-matched gaits (K_h %g to %g), '
+                          'at K_h = %g (g_p = %.4g, f = %.4g 1/s)%s'
+                          % (len(pts), pts[0]['hip_stiffness'], pts[-1]['hip_stiffness'],
+                             p['hip_stiffness'], p['g_p'], p['f'], _sm_failure(ctx, curve)))
+    return get
+
+
+def _eta_at(curve, where):
+    def get(ctx):
+        pts = _curve(ctx, curve)
+        if not pts:
+            return None, 'no stable speed-matched gait' + _sm_failure(ctx, curve)
+        p = pts[-1] if where == 'top' else pts[0]
+        want = 61.05 if where == 'top' else None
+        note = ('eta of the stable speed-matched gait at the %s K_h of the curve, K_h = %g '
+                '(g_p = %.4g, f = %.4g 1/s, |mu|max = %.4f)'
+                % ('highest' if where == 'top' else 'lowest', p['hip_stiffness'], p['g_p'],
+                   p['f'], p['mu_max']))
+        if want is not None and abs(p['hip_stiffness'] - want) > 1e-9:
+            note += '; NOT at K_h = 61.05: no stable speed-matched gait there' + \
+                _sm_failure(ctx, curve)
+        return p['eta'], note
+    return get
+
+
+def _kh_min(curve):
+    def get(ctx):
+        pts = _curve(ctx, curve)
+        if not pts:
+            return None, 'no stable speed-matched gait' + _sm_failure(ctx, curve)
+        e = (ctx.data.get('speed_edges') or {}).get(curve)
+        if e is None:
+            if pts[0]['hip_stiffness'] == 0.0:
+                return 0.0, ('a stable speed-matched gait exists down to K_h = 0, the end '
+                             'of the range (|mu|max %.4f there)' % pts[0]['mu_max'])
+            return None, 'no edge located'
+        if e.get('edge') is None:
+            return None, 'edge not located: %s' % e.get('bad_reason')
+        return e['edge'], ('bisection (to %g N m/rad) between the lowest K_h with a stable '
+                           'speed-matched gait, %g, and %g, where %s'
+                           % (e['tol'], e['bracket'][0], e['bracket'][1], e['bad_reason']))
+    return get
+
+
+def _eta61(ctx):
+    pts = [p for p in _curve(ctx, 'default') if abs(p['hip_stiffness'] - 61.05) < 1e-9]
+    if not pts:
+        return None, 'no stable speed-matched gait at K_h = 61.05' + _sm_failure(ctx, 'default')
+    p = pts[0]
+    return p['eta'], ('speed-matched default-feedback gait at K_h = 61.05 (g_p = %.4g, v = '
+                      '%.4f m/s = passive)' % (p['g_p'], p['v']))
+
+
+def _f_tracks_pdw(ctx):
+    pts = _curve(ctx, 'default')
+    pas = {p['hip_stiffness']: p['f'] for p in ctx.data['kh_sweep']['points']}
+    d = [(abs(p['f'] / pas[p['hip_stiffness']] - 1), p['hip_stiffness']) for p in pts
+         if p['hip_stiffness'] in pas]
+    if not d:
+        return None, 'no stable speed-matched gait'
+    worst = max(d)
+    return worst[0], ('largest |1/T / f_PDW - 1| over %d speed-matched default gaits, at '
+                      'K_h = %g' % (len(d), worst[1]))
+
+
+def _max_delay(ctx):
+    m = ctx.data.get('max_delay') or {}
+    if m.get('edge') is None:
+        return None, 'not located: %s' % m.get('bad_reason', 'no end of the stable range')
+    mu = m['mu_at_bracket']
+    return m['edge'], ('largest tau_c with a stable gait (K_h = 10, g_p = 19, g_d = 0.08 g_p '
+                       'tau_c / 50 ms), located on the multipliers by %s to %g s (bracket '
+                       '%.5g .. %.5g s, |mu|max %s .. %s; beyond: %s)'
+                       % ('regula falsi on |mu|max = 1' if m['located_by'] == 'multiplier'
+                          else 'bisection on "a stable fixed point exists"', m['tol'],
+                          m['bracket'][0], m['bracket'][1],
+                          '-' if mu[0] is None else '%.5f' % mu[0],
+                          '-' if mu[1] is None else '%.5f' % mu[1], m['bad_reason']))
+
+
+ETA_GOOD = 99.0
+
+
+def _good_eta_delay(ctx):
+    pts = [p for p in ctx.data['tau_sweep']['curves'].get('delay', []) if p['stable']
+           and p['tau_c'] >= 0.05]
+    if not pts:
+        return None, 'no stable gait with g_d following tau_c'
+    last = None
+    for a, b in zip(pts, pts[1:]):
+        if a['eta'] >= ETA_GOOD > b['eta']:
+            last = a['tau_c'] + (a['eta'] - ETA_GOOD) / (a['eta'] - b['eta']) * (
+                b['tau_c'] - a['tau_c'])
+            break
+    if last is None:
+        return pts[-1]['tau_c'], ('eta >= %g %% at every stable tau_c of the grid up to %g s '
+                                  '(the last stable one)' % (ETA_GOOD, pts[-1]['tau_c']))
+    return last, ('largest tau_c (from 50 ms up, g_d following tau_c) with eta >= %g %% '
+                  '("very good resonance tuning"; our threshold, the paper states none), '
+                  'interpolated linearly on the grid' % ETA_GOOD)
+
+
+def _speed(key, which):
+    def get(ctx):
+        pts = ctx.data['gp_kh']['speed']
+        u = 0.12 if which == 'min' else 8.19
+        p = [x for x in pts if abs(x['u0'] - u) < 1e-9]
+        if not p:
+            f = [x for x in ctx.data['gp_kh']['speed_failures'] if abs(x['u0'] - u) < 1e-9]
+            return None, ('no stable gait at u0 = %g: %s' % (u, f[0]['reason'] if f else
+                          'not reached (%s)' % ctx.data['gp_seeds'].get('speed_seed_reason')))
+        p = p[0]
+        return p[key], ('fixed point at K_h = 5, g_p = 20, u0 = %g, continued in u0 from 1 '
+                        '(v = %.4f m/s, S = %.4f m, f = %.4f 1/s, eta = %.3f %%, |mu|max = '
+                        '%.4f)' % (u, p['v'], p['S'], p['f'], p['eta'], p['mu_max']))
+    return get
+
+
+def _kh_range(g):
+    def get(ctx):
+        from walker_sim.analysis.figures_cl import kh_range, kh10_grid
+        lo, hi = kh_range(ctx, g)
+        if lo is None:
+            f = [x for x in ctx.data['gp_seeds']['failures'] if x['g_p'] == g]
+            return None, 'no stable gait at K_h = 10 for g_p = %g%s' % (
+                g, (': ' + f[0]['reason']) if f else ' (not reached)')
+        ends = ctx.data['gp_kh']['ends'].get(g, {})
+        fails = {(x['chain']): x['reason'] for x in ctx.data['gp_kh']['failures']
+                 if x['g_p'] == g}
+        grid = kh10_grid(ctx.quick)
+        return [lo, hi], ('stable (|mu|max < 1) from K_h = %g to %g on the grid %g .. %g; '
+                          'below: %s; above: %s' % (
+                              lo, hi, grid[0], grid[-1],
+                              'K_h %g %s' % (ends['down'], fails.get('down')) if 'down' in ends
+                              else 'end of the grid',
+                              'K_h %g %s' % (ends['up'], fails.get('up')) if 'up' in ends
+                              else 'end of the grid'))
+    return get
+
+
+def _range_grows(ctx):
+    from walker_sim.analysis.figures_cl import kh_range
+    r = [(g, kh_range(ctx, g)) for g in (2.0, 20.0, 60.0, 100.0)]
+    r = [(g, hi - lo) for g, (lo, hi) in r if lo is not None]
+    if len(r) < 2:
+        return None, 'fewer than two ranges'
+    ok = all(b[1] >= a[1] for a, b in zip(r, r[1:]))
+    return ok, 'widths of the stable K_h ranges: %s' % ', '.join(
+        'g_p %g: %g' % gw for gw in r)
+
+
+_SM = ('kh_sweep', 'speed_matched')
+register_claim(Claim('f_tracks_pdw', 'Sect. 3.2.1, Fig. 7',
+                     'the entrained stride frequency 1/T equals f_PDW very well (ours: the '
+                     'largest relative deviation, default feedback)', None, '', _SM,
+                     _f_tracks_pdw, _cmd('f_tracks_pdw')))
+register_claim(Claim('eta_min_speed_matched', 'Sect. 3.2.1, Fig. 8',
+                     'speed-matched CPG walking: minimal eta 96.9 % at K_h = 0', 96.9, '%',
+                     _SM, _eta_min('default'), _cmd('eta_min_speed_matched'), digits=0.05))
+register_claim(Claim('eta_kh61', 'Sect. 3.2.1, Fig. 6b',
+                     'eta = 99.4 % at K_h = 61.05 N m/rad', 99.4, '%', _SM, _eta61,
+                     _cmd('eta_kh61'), digits=0.05))
+register_claim(Claim('kh_min_no_di', 'Sect. 3.2.2, Fig. 7',
+                     'without g_d, g_i: minimal K_h for stable gait 0.05 N m/rad', 0.05,
+                     'N m/rad', _SM + ('speed_edges',), _kh_min('no_di'), _cmd('kh_min_no_di'),
+                     digits=0.005))
+register_claim(Claim('eta_min_no_di', 'Sect. 3.2.2, Fig. 8',
+                     'without g_d, g_i: eta down to 66.8 % at the lowest stride length', 66.8,
+                     '%', _SM, _eta_min('no_di'), _cmd('eta_min_no_di'), digits=0.05))
+register_claim(Claim('eta_top_no_di', 'Sect. 3.2.2, Fig. 8',
+                     'without g_d, g_i: eta 58.3 % at the highest stride frequency', 58.3, '%',
+                     _SM, _eta_at('no_di', 'top'), _cmd('eta_top_no_di'), digits=0.05))
+register_claim(Claim('eta_top_no_delay', 'Sect. 3.2.2, Fig. 8',
+                     'without g_d, g_i, tau_c: minimal eta 99.97 % at the highest stride '
+                     'frequency', 99.97, '%', _SM, _eta_at('no_delay', 'top'),
+                     _cmd('eta_top_no_delay'), digits=0.005))
+register_claim(Claim('eta_bottom_no_delay', 'Sect. 3.2.2, Fig. 8',
+                     'without g_d, g_i, tau_c: eta 62.5 % at the lowest stride frequency',
+                     62.5, '%', _SM, _eta_at('no_delay', 'bottom'),
+                     _cmd('eta_bottom_no_delay'), digits=0.05))
+register_claim(Claim('kh_min_no_delay', 'Sect. 3.2.2, Fig. 7',
+                     'without g_d, g_i, tau_c: minimal K_h 0.15 N m/rad', 0.15, 'N m/rad',
+                     _SM + ('speed_edges',), _kh_min('no_delay'), _cmd('kh_min_no_delay'),
+                     digits=0.005))
+register_claim(Claim('max_delay', 'Sect. 3.2.3, Fig. 9',
+                     'largest delay for stable walking (g_d proportional to tau_c): 0.244 s',
+                     0.244, 's', ('tau_sweep', 'max_delay'), _max_delay, _cmd('max_delay'),
+                     digits=5e-4))
+register_claim(Claim('good_eta_delay', 'Sect. 3.2.3, Fig. 9',
+                     'with g_d proportional to tau_c, very good resonance tuning (eta) for '
+                     'delays up to 0.15 s', 0.15, 's', ('tau_sweep',), _good_eta_delay,
+                     _cmd('good_eta_delay'), digits=0.005))
+for _key, _which, _u, _paper, _unit in (('speed_v_min', 'min', 'v', 0.28, 'm/s'),
+                                        ('speed_v_max', 'max', 'v', 0.75, 'm/s'),
+                                        ('speed_s_min', 'min', 'S', 0.20, 'm'),
+                                        ('speed_s_max', 'max', 'S', 0.54, 'm')):
+    register_claim(Claim(_key, 'Sect. 3.3', 'g_p = 20, K_h = 5, u0 = %s: %s = %s %s' % (
+        '0.12' if _which == 'min' else '8.19', _u, '%.2f' % _paper, _unit), _paper, _unit,
+        ('gp_seeds', 'gp_kh'), _speed(_u, _which), _cmd(_key), digits=0.005))
+for _g in (2, 20, 60, 100):
+    register_claim(Claim('fig10_kh_range_gp%d' % _g, 'Sect. 3.3, Fig. 10',
+                         'range of K_h with stable gait for g_p = %d (plotted, not stated)'
+                         % _g, None, 'N m/rad', ('gp_seeds', 'gp_kh'), _kh_range(float(_g)),
+                         _cmd('fig10_kh_range_gp%d' % _g)))
+register_claim(Claim('fig10_range_grows_with_gp', 'Sect. 3.3, Fig. 10',
+                     'the range of K_h with stable walking increases with g_p', True, '',
+                     ('gp_seeds', 'gp_kh'), _range_grows, _cmd('fig10_range_grows_with_gp')))
 
 
 # -- evaluating -------------------------------------------------------------------------

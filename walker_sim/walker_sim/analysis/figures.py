@@ -611,3 +611,7 @@ def make_figures(ctx: Context, keys: Sequence[str]) -> List[str]:
         fig.plot(ctx, png)
         files += [png, csv_path]
     return files
+
+
+# Figs. 6 to 10 (the closed loop's fixed points) register themselves here
+from walker_sim.analysis import figures_cl  # noqa: E402,F401
