@@ -1,5 +1,6 @@
 """The figure machinery: bifurcations located on the multipliers, the Dask sweep with its
-cache and failures, `cpgwalk figures` and its claims (Sect. 3.1, Figs. 3 to 5)."""
+cache and failures, `cpgwalk figures` and its claims (Sect. 3.1, Figs. 3 to 5; Sect. 3.2,
+3.3, Figs. 6 to 10 on the closed loop's fixed points)."""
 
 import json
 import os
@@ -19,7 +20,9 @@ DOCUMENTED_KEYS = (
     'eta_min_no_di', 'eta_top_no_di', 'eta_top_no_delay', 'eta_bottom_no_delay',
     'kh_min_no_delay', 'max_delay', 'speed_v_min', 'speed_v_max', 'speed_s_min',
     'speed_s_max', 'fig10_kh_range_gp2', 'fig10_kh_range_gp20', 'fig10_kh_range_gp60',
-    'fig10_kh_range_gp100')
+    'fig10_kh_range_gp100', 'good_eta_delay', 'f_tracks_pdw', 'fig10_range_grows_with_gp')
+#: The claims of Figs. 6 to 10 (computed by `cpgwalk figures --only 6,7,8,9,10`).
+CLOSED_LOOP_KEYS = DOCUMENTED_KEYS[12:]
 COARSE = dict(rtol=1e-9, newton_tol=1e-9, method='bisect')
 
 
@@ -151,7 +154,8 @@ def test_cpgwalk_figures_only_3_quick_writes_its_files(quick_fig3):
             assert col in row, (key, col)
         if row['ours'] is None:
             assert row['note'], key                # null always says why
-    assert rows['eta_kh61']['note'] == claims_mod.PENDING_CLOSED_LOOP
+    assert rows['eta_kh61']['ours'] is None          # Figs. 6 to 10 were not run
+    assert 'cpgwalk figures --claim eta_kh61' in rows['eta_kh61']['note']
     assert rows['pitchfork_slope']['ours'] is None     # Fig. 4 was not run
     assert 'cpgwalk figures --claim pitchfork_slope' in rows['pitchfork_slope']['note']
     assert table['meta']['workers'] == 2 and table['meta']['wall_seconds'] > 0
@@ -189,3 +193,136 @@ def test_figures_refuses_unknown_figure_and_claim(cpgwalk):
     assert r.returncode == 2 and 'no claim nope' in r.stderr
     r = cpgwalk('figures', '--scheduler', 'mars')
     assert r.returncode == 2 and '--scheduler' in r.stderr
+
+
+# -- Figs. 6 to 10: the closed loop's fixed points -----------------------------------------
+
+@pytest.fixture(scope='module')
+def paper_gait():
+    """The paper's default closed-loop gait (K_h = 10, g_p = 19) from its warm start, with
+    the full forward-difference Jacobian."""
+    from walker_sim.loop import closed_loop as cl
+    from walker_sim.loop import fixed_point as fp
+    cfg = cl.LoopConfig()
+    r = fp.closed_loop_fixed_point(cfg)
+    smap = fp.CoupledStrideMap(cfg)
+    return cfg, r, smap
+
+
+def test_arnoldi_multipliers_are_the_full_jacobians(paper_gait):
+    from walker_sim.analysis import cl_solver as cs
+    cfg, r, smap = paper_gait
+    sc = smap.layout.scales(r.z)
+    base = smap.stride(r.z)
+    n0 = smap.strides
+    mu, Q, AQ = cs.arnoldi(smap, r.z, base, sc)
+    assert smap.strides - n0 == cs.KRYLOV             # one stride per direction
+    full = r.abs_multipliers
+    # the dominant multipliers (0.971, 0.940, 0.909 here) to 1e-5 (the map's noise)
+    assert np.allclose(np.abs(mu[:3]), full[:3], atol=2e-5), (np.abs(mu[:5]), full[:5])
+    assert np.allclose(Q.T @ Q, np.eye(Q.shape[1]), atol=1e-10)
+
+
+def test_continued_fixed_point_is_the_converged_transient(paper_gait):
+    """A point reached by the figures' continuation (K_h 10 -> 12, carried Jacobian) is
+    the gait a long transient at K_h = 12 converges to."""
+    import dataclasses
+    from walker_sim.analysis import closed_loop_sweeps as cls
+    from walker_sim.loop import closed_loop as cl
+    cfg, r, smap = paper_gait
+    sc = smap.layout.scales(r.z)
+    state = {'z': r.z, 'A': (r.jacobian * sc[None, :]) / sc[:, None],
+             'spacing': smap.layout.spacing, 'cfg': cfg}
+    out, st = cls.gait_point(state, hip_stiffness=12.0, g_p=19.0)
+    assert out['stable'] and out['mu_max'] < 1.0
+    assert out['strides_simulated'] < len(r.z)        # fewer strides than one Jacobian
+    tr = cl.run(dataclasses.replace(cls.loop_config(12.0, 19.0), coupling='continuous'),
+                900.0, until_converged=1e-6)
+    assert tr.walks and tr.converged, tr.reason
+    for key in ('T', 'S', 'eta'):
+        assert abs(getattr(tr.last, key) / out[key] - 1.0) < 1e-5, key
+
+
+def test_speed_match_hits_the_target_speed(paper_gait):
+    from walker_sim.analysis import closed_loop_sweeps as cls
+    cfg, r, smap = paper_gait
+    sc = smap.layout.scales(r.z)
+    state = {'z': r.z, 'A': (r.jacobian * sc[None, :]) / sc[:, None],
+             'spacing': smap.layout.spacing, 'cfg': cfg, 'kh': 10.0, 'g_p': 19.0,
+             'v_target': r.v, 'hist': []}
+    out, st = cls.speed_matched_point(state, 'default', 12.0, 0.545, rtol_v=1e-6)
+    assert abs(out['v'] / 0.545 - 1.0) < 1e-6
+    assert out['g_p'] > 19.0                          # faster needs more afferent gain
+    assert out['stable'] == (out['mu_max'] < 1.0)
+
+
+@pytest.fixture(scope='module')
+def quick_cl(tmp_path_factory):
+    """`cpgwalk figures --only 6,7,8,9,10 --quick` once for the tests below."""
+    import subprocess
+    out = tmp_path_factory.mktemp('figs_cl')
+    r = subprocess.run([CPGWALK, 'figures', '--only', '6,7,8,9,10', '--quick', '--out',
+                        str(out), '--workers', '2', '--json'], capture_output=True,
+                       text=True, timeout=3000, cwd='/')
+    return out, r
+
+
+def _csv(path):
+    import csv
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.slow
+def test_figures_6_to_10_quick_write_files_and_finite_claims(quick_cl):
+    out, r = quick_cl
+    assert r.returncode == 0, r.stderr[-3000:]
+    d = json.loads(r.stdout)
+    for n in (6, 7, 8, 9, 10):
+        for ext in ('png', 'csv'):
+            f = out / ('fig%d.%s' % (n, ext))
+            assert str(f) in d['files'] and f.stat().st_size > 0
+        assert (out / ('fig%d.png' % n)).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    rows = json.loads((out / 'claims.json').read_text())['claims']
+    for key in CLOSED_LOOP_KEYS:
+        v = rows[key]['ours']
+        assert v is not None, (key, rows[key]['note'])
+        vals = v if isinstance(v, list) else [v]
+        assert all(isinstance(x, bool) or np.isfinite(x) for x in vals), key
+
+
+@pytest.mark.slow
+def test_speed_matched_gaits_walk_at_the_passive_speed(quick_cl):
+    out, r = quick_cl
+    rows = _csv(out / 'fig7.csv')
+    assert {x['curve'] for x in rows} == {'default', 'no_di', 'no_delay'}
+    for x in rows:
+        v, vp = float(x['v_m_per_s']), float(x['v_passive_m_per_s'])
+        assert abs(v / vp - 1.0) < 1.1e-5, x          # the root finder's tolerance
+    # the default feedback tunes to the passive stride frequency (Fig. 7, middle)
+    for x in rows:
+        if x['curve'] == 'default' and x['stable'] == 'True':
+            assert abs(float(x['f_per_s']) / float(x['f_pdw_per_s']) - 1.0) < 0.02, x
+
+
+@pytest.mark.slow
+def test_stable_points_have_multipliers_inside_the_unit_circle(quick_cl):
+    out, r = quick_cl
+    n = 0
+    for name in ('fig7.csv', 'fig9.csv', 'fig10.csv'):
+        for x in _csv(out / name):
+            if x['stable'] == 'True':
+                assert float(x['mu_abs_max']) < 1.0, (name, x)
+                n += 1
+            elif x['stable'] == 'False':
+                assert float(x['mu_abs_max']) >= 1.0, (name, x)
+    assert n > 10
+    rows = json.loads((out / 'claims.json').read_text())['claims']
+    md = rows['max_delay']
+    # the largest delay lies between a stable and an unstable (or missing) fixed point
+    assert 0.05 < md['ours'] < 0.3
+    # Fig. 6: one stride each, the CPG's and the passive walker's
+    f6 = _csv(out / 'fig6.csv')
+    assert {(x['K_h_Nm_per_rad'], x['kind']) for x in f6} == {
+        ('0.0', 'cpg'), ('0.0', 'passive'), ('61.05', 'cpg'), ('61.05', 'passive')}
+    assert all(float(x['M_r_Nm']) == 0.0 for x in f6 if x['kind'] == 'passive')

@@ -393,7 +393,7 @@ def _kh_range(g):
         lo, hi = kh_range(ctx, g)
         if lo is None:
             f = [x for x in ctx.data['gp_seeds']['failures'] if x['g_p'] == g]
-            return None, 'no stable gait at K_h = 10 for g_p = %g%s' % (
+            return None, 'no stable gait at the seed K_h for g_p = %g%s' % (
                 g, (': ' + f[0]['reason']) if f else ' (not reached)')
         ends = ctx.data['gp_kh']['ends'].get(g, {})
         fails = {(x['chain']): x['reason'] for x in ctx.data['gp_kh']['failures']

@@ -87,9 +87,29 @@ def _start(state, cfg: LoopConfig):
                 1, lay.n_delay + 1)).ravel()
         except GaitError as e:
             raise PointFailure('the previous gait does not walk: %s' % e) from None
+    return smap, zn, remap_jacobian(A, len(z), state['spacing'], lay)
+
+
+def remap_jacobian(A, n_old_size, h_old, lay):
+    """The scaled Jacobian of a map with another delay line, as a start for Newton: the
+    walker-CPG block kept; a delay sample at lag j' h_new takes the row of the old sample
+    nearest in lag, and its column scaled by h_new / h_old (a sample's weight in the
+    history is proportional to the spacing); no old sample (tau_c was 0): zeros."""
+    n_old = (n_old_size - fp.Z_DELAY) // 4
     An = np.zeros((lay.size, lay.size))
     An[:fp.Z_DELAY, :fp.Z_DELAY] = A[:fp.Z_DELAY, :fp.Z_DELAY]
-    return smap, zn, An
+    if n_old == 0 or lay.n_delay == 0:
+        return An
+    j_new = np.arange(1, lay.n_delay + 1)
+    j_old = np.clip(np.rint(j_new * lay.spacing / h_old).astype(int), 1, n_old)
+    idx_new = np.concatenate([np.arange(fp.Z_DELAY)] + [
+        fp.Z_DELAY + c * lay.n_delay + j_new - 1 for c in range(4)])
+    idx_old = np.concatenate([np.arange(fp.Z_DELAY)] + [
+        fp.Z_DELAY + c * n_old + j_old - 1 for c in range(4)])
+    col_scale = np.ones(len(idx_new))
+    col_scale[fp.Z_DELAY:] = lay.spacing / h_old
+    An[np.ix_(idx_new, idx_new)] = A[np.ix_(idx_old, idx_old)] * col_scale[None, :]
+    return An
 
 
 def _state(sol: cs.Solution, smap, cfg, **extra) -> dict:
@@ -265,25 +285,68 @@ def _homotopy_start(curve, hip_stiffness, v_target, g_p_start, rtol_v):
 
 # -- plain continuation (Figs. 9, 10, Sect. 3.3) ----------------------------------------
 
+GAIT_PARAMS = ('hip_stiffness', 'g_p', 'u0', 'tau_c', 'gd_scale')
+
+
 def gait_point(state, hip_stiffness: float = 10.0, g_p: float = 19.0, u0: float = 1.0,
-               tau_c: float = 0.05, gd_rule: str = 'default', require_stable: bool = True):
+               tau_c: float = 0.05, gd_rule: str = 'default', gd_scale: float = 1.0,
+               require_stable: bool = True, max_halvings: int = 3):
     """The fixed point at these parameters, from the previous point's. ``gd_rule``:
-    'default' (0.08 g_p), 'zero' (g_d = 0), 'delay' (0.08 g_p tau_c / 50 ms). An unstable
-    fixed point is a PointFailure ('unstable', its summary as the data) when
-    ``require_stable``, so that a chain stops at the end of the stable range."""
-    cfg = _gd_config(hip_stiffness, g_p, u0, tau_c, gd_rule)
-    sol, smap = _solve(state, cfg)
+    'default' (0.08 g_p, times ``gd_scale``), 'zero' (g_d = 0), 'delay' (0.08 g_p
+    tau_c / 50 ms). Where Newton fails from the previous point, the step (all parameters
+    together, linearly) is halved up to ``max_halvings`` times; the intermediate points
+    are not reported. An unstable fixed point is a PointFailure ('unstable', its summary
+    as the data) when ``require_stable``, so that a chain stops at the end of the stable
+    range."""
+    want = dict(hip_stiffness=float(hip_stiffness), g_p=float(g_p), u0=float(u0),
+                tau_c=float(tau_c), gd_scale=float(gd_scale))
+    prev = (state or {}).get('params')
+    if prev is None or prev.get('gd_rule') != gd_rule:
+        max_halvings = 0
+    frac, halvings = 1.0, 0
+    while True:
+        target = want if frac == 1.0 else {
+            k: prev[k] + frac * (want[k] - prev[k]) for k in GAIT_PARAMS}
+        if frac != 1.0 and abs(target['tau_c'] - prev['tau_c']) > 0:
+            target['tau_c'] = _whole_ms(target['tau_c'])
+        cfg = _gd_config(target['hip_stiffness'], target['g_p'], target['u0'],
+                         target['tau_c'], gd_rule, target['gd_scale'])
+        try:
+            sol, smap = _solve(state, cfg)
+        except PointFailure as e:
+            if halvings >= max_halvings:
+                raise PointFailure('%s%s' % (e.reason, (' (after halving the step %d times)'
+                                                        % halvings) if halvings else ''))
+            halvings += 1
+            frac *= 0.5
+            continue
+        if frac == 1.0:
+            break
+        state = _state(sol, smap, cfg, params=dict(target, gd_rule=gd_rule))
+        prev, frac = state['params'], 1.0
     out = summary(sol, cfg)
-    out['gd_rule'] = gd_rule
+    out.update(gd_rule=gd_rule, gd_scale=float(gd_scale), halvings=halvings)
     if require_stable and not out['stable']:
         raise PointFailure('unstable: |mu|max = %.5f' % out['mu_max'], out)
-    return out, _state(sol, smap, cfg)
+    return out, _state(sol, smap, cfg, params=dict(want, gd_rule=gd_rule))
 
 
-def _gd_config(hip_stiffness, g_p, u0, tau_c, gd_rule):
+def _whole_ms(tau):
+    """tau rounded to 1 ms (the delay line is then a whole number of samples of a
+    spacing near 5 ms)."""
+    return round(tau * 1000.0) / 1000.0
+
+
+def _gd_config(hip_stiffness, g_p, u0, tau_c, gd_rule, gd_scale=1.0):
     if gd_rule not in ('default', 'zero', 'delay'):
         raise ValueError("gd_rule = %r; allowed: 'default', 'zero', 'delay'" % (gd_rule,))
-    return loop_config(hip_stiffness, g_p, u0, tau_c, g_d=0.0 if gd_rule == 'zero' else None,
+    if gd_rule == 'zero':
+        gd = 0.0
+    elif gd_rule == 'default':
+        gd = 0.08 * g_p * gd_scale
+    else:
+        gd = None
+    return loop_config(hip_stiffness, g_p, u0, tau_c, g_d=gd,
                        follows_delay=gd_rule == 'delay')
 
 

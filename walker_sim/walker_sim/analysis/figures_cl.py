@@ -330,8 +330,8 @@ GD_RULES = {'zero': ('k', ':', 'g_d = 0'), 'default': ('k', '-', 'g_d = 0.08 g_p
 
 def tau_grid(quick: bool) -> List[float]:
     if quick:
-        return [0.0, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3]
-    return [0.0, 0.01, 0.025, 0.04, 0.05, 0.0625, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225,
+        return [0.0, 0.05, 0.15, 0.25, 0.3]
+    return [0.0, 0.01, 0.025, 0.04, 0.05, 0.06, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225,
             0.25, 0.275, 0.3]
 
 
@@ -340,8 +340,13 @@ def _tau_items(ctx, inputs):
     items = []
     for rule in GD_RULES:
         for name, ts in (('up', up), ('down', down)):
-            items.append(Chain(cls.gait_point, [{'hip_stiffness': 10.0, 'g_p': 19.0,
-                                                 'tau_c': t, 'gd_rule': rule} for t in ts],
+            pre = []
+            if rule == 'zero':      # g_d = 0 is reached from the default gait by scaling g_d
+                pre = [{'hip_stiffness': 10.0, 'g_p': 19.0, 'tau_c': 0.05,
+                        'gd_rule': 'default', 'gd_scale': x} for x in (1.0, 0.6, 0.3)]
+            items.append(Chain(cls.gait_point, pre + [{'hip_stiffness': 10.0, 'g_p': 19.0,
+                                                       'tau_c': t, 'gd_rule': rule}
+                                                      for t in ts],
                                label='tau_c %s %s' % (rule, name), stop_after=1))
     return items
 
@@ -366,8 +371,9 @@ def _chain_points(results, names):
 def _tau_finish(ctx, inputs, results):
     names = [(rule, c) for rule in GD_RULES for c in ('up', 'down')]
     pts, fails, ends = _chain_points(results, names)
-    for k in pts:
-        pts[k] = sorted({p['tau_c']: p for p in pts[k]}.values(), key=lambda p: p['tau_c'])
+    for k in pts:        # (the homotopy to g_d = 0 runs under the default rule: not shown)
+        pts[k] = sorted({p['tau_c']: p for p in pts[k] if p['gd_rule'] == k}.values(),
+                        key=lambda p: p['tau_c'])
     up_end = None
     e = ends.get(('delay', 'up'))
     if e:
@@ -480,20 +486,26 @@ GP_STYLE = {2.0: ('k', '-'), 20.0: ('k', '-.'), 60.0: ('0.55', '-'), 100.0: ('k'
 
 def kh10_grid(quick: bool) -> List[float]:
     if quick:
-        return [0.0, 2.5, 5.0, 10.0, 20.0, 40.0, 61.05, 80.0]
+        return [0.0, 2.5, 10.0, 30.0, 61.05, 100.0]
     return [0.0, 0.5, 1.0, 1.5, 2.5, 3.5, 5.0, 7.5, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0,
             50.0, 61.05, 70.0, 80.0, 100.0]
 
 
+#: where each g_p's K_h chains start (g_p is followed there from the paper's 19): g_p = 2
+#: has no stable gait at K_h = 10 (|mu|max 1.24 already at g_p = 8), but has one at low K_h
+SEED_KH = {2.0: 2.5, 20.0: 10.0, 60.0: 10.0, 100.0: 10.0}
+
+
 def _seed_items(ctx, inputs):
     up = [19.0, 20.0, 30.0, 45.0, 60.0, 80.0, 100.0]
-    down = [19.0, 12.0, 8.0, 5.0, 3.0, 2.0]
-    return [Chain(cls.gait_point, [{'hip_stiffness': 10.0, 'g_p': g} for g in gs],
-                  label='g_p %s at K_h 10' % name, stop_after=1)
-            for name, gs in (('up', up), ('down', down))] + [
-        Chain(cls.gait_point, [{'hip_stiffness': k, 'g_p': g, 'u0': u} for k, g, u in
-                               ((10.0, 19.0, 1.0), (7.5, 20.0, 1.0), (5.0, 20.0, 1.0))],
-              label='speed-control seed', stop_after=1)]
+    down = [19.0, 12.0, 8.0, 5.0, 3.5, 2.5, 2.0]
+    return [Chain(cls.gait_point, [{'hip_stiffness': 10.0, 'g_p': g} for g in up],
+                  label='g_p up at K_h 10', stop_after=1),
+            Chain(cls.gait_point, [{'hip_stiffness': SEED_KH[2.0], 'g_p': g} for g in down],
+                  label='g_p down at K_h %g' % SEED_KH[2.0], stop_after=1),
+            Chain(cls.gait_point, [{'hip_stiffness': k, 'g_p': g, 'u0': u} for k, g, u in
+                                   ((10.0, 19.0, 1.0), (7.5, 20.0, 1.0), (5.0, 20.0, 1.0))],
+                  label='speed-control seed', stop_after=1)]
 
 
 def _seed_finish(ctx, inputs, results):
@@ -524,11 +536,11 @@ def u0_grid(quick: bool):
 
 def _gpkh_items(ctx, inputs):
     seeds = inputs['gp_seeds']['seeds']
-    up, down = _split(kh10_grid(ctx.quick), 10.0)
     items = []
     for g in FIG10_GP:
         if g not in seeds:
             continue
+        up, down = _split(sorted(set(kh10_grid(ctx.quick)) | {SEED_KH[g]}), SEED_KH[g])
         for name, ks in (('up', up[1:]), ('down', down[1:])):
             items.append(Chain(cls.gait_point, [{'hip_stiffness': k, 'g_p': g} for k in ks],
                                seed=seeds[g], label='g_p %g K_h %s' % (g, name),
@@ -550,7 +562,7 @@ def _gpkh_finish(ctx, inputs, results):
     for g in FIG10_GP:
         if g not in seeds:
             continue
-        pts = [inputs['gp_seeds']['values'][g]]       # K_h = 10, where the chains start
+        pts = [inputs['gp_seeds']['values'][g]]       # SEED_KH, where the chains start
         ends = {}
         for name in ('up', 'down'):
             last = None

@@ -516,6 +516,9 @@ def cmd_bag(args):
 
 
 def cmd_bench(args):
+    if getattr(args, 'figures', False):
+        from walker_sim.analysis import bench_figures
+        return bench_figures.main(args)
     from walker_sim.analysis import bench
     return bench.main(args)
 
@@ -794,6 +797,8 @@ def _add_bench(sub):
     p = sub.add_parser('bench', help='integrator speed and accuracy against scipy Radau')
     p.add_argument('--quick', action='store_true', help='short runs (for tests)')
     p.add_argument('--no-graph', action='store_true', help='skip the node-graph part')
+    p.add_argument('--figures', action='store_true', help='the figures part alone: a fixed '
+                   'point against its transient, the figure set on 1 and 2 workers')
     p.add_argument('--json', action='store_true')
     p.set_defaults(func=cmd_bench)
 
