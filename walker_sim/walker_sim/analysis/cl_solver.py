@@ -37,6 +37,9 @@ from walker_sim.loop.stride_map import GaitError
 
 #: Krylov dimension of the multipliers (directional derivatives = strides).
 KRYLOV = 20
+#: The largest map for which a stalled Newton computes the full Jacobian (one stride per
+#: coordinate; beyond, a stall after a Krylov refresh is the end).
+FULL_MAX = 64
 #: Perturbation of the forward differences, in block scales (as ``loop.fixed_point``).
 REL_STEP = 1e-5
 #: Perturbation of the Arnoldi directions (all coordinates at once: smaller, since the
@@ -124,7 +127,7 @@ def _secant_update(A, Q, AQ):
     return A + (AQ - A @ Q) @ Q.T
 
 
-def solve(smap, z0, A0=None, tol: float = 1e-8, max_iter: int = 25, max_step: float = 0.2,
+def solve(smap, z0, A0=None, tol: float = 1e-8, max_iter: int = 14, max_step: float = 0.2,
           multipliers: bool = True, m: int = KRYLOV) -> Solution:
     """Newton on P(z) = z from z0 with the scaled Jacobian A0 (None: a full one), Broyden
     updates and Krylov refreshes; the multipliers by Arnoldi at the fixed point.
@@ -171,6 +174,9 @@ def solve(smap, z0, A0=None, tol: float = 1e-8, max_iter: int = 25, max_step: fl
         if not res_new < res:
             if fresh == 2:
                 raise SolveError('Newton stalled at residual %.2e (iteration %d)' % (res, it))
+            if fresh == 1 and n > FULL_MAX:
+                raise SolveError('Newton stalled at residual %.2e (iteration %d, after a '
+                                 'Krylov refresh)' % (res, it))
             if fresh == 1:               # the Krylov refresh was not enough: all columns
                 A = full_jacobian(smap, z, base, sc)
                 fresh = 2

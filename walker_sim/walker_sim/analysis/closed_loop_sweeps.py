@@ -266,9 +266,9 @@ def _homotopy_start(curve, hip_stiffness, v_target, g_p_start, rtol_v):
     state, g, dl = None, g_p_start, None
     steps = [('di', 1.0, 0.05)]
     if curve in ('no_di', 'no_delay'):
-        steps += [('di', d, 0.05) for d in (0.7, 0.4, 0.2, 0.1, 0.0)]
+        steps += [('di', d, 0.05) for d in (0.5, 0.2, 0.0)]
     if curve == 'no_delay':
-        steps += [('tau', 0.0, t) for t in (0.04, 0.03, 0.02, 0.01, 0.005, 0.0)]
+        steps += [('tau', 0.0, t) for t in (0.03, 0.01, 0.0)]
     for _, di, tau in steps:
         def make(gp, di=di, tau=tau):
             return loop_config(hip_stiffness, gp, tau_c=tau, di=di)
@@ -290,7 +290,7 @@ GAIT_PARAMS = ('hip_stiffness', 'g_p', 'u0', 'tau_c', 'gd_scale')
 
 def gait_point(state, hip_stiffness: float = 10.0, g_p: float = 19.0, u0: float = 1.0,
                tau_c: float = 0.05, gd_rule: str = 'default', gd_scale: float = 1.0,
-               require_stable: bool = True, max_halvings: int = 3):
+               require_stable: bool = True, max_halvings: int = 2):
     """The fixed point at these parameters, from the previous point's. ``gd_rule``:
     'default' (0.08 g_p, times ``gd_scale``), 'zero' (g_d = 0), 'delay' (0.08 g_p
     tau_c / 50 ms). Where Newton fails from the previous point, the step (all parameters
