@@ -216,8 +216,9 @@ def speed_matched_point(state, curve: str, hip_stiffness: float, v_target: float
     """One K_h of a Fig. 7 curve: g_p such that the fixed point walks at v_target. From
     the previous K_h's point (``state``); where that fails, the K_h step is halved (the
     intermediate points, their passive speed interpolated linearly, are not reported)."""
-    if state is None:
-        state, g0, dl = _homotopy_start(curve, hip_stiffness, v_target, g_p_start, rtol_v)
+    if state is None or 'kh' not in state:      # a chain's first point (seed: base_point)
+        state, g0, dl = _homotopy_start(curve, hip_stiffness, v_target, g_p_start, rtol_v,
+                                        state)
         state.update(kh=hip_stiffness, v_target=v_target, g_p=g0, dlog=dl, hist=[])
     target, halvings = float(hip_stiffness), 0
     while True:
@@ -260,10 +261,11 @@ def _speed_matched_step(state, curve, hip_stiffness, v_target, rtol_v):
                        v_target=v_target, hist=(hist + [(state['kh'], state['g_p'])])[-2:])
 
 
-def _homotopy_start(curve, hip_stiffness, v_target, g_p_start, rtol_v):
-    """The chain state at the first K_h of a curve: the default gait, then g_d, g_i
-    scaled down to 0 and tau_c down to 0 as the curve needs, speed-matched at each step."""
-    state, g, dl = None, g_p_start, None
+def _homotopy_start(curve, hip_stiffness, v_target, g_p_start, rtol_v, state=None):
+    """The chain state at the first K_h of a curve: the default gait (from ``state``,
+    else the warm start), then g_d, g_i scaled down to 0 and tau_c down to 0 as the curve
+    needs, speed-matched at each step."""
+    g, dl = g_p_start, None
     steps = [('di', 1.0, 0.05)]
     if curve in ('no_di', 'no_delay'):
         steps += [('di', d, 0.05) for d in (0.5, 0.2, 0.0)]
@@ -427,6 +429,13 @@ def speed_edge(state, curve: str, ok_value: float, bad_value: float, v_of_kh: di
                 reason = 'unstable (|mu|max %.5f)' % out['mu_max']
     return {'edge': 0.5 * (a + b), 'bracket': [a, b], 'mu_at_ok': mu_a,
             'bad_reason': reason, 'tol': tol}
+
+
+def base_point() -> dict:
+    """The paper's default gait (K_h = 10, g_p = 19, level ground) from its warm start:
+    the seed of every closed-loop chain (so the warm start is simulated once)."""
+    out, state = gait_point(None, hip_stiffness=10.0, g_p=19.0)
+    return {'summary': out, 'state': state}
 
 
 # -- one stride as time series (Fig. 6) --------------------------------------------------

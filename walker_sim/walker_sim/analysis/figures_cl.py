@@ -46,6 +46,26 @@ def _split(grid: List[float], start: float):
     return up, down
 
 
+# -- the seed of every chain ----------------------------------------------------------------
+
+def _base_items(ctx, inputs):
+    return [Task(cls.base_point, {}, label='the paper\'s default gait')]
+
+
+def _base_finish(ctx, inputs, results):
+    r = results[0]
+    return {'state': r.value['state'] if r.ok else None,
+            'summary': r.value['summary'] if r.ok else None, 'reason': r.reason}
+
+
+F.register_product(F.Product('cl_base', _base_items, _base_finish,
+                             doc='the paper\'s default closed-loop gait from its warm start'))
+
+
+def _seed(inputs):
+    return inputs['cl_base']['state']
+
+
 # -- speed matched (Figs. 6 to 8) --------------------------------------------------------
 
 def _passive_v(inputs) -> Dict[float, float]:
@@ -61,7 +81,7 @@ def _sm_items(ctx, inputs):
         for name, ks in (('up', up), ('down', down)):
             items.append(Chain(cls.speed_matched_point,
                                [{'curve': curve, 'hip_stiffness': k, 'v_target': v[k]}
-                                for k in ks],
+                                for k in ks], seed=_seed(inputs),
                                label='speed-matched %s %s' % (curve, name), stop_after=1))
     return items
 
@@ -96,7 +116,8 @@ def _sm_finish(ctx, inputs, results):
     return out
 
 
-F.register_product(F.Product('speed_matched', _sm_items, _sm_finish, needs=('kh_sweep',),
+F.register_product(F.Product('speed_matched', _sm_items, _sm_finish,
+                             needs=('kh_sweep', 'cl_base'),
                              doc='speed-matched closed-loop gaits against K_h'))
 
 
@@ -346,7 +367,7 @@ def _tau_items(ctx, inputs):
                         'gd_rule': 'default', 'gd_scale': x} for x in (1.0, 0.6, 0.3)]
             items.append(Chain(cls.gait_point, pre + [{'hip_stiffness': 10.0, 'g_p': 19.0,
                                                        'tau_c': t, 'gd_rule': rule}
-                                                      for t in ts],
+                                                      for t in ts], seed=_seed(inputs),
                                label='tau_c %s %s' % (rule, name), stop_after=1))
     return items
 
@@ -383,7 +404,7 @@ def _tau_finish(ctx, inputs, results):
     return {'curves': pts, 'failures': fails, 'delay_up_end': up_end}
 
 
-F.register_product(F.Product('tau_sweep', _tau_items, _tau_finish,
+F.register_product(F.Product('tau_sweep', _tau_items, _tau_finish, needs=('cl_base',),
                              doc='the gait against tau_c at K_h = 10, g_p = 19'))
 
 
@@ -499,13 +520,14 @@ SEED_KH = {2.0: 2.5, 20.0: 10.0, 60.0: 10.0, 100.0: 10.0}
 def _seed_items(ctx, inputs):
     up = [19.0, 20.0, 30.0, 45.0, 60.0, 80.0, 100.0]
     down = [19.0, 12.0, 8.0, 5.0, 3.5, 2.5, 2.0]
+    seed = _seed(inputs)
     return [Chain(cls.gait_point, [{'hip_stiffness': 10.0, 'g_p': g} for g in up],
-                  label='g_p up at K_h 10', stop_after=1),
+                  seed=seed, label='g_p up at K_h 10', stop_after=1),
             Chain(cls.gait_point, [{'hip_stiffness': SEED_KH[2.0], 'g_p': g} for g in down],
-                  label='g_p down at K_h %g' % SEED_KH[2.0], stop_after=1),
+                  seed=seed, label='g_p down at K_h %g' % SEED_KH[2.0], stop_after=1),
             Chain(cls.gait_point, [{'hip_stiffness': k, 'g_p': g, 'u0': u} for k, g, u in
                                    ((10.0, 19.0, 1.0), (7.5, 20.0, 1.0), (5.0, 20.0, 1.0))],
-                  label='speed-control seed', stop_after=1)]
+                  seed=seed, label='speed-control seed', stop_after=1)]
 
 
 def _seed_finish(ctx, inputs, results):
@@ -524,7 +546,7 @@ def _seed_finish(ctx, inputs, results):
             'speed_seed_reason': '' if sc.ok else sc.reason}
 
 
-F.register_product(F.Product('gp_seeds', _seed_items, _seed_finish,
+F.register_product(F.Product('gp_seeds', _seed_items, _seed_finish, needs=('cl_base',),
                              doc='the gait at K_h = 10 for g_p 2, 20, 60, 100; K_h 5, g_p 20'))
 
 
