@@ -507,7 +507,7 @@ GP_STYLE = {2.0: ('k', '-'), 20.0: ('k', '-.'), 60.0: ('0.55', '-'), 100.0: ('k'
 
 def kh10_grid(quick: bool) -> List[float]:
     if quick:
-        return [0.0, 2.5, 10.0, 30.0, 61.05, 100.0]
+        return [0.0, 10.0, 40.0, 100.0]
     return [0.0, 0.5, 1.0, 1.5, 2.5, 3.5, 5.0, 7.5, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0,
             50.0, 61.05, 70.0, 80.0, 100.0]
 
@@ -520,6 +520,8 @@ SEED_KH = {2.0: 2.5, 20.0: 10.0, 60.0: 10.0, 100.0: 10.0}
 def _seed_items(ctx, inputs):
     up = [19.0, 20.0, 30.0, 45.0, 60.0, 80.0, 100.0]
     down = [19.0, 12.0, 8.0, 5.0, 3.5, 2.5, 2.0]
+    if ctx.quick:
+        up, down = [19.0, 20.0, 60.0, 100.0], [19.0, 8.0, 3.5, 2.0]
     seed = _seed(inputs)
     return [Chain(cls.gait_point, [{'hip_stiffness': 10.0, 'g_p': g} for g in up],
                   seed=seed, label='g_p up at K_h 10', stop_after=1),
@@ -552,7 +554,7 @@ F.register_product(F.Product('gp_seeds', _seed_items, _seed_finish, needs=('cl_b
 
 def u0_grid(quick: bool):
     if quick:
-        return [1.0, 0.5, 0.12], [1.0, 3.0, 8.19]
+        return [1.0, 0.12], [1.0, 8.19]
     return [1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.12], [1.0, 1.5, 2.2, 3.2, 4.5, 6.0, 7.2, 8.19]
 
 
