@@ -389,7 +389,10 @@ def _speed(key, which):
 
 def _kh_range(g):
     def get(ctx):
-        from walker_sim.analysis.figures_cl import kh_range, kh10_grid
+        from walker_sim.analysis.figures_cl import fig10_gp, kh_range, kh10_grid
+        if g not in fig10_gp(ctx.quick):
+            return None, 'not computed with --quick (g_p 20 and 100 only): run `%s`' % (
+                _cmd('fig10_kh_range_gp%d' % g))
         lo, hi = kh_range(ctx, g)
         if lo is None:
             f = [x for x in ctx.data['gp_seeds']['failures'] if x['g_p'] == g]

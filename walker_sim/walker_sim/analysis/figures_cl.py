@@ -128,7 +128,7 @@ def _edge_items(ctx, inputs):
     for curve, e in sorted(sm['down_end'].items()):
         items.append(Task(cls.speed_edge, {'state': e['state'], 'curve': curve,
                                            'ok_value': e['ok'], 'bad_value': e['bad'],
-                                           'v_of_kh': v, 'tol': 0.1 if ctx.quick else 0.02},
+                                           'v_of_kh': v, 'tol': 1.0 if ctx.quick else 0.02},
                           label='K_h edge %s' % curve))
     return items
 
@@ -351,7 +351,7 @@ GD_RULES = {'zero': ('k', ':', 'g_d = 0'), 'default': ('k', '-', 'g_d = 0.08 g_p
 
 def tau_grid(quick: bool) -> List[float]:
     if quick:
-        return [0.0, 0.05, 0.15, 0.25, 0.3]
+        return [0.0, 0.05, 0.15, 0.3]
     return [0.0, 0.01, 0.025, 0.04, 0.05, 0.06, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225,
             0.25, 0.275, 0.3]
 
@@ -424,7 +424,7 @@ def _maxdelay_items(ctx, inputs):
     fixed = {'hip_stiffness': 10.0, 'g_p': 19.0, 'gd_rule': 'delay'}
     return [Task(cls.stability_edge, {'state': e['state'], 'name': 'tau_c',
                                       'ok_value': e['ok'], 'bad_value': e['bad'],
-                                      'bad_mu': e['bad_mu'], 'tol': 5e-3 if ctx.quick else 5e-4,
+                                      'bad_mu': e['bad_mu'], 'tol': 0.02 if ctx.quick else 5e-4,
                                       'fixed': fixed}, label='max delay')]
 
 
@@ -502,6 +502,11 @@ F.register_figure(F.Figure(
 # -- Fig. 10 and Sect. 3.3 ------------------------------------------------------------------
 
 FIG10_GP = (2.0, 20.0, 60.0, 100.0)
+
+
+def fig10_gp(quick: bool):
+    """The afferent strengths of Fig. 10 computed (--quick: 20 and 100 only)."""
+    return (20.0, 100.0) if quick else FIG10_GP
 GP_STYLE = {2.0: ('k', '-'), 20.0: ('k', '-.'), 60.0: ('0.55', '-'), 100.0: ('k', '--')}
 
 
@@ -520,13 +525,16 @@ SEED_KH = {2.0: 2.5, 20.0: 10.0, 60.0: 10.0, 100.0: 10.0}
 def _seed_items(ctx, inputs):
     up = [19.0, 20.0, 30.0, 45.0, 60.0, 80.0, 100.0]
     down = [19.0, 12.0, 8.0, 5.0, 3.5, 2.5, 2.0]
-    if ctx.quick:
-        up, down = [19.0, 20.0, 60.0, 100.0], [19.0, 8.0, 3.5, 2.0]
     seed = _seed(inputs)
-    return [Chain(cls.gait_point, [{'hip_stiffness': 10.0, 'g_p': g} for g in up],
-                  seed=seed, label='g_p up at K_h 10', stop_after=1),
-            Chain(cls.gait_point, [{'hip_stiffness': SEED_KH[2.0], 'g_p': g} for g in down],
-                  seed=seed, label='g_p down at K_h %g' % SEED_KH[2.0], stop_after=1),
+    items = [Chain(cls.gait_point, [{'hip_stiffness': 10.0, 'g_p': g} for g in up],
+                   seed=seed, label='g_p up at K_h 10', stop_after=1),
+             Chain(cls.gait_point, [{'hip_stiffness': SEED_KH[2.0], 'g_p': g} for g in down],
+                   seed=seed, label='g_p down at K_h %g' % SEED_KH[2.0], stop_after=1)]
+    if ctx.quick:          # g_p = 20 and 100 only (see fig10_gp)
+        items = [Chain(cls.gait_point, [{'hip_stiffness': 10.0, 'g_p': g}
+                                        for g in (19.0, 20.0, 100.0)],
+                       seed=seed, label='g_p up at K_h 10', stop_after=1)]
+    return items + [
             Chain(cls.gait_point, [{'hip_stiffness': k, 'g_p': g, 'u0': u} for k, g, u in
                                    ((10.0, 19.0, 1.0), (7.5, 20.0, 1.0), (5.0, 20.0, 1.0))],
                   seed=seed, label='speed-control seed', stop_after=1)]
@@ -534,14 +542,14 @@ def _seed_items(ctx, inputs):
 
 def _seed_finish(ctx, inputs, results):
     seeds, values, fails = {}, {}, []
-    for res in results[:2]:
+    for res in results[:-1]:
         for r in res:
             if r.ok:
                 seeds[r.params['g_p']] = r.state
                 values[r.params['g_p']] = r.value
             else:
                 fails.append({'g_p': r.params['g_p'], 'reason': r.reason})
-    sc = results[2][-1]
+    sc = results[-1][-1]
     return {'seeds': {g: seeds[g] for g in FIG10_GP if g in seeds},
             'values': {g: values[g] for g in FIG10_GP if g in values}, 'failures': fails,
             'speed_seed': sc.state if sc.ok else None,
@@ -561,7 +569,7 @@ def u0_grid(quick: bool):
 def _gpkh_items(ctx, inputs):
     seeds = inputs['gp_seeds']['seeds']
     items = []
-    for g in FIG10_GP:
+    for g in fig10_gp(ctx.quick):
         if g not in seeds:
             continue
         up, down = _split(sorted(set(kh10_grid(ctx.quick)) | {SEED_KH[g]}), SEED_KH[g])
@@ -583,7 +591,7 @@ def _gpkh_finish(ctx, inputs, results):
     seeds = inputs['gp_seeds']['seeds']
     i = 0
     curves, fails, ranges = {}, [], {}
-    for g in FIG10_GP:
+    for g in fig10_gp(ctx.quick):
         if g not in seeds:
             continue
         pts = [inputs['gp_seeds']['values'][g]]       # SEED_KH, where the chains start
