@@ -284,7 +284,9 @@ def test_figures_6_to_10_quick_write_files_and_finite_claims(quick_cl):
             assert str(f) in d['files'] and f.stat().st_size > 0
         assert (out / ('fig%d.png' % n)).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     rows = json.loads((out / 'claims.json').read_text())['claims']
-    for key in CLOSED_LOOP_KEYS:
+    for key in ('fig10_kh_range_gp2', 'fig10_kh_range_gp60'):     # not in --quick
+        assert rows[key]['ours'] is None and '--quick' in rows[key]['note'], rows[key]
+    for key in set(CLOSED_LOOP_KEYS) - {'fig10_kh_range_gp2', 'fig10_kh_range_gp60'}:
         v = rows[key]['ours']
         assert v is not None, (key, rows[key]['note'])
         vals = v if isinstance(v, list) else [v]
