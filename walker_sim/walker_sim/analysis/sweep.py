@@ -338,6 +338,8 @@ class Sweep:
         #: counts of the last run: points computed, loaded from the cache, failed, skipped
         self.stats = {'computed': 0, 'cached': 0, 'failed': 0, 'skipped': 0}
         self.totals = dict(self.stats)
+        #: True: compute nothing; a point not in the cache is a failure saying so
+        self.cached_only = False
 
     # context manager -------------------------------------------------------------------
     def __enter__(self):
@@ -378,6 +380,18 @@ class Sweep:
             for pt in p['points']:
                 if pt['result'] is not None and not pt['result'].ok:
                     stats['failed'] += 1
+        if todo and self.cached_only:        # draw from the cache alone: the rest fails
+            for p in plan:
+                for pt in p['points']:
+                    if pt['result'] is None:
+                        pt['result'] = PointResult(pt['params'], False, None,
+                                                   'not computed: not in the cache '
+                                                   '(--cached-only)', key=pt['key'],
+                                                   label=p['item'].label,
+                                                   deterministic=False)
+                        stats['skipped'] += 1
+                        stats['failed'] += 1
+            todo = 0
         bar = self._bar(n_total, n_total - todo, label, stats)
         try:
             if todo:

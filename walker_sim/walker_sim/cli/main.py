@@ -554,6 +554,7 @@ def cmd_figures(args):
         print('[figures] %s' % msg, file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     sweep = Sweep(out, cache_dir=args.cache, scheduler=args.scheduler, workers=args.workers)
+    sweep.cached_only = bool(getattr(args, 'cached_only', False))
     ctx = figures.Context(sweep, out, quick=args.quick, log=log)
     files = []
     _interruptible()
@@ -827,6 +828,9 @@ def _add_figures(sub):
                         "scheduler address tcp://HOST:8786")
     p.add_argument('--workers', type=int, default=None,
                    help='LocalCluster worker processes, one thread each (default: cores)')
+    p.add_argument('--cached-only', action='store_true',
+                   help='compute nothing: draw from the points in the cache (the rest are '
+                        'failures saying so), e.g. while a long run is stopped')
     p.add_argument('--json', action='store_true',
                    help='print one JSON object: claims, files written, timing')
     p.set_defaults(func=cmd_figures)
