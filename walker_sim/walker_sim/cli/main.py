@@ -526,6 +526,9 @@ def cmd_bench(args):
     if args.passive:
         from walker_sim.analysis import bench_passive
         return bench_passive.main(args)
+    if getattr(args, 'figures', False):
+        from walker_sim.analysis import bench_figures
+        return bench_figures.main(args)
     from walker_sim.analysis import bench
     return bench.main(args)
 
@@ -561,6 +564,7 @@ def cmd_figures(args):
         print('[figures] %s' % msg, file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     sweep = Sweep(out, cache_dir=args.cache, scheduler=args.scheduler, workers=args.workers)
+    sweep.cached_only = bool(getattr(args, 'cached_only', False))
     ctx = figures.Context(sweep, out, quick=args.quick, log=log)
     files = []
     _interruptible()
@@ -854,6 +858,8 @@ def _add_bench(sub):
                    help='with --lockstep: rounds of runs, the best of each kept (default 1)')
     p.add_argument('--realtime-check', action='store_true',
                    help='with --lockstep: a short realtime run before and after')
+    p.add_argument('--figures', action='store_true', help='the figures part alone: a fixed '
+                   'point against its transient, the figure set on 1 and 2 workers')
     p.add_argument('--json', action='store_true')
     p.set_defaults(func=cmd_bench)
 
@@ -882,6 +888,9 @@ def _add_figures(sub):
                         "scheduler address tcp://HOST:8786")
     p.add_argument('--workers', type=int, default=None,
                    help='LocalCluster worker processes, one thread each (default: cores)')
+    p.add_argument('--cached-only', action='store_true',
+                   help='compute nothing: draw from the points in the cache (the rest are '
+                        'failures saying so), e.g. while a long run is stopped')
     p.add_argument('--json', action='store_true',
                    help='print one JSON object: claims, files written, timing')
     p.set_defaults(func=cmd_figures)
