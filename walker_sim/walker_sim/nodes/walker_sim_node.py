@@ -210,7 +210,8 @@ class WalkerSimNode(Node):
         self.commands.sample_published(k, time.time_ns())
         self.pub_js.publish(js)
         if self.closed:
-            self.latencies.add(applied['right'].latency, applied['left'].latency)
+            self.latencies.add(self.commands.applied['right'].latency,
+                               self.commands.applied['left'].latency)
         if k % READER_CHECK == 0:
             self._read = tuple(self.opts.publish_unread or p.get_subscription_count() > 0
                                for p in (self.pub_ws, self.pub_clock))
