@@ -56,9 +56,10 @@ class SimNodeOptions:
                                        'with latency_source walker_state).', 0, 100)
     min_clock_subscribers: int = param(0, '-', 'Start once /clock has this many '
                                        'subscribers (1 with a recorder).', 0, 100)
-    max_miss_fraction: float = param(1e-3, '-', 'A run whose closed-loop periods missed '
-                                     'their command in more than this fraction is marked '
-                                     'not valid (its numbers are not the delayed model\'s).',
+    max_miss_fraction: float = param(1e-3, '-', 'A run whose closed-loop leg-periods (one '
+                                     'per hip and period) missed their command in more '
+                                     'than this fraction is marked not valid (its numbers '
+                                     'are not the delayed model\'s).',
                                      0.0, 1.0)
     publish_unread: bool = param(False, '-', 'Fill and publish /walker/state and /clock '
                                  'also while they have no subscriber (looked up every 50 '

@@ -433,13 +433,15 @@ class WalkerSimNode(Node):
         """(valid, reason): whether the closed-loop periods got their commands in time
         often enough (``max_miss_fraction``) for the run to be the delayed model's."""
         periods = self.walker.k - self._close[0] if self.closed else 0
+        # the buffer counts leg-periods (one per hip and period): judge them against as many
+        leg_periods = periods * len(self.commands.legs)
         misses = self.commands.misses - self._close[1] if self.closed else 0
-        limit = self.opts.max_miss_fraction * periods
+        limit = self.opts.max_miss_fraction * leg_periods
         if misses <= limit:
             return True, ''
-        return False, ('%d of %d closed-loop periods (%.3g %%) held a late command, more than '
-                       'max_miss_fraction = %g allows: the results are not the delayed '
-                       'model\'s' % (misses, periods, 100.0 * misses / max(periods, 1),
+        return False, ('%d of %d closed-loop leg-periods (%.3g %%) held a late command, more '
+                       'than max_miss_fraction = %g allows: the results are not the delayed '
+                       'model\'s' % (misses, leg_periods, 100.0 * misses / max(leg_periods, 1),
                                       self.opts.max_miss_fraction))
 
     def finish(self, executor, loop_wall) -> int:
