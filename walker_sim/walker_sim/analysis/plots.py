@@ -76,10 +76,21 @@ def _plain_y(ax, values, name='', unit='', slot=0):
             ha='right', va='bottom', fontsize=7, color='0.35')
 
 
-def _stride_axes(ax, xlabel='stride (index)'):
+#: x axis of the per-stride panels: the stride's index, or the sim time at its end
+STRIDE_X = {'index': 'stride (index)', 'time': 'sim time at the end of the stride [s]'}
+
+
+def _stride_x(strides, against):
+    if against not in STRIDE_X:
+        raise ValueError('against = %r: allowed %s' % (against, ', '.join(STRIDE_X)))
+    return [s.index if against == 'index' else s.t_end for s in strides]
+
+
+def _stride_axes(ax, xlabel='stride (index)', integer=True):
     from matplotlib.ticker import MaxNLocator
     ax.set_xlabel(xlabel)
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    if integer:
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.grid(True, alpha=0.3)
 
 
@@ -158,9 +169,11 @@ def _cycle_panels(axes, cycle, hold, label):
         _legend(ax)
 
 
-def _metric_panels(axes, strides):
-    """Per stride: S and v; T; eta and E_m (twin axes with one legend each)."""
-    idx = [s.index for s in strides]
+def _metric_panels(axes, strides, against='index', mark=None):
+    """Per stride: S and v; T; eta and E_m (twin axes with one legend each), against the
+    stride index or the sim time at the stride's end (``against``: 'index', 'time');
+    ``mark``: an x drawn as a dotted line (the stride shown above)."""
+    idx = _stride_x(strides, against)
     ax = axes[0]
     _series(ax, idx, [s.S for s in strides], 'o-', 'C0', 'S, stride length [m]', 'm')
     ax.set_ylabel('S [m]')
@@ -180,7 +193,9 @@ def _metric_panels(axes, strides):
             'E_m [J/(kg m)] (Eq. 3, right axis)', 'J/(kg m)', slot=1)
     a2.set_ylabel('E_m [J/(kg m)]')
     for ax in axes:
-        _stride_axes(ax)
+        _stride_axes(ax, STRIDE_X[against], integer=against == 'index')
+        if mark is not None:
+            ax.axvline(mark, color='0.5', ls=':', lw=0.9)
         _legend(ax, ncol=1)
         if not strides:
             ax.text(0.5, 0.5, 'no complete stride', transform=ax.transAxes, ha='center')
@@ -191,8 +206,9 @@ LATENCY_KEYS = (('state_p50', 'sample->CPG p50'), ('state_p99', 'sample->CPG p99
                 ('round_trip_p99', 'round trip p99'))
 
 
-def _latency_panel(ax, latencies, tau_c, note=''):
-    """Per-stride latency percentiles [ms] (log scale) against the budget tau_c."""
+def _latency_panel(ax, latencies, tau_c, note='', against='index'):
+    """Per-stride latency percentiles [ms] (log scale) against the budget tau_c; the x of
+    each stride in ``latencies`` is its index or its end time (``against``)."""
     from matplotlib.ticker import FuncFormatter, NullFormatter
     values = []
     for key, lab in LATENCY_KEYS:
@@ -217,18 +233,23 @@ def _latency_panel(ax, latencies, tau_c, note=''):
         ax.text(0.5, 0.5, 'no latency measured in these strides', transform=ax.transAxes,
                 ha='center')
     ax.set_ylabel('latency [ms]')
-    _stride_axes(ax, 'stride (index)' + ('\n(%s)' % note if note else ''))
+    _stride_axes(ax, STRIDE_X[against] + ('\n(%s)' % note if note else ''),
+                 integer=against == 'index')
     _legend(ax)
 
 
 def plot_stride_and_metrics(path, cycle, strides, title, cycle_label='', hold=None,
-                            latencies=None, tau_c=None, latency_note='', dpi=90):
+                            latencies=None, tau_c=None, latency_note='', dpi=90,
+                            against='index', mark=None):
     """The paper's Fig. 6 for one stride (theta, omega and M of both legs over one gait
     cycle) above the per-stride S, v, T, eta and E_m; with ``latencies`` (from a bag: a
     list of (stride index, {state_p50, ...} in s)) a row of latencies against tau_c.
 
     :param cycle: arrays ``t`` (time since the stride began [s]), ``theta_r``,
         ``theta_l``, ``omega_r``, ``omega_l``, ``M_r``, ``M_l``.
+    :param against: the per-stride panels' x: 'index' or 'time' (sim time at the
+        stride's end [s]; the ``latencies`` then carry that time as their x), ``mark`` an
+        x to mark (the stride drawn above).
     :param hold: how M is held between samples: 'post' (the sample's M holds until the
         next sample, as the offline loop traces it), 'pre' (the sample carries the M of
         the period that ended at it, as /joint_states does) or None (continuous).
@@ -240,9 +261,9 @@ def plot_stride_and_metrics(path, cycle, strides, title, cycle_label='', hold=No
     top = [fig.add_subplot(grid[0, i]) for i in range(3)]
     mid = [fig.add_subplot(grid[1, i]) for i in range(3)]
     _cycle_panels(top, cycle, hold, cycle_label)
-    _metric_panels(mid, strides)
+    _metric_panels(mid, strides, against, mark)
     if latencies is not None:
-        _latency_panel(fig.add_subplot(grid[2, :]), latencies, tau_c, latency_note)
+        _latency_panel(fig.add_subplot(grid[2, :]), latencies, tau_c, latency_note, against)
     fig.suptitle(title)
     fig.savefig(path, dpi=dpi)
     plt.close(fig)

@@ -513,7 +513,7 @@ def plot(path, out, stride=None) -> int:
     cycle = {'t': t[keep] - chosen.t_start}
     for i, key in enumerate(('theta_r', 'theta_l', 'omega_r', 'omega_l', 'M_r', 'M_l')):
         cycle[key] = js[keep, i + 1]
-    lat = [(s.index, latency[round(s.t_end, 6)]) for s in strides
+    lat = [(s.t_end, latency[round(s.t_end, 6)]) for s in strides
            if round(s.t_end, 6) in latency]
     tau_c = _feedback_delay(r) if lat else None
     known = [(label, params.text(node, name, unit, scale))
@@ -534,6 +534,7 @@ def plot(path, out, stride=None) -> int:
             else '')
     plot_stride_and_metrics(out, cycle, strides, title,
                             cycle_label='stride %d' % chosen.index, hold='pre',
-                            latencies=lat, tau_c=tau_c, latency_note=note)
+                            latencies=lat, tau_c=tau_c, latency_note=note,
+                            against='time', mark=chosen.t_end)
     print('plot of stride %d written to %s' % (chosen.index, out))
     return 0
