@@ -124,8 +124,9 @@ def test_bulk_decode_equals_per_message_decode_for_every_topic(bag):
     tabs = b.read(list(TOPICS))
     for topic in TOPICS:
         tab, rows = tabs[topic], per[topic]
-        # every fixed-layout type goes the bulk path; the MarkerArray does not
-        assert tab.bulk == (topic != '/walker/markers'), topic
+        # every fixed-layout type goes the bulk path; the types with sequences do not (the
+        # MarkerArray, and SectionCrossing, which carries its periods' latencies)
+        assert tab.bulk == (topic not in ('/walker/markers', '/gait/crossings')), topic
         assert len(tab) == len(rows) == len(sent[topic])
         assert tab.log_time.tolist() == [x[0] for x in rows]
         assert tab.publish_time.tolist() == [x[1] for x in rows]
