@@ -11,6 +11,7 @@ NODE_DIED = 3       # `cpgwalk run`: a node of the graph exited unexpectedly
 NOT_CONNECTED = 4   # the graph did not connect (or no free ROS domain was found)
 NOT_VALID = 5       # the run finished but missed more deadlines than max_miss_fraction
                     # allows: its numbers are not the delayed model's (realtime mode)
+TRANSITION_FAILED = 6  # `cpgwalk run --lifecycle`: a lifecycle transition of a node failed
 INTERRUPTED = 130   # Ctrl-C / SIGTERM: stopped on request (128 + SIGINT)
 
 MEANING = {
@@ -20,5 +21,6 @@ MEANING = {
     NODE_DIED: 'a node died',
     NOT_CONNECTED: 'the graph did not connect',
     NOT_VALID: 'too many deadline misses: the results are not the model\'s',
+    TRANSITION_FAILED: 'a lifecycle transition failed',
     INTERRUPTED: 'interrupted',
 }

@@ -749,6 +749,11 @@ def _add_run(sub):
     p.add_argument('--composed', action='store_true',
                    help='all four nodes in one process on one executor (still over the '
                         'rmw transport; the recorder stays a process of its own)')
+    p.add_argument('--lifecycle', action='store_true',
+                   help='start the managed nodes unconfigured and drive their lifecycle '
+                        'transitions: configure walker_sim, configure and activate the '
+                        'CPGs, activate walker_sim; deactivate at the end (exit code 6 '
+                        'when a transition fails)')
     p.add_argument('--json', action='store_true', help='print one JSON summary object')
     from walker_sim.cli import deploy
     deploy.add_arguments(p)         # --rt-priority, --lock-memory, --cpu-affinity, ...

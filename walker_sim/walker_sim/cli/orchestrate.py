@@ -41,6 +41,7 @@ from cpg_controller.ros import exit_codes
 from cpg_controller.ros.node_main import PARENT_PID_ENV
 from walker_sim.cli import deploy
 from walker_sim.cli import graph_config
+from walker_sim.cli import lifecycle_manager
 from walker_sim.json_util import json_safe as _json_safe
 
 NODES = (  # (name, package, executable, fixed arguments)
@@ -93,6 +94,7 @@ class Plan:
     foxglove: Optional[int] = None  # --foxglove PORT: the live view's bridge, or None
     composed: bool = False         # --composed: the four nodes in one process
     respawn: bool = False          # --respawn: a dead CPG is restarted (cli.deploy)
+    lifecycle: bool = False        # --lifecycle: we drive the transitions (lifecycle_manager)
 
     @property
     def expected(self) -> Tuple[str, ...]:
@@ -235,6 +237,13 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
         extra = {n: deploy.enclave_sets(everyone)[n] + extra.get(n, []) for n in everyone}
     for n, a in extra.items():
         sets[n] = a + sets.get(n, [])
+    lifecycle = bool(getattr(args, 'lifecycle', False))
+    if lifecycle:
+        if getattr(args, 'respawn', False):
+            raise PlanError('--lifecycle and --respawn together are not supported: a '
+                            'respawned CPG would wait, unconfigured, for a manager')
+        for n in lifecycle_manager.MANAGED:     # they wait for us (a --set may override)
+            sets[n] = ['-p', 'autostart:=false'] + sets.get(n, [])
     env = dict(environ)
     env.update(security)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = ('LOCALHOST' if args.discovery == 'localhost'
@@ -260,7 +269,7 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
         sets['foxglove_bridge'] = ['-p', 'use_sim_time:=true', '-p', 'port:=%d' % foxglove]
     return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
                 timeout, bool(args.json), foxglove, bool(getattr(args, 'composed', False)),
-                bool(getattr(args, 'respawn', False)))
+                bool(getattr(args, 'respawn', False)), lifecycle)
 
 
 def free_domain(tries: int = 8) -> int:
@@ -529,6 +538,7 @@ class Outcome:
     cpu_end_time: Optional[float] = None    # the last CPU sample while walker_sim ran
     failed: Optional[str] = None            # the node that died, if one did
     outages: List[dict] = dataclasses.field(default_factory=list)   # --respawn
+    lifecycle: List[dict] = dataclasses.field(default_factory=list)  # --lifecycle: steps
 
 
 class _NodeDied(Exception):
@@ -554,6 +564,7 @@ class Supervisor:
         self.signals: List[int] = []
         self.outcome = Outcome()
         self.respawner = None
+        self.manager = None         # --lifecycle: the transitions (lifecycle_manager)
 
     def on_signal(self, signum, frame) -> None:
         self.signals.append(signum)
@@ -572,6 +583,8 @@ class Supervisor:
             self.check_domain_is_ours()
             self.graph.start()
             self.wait_connected()
+            if self.plan.lifecycle:
+                self.bring_up()
             out.walks, out.reason = self.follow()
             if not out.walks:
                 out.code = exit_codes.NO_GAIT
@@ -581,10 +594,14 @@ class Supervisor:
         except _Interrupted:
             out.code, out.reason = exit_codes.INTERRUPTED, 'interrupted'
             self.say('interrupted: stopping the graph')
+        except lifecycle_manager.TransitionFailed as e:
+            self.transition_failed(e)
         except RuntimeError as e:
             out.code, out.reason = exit_codes.NOT_CONNECTED, str(e)
             print('cpgwalk: error: %s' % e, file=sys.stderr)
         finally:
+            if self.manager is not None:
+                self.bring_down()
             self.graph.stop()
             signal.signal(signal.SIGTERM, old_term)
             signal.signal(signal.SIGINT, old_int)
@@ -593,6 +610,49 @@ class Supervisor:
             self.respawner.poll()
             out.outages = [o.as_dict() for o in self.respawner.outages]
         return out
+
+    # -- --lifecycle (cli.lifecycle_manager) -------------------------------------------------
+    def _spin_checked(self, timeout: float) -> None:
+        self.spin(timeout)
+        dead = self.graph.dead()
+        if dead is not None:
+            raise _NodeDied(dead)
+
+    def bring_up(self) -> None:
+        """Configure and activate the managed nodes (lifecycle_manager.UP)."""
+        self.manager = lifecycle_manager.LifecycleManager(
+            self.watcher, self._spin_checked, self.plan.connect_timeout)
+        try:
+            self.manager.up(self.say)
+        finally:
+            self.outcome.lifecycle = [s.as_dict() for s in self.manager.steps]
+
+    def _alive(self, name: str) -> bool:
+        c = self.graph.get(name) or self.graph.get(COMPOSED)
+        return c is not None and c.proc.poll() is None
+
+    def bring_down(self) -> None:
+        """Deactivate what is still active (lifecycle_manager.DOWN); a failure is an
+        error line, and the exit code when the run had none."""
+        m = self.manager
+        m.spin = lambda t: self.executor.spin_once(timeout_sec=t)     # signals or not
+        failures = m.down(self._alive, min(5.0, self.plan.connect_timeout), self.say)
+        self.outcome.lifecycle = [s.as_dict() for s in m.steps]
+        for f in failures:
+            print('cpgwalk: error: %s' % f, file=sys.stderr)
+        if failures and self.outcome.code == exit_codes.OK:
+            self.outcome.code = exit_codes.TRANSITION_FAILED
+            self.outcome.reason = failures[0]
+
+    def transition_failed(self, e) -> None:
+        """A transition of the start-up failed: the reason, with the node's own error
+        line when its log has one."""
+        out = self.outcome
+        out.code, out.failed = exit_codes.TRANSITION_FAILED, e.node
+        lines = [ln for ln in self.graph.tail(e.node, 50).splitlines()
+                 if 'failed' in ln or 'error' in ln.lower()]
+        out.reason = str(e) + ('; %s says: %s' % (e.node, lines[-1].strip()) if lines else '')
+        print('cpgwalk: error: %s' % out.reason, file=sys.stderr)
 
     def node_died(self, e: '_NodeDied') -> None:
         """A node exited: it refused its parameters (BAD_ARGUMENTS: a bad value, e.g. from
@@ -791,6 +851,8 @@ def build_result(plan: Plan, outcome: Outcome, watcher, children: List[Child] = 
     result.update(cpu_report(outcome, list(children)))
     if plan.respawn:
         result['outages'] = outcome.outages
+    if plan.lifecycle:
+        result['lifecycle'] = outcome.lifecycle
     return result
 
 

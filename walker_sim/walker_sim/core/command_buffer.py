@@ -108,6 +108,12 @@ class CommandBuffer:
         self.applied[leg] = Applied(c.effort, k, lat, True)
         return self.applied[leg]
 
+    def drop(self, k: int) -> None:
+        """Discard every leg's command for period k unapplied (walker_sim inactive: the
+        safe state); not a deadline miss."""
+        for leg in self.legs:
+            self._pending[leg].pop(k, None)
+
     def queued(self, leg: str, step: int) -> bool:
         """A command for (leg, step) is waiting to be applied."""
         return step in self._pending[leg]

@@ -68,6 +68,10 @@ class SimNodeOptions:
     marker_period: float = param(0.04, 's', 'Sim-time period of the stick figure on '
                                  '/walker/markers (visualization_msgs/MarkerArray); 0: '
                                  'off.', 0.0, 10.0)
+    autostart: bool = param(True, '-', 'Managed lifecycle: configure and activate at '
+                            'start-up; false: wait for a lifecycle manager (configure '
+                            'builds the model and the topics, activate starts the loop and '
+                            'applies commands, deactivate is the safe state: zero torque).')
 
     def __post_init__(self):
         validate(self)

@@ -37,9 +37,12 @@ class SafetyGuard:
     :param subs: the command subscriptions, one per leg.
     """
 
-    def __init__(self, node, legs, subs, leg_length: float, hip_moment_sign: float):
+    def __init__(self, node, legs, subs, leg_length: float, hip_moment_sign: float,
+                 params: SafetyParams = None):
         self.node = node
-        self.params = ros_params.declare(node, SafetyParams)
+        # (a managed walker_sim declares them once, at construction, and builds the guard
+        # at each configure)
+        self.params = ros_params.declare(node, SafetyParams) if params is None else params
         self.sup = SafetySupervisor(self.params, node.h, leg_length, hip_moment_sign, legs)
         self.legs = tuple(legs)
         self.subs = dict(zip(self.legs, subs))
@@ -194,6 +197,19 @@ class SafetyGuard:
             self.publish(DiagnosticStatus.OK, 'accepted_again', 'hip %s: commands accepted '
                          'again' % leg, leg=leg, mode='lockstep')
         self._lockstep_wait = None
+
+    def safe_state(self):
+        """walker_sim inactive (lifecycle): no torque on either hip this period; the rate
+        limit starts from zero when it is active again."""
+        for leg in self.legs:
+            self.applied[leg] = 0.0
+            self.sup.hips[leg].applied = 0.0
+        return 0.0, 0.0
+
+    def close(self):
+        """Remove the services (lifecycle cleanup)."""
+        self.node.destroy_service(self.srv_stop)
+        self.node.destroy_service(self.srv_reset)
 
     def summary(self):
         """Key-values for the final report."""

@@ -24,6 +24,17 @@ of open loop (the CPGs are driven, their moments not applied), then the loop clo
 until stopped) is done, BAD_ARGUMENTS for bad parameters, NO_GAIT when the walker fell or
 stalled (a final ERROR status on /diagnostics carries ``outcome`` and ``reason``),
 NOT_CONNECTED when the graph did not connect.
+
+Lifecycle (``rclpy.lifecycle``, the standard ``~/change_state``, ``~/get_state`` services),
+as a hardware driver: the parameters are declared and checked at construction;
+``configure`` builds the model, the stepper, the safety layer and the topics (and finds
+the warm start's passive gait; a failure leaves the node unconfigured); ``activate``
+starts the loop at the first activation (once the graph is connected) and from then on
+applies the commands; ``deactivate`` is the safe state: zero torque on both hips, the
+commands are dropped unapplied and not waited for (not deadline misses), the walker goes
+on passively and its samples still go out; ``cleanup`` drops the topics and the model
+(refused once the loop runs); ``shutdown`` ends the run at the next period. With
+``autostart`` (default true) it configures and activates itself at start-up.
 """
 
 import dataclasses
@@ -34,7 +45,7 @@ from cpg_msgs.msg import HipEffortCommand, SectionCrossing, WalkerState
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.duration import Duration
-from rclpy.node import Node
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -43,6 +54,7 @@ from visualization_msgs.msg import MarkerArray
 from cpg_controller.core.cpg_core import HIP_MOMENT_SIGN
 from cpg_controller.ros import exit_codes
 from cpg_controller.ros import params as ros_params
+from cpg_controller.ros.lifecycle import ManagedController
 from cpg_controller.ros.node_main import run_node
 from cpg_controller.ros.qos import latched_qos, sample_qos
 from cpg_controller.ros.stamps import period_ns, seconds_ns, set_stamp, stamp_ns
@@ -70,14 +82,16 @@ READER_CHECK = 50
 ACK_TIMEOUT = 10.0
 
 
-class WalkerSimNode(Node):
-    """The walker plant over real transport (see the module docstring)."""
+class WalkerSimNode(ManagedController):
+    """The walker plant over real transport (see the module docstring); a managed node,
+    as a hardware driver is (see "Lifecycle" in the module docstring)."""
 
     def __init__(self, **kwargs):
         super().__init__('walker_sim', **kwargs)
         self.opts = ros_params.declare(self, SimNodeOptions)
         self.walker_params = ros_params.declare(self, WalkerParams, defaults=PAPER_RUN)
         self.timing_opts = ros_params.declare(self, timing.LoopTimingOptions)
+        self.safety_params = ros_params.declare(self, SafetyParams)
         o = self.opts
         self.h = o.control_period
         self.h_ns = period_ns(o.control_period)
@@ -91,6 +105,77 @@ class WalkerSimNode(Node):
         self.n_warm = int(round(n)) if self.use_cpg else -1
         self.n_end = (int(round((o.warmup + o.duration) / self.h)) if o.duration > 0
                       else None)
+        self.walker = self.guard = None     # built by configure
+        self.timing = timing.NoTiming()   # (configure makes the real one)
+        self.looping = False        # the loop has started (cleanup is refused from then on)
+        self.stop_requested = False  # lifecycle shutdown: end the run
+        self.configure_error = None
+        self.add_on_set_parameters_callback(self._on_set)
+        if o.autostart:
+            self.autostart()
+
+    # -- lifecycle ------------------------------------------------------------------------
+    def autostart(self) -> None:
+        """Configure and activate at once (``autostart``); a configure that failed raises
+        its error (bad parameters: exit code 2, as before the lifecycle)."""
+        self.trigger_configure()
+        if self.configure_error is not None:
+            raise self.configure_error
+        self.trigger_activate()
+
+    def on_configure(self, state):
+        """Build the model, the stepper, the safety layer and the topics (the driver
+        connects to its hardware); the loop does not run yet."""
+        self.configure_error = None
+        try:
+            self._build()
+        except (ValueError, ArithmeticError) as e:
+            self.configure_error = e
+            self.get_logger().error('configure failed: %s' % e)
+            self._unbuild()
+            return TransitionCallbackReturn.FAILURE
+        self.get_logger().info('configured (inactive: no loop yet, no torque)')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state):
+        """Start the loop (at the first activation) and apply the commands from the next
+        period on."""
+        self.active = True
+        self.get_logger().info('activated: %s, applying commands' % (
+            'loop running' if self.looping else 'the loop starts once the graph connects'))
+        self.guard.publish(DiagnosticStatus.OK, 'active', 'walker_sim active: applying the '
+                           'commands')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state):
+        """The safe state: zero torque on both hips from the next period on, commands not
+        applied; the walker goes on passively (the physics does not stop)."""
+        self.active = False
+        self.get_logger().warning('deactivated: safe state, zero torque, commands not '
+                                  'applied')
+        if self.guard is not None:
+            self.guard.publish(DiagnosticStatus.WARN, 'inactive', 'walker_sim inactive: '
+                               'zero torque on both hips, commands not applied')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state):
+        """Back to unconfigured: drop the topics and the model; not while the loop runs
+        (a run cannot be taken apart under its loop: shut down instead)."""
+        if self.looping:
+            self.get_logger().error('cleanup refused: the loop is running; shut down the '
+                                    'node instead')
+            return TransitionCallbackReturn.FAILURE
+        self._unbuild()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state):
+        """Zero torque, and the run ends at the next period (its final report says so)."""
+        self.active = False
+        self.stop_requested = True
+        return TransitionCallbackReturn.SUCCESS
+
+    def _build(self):
+        o = self.opts
         self.closed = False
         self.commands = CommandBuffer(LEGS, ring=max(min(o.qos_depth, 100000), 16))
         self.latencies = LatencyLog()   # handed out with each crossing (the monitor's)
@@ -110,10 +195,24 @@ class WalkerSimNode(Node):
         self.walker = WalkerStepper(start, self.h, y0, rtol=o.rtol)
         self.watchdog = GaitWatchdog(self.walker.model.fall_height)
         self.guard = SafetyGuard(self, LEGS, self.subs, self.walker_params.leg_length,
-                                 HIP_MOMENT_SIGN)
+                                 HIP_MOMENT_SIGN, self.safety_params)
         # compile the bound integrator now (about 1.5 s), not inside the paced loop
         WalkerStepper(start, self.h, y0, rtol=o.rtol).step(0.0, 0.0)
-        self.add_on_set_parameters_callback(self._on_set)
+
+    def _unbuild(self):
+        """Destroy what _build made (whatever of it exists)."""
+        if self.guard is not None:
+            self.guard.close()
+        for name in ('pub_js', 'pub_ws', 'pub_clock', 'pub_cross', 'pub_diag', 'pub_markers',
+                     'pub_tf_static'):
+            pub = getattr(self, name, None)
+            if pub is not None:
+                self.destroy_publisher(pub)
+            setattr(self, name, None)
+        for sub in getattr(self, 'subs', None) or []:
+            self.destroy_subscription(sub)
+        self.subs = []
+        self.walker = self.guard = None
 
     def _make_topics(self, o):
         self._js = JointState(name=['left_hip', 'right_hip'])
@@ -163,12 +262,16 @@ class WalkerSimNode(Node):
         new, reason = ros_params.check_changes(self.walker_params, params)
         if new is None:
             return ros_params.result(False, reason)
-        safety, reason = self.guard.check_set(params)
+        safety, reason = ros_params.check_changes(self.safety_params, params)
         if safety is None:
             return ros_params.result(False, reason)
-        self.guard.commit(safety)
+        self.safety_params = safety
+        if self.guard is not None:
+            self.guard.commit(safety)
         if new is not self.walker_params:
             self.walker_params = new
+            if self.walker is None:         # not configured: configure uses them
+                return ros_params.result(True)
             self._pending_walker = new      # applied at the next period boundary
             self.get_logger().info('parameters set: %s; applied from period %d' % (
                 ', '.join('%s = %r' % (p.name, p.value) for p in params), self.walker.k))
@@ -314,8 +417,21 @@ class WalkerSimNode(Node):
                 return True
         return False
 
+    def wait_active(self, executor) -> bool:
+        """Serve the lifecycle services until the node is active (False: it was shut
+        down first)."""
+        while not self.active:
+            if self.stop_requested or not self.context.ok():
+                return False
+            executor.spin_once(timeout_sec=0.1)
+        return True
+
     def run(self, executor) -> int:
         """Run the walker until ``duration`` is done; returns the exit code."""
+        if not self.wait_active(executor):
+            self.get_logger().info('shut down before it was activated')
+            return exit_codes.OK
+        self.looping = True
         if not self.wait_for_graph(executor):
             return self._not_connected()
         o = self.opts
@@ -327,6 +443,9 @@ class WalkerSimNode(Node):
         self._publish_sample()
         while self.n_end is None or self.walker.k < self.n_end:
             k = self.walker.k
+            if self.stop_requested:         # lifecycle shutdown: the run ends here
+                self.get_logger().warning('shut down (lifecycle) at period %d' % k)
+                break
             m_r, m_l = self.acquire(executor, k)
             verdict = self.advance(m_r, m_l)
             if verdict is not None:
@@ -348,6 +467,13 @@ class WalkerSimNode(Node):
             self.watchdog.arm(self.walker.t)
             self.guard.arm()
             self._close = (k, self.commands.misses)     # what counts for validity
+        if not self.active:         # inactive (lifecycle): the safe state, nothing waited
+            if self.realtime:       # for nor applied (not a deadline miss)
+                self._spin_until(executor, None, time.monotonic())
+            else:
+                executor.spin_once(timeout_sec=0.0)
+            self.commands.drop(k)
+            return self.guard.safe_state()
         if self.realtime:           # what arrived by now counts; later is a deadline miss
             self._spin_until(executor, k, time.monotonic())
         elif not self.commands.have(k):
