@@ -196,11 +196,12 @@ def test_lifecycle_and_respawn_together_are_refused_before_anything_starts():
 
 @pytest.mark.graph
 @pytest.mark.slow
-def test_cpgwalk_run_lifecycle_walks_with_the_walker_active_and_deactivates_at_the_end():
+def test_cpgwalk_run_lifecycle_walks_with_the_walker_active_and_deactivates_at_the_end(
+        cpgwalk):
     from conftest import Probe, Run, fresh_domain
     from walker_sim.cli.lifecycle_manager import GOAL, UP, LifecycleManager
     domain = fresh_domain()
-    run = Run(domain, '--lifecycle', '--duration', '6', '--set', 'walker_sim.warmup=1.0',
+    run = Run(domain, '--lifecycle', '--duration', '4', '--set', 'walker_sim.warmup=3.0',
               '--json')
     probe = Probe(domain)
     try:
@@ -215,7 +216,16 @@ def test_cpgwalk_run_lifecycle_walks_with_the_walker_active_and_deactivates_at_t
         probe.close()
     assert code == exit_codes.OK, err
     res = json.loads(out)
-    assert res['walks'] and len(res['strides']) >= 3
+    # driven through its lifecycle, the graph still equals the offline loop bit for bit
+    r = cpgwalk('closed-loop', '--duration', '4', '--warmup', '3', '--json')
+    assert r.returncode == 0, r.stderr
+    offline = json.loads(r.stdout)['strides']
+    assert res['walks'] and res['deadline_misses'] == 0
+    assert len(res['strides']) == len(offline) >= 6
+    for a, b in zip(res['strides'], offline):
+        assert a['index'] == b['index']
+        for key in ('t_start', 't_end', 'T', 'S', 'W', 'E_exp', 'eta', 'E_m'):
+            assert a[key] == pytest.approx(b[key], rel=1e-12, abs=0.0), key
     steps = [(s['node'], s['transition'], s['state'], s['ok']) for s in res['lifecycle']]
     assert steps[:6] == [(n, t, GOAL[t], True) for n, t in UP]
     # walker_sim had finished (exited) by then: the CPGs are deactivated
