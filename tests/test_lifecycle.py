@@ -69,6 +69,10 @@ def test_managed_walker_configures_activates_deactivates_and_cleans_up(ros):
     assert r.successful
     r = node.set_parameters([Parameter('max_effort', value=-1.0)])[0]
     assert not r.successful and node.safety_params.max_effort > 0
+    # a transition not allowed from here is refused, and the node goes on serving (rclpy
+    # alone would raise out of the service callback and end the node's spin)
+    assert not change(ros, Transition.TRANSITION_ACTIVATE)
+    assert state(ros) == 'unconfigured'
     # configure: the model (with the slope set while unconfigured) and the topics
     assert change(ros, Transition.TRANSITION_CONFIGURE)
     assert state(ros) == 'inactive' and not node.active
@@ -231,3 +235,21 @@ def test_cpgwalk_run_lifecycle_walks_with_the_walker_active_and_deactivates_at_t
     # walker_sim had finished (exited) by then: the CPGs are deactivated
     assert steps[6:] == [('cpg_left', 'deactivate', 'inactive', True),
                          ('cpg_right', 'deactivate', 'inactive', True)]
+
+
+@pytest.mark.graph
+def test_a_failed_transition_ends_the_run_with_exit_code_6_and_the_reason():
+    # walker_sim told to start by itself (its --set wins over --lifecycle's autostart:=false)
+    # is already active when the manager asks it to configure: rclpy refuses that
+    # transition, and the run ends there, its nodes deactivated and stopped
+    from conftest import Run, fresh_domain
+    run = Run(fresh_domain(), '--lifecycle', '--set', 'walker_sim.autostart=true', '--json')
+    code, out, err = run.wait(timeout=300)
+    assert code == exit_codes.TRANSITION_FAILED == 6, err
+    assert ('cpgwalk: error: lifecycle transition configure of walker_sim failed: the node '
+            'refused it (now active)') in err
+    res = json.loads(out)
+    assert not res['walks'] and res['strides'] == []
+    steps = [(s['node'], s['transition'], s['ok']) for s in res['lifecycle']]
+    # nothing else was touched; on the way out the active walker_sim was deactivated
+    assert steps == [('walker_sim', 'configure', False), ('walker_sim', 'deactivate', True)]

@@ -15,7 +15,9 @@ it in the safe state. With the parameter ``autostart`` (default true) the node c
 and activates itself at start-up, which is how ``cpgwalk run`` and the tests use it.
 """
 
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.lifecycle.node import LifecycleNodeMixin
 
 
 class ManagedController(LifecycleNode):
@@ -25,6 +27,23 @@ class ManagedController(LifecycleNode):
     def __init__(self, node_name, **kwargs):
         super().__init__(node_name, **kwargs)
         self.active = False
+
+    def _LifecycleNodeMixin__change_state(self, transition_id):
+        """A transition not allowed from the current state (configure while active, ...)
+        is refused, ``success: false``, and the node goes on unchanged. rclpy Jazzy's
+        ``~/change_state`` raises RCLError out of the service callback instead, which ends
+        the node's spin: a bad request from any lifecycle client would kill the driver.
+        (This overrides rclpy's private ``LifecycleNodeMixin.__change_state``, the one
+        place every transition goes through.)"""
+        try:
+            return LifecycleNodeMixin._LifecycleNodeMixin__change_state(self, transition_id)
+        except RCLError:
+            self.get_logger().error(
+                'lifecycle transition %d refused: not allowed from the state %s; allowed: %s'
+                % (transition_id, self._state_machine.current_state[1], ', '.join(
+                    '%d (%s)' % (t[0], t[1])
+                    for t in self._state_machine.available_transitions) or 'none'))
+            return TransitionCallbackReturn.FAILURE
 
     def autostart(self) -> None:
         """Configure and activate at once (the ``autostart`` parameter)."""
