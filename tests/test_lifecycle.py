@@ -253,3 +253,46 @@ def test_a_failed_transition_ends_the_run_with_exit_code_6_and_the_reason():
     steps = [(s['node'], s['transition'], s['ok']) for s in res['lifecycle']]
     # nothing else was touched; on the way out the active walker_sim was deactivated
     assert steps == [('walker_sim', 'configure', False), ('walker_sim', 'deactivate', True)]
+
+
+@pytest.mark.graph
+@pytest.mark.slow
+def test_walker_sim_deactivated_while_walking_applies_no_torque_until_activated():
+    # realtime: walker_sim deactivated for about 0.3 s through its lifecycle service; both
+    # hips get exactly zero from the period after its 'inactive' event until 'active',
+    # the walker goes on (passively), and the CPGs' moments are applied again after
+    from conftest import Run, fresh_domain
+    from test_faults import SafetyProbe
+    from walker_sim.cli.lifecycle_manager import LifecycleManager
+    domain = fresh_domain()
+    run = Run(domain, '--mode', 'realtime', '--duration', '12', '--set',
+              'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
+    probe = SafetyProbe(domain)
+    try:
+        probe.wait_strides(2, timeout=120)
+        mgr = LifecycleManager(probe.node, lambda t: probe.ex.spin_once(timeout_sec=t),
+                               20.0)
+        assert mgr.transition('walker_sim', 'deactivate').state == 'inactive'
+        probe.spin(0.3)
+        assert mgr.transition('walker_sim', 'activate').state == 'active'
+        probe.spin(0.5)
+        probe.wait_state(max(s[0] for s in probe.states) + 1500)
+    finally:
+        code, out, err = run.wait(timeout=300)
+        probe.close()
+    # OK, or NOT_VALID on a loaded host (deadline misses): the torque is what is judged
+    assert code in (exit_codes.OK, exit_codes.NOT_VALID), err
+    assert json.loads(out)['walks']
+    off = [int(e['period']) for e in probe.events if e['event'] == 'inactive']
+    assert len(off) == 1, probe.events
+    on = [int(e['period']) for e in probe.events if e['event'] == 'active'
+          and int(e['period']) > off[0]]
+    assert len(on) == 1, probe.events
+    # the state of period k carries the moment applied over period k - 1
+    during = [s for s in probe.states if off[0] + 2 <= s[0] <= on[0]]
+    assert len(during) > 100 and all(s[1] == 0.0 and s[2] == 0.0 for s in during)
+    before = [s for s in probe.states if off[0] - 500 <= s[0] < off[0]]
+    after = [s for s in probe.states if on[0] + 2 <= s[0] < on[0] + 1000]
+    for states in (before, after):
+        assert len(states) > 300
+        assert sum(s[1] != 0.0 and s[2] != 0.0 for s in states) > 0.5 * len(states)
