@@ -144,7 +144,10 @@ def check_silence(probe, first, last):
     assert any(e['event'] == 'accepted_again' and e['leg'] == 'left'
                and first <= int(e['period']) <= last for e in probe.events)
     back = [s for s in probe.states if last + 1 <= s[0] < last + 1000]
-    assert len(back) > 500 and sum(s[2] != 0.0 for s in back) > 0.5 * len(back)
+    # two strides after it: a hip stuck at zero gives none; the Matsuoka moment itself is
+    # exactly zero for part of each stride (40 % to 70 % of the states were non-zero in runs
+    # here, depending on where in the stride the silence ended)
+    assert len(back) > 500 and sum(s[2] != 0.0 for s in back) > 0.2 * len(back)
     return trip[0]
 
 
