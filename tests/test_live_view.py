@@ -117,6 +117,9 @@ def test_foxglove_client_receives_and_decodes_the_graph(foxglove_client, no_left
     try:
         pids = node_pids(run)
         assert 'foxglove_bridge' in pids
+        # connect late, as a user opening Foxglove on a running graph: the bridge got the
+        # one /tf_static message long before, and must send it again to this client
+        run.read_until('stride   1 ')
         r = subprocess.run([node, '--experimental-websocket', str(script),
                             'ws://127.0.0.1:%d' % port, '90', *topics],
                            capture_output=True, text=True, timeout=120)
