@@ -237,3 +237,51 @@ def test_walker_node_defaults_are_the_papers_run(walker_node):
     # the fixture sets only start-up options; K_h and slope are the defaults here
     assert walker_node.walker_params.hip_stiffness == 10.0
     assert walker_node.walker_params.slope == 0.0
+
+
+def test_an_event_report_waits_for_a_reader_and_then_arrives(ros):
+    """/diagnostics is volatile: a report published before any reader matched would be
+    lost (a respawned CPG's re-sync report, seen lost on a loaded machine). The reporter
+    holds it and sends it once a reader is there."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from cpg_controller.ros.reports import EventReporter
+    node = ros.add(rclpy.create_node('reporter', context=ros.ctx))
+    pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+    rep = EventReporter(node, pub, hold_s=30.0)
+    arr = DiagnosticArray(status=[DiagnosticStatus(name='reporter', message='resync')])
+    rep.publish(arr)
+    assert rep.waiting == 1                     # nobody reads /diagnostics yet
+    ros.ex.spin_once(timeout_sec=0.2)
+    assert rep.waiting == 1
+    got = []
+    ros.probe.create_subscription(DiagnosticArray, '/diagnostics', got.append, 10)
+    ros.spin_until(lambda: got, timeout=10.0)
+    assert rep.waiting == 0 and got[0].status[0].message == 'resync'
+    rep.publish(arr)                            # a reader is there: sent at once
+    assert rep.waiting == 0
+    ros.spin_until(lambda: len(got) == 2, timeout=10.0)
+
+
+def test_an_outage_ends_with_the_walkers_accepted_again_when_the_resync_report_is_lost():
+    import time
+    from types import SimpleNamespace
+    from walker_sim.cli.deploy import Outage, Respawner
+    said = []
+    watcher = SimpleNamespace(events=[])
+    t0 = time.monotonic()
+    rs = Respawner(graph=None, watcher=watcher, say=said.append, t0=t0)
+    rs.outages.append(Outage('cpg_left', died=1.0, returncode=-9, respawned=1.1))
+    # before the restart, or for the other hip: not its return
+    watcher.events.append((t0 + 0.5, 'walker_sim/safety',
+                           {'event': 'accepted_again', 'leg': 'left', 'period': '500'}))
+    watcher.events.append((t0 + 3.0, 'walker_sim/safety',
+                           {'event': 'accepted_again', 'leg': 'right', 'period': '3000'}))
+    rs.poll()
+    assert rs.outages[0].back is None and not said
+    watcher.events.append((t0 + 4.0, 'walker_sim/safety',
+                           {'event': 'accepted_again', 'leg': 'left', 'period': '4000'}))
+    watcher.events.append((t0 + 4.5, 'cpg_left', {'event': 'resync', 'period': '4100'}))
+    rs.poll()
+    out = rs.outages[0]
+    assert out.back == pytest.approx(4.0) and out.resync_period == 4000
+    assert said == [out.line()] and 'back at 4.00 s' in said[0]

@@ -29,6 +29,7 @@ from cpg_controller.ros import realtime
 from cpg_controller.ros.lifecycle import ManagedController
 from cpg_controller.ros.node_main import run_node
 from cpg_controller.ros.qos import latched_qos, sample_qos
+from cpg_controller.ros.reports import EventReporter
 from cpg_controller.ros.stamps import period_ns, set_stamp, stamp_ns
 
 
@@ -64,6 +65,7 @@ class CpgNode(ManagedController):
         self._pre_timer = self.create_timer(0.01, self._publish_pre_commands)
         self._staged = None         # (sample, params, text) of a change not yet applied
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.reports = EventReporter(self, self.pub_diag)   # the re-sync report waits for a reader
         self.add_on_set_parameters_callback(self._on_set)
         self.get_logger().info(
             'CPG %s: h = %g s, tau_c = %g s (N = %d), g_p = %g, u0 = %g'
@@ -239,7 +241,7 @@ class CpgNode(ManagedController):
                      KeyValue(key='samples_lost', value=str(lost)),
                      KeyValue(key='wall_time', value='%.6f' % time.time())]
         arr.status = [st]
-        self.pub_diag.publish(arr)
+        self.reports.publish(arr)
 
     def _publish_state(self, stamp, m):
         x = self.stepper.x

@@ -223,21 +223,35 @@ class Respawner:
         return True
 
     def poll(self) -> None:
-        """Mark the outages whose node reported its re-sync since the last poll."""
+        """Mark the outages that ended since the last poll: the node's own re-sync report,
+        or else walker_sim's safety event that its hip accepts commands again after the
+        restart (the first word wins; the re-sync report carries the period)."""
         events = self.watcher.events
         for t, node, kv in events[self._seen_events:]:
-            if kv.get('event') != 'resync':
+            out = self._open_outage(node, kv, t)
+            if out is None:
                 continue
-            for out in self.outages:
-                if out.node == node and out.back is None:
-                    try:        # when the node re-synchronised (its own system clock)
-                        t = float(kv['wall_time']) - self.wall0
-                    except (KeyError, ValueError):
-                        t = t - self.t0         # else: when the report arrived
-                    out.back = t
-                    try:
-                        out.resync_period = int(kv.get('period', ''))
-                    except ValueError:
-                        pass
-                    self.say(out.line())
+            try:        # when it happened (the reporter's system clock)
+                out.back = float(kv['wall_time']) - self.wall0
+            except (KeyError, ValueError):
+                out.back = t - self.t0          # else: when the report arrived
+            try:
+                out.resync_period = int(kv.get('period', ''))
+            except ValueError:
+                pass
+            self.say(out.line())
         self._seen_events = len(events)
+
+    def _open_outage(self, node: str, kv: dict, t: float) -> Optional[Outage]:
+        """The outage an event ends, if any."""
+        if kv.get('event') == 'resync':
+            name = node
+        elif kv.get('event') == 'accepted_again' and node == 'walker_sim/safety':
+            name = 'cpg_%s' % kv.get('leg', '')
+        else:
+            return None
+        for out in self.outages:
+            if (out.node == name and out.back is None and out.respawned is not None
+                    and t - self.t0 >= out.respawned):
+                return out
+        return None
