@@ -93,6 +93,20 @@ class Run:
         self.proc = subprocess.Popen([CPGWALK, 'run', *args], stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True, env=env_for(domain),
                                      start_new_session=True)
+        self.lines = []         # the output lines read before wait()
+
+    def read_until(self, prefix, timeout=120.0):
+        """Read output lines until one starts with ``prefix`` (wait() returns them too):
+        so a test injects its fault once the walk has started, not while a loaded
+        machine is still starting the nodes."""
+        t0 = time.monotonic()
+        while True:
+            line = self.proc.stdout.readline()
+            assert line and time.monotonic() - t0 < timeout, (
+                'no line %r within %g s:\n%s' % (prefix, timeout, ''.join(self.lines)))
+            self.lines.append(line)
+            if line.startswith(prefix):
+                return line
 
     def wait(self, timeout):
         try:
@@ -100,7 +114,7 @@ class Run:
         except subprocess.TimeoutExpired:
             self.kill()
             raise
-        return self.proc.returncode, out, err
+        return self.proc.returncode, ''.join(self.lines) + out, err
 
     def kill(self):
         """Stop the run: SIGTERM (it stops its nodes), then SIGKILL to its group (its nodes

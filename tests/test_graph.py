@@ -318,7 +318,7 @@ def test_realtime_misses_beyond_the_threshold_mark_the_run_not_valid():
     run = Run(fresh_domain(), '--mode', 'realtime', '--duration', '6', '--set',
               'walker_sim.warmup=1.0')
     pids = node_pids(run)
-    time.sleep(3.0)
+    run.read_until('stride   1 ')        # walking (a cold start may take many seconds)
     os.kill(pids['cpg_left'], signal.SIGSTOP)
     time.sleep(0.3)
     os.kill(pids['cpg_left'], signal.SIGCONT)
