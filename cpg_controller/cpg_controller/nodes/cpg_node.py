@@ -25,7 +25,7 @@ from cpg_controller.core.cpg_params import PAPER_RUN, CpgParams
 from cpg_controller.core.ramp import LiveParams, ramp_samples
 from cpg_controller.nodes.options import CpgNodeOptions
 from cpg_controller.ros import params as ros_params
-from cpg_controller.ros import realtime
+from cpg_controller.ros import cdr, realtime
 from cpg_controller.ros.lifecycle import ManagedController
 from cpg_controller.ros.node_main import run_node
 from cpg_controller.ros.qos import latched_qos, sample_qos
@@ -59,8 +59,16 @@ class CpgNode(ManagedController):
         depth = max(self.opts.qos_depth, self.stepper.n_delay + 1)
         self.pub_cmd = self.create_publisher(HipEffortCommand, '~/command', latched_qos(depth))
         self.pub_state = self.create_publisher(CpgState, '~/state', 100)
-        self.sub = self.create_subscription(JointState, '/joint_states', self._on_sample,
-                                            sample_qos(depth))
+        self._cmd_bytes = None
+        if self.opts.fast_codec:        # raw bytes, packed by cpg_controller.ros.cdr
+            self._cmd_bytes = cdr.HipEffortCommandEncoder(self.joint)
+            self._js_decoder = cdr.JointStateDecoder(cdr.WALKER_JOINT_NAMES)
+            self.sub = self.create_subscription(JointState, '/joint_states',
+                                                self._on_sample_bytes, sample_qos(depth),
+                                                raw=True)
+        else:
+            self.sub = self.create_subscription(JointState, '/joint_states',
+                                                self._on_sample, sample_qos(depth))
         self._pre = list(self.stepper.pre_commands)
         self._pre_timer = self.create_timer(0.01, self._publish_pre_commands)
         self._staged = None         # (sample, params, text) of a change not yet applied
@@ -146,15 +154,20 @@ class CpgNode(ManagedController):
     def _command(self, step, effort, feedback_step, received_ns):
         if not self.active:
             return                # inactive (lifecycle): steps, sends nothing
-        msg = self._cmd_msg       # one message object, refilled (publish serialises it)
-        set_stamp(msg.header.stamp, step * self.h_ns)
-        msg.joint_name = self.joint
-        msg.step = step
-        msg.effort = effort
-        set_stamp(msg.feedback_stamp, max(feedback_step, 0) * self.h_ns)
-        msg.feedback_step = max(feedback_step, 0)
-        set_stamp(msg.sample_received, max(received_ns, 0))
-        set_stamp(msg.published, time.time_ns())
+        if self._cmd_bytes is not None:
+            fb = max(feedback_step, 0)
+            msg = self._cmd_bytes.encode(step * self.h_ns, step, effort, fb * self.h_ns, fb,
+                                         max(received_ns, 0), time.time_ns())
+        else:
+            msg = self._cmd_msg   # one message object, refilled (publish serialises it)
+            set_stamp(msg.header.stamp, step * self.h_ns)
+            msg.joint_name = self.joint
+            msg.step = step
+            msg.effort = effort
+            set_stamp(msg.feedback_stamp, max(feedback_step, 0) * self.h_ns)
+            msg.feedback_step = max(feedback_step, 0)
+            set_stamp(msg.sample_received, max(received_ns, 0))
+            set_stamp(msg.published, time.time_ns())
         try:
             self.pub_cmd.publish(msg)
         except Exception:
@@ -172,8 +185,18 @@ class CpgNode(ManagedController):
         if not self._pre:
             self._pre_timer.cancel()
 
-    def _on_sample(self, msg):
+    def _on_sample_bytes(self, data):
         received = time.time_ns()
+        try:
+            msg = self._js_decoder.decode(data)
+        except cdr.CdrError as e:
+            self.get_logger().error('a /joint_states message that does not decode: %s; '
+                                    'ignored' % e, throttle_duration_sec=1.0)
+            return
+        self._on_sample(msg, received)
+
+    def _on_sample(self, msg, received=None):
+        received = time.time_ns() if received is None else received
         try:
             i = msg.name.index(self.joint)
             theta, omega = float(msg.position[i]), float(msg.velocity[i])
@@ -246,7 +269,7 @@ class CpgNode(ManagedController):
     def _publish_state(self, stamp, m):
         x = self.stepper.x
         s = CpgState()
-        s.header.stamp = stamp
+        set_stamp(s.header.stamp, stamp_ns(stamp))     # a message's stamp or a cdr.Stamp
         s.leg = self.opts.leg
         s.u_flexor, s.v_flexor, s.u_extensor, s.v_extensor, s.phi = x
         s.y_flexor, s.y_extensor = cpg_core.outputs(x)

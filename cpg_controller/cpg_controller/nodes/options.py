@@ -27,6 +27,10 @@ class CpgNodeOptions:
                                    'on, so that several nodes change at one period '
                                    '(cpgwalk param set cpg_left,cpg_right ...); -1: from '
                                    'the next sample.', -1, 1 << 62, live=True)
+    fast_codec: bool = param(True, '-', 'Read /joint_states and publish the commands as '
+                             'CDR bytes packed by the workspace (cpg_controller.ros.cdr: the '
+                             'same messages, about 3x cheaper per sample); false: through '
+                             'rclpy message objects.')
     autostart: bool = param(True, '-', 'Managed lifecycle: configure and activate at '
                             'start-up; false: wait for a lifecycle manager (only an active '
                             'CPG sends commands).')

@@ -7,11 +7,14 @@ closed-loop interval each time, a free domain each) in these layouts:
 * ``separate, 1 kHz readers (before)``: four processes with the topics as they were: the
   monitor reads the 1 kHz ``/walker/state`` (``monitor.latency_source=walker_state``) and
   walker_sim fills and publishes ``/walker/state`` and ``/clock`` also without a reader
-  (``walker_sim.publish_unread=true``): the baseline;
+  (``walker_sim.publish_unread=true``), and the loop's messages go through rclpy's
+  message objects (``fast_codec=false`` on walker_sim and both CPGs): the baseline;
+* ``separate, message objects``: the defaults but ``fast_codec=false`` (what the
+  workspace's CDR codec, ``cpg_controller.ros.cdr``, saves alone);
 * ``separate``: four processes, the defaults (latencies with the crossings, unread topics
-  skipped);
-* ``composed``: the defaults, all four nodes in one process on one executor
-  (``cpgwalk run --composed``);
+  skipped, the loop's messages packed and unpacked as CDR bytes);
+* ``composed, message objects`` and ``composed``: the same two, all four nodes in one
+  process on one executor (``cpgwalk run --composed``);
 
 and the offline sampled closed loop over the same simulated interval (compiled, and
 period by period in Python: the graph's arithmetic without transport). Steps per second
@@ -39,10 +42,17 @@ from walker_sim.loop import closed_loop as cl
 
 BEFORE = ['--set', 'monitor.latency_source=walker_state',
           '--set', 'walker_sim.min_state_subscribers=1',
-          '--set', 'walker_sim.publish_unread=true']
+          '--set', 'walker_sim.publish_unread=true',
+          '--set', 'walker_sim.fast_codec=false', '--set', 'cpg_left.fast_codec=false',
+          '--set', 'cpg_right.fast_codec=false']
+#: the rclpy message objects instead of the workspace's CDR codec, nothing else changed
+MESSAGE_OBJECTS = ['--set', 'walker_sim.fast_codec=false', '--set',
+                   'cpg_left.fast_codec=false', '--set', 'cpg_right.fast_codec=false']
 LAYOUTS = (  # (label, extra `cpgwalk run` arguments)
     ('separate, 1 kHz readers (before)', BEFORE),
+    ('separate, message objects', MESSAGE_OBJECTS),
     ('separate', []),
+    ('composed, message objects', ['--composed'] + MESSAGE_OBJECTS),
     ('composed', ['--composed']),
 )
 STRIDE_KEYS = ('t_start', 't_end', 'T', 'S', 'W', 'E_exp', 'eta', 'E_m')

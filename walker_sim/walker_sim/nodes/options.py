@@ -68,6 +68,10 @@ class SimNodeOptions:
     marker_period: float = param(0.04, 's', 'Sim-time period of the stick figure on '
                                  '/walker/markers (visualization_msgs/MarkerArray); 0: '
                                  'off.', 0.0, 10.0)
+    fast_codec: bool = param(True, '-', 'Publish /joint_states and read the commands as '
+                             'CDR bytes packed by the workspace (cpg_controller.ros.cdr: the '
+                             'same messages, about 3x cheaper per period); false: through '
+                             'rclpy message objects.')
     autostart: bool = param(True, '-', 'Managed lifecycle: configure and activate at '
                             'start-up; false: wait for a lifecycle manager (configure '
                             'builds the model and the topics, activate starts the loop and '

@@ -52,7 +52,7 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from cpg_controller.core.cpg_core import HIP_MOMENT_SIGN
-from cpg_controller.ros import exit_codes
+from cpg_controller.ros import cdr, exit_codes
 from cpg_controller.ros import params as ros_params
 from cpg_controller.ros.lifecycle import ManagedController
 from cpg_controller.ros.node_main import run_node
@@ -71,6 +71,9 @@ from walker_sim.nodes.markers import ground_transform, stick_figure
 from walker_sim.nodes import timing
 from walker_sim.nodes.options import SimNodeOptions
 from walker_sim.nodes.safety_guard import SafetyGuard
+
+#: /joint_states' names, in the order of its arrays
+JOINT_NAMES = cdr.WALKER_JOINT_NAMES
 
 #: how often (control periods) the walker looks whether /walker/state and /clock have
 #: readers; a topic without one is not filled or published (``publish_unread`` keeps
@@ -215,7 +218,8 @@ class WalkerSimNode(ManagedController):
         self.walker = self.guard = None
 
     def _make_topics(self, o):
-        self._js = JointState(name=['left_hip', 'right_hip'])
+        self._js = JointState(name=list(JOINT_NAMES))
+        self._js_bytes = cdr.JointStateEncoder(JOINT_NAMES) if o.fast_codec else None
         self._ws = WalkerState()
         self._energy = np.zeros(3)
         self._clock_msg = Clock()
@@ -239,9 +243,18 @@ class WalkerSimNode(ManagedController):
             self.pub_tf_static = self.create_publisher(TFMessage, '/tf_static',
                                                        latched_qos(1))
             self._tf_slope = None
-        self.subs = [self.create_subscription(
-            HipEffortCommand, '/cpg_%s/command' % leg,
-            lambda m, leg=leg: self._on_command(leg, m), latched_qos(depth)) for leg in LEGS]
+        if o.fast_codec:        # raw bytes, decoded by cpg_controller.ros.cdr
+            self._cmd_decoders = {leg: cdr.HipEffortCommandDecoder('%s_hip' % leg)
+                                  for leg in LEGS}
+            self.subs = [self.create_subscription(
+                HipEffortCommand, '/cpg_%s/command' % leg,
+                lambda b, leg=leg: self._on_command_bytes(leg, b), latched_qos(depth),
+                raw=True) for leg in LEGS]
+        else:
+            self.subs = [self.create_subscription(
+                HipEffortCommand, '/cpg_%s/command' % leg,
+                lambda m, leg=leg: self._on_command(leg, m), latched_qos(depth))
+                for leg in LEGS]
 
     # -- start-up -------------------------------------------------------------------------
     def _initial_state(self):
@@ -287,6 +300,15 @@ class WalkerSimNode(ManagedController):
         self._pending_walker = None
 
     # -- commands -------------------------------------------------------------------------
+    def _on_command_bytes(self, leg, data):
+        try:
+            m = self._cmd_decoders[leg].decode(data)
+        except cdr.CdrError as e:           # never applied; the type's own bytes decode
+            self.get_logger().error('a command for hip %s that does not decode: %s; ignored'
+                                    % (leg, e), throttle_duration_sec=1.0)
+            return
+        self._on_command(leg, m)
+
     def _on_command(self, leg, m):
         if not self.context.ok():
             return                  # shutting down
@@ -304,12 +326,15 @@ class WalkerSimNode(ManagedController):
         t_ns = k * self.h_ns
         y = self.walker.y
         applied = self.guard.applied       # what the safety layer let through [N m]
-        js = self._js            # message objects are refilled: publish serialises them
-        set_stamp(js.header.stamp, t_ns)
-        js.position = [float(y[wm.TH_L]), float(y[wm.TH_R])]
-        js.velocity = [float(y[wm.OM_L]), float(y[wm.OM_R])]
-        js.effort = ([applied['left'], applied['right']] if self.closed
-                     else [0.0, 0.0])
+        position = (float(y[wm.TH_L]), float(y[wm.TH_R]))       # JOINT_NAMES' order
+        velocity = (float(y[wm.OM_L]), float(y[wm.OM_R]))
+        effort = (applied['left'], applied['right']) if self.closed else (0.0, 0.0)
+        if self._js_bytes is not None:
+            js = self._js_bytes.encode(t_ns, position, velocity, effort)
+        else:
+            js = self._js        # message objects are refilled: publish serialises them
+            set_stamp(js.header.stamp, t_ns)
+            js.position, js.velocity, js.effort = list(position), list(velocity), list(effort)
         self.commands.sample_published(k, time.time_ns())
         self.pub_js.publish(js)
         if self.closed:
