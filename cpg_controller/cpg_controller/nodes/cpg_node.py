@@ -4,7 +4,8 @@ One process per leg (``leg:=left|right``, node names ``cpg_left``/``cpg_right`` 
 remapping ``__node``). Subscribes to ``/joint_states``; for the sample of period k it runs
 the stepper once and publishes the command for period k + N on ``~/command``
 (``cpg_msgs/HipEffortCommand``, stamped t_{k+N}); every ``state_decimation``-th sample it
-publishes its internal state on ``~/state``. The N commands the defined history implies
+publishes its internal state on ``~/state`` while that topic has a reader. The loop's
+messages go as CDR bytes (``ros.cdr``; ``fast_codec:=false``: rclpy message objects). The N commands the defined history implies
 (periods 0 .. N-1) go out as soon as the walker's subscription is matched, so the walker
 can start. A sample more than N periods ahead of the one expected (the node was restarted
 while the walker ran, or lost samples) re-synchronises it with the walker's period counter
@@ -38,6 +39,11 @@ def node_defaults(name: str) -> CpgNodeOptions:
     else the left one."""
     return CpgNodeOptions(leg='right' if name.endswith('right') else 'left')
 
+#: how often (samples) the node looks whether ~/state has a reader: without one the
+#: state is not filled or published (a reader gets it from at most 50 samples after it
+#: matched; a recorder is a reader, so bags are unchanged)
+STATE_READER_CHECK = 50
+
 
 class CpgNode(ManagedController):
     """One leg's CPG over real transport (see the module docstring); a managed node
@@ -56,6 +62,7 @@ class CpgNode(ManagedController):
         self.joint = '%s_hip' % self.opts.leg
         self.samples_missed = 0
         self.samples_seen = 0
+        self._state_read = True     # ~/state has a reader (looked up every 50 samples)
         depth = max(self.opts.qos_depth, self.stepper.n_delay + 1)
         self.pub_cmd = self.create_publisher(HipEffortCommand, '~/command', latched_qos(depth))
         self.pub_state = self.create_publisher(CpgState, '~/state', 100)
@@ -237,7 +244,9 @@ class CpgNode(ManagedController):
             return
         self.samples_seen += 1
         self._command(step, m, k, received)
-        if self.samples_seen % self.opts.state_decimation == 0:
+        if self.samples_seen % STATE_READER_CHECK == 0:
+            self._state_read = self.pub_state.get_subscription_count() > 0
+        if self._state_read and self.samples_seen % self.opts.state_decimation == 0:
             self._publish_state(msg.header.stamp, m)
 
     def _resync(self, k, theta, omega):

@@ -77,7 +77,8 @@ JOINT_NAMES = cdr.WALKER_JOINT_NAMES
 
 #: how often (control periods) the walker looks whether /walker/state and /clock have
 #: readers; a topic without one is not filled or published (``publish_unread`` keeps
-#: publishing them). The markers (every 40 periods) always go out, as before.
+#: publishing them). The same for the stick figure (every 40 periods): a MarkerArray
+#: costs about three periods' worth of work to publish, for nobody when nothing draws it.
 READER_CHECK = 50
 
 #: a reliable reader may be seconds behind at the end (a recorder): wait this long for
@@ -182,7 +183,7 @@ class WalkerSimNode(ManagedController):
         self.closed = False
         self.commands = CommandBuffer(LEGS, ring=max(min(o.qos_depth, 100000), 16))
         self.latencies = LatencyLog()   # handed out with each crossing (the monitor's)
-        self._read = (True, True)           # /walker/state, /clock read?
+        self._read = (True, True, True)     # /walker/state, /clock, /walker/markers read?
         self.timing = timing.recorder(self.timing_opts, None if self.n_end is None
                                       else self.n_end + 1)
         self._miss_report = -1e9    # steady-clock time of the last miss report
@@ -342,8 +343,13 @@ class WalkerSimNode(ManagedController):
                                self.commands.applied['left'].latency)
         if k % READER_CHECK == 0:
             self._read = tuple(self.opts.publish_unread or p.get_subscription_count() > 0
-                               for p in (self.pub_ws, self.pub_clock))
-        markers = self.marker_every and k % self.marker_every == 0
+                               for p in (self.pub_ws, self.pub_clock, self.pub_markers or
+                                         self.pub_ws))
+        tick = self.marker_every and k % self.marker_every == 0
+        if tick and self.walker.params.slope != self._tf_slope:   # latched: always
+            self._tf_slope = self.walker.params.slope
+            self.pub_tf_static.publish(ground_transform(t_ns, self._tf_slope))
+        markers = tick and self._read[2]
         if self._read[0] or markers:
             ws = self._walker_state(k, t_ns, y)
             if self._read[0]:
@@ -352,9 +358,6 @@ class WalkerSimNode(ManagedController):
             set_stamp(self._clock_msg.clock, t_ns)
             self.pub_clock.publish(self._clock_msg)
         if markers:
-            if self.walker.params.slope != self._tf_slope:
-                self._tf_slope = self.walker.params.slope
-                self.pub_tf_static.publish(ground_transform(t_ns, self._tf_slope))
             self.pub_markers.publish(stick_figure(
                 t_ns, self.walker.params.slope, (ws.x_hip, ws.y_hip),
                 (ws.foot_x_right, ws.foot_y_right, ws.foot_x_left, ws.foot_y_left),
