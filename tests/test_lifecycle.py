@@ -200,13 +200,14 @@ def test_lifecycle_and_respawn_together_are_refused_before_anything_starts():
 
 @pytest.mark.graph
 @pytest.mark.slow
+@pytest.mark.parametrize('layout', [[], ['--composed']], ids=['separate', 'composed'])
 def test_cpgwalk_run_lifecycle_walks_with_the_walker_active_and_deactivates_at_the_end(
-        cpgwalk):
+        cpgwalk, layout):
     from conftest import Probe, Run, fresh_domain
     from walker_sim.cli.lifecycle_manager import GOAL, UP, LifecycleManager
     domain = fresh_domain()
-    run = Run(domain, '--lifecycle', '--duration', '4', '--set', 'walker_sim.warmup=3.0',
-              '--json')
+    run = Run(domain, '--lifecycle', *layout, '--duration', '4', '--set',
+              'walker_sim.warmup=3.0', '--json')
     probe = Probe(domain)
     try:
         probe.wait_strides(2, timeout=300)
@@ -232,6 +233,10 @@ def test_cpgwalk_run_lifecycle_walks_with_the_walker_active_and_deactivates_at_t
             assert a[key] == pytest.approx(b[key], rel=1e-12, abs=0.0), key
     steps = [(s['node'], s['transition'], s['state'], s['ok']) for s in res['lifecycle']]
     assert steps[:6] == [(n, t, GOAL[t], True) for n, t in UP]
+    if layout:
+        # composed: the CPGs live in walker_sim's process and end with it
+        assert steps[6:] == []
+        return
     # walker_sim had finished (exited) by then: the CPGs are deactivated
     assert steps[6:] == [('cpg_left', 'deactivate', 'inactive', True),
                          ('cpg_right', 'deactivate', 'inactive', True)]
