@@ -285,3 +285,37 @@ def test_an_outage_ends_with_the_walkers_accepted_again_when_the_resync_report_i
     out = rs.outages[0]
     assert out.back == pytest.approx(4.0) and out.resync_period == 4000
     assert said == [out.line()] and 'back at 4.00 s' in said[0]
+
+
+def test_walker_publishes_the_stick_figure_only_while_it_has_a_reader(ros):
+    """A MarkerArray is the dearest message of a period; nobody reading it, it is not
+    built; a reader gets it from the next reader check on (every 50 periods). /tf_static,
+    latched, goes out either way."""
+    from visualization_msgs.msg import MarkerArray
+    from walker_sim.nodes import walker_sim_node as wsn
+    node = ros.add(wsn.WalkerSimNode(context=ros.ctx, parameter_overrides=[
+        Parameter('initial_state', value='stored'), Parameter('warmup', value=0.0),
+        Parameter('control', value='none'), Parameter('marker_period', value=0.002)]))
+    sent = {'markers': 0, 'tf': 0}
+    for key, pub in (('markers', node.pub_markers), ('tf', node.pub_tf_static)):
+        orig = pub.publish
+        pub.publish = lambda m, orig=orig, key=key: (sent.__setitem__(key, sent[key] + 1),
+                                                      orig(m))
+
+    def periods(n):
+        for _ in range(n):
+            node.advance(0.0, 0.0)
+            node._publish_sample()
+    periods(wsn.READER_CHECK)           # until the first reader check: sent (as before)
+    assert sent['tf'] == 1
+    sent['markers'] = 0
+    periods(2 * wsn.READER_CHECK)
+    assert sent == {'markers': 0, 'tf': 1}
+    got = []
+    ros.probe.create_subscription(MarkerArray, '/walker/markers', got.append, 10)
+    ros.spin_until(lambda: node.pub_markers.get_subscription_count() > 0)
+    periods(2 * wsn.READER_CHECK)
+    # periods 151 .. 250: from the check at period 200 on, one every 2 periods (200 .. 250)
+    assert node.walker.k == 5 * wsn.READER_CHECK
+    assert sent['markers'] == wsn.READER_CHECK // 2 + 1 and sent['tf'] == 1
+    ros.spin_until(lambda: got)
