@@ -40,7 +40,7 @@ from cpg_controller.nodes.realtime_options import RealtimeOptions
 MCL_CURRENT = 1
 MCL_FUTURE = 2
 FULL_EVERY = 60        # every 60th collection is a full one (generation 2)
-REPORT_DELAY = 2.0     # [s] after start-up, the refusals go out on /diagnostics
+REPORT_HOLD = 30.0     # [s] the refusals wait this long on /diagnostics for a reader
 
 
 @dataclasses.dataclass(frozen=True)
@@ -196,14 +196,16 @@ class Realtime:
             else:
                 log.warning('realtime: %s: %s' % (s.name, s.detail))
         if any(not s.ok for s in self.settings):
-            # on /diagnostics once the graph had time to match the publisher
+            # on /diagnostics as soon as a reader has matched (ros.reports: a report sent
+            # before would be lost; a fixed delay was not enough on a loaded machine)
             from diagnostic_msgs.msg import DiagnosticArray
+            from cpg_controller.ros.reports import EventReporter
             self._pub = self.node.create_publisher(DiagnosticArray, '/diagnostics', 10)
-            self._once = self.node.create_timer(REPORT_DELAY, self._report)
+            self._reports = EventReporter(self.node, self._pub, hold_s=REPORT_HOLD)
+            self._report()
         return self.settings
 
     def _report(self) -> None:
-        self._once.cancel()
         refused = [s for s in self.settings if not s.ok]
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
         arr = DiagnosticArray()
@@ -216,7 +218,7 @@ class Realtime:
             KeyValue(key=s.name, value=('applied: ' if s.ok else 'refused: ') + s.detail)
             for s in self.settings]
         arr.status = [st]
-        self._pub.publish(arr)
+        self._reports.publish(arr)
 
     def close(self) -> None:
         """Log the collector's record (and turn automatic collection back on)."""
