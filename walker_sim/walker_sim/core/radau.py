@@ -68,7 +68,7 @@ class Radau:
                  max_events: int = 10_000_000, newton_maxit: int = 7,
                  zeno_events: int = 200, zeno_window: float = 0.01,
                  fixed_step: float = 0.0, theta_jac: float = 1e-3,
-                 h_event_adapt: bool = False,
+                 h_event_adapt: bool = False, extrapolate: bool = False,
                  log_capacity: int = 4096, step_log: int = 0, bound: bool = False):
         if not (0.0 < rtol < 1e-2):
             raise ValueError('rtol = %r out of range; allowed: 0 < rtol < 1e-2' % (rtol,))
@@ -103,6 +103,9 @@ class Radau:
         # previous switch of that function (kept in mem), not h_event (radau_kernels)
         self.opt[k.O_THETA_JAC] = theta_jac
         self.opt[k.O_HEV_ADAPT] = 1.0 if h_event_adapt else 0.0
+        # extrapolate: Newton starts from the previous step's polynomial (same mode only)
+        # and may stop after one iteration, as in RADAU5 (radau_kernels, O_EXTRAP)
+        self.opt[k.O_EXTRAP] = float(extrapolate)
         self.mem = np.zeros(k.N_MEM + len(model.event_kind))
         self.counters = np.zeros(k.N_CNT, dtype=np.int64)
         self.ev_kind = np.ascontiguousarray(model.event_kind, dtype=np.int64)

@@ -95,14 +95,20 @@ TOL_T = 1e-12        # time tolerance of a located switch [s]
 
 # Layout of the float option vector.
 O_RTOL, O_HMAX, O_HMIN, O_HINIT, O_HEVENT, O_NERR, O_MAXSTEPS, O_MAXEVENTS, O_MAXIT, \
-    O_NDYN, O_MAXREC, O_ZENO_N, O_ZENO_DT, O_FIXED, O_THETA_JAC, O_HEV_ADAPT = range(16)
-N_OPT = 16
+    O_NDYN, O_MAXREC, O_ZENO_N, O_ZENO_DT, O_FIXED, O_THETA_JAC, O_HEV_ADAPT, \
+    O_EXTRAP = range(17)
+N_OPT = 17
 # O_THETA_JAC: recompute the Jacobian after a step whose Newton contracted slower than
 # this (THETA_JAC by default). O_HEV_ADAPT > 0: the first step after a mode switch starts
 # from the first step accepted after the previous switch of the same function (kept in
 # mem[N_MEM + i]), instead of h_event each time: the contact transient after an impact
 # is then entered at about the step size it needs, without the rejections and Newton
-# failures of coming down from h_event.
+# failures of coming down from h_event. O_EXTRAP > 0: Newton starts from the previous
+# accepted step's collocation polynomial extrapolated to the new stages (as Hairer's
+# RADAU5 does), not from zero stage increments, whenever that step was in the same mode
+# (not after a switch or a Newton failure, nor at the start of a call), and may then stop
+# after its first iteration when the contraction estimate carried over says it has
+# converged (see :func:`newton`).
 # Layout of the float memory vector carried from call to call.
 M_H, M_ETA, M_JOK, M_LAST_REJ = range(4)
 N_MEM = 4            # then, with O_HEV_ADAPT, one first-step size per switching function
@@ -281,8 +287,11 @@ def build_lu(jac, h, ar, pr, ac, pc):
 
 @njit(cache=True)
 def newton(rhs, t, y0, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnewt, eta_in,
-           ftmp, ytmp, w0, w1, r0, r1, fst, cnt):
+           ftmp, ytmp, w0, w1, r0, r1, fst, cnt, first_ok):
     """Simplified Newton on the stage equations. z (3 x n) holds the guess and the result.
+    first_ok: the guess is an extrapolation (O_EXTRAP), and the first iteration may already
+    count as converged by the contraction estimate eta_in ** 0.8 of the previous step, as
+    in RADAU5; otherwise at least two iterations are done (the second measures theta).
 
     Returns (converged, iterations, theta, eta).
     """
@@ -330,7 +339,7 @@ def newton(rhs, t, y0, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnew
             eta = theta / (1.0 - theta)
             if theta ** (maxit - 1 - it) / (1.0 - theta) * dn > fnewt:
                 return False, it + 1, theta, eta
-        if (it > 0 and eta * dn <= fnewt) or dn == 0.0:
+        if ((it > 0 or first_ok) and eta * dn <= fnewt) or dn == 0.0:
             return True, it + 1, theta, eta
         dn_old = dn
     return False, maxit, theta, eta
@@ -423,13 +432,13 @@ def locate_root(events, t0, h, y0, q, p, idx, ga, gb, ytmp, gtmp, tol_t):
 
 @njit(cache=True, inline='always')
 def step_core(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnewt, eta,
-              ftmp, ytmp, w0, w1, r0, r1, fst, cnt):
+              ftmp, ytmp, w0, w1, r0, r1, fst, cnt, first_ok):
     ok = build_lu(jac, h, ar, pr, ac, pc)
     cnt[C_LU] += 1
     if not ok:
         return False, 0, 2.0, eta
     return newton(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnewt, eta,
-                  ftmp, ytmp, w0, w1, r0, r1, fst, cnt)
+                  ftmp, ytmp, w0, w1, r0, r1, fst, cnt, first_ok)
 
 
 # ---------------------------------------------------------------------------------------
@@ -494,18 +503,31 @@ def next_step(t, t_end, h, f0, steps, opt, cnt, hl, io, h_cap, cap_left):
 
 @njit(cache=True)
 def trial_step(rhs, t, y, h, p, s, atol, rtol, nerr, maxit, fnewt, eta, z, jac, ar, pr, ac,
-               pc, scale, ftmp, ytmp, w0, w1, r0, r1, fst, cnt):
-    """Newton on the stage equations of the step [t, t + h] from zero stage increments z
-    (a guess that is safe across switches), with the error scales of y. Returns (ok, nit,
-    theta, eta_new) as :func:`newton`."""
+               pc, scale, ftmp, ytmp, w0, w1, r0, r1, fst, cnt, q, ratio, first_ok):
+    """Newton on the stage equations of the step [t, t + h] with the error scales of y,
+    from zero stage increments z (a guess that is safe across switches) when ratio <= 0,
+    else (O_EXTRAP) from the polynomial q of the previous step, which ended at t, read at
+    the new stages: ratio = h / (that step's size). Returns (ok, nit, theta, eta_new) as
+    :func:`newton`."""
     n = y.shape[0]
     for i in range(n):
         scale[i] = atol[i] + rtol * abs(y[i])
-    for k in range(3):
-        for i in range(n):
-            z[k, i] = 0.0
+    if ratio > 0.0:
+        # z_k = u(1 + c_k ratio) - u(1), u the previous step's polynomial (u(1) = y)
+        for k in range(3):
+            th = 1.0 + C[k] * ratio
+            th2 = th * th
+            d0 = th - 1.0
+            d1 = th2 - 1.0
+            d2 = th2 * th - 1.0
+            for i in range(n):
+                z[k, i] = q[0, i] * d0 + q[1, i] * d1 + q[2, i] * d2
+    else:
+        for k in range(3):
+            for i in range(n):
+                z[k, i] = 0.0
     return step_core(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnewt,
-                     eta, ftmp, ytmp, w0, w1, r0, r1, fst, cnt)
+                     eta, ftmp, ytmp, w0, w1, r0, r1, fst, cnt, ratio > 0.0 and first_ok)
 
 
 @njit(cache=True)
@@ -670,7 +692,8 @@ def step_to_switch(rhs, t, y, h, th_stop, p, s, opt, fnewt, eta, eta_new, ts, ys
             ok, nit, theta, eta_new = step_core(rhs, t, y, hs, p, s, w.z, w.jac, w.ar, w.pr,
                                                 w.ac, w.pc, w.scale, int(opt[O_NERR]),
                                                 int(opt[O_MAXIT]), fnewt, eta, w.ftmp,
-                                                w.ytmp, w.w0, w.w1, w.r0, w.r1, w.fst, cnt)
+                                                w.ytmp, w.w0, w.w1, w.r0, w.r1, w.fst, cnt,
+                                                False)
             if ok:
                 poly_coeffs(w.z, w.q)
                 for i in range(y.shape[0]):
@@ -757,6 +780,8 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
     theta_jac = opt[O_THETA_JAC] if opt[O_THETA_JAC] > 0.0 else THETA_JAC
     adapt = opt[O_HEV_ADAPT] > 0.0 and fixed <= 0.0 and mem.shape[0] >= N_MEM + s.shape[0]
     after = -1           # the switch the step being tried follows (adapt), else -1
+    extrap = opt[O_EXTRAP] > 0.0 and fixed <= 0.0
+    h_prev = 0.0         # extrap: size of the accepted step whose polynomial is in q, or 0
     jac, ar, pr, ac, pc, z, q, fst, f0, y1, scale, ftmp, ytmp, err, w0, w1, r0, r1, g0, g1, \
         order = w[:21]                          # the arrays of the per-step pieces
     steps, jac_fresh, need_jac = 0, False, True
@@ -774,13 +799,16 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
             jac_fresh, need_jac = True, False
         ok, nit, theta, eta_new = trial_step(rhs, t, y, h, p, s, atol, rtol, nerr, maxit,
                                              fnewt, eta, z, jac, ar, pr, ac, pc, scale, ftmp,
-                                             ytmp, w0, w1, r0, r1, fst, cnt)
+                                             ytmp, w0, w1, r0, r1, fst, cnt, q,
+                                             h / h_prev if h_prev > 0.0 else 0.0,
+                                             opt[O_EXTRAP] > 1.5)
         steps += 1
         cnt[C_STEPS] += 1
         if not ok:
             # Newton failed at this h: do not come back to it for the next 20 steps
             cnt[C_NFAIL] += 1
             h_cap, cap_left, h, last_rej = h, 20, h * 0.5, True
+            h_prev = 0.0
             need_jac = need_jac or not jac_fresh
             if h < opt[O_HMIN]:
                 return ST_HMIN, t, h, eta, last_rej
@@ -811,6 +839,8 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
                 h_cap_ev = opt[O_HEVENT] if opt[O_HEVENT] > 0.0 else opt[O_HMAX]
                 mem[N_MEM + after] = min(h_new, 2.0 * h_first, h_cap_ev)
                 after = -1
+            if extrap:
+                h_prev = h
             eta, h, last_rej, jac_fresh = eta_new, h_new, False, False
             need_jac = need_jac or theta > theta_jac
             continue
@@ -822,6 +852,7 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
         if status == ST_EVENTS or status == ST_NAN:
             return status, t, h, eta, last_rej
         last_rej = False
+        h_prev = 0.0
         if ev_kind[i_stop] == EV_SWITCH:
             need_jac = True
             if adapt:
