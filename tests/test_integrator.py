@@ -233,3 +233,63 @@ def test_step_that_overflows_stops_with_nan_status(fixed_step):
     else:
         assert t_overflow - 0.02 <= res.t < t_overflow
     assert integ.y[0] == pytest.approx(1.7e308 + res.t * 1e307, rel=1e-12)
+
+
+# --- the extrapolated Newton start (Radau(extrapolate=True)) ----------------------------
+
+def test_extrapolated_newton_start_keeps_the_accuracy():
+    # the same collocation equations solved from another guess: the error still follows
+    # the tolerance (the quadrature y[2] included). (A linear model with its exact
+    # Jacobian converges in the two iterations Newton always does, from any guess: the
+    # savings are shown on the walker below.)
+    p = np.array([2.0])
+    t = 10.0
+    exact = np.array([np.cos(2 * t), -2 * np.sin(2 * t), t / 2 + np.sin(4 * t) / 8])
+    errs = []
+    for rtol in (1e-5, 1e-7, 1e-9):
+        out = {}
+        for ex in (False, True):
+            integ = Radau(Oscillator, rtol=rtol, hmax=1.0, extrapolate=ex)
+            integ.reset(0.0, [1.0, 0.0, 0.0], p)
+            assert integ.advance(t, p).status == 0
+            out[ex] = (np.max(np.abs(integ.y - exact)), integ.stats()['rhs_evals'])
+        errs.append(out[True][0])
+        assert out[True][0] < 10.0 * max(out[False][0], rtol), (rtol, out)
+    assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-7, errs
+
+
+def _passive(rtol, duration=6.0, **opts):
+    from walker_sim.core import walker_model as wm
+    params = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
+    model = WalkerModel(params)
+    p = model.param_vector()
+    y0, _, _ = default_initial_state(params)
+    integ = Radau(model, rtol=rtol, log_capacity=10000, **opts)
+    integ.reset(0.0, y0, p)
+    integ.s[wm.G_SECTION] = 1.0
+    res = integ.advance(duration, p)
+    assert res.status == 0, res.message
+    up = [(t, y) for t, i, d, y in zip(res.event_t, res.event_index, res.event_dir,
+                                       res.event_y) if i == wm.G_SECTION and d > 0]
+    (t0, ya), (t1, yb) = up[-2], up[-1]
+    e = float(np.sum(model.energy(integ.y, p)) - np.sum(model.energy(y0, p)))
+    return t1 - t0, yb[wm.X_H] - ya[wm.X_H], integ.y[wm.W_GROUND], e, integ.stats()
+
+
+def test_extrapolated_start_keeps_the_passive_gait_and_the_energy_balance():
+    """The passive benchmark's 'after' setting with the extrapolated Newton start: T, S
+    and the ground dissipation W_g as close to the rtol 1e-11 reference as without it,
+    to within the tolerance; the power balance E(t) - E(0) = W_g (passive walker) as good
+    as with the defaults at rtol 1e-6; at least 15 % fewer right-hand side evaluations."""
+    T_ref, S_ref, Wg_ref, _, _ = _passive(1e-11)
+    *_, W_def, dE_def, _ = _passive(1e-6)
+    base = dict(atol_scale=5e-3, h_event_adapt=True, theta_jac=3e-3)
+    for rtol in (2e-5, 1e-5, 5e-6):
+        T0, S0, W0, dE0, st0 = _passive(rtol, **base)
+        T, S, W_g, dE, st = _passive(rtol, extrapolate=True, **base)
+        err0 = max(abs(T0 - T_ref) / T_ref, abs(S0 - S_ref) / S_ref)
+        err = max(abs(T - T_ref) / T_ref, abs(S - S_ref) / S_ref)
+        assert err <= max(3.0 * err0, rtol), (rtol, err, err0)
+        assert W_g == pytest.approx(Wg_ref, rel=max(1e-4, 3.0 * abs(W0 / Wg_ref - 1.0)))
+        assert abs(dE - W_g) <= 1.5 * abs(dE_def - W_def), (rtol, dE - W_g)
+        assert st['rhs_evals'] < 0.85 * st0['rhs_evals'], (rtol, st, st0)

@@ -14,7 +14,10 @@ The settings measured here:
 * ``after``: rtol r with the absolute tolerances scaled by ``atol_scale`` (so the contact
   is resolved by its absolute scale and the swing by rtol) and ``h_event_adapt`` (the first
   step after a switch is the one that worked after that switch the last time, instead of
-  h_event), at r and r / 2 (atol halved with it) to show the metrics converge.
+  h_event), ``extrapolate`` (Newton starts from the previous step's polynomial within a
+  mode, not from zero) and ``theta_jac = 3e-3`` (with that start the Newton contraction
+  is measured from a better guess, and a Jacobian is kept a little longer), at r and
+  r / 2 (atol halved with it) to show the metrics converge.
 
 Errors are those of the last stride's T and S and of the ground dissipation quadrature
 W_g at the end, against the defaults at rtol 1e-12; speed is simulated seconds per CPU
@@ -40,8 +43,10 @@ from walker_sim.json_util import json_safe
 #: (label, Radau options): each setting at a tolerance and at half of it (rtol and the
 #: absolute tolerances rtol * atol_scale * model.atol both halved)
 BEFORE = (('before', dict(rtol=1e-6)), ('before', dict(rtol=5e-7)))
-AFTER = (('after', dict(rtol=2e-5, atol_scale=5e-3, h_event_adapt=True)),
-         ('after', dict(rtol=1e-5, atol_scale=5e-3, h_event_adapt=True)))
+AFTER = (('after', dict(rtol=2e-5, atol_scale=5e-3, h_event_adapt=True, extrapolate=True,
+                        theta_jac=3e-3)),
+         ('after', dict(rtol=1e-5, atol_scale=5e-3, h_event_adapt=True, extrapolate=True,
+                        theta_jac=3e-3)))
 GOAL_X, GOAL_ERR = 500.0, 1e-5
 
 
@@ -75,6 +80,7 @@ def run_one(params, y0, duration, repeats, **opts):
     return {'wall': best, 'T': T, 'S': S, 'W_g': float(integ.y[wm.W_GROUND]),
             'strides': n - 1, 'steps': st['steps'], 'rejected': st['rejected'],
             'newton_failures': st['newton_failures'], 'jacobians': st['jacobians'],
+            'rhs_evals': st['rhs_evals'],
             'status': res.status}
 
 
@@ -117,13 +123,15 @@ def print_table(res):
           'errors relative to rtol = 1e-12 (T = %.9f s, S = %.9f m)'
           % (res['duration'], res['reference']['T'], res['reference']['S']))
     print('  (x realtime: simulated seconds per CPU second of the integrating process)')
-    print('  %-7s %-50s %7s %5s %6s %10s %9s %9s %9s' % (
-        'setting', 'Radau options', 'steps', 'rej', 'Nfail', 'x realtime', 'err T,S',
-        'err W_g', 'strides'))
+    w = max(len(_opts(r['opts'])) for r in res['rows'])
+    print('  %-7s %-*s %7s %5s %6s %6s %8s %10s %9s %9s %7s' % (
+        'setting', w, 'Radau options', 'steps', 'rej', 'Nfail', 'jac', 'f evals',
+        'x realtime', 'err T,S', 'err W_g', 'strides'))
     for r in res['rows']:
-        print('  %-7s %-50s %7d %5d %6d %10.1f %9.1e %9.1e %9d' % (
-            r['label'], _opts(r['opts']), r['steps'], r['rejected'], r['newton_failures'],
-            r['x_realtime'], r['err'], r['err_W_g'], r['strides']))
+        print('  %-7s %-*s %7d %5d %6d %6d %8d %10.1f %9.1e %9.1e %7d' % (
+            r['label'], w, _opts(r['opts']), r['steps'], r['rejected'],
+            r['newton_failures'], r['jacobians'], r['rhs_evals'], r['x_realtime'], r['err'],
+            r['err_W_g'], r['strides']))
     b, a = res['before'], res['after']
 
     def fig(r):

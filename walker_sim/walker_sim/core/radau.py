@@ -103,9 +103,9 @@ class Radau:
         # previous switch of that function (kept in mem), not h_event (radau_kernels)
         self.opt[k.O_THETA_JAC] = theta_jac
         self.opt[k.O_HEV_ADAPT] = 1.0 if h_event_adapt else 0.0
-        # extrapolate: Newton starts from the previous step's polynomial (same mode only)
-        # and may stop after one iteration, as in RADAU5 (radau_kernels, O_EXTRAP)
-        self.opt[k.O_EXTRAP] = float(extrapolate)
+        # extrapolate: Newton starts from the previous step's polynomial (same mode only),
+        # as in RADAU5, instead of zero stage increments (radau_kernels, O_EXTRAP)
+        self.opt[k.O_EXTRAP] = 1.0 if extrapolate else 0.0
         self.mem = np.zeros(k.N_MEM + len(model.event_kind))
         self.counters = np.zeros(k.N_CNT, dtype=np.int64)
         self.ev_kind = np.ascontiguousarray(model.event_kind, dtype=np.int64)

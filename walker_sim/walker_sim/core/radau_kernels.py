@@ -106,9 +106,10 @@ N_OPT = 17
 # failures of coming down from h_event. O_EXTRAP > 0: Newton starts from the previous
 # accepted step's collocation polynomial extrapolated to the new stages (as Hairer's
 # RADAU5 does), not from zero stage increments, whenever that step was in the same mode
-# (not after a switch or a Newton failure, nor at the start of a call), and may then stop
-# after its first iteration when the contraction estimate carried over says it has
-# converged (see :func:`newton`).
+# (not after a switch, a recorded crossing or a Newton failure, nor at the start of a
+# call). Newton still does at least two iterations: RADAU5's acceptance after the first
+# one (by the contraction estimate of the previous step) was measured and not kept (it
+# let the errors of T, S reach 1e-5 at rtol 2e-5, for 5 % more speed).
 # Layout of the float memory vector carried from call to call.
 M_H, M_ETA, M_JOK, M_LAST_REJ = range(4)
 N_MEM = 4            # then, with O_HEV_ADAPT, one first-step size per switching function
@@ -287,11 +288,8 @@ def build_lu(jac, h, ar, pr, ac, pc):
 
 @njit(cache=True)
 def newton(rhs, t, y0, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnewt, eta_in,
-           ftmp, ytmp, w0, w1, r0, r1, fst, cnt, first_ok):
+           ftmp, ytmp, w0, w1, r0, r1, fst, cnt):
     """Simplified Newton on the stage equations. z (3 x n) holds the guess and the result.
-    first_ok: the guess is an extrapolation (O_EXTRAP), and the first iteration may already
-    count as converged by the contraction estimate eta_in ** 0.8 of the previous step, as
-    in RADAU5; otherwise at least two iterations are done (the second measures theta).
 
     Returns (converged, iterations, theta, eta).
     """
@@ -339,7 +337,7 @@ def newton(rhs, t, y0, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnew
             eta = theta / (1.0 - theta)
             if theta ** (maxit - 1 - it) / (1.0 - theta) * dn > fnewt:
                 return False, it + 1, theta, eta
-        if ((it > 0 or first_ok) and eta * dn <= fnewt) or dn == 0.0:
+        if (it > 0 and eta * dn <= fnewt) or dn == 0.0:
             return True, it + 1, theta, eta
         dn_old = dn
     return False, maxit, theta, eta
@@ -432,13 +430,13 @@ def locate_root(events, t0, h, y0, q, p, idx, ga, gb, ytmp, gtmp, tol_t):
 
 @njit(cache=True, inline='always')
 def step_core(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnewt, eta,
-              ftmp, ytmp, w0, w1, r0, r1, fst, cnt, first_ok):
+              ftmp, ytmp, w0, w1, r0, r1, fst, cnt):
     ok = build_lu(jac, h, ar, pr, ac, pc)
     cnt[C_LU] += 1
     if not ok:
         return False, 0, 2.0, eta
     return newton(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnewt, eta,
-                  ftmp, ytmp, w0, w1, r0, r1, fst, cnt, first_ok)
+                  ftmp, ytmp, w0, w1, r0, r1, fst, cnt)
 
 
 # ---------------------------------------------------------------------------------------
@@ -503,7 +501,7 @@ def next_step(t, t_end, h, f0, steps, opt, cnt, hl, io, h_cap, cap_left):
 
 @njit(cache=True)
 def trial_step(rhs, t, y, h, p, s, atol, rtol, nerr, maxit, fnewt, eta, z, jac, ar, pr, ac,
-               pc, scale, ftmp, ytmp, w0, w1, r0, r1, fst, cnt, q, ratio, first_ok):
+               pc, scale, ftmp, ytmp, w0, w1, r0, r1, fst, cnt, q, ratio):
     """Newton on the stage equations of the step [t, t + h] with the error scales of y,
     from zero stage increments z (a guess that is safe across switches) when ratio <= 0,
     else (O_EXTRAP) from the polynomial q of the previous step, which ended at t, read at
@@ -527,7 +525,7 @@ def trial_step(rhs, t, y, h, p, s, atol, rtol, nerr, maxit, fnewt, eta, z, jac, 
             for i in range(n):
                 z[k, i] = 0.0
     return step_core(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fnewt,
-                     eta, ftmp, ytmp, w0, w1, r0, r1, fst, cnt, ratio > 0.0 and first_ok)
+                     eta, ftmp, ytmp, w0, w1, r0, r1, fst, cnt)
 
 
 @njit(cache=True)
@@ -692,8 +690,7 @@ def step_to_switch(rhs, t, y, h, th_stop, p, s, opt, fnewt, eta, eta_new, ts, ys
             ok, nit, theta, eta_new = step_core(rhs, t, y, hs, p, s, w.z, w.jac, w.ar, w.pr,
                                                 w.ac, w.pc, w.scale, int(opt[O_NERR]),
                                                 int(opt[O_MAXIT]), fnewt, eta, w.ftmp,
-                                                w.ytmp, w.w0, w.w1, w.r0, w.r1, w.fst, cnt,
-                                                False)
+                                                w.ytmp, w.w0, w.w1, w.r0, w.r1, w.fst, cnt)
             if ok:
                 poly_coeffs(w.z, w.q)
                 for i in range(y.shape[0]):
@@ -797,11 +794,10 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
             cnt[C_JEV] += 1
             cnt[C_FEV] += ndyn
             jac_fresh, need_jac = True, False
+        ratio = h / h_prev if h_prev > 0.0 else 0.0     # 0: Newton from zero increments
         ok, nit, theta, eta_new = trial_step(rhs, t, y, h, p, s, atol, rtol, nerr, maxit,
                                              fnewt, eta, z, jac, ar, pr, ac, pc, scale, ftmp,
-                                             ytmp, w0, w1, r0, r1, fst, cnt, q,
-                                             h / h_prev if h_prev > 0.0 else 0.0,
-                                             opt[O_EXTRAP] > 1.5)
+                                             ytmp, w0, w1, r0, r1, fst, cnt, q, ratio)
         steps += 1
         cnt[C_STEPS] += 1
         if not ok:
