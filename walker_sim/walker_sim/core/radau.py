@@ -69,6 +69,7 @@ class Radau:
                  zeno_events: int = 200, zeno_window: float = 0.01,
                  fixed_step: float = 0.0, theta_jac: float = 1e-3,
                  h_event_adapt: bool = False, extrapolate: bool = False,
+                 second_order: bool = False,
                  log_capacity: int = 4096, step_log: int = 0, bound: bool = False):
         if not (0.0 < rtol < 1e-2):
             raise ValueError('rtol = %r out of range; allowed: 0 < rtol < 1e-2' % (rtol,))
@@ -106,6 +107,17 @@ class Radau:
         # extrapolate: Newton starts from the previous step's polynomial (same mode only),
         # as in RADAU5, instead of zero stage increments (radau_kernels, O_EXTRAP)
         self.opt[k.O_EXTRAP] = 1.0 if extrapolate else 0.0
+        # second_order: the model's dynamic states are positions then their rates
+        # (model.n_second positions, n_dyn = 2 n_second), and Newton solves through a
+        # matrix of half the size (radau_kernels, O_SECOND)
+        if second_order:
+            m2 = getattr(model, 'n_second', 0)
+            if not (m2 > 0 and 2 * m2 == model.n_dyn):
+                raise ValueError('second_order needs a model whose n_dyn dynamic states are '
+                                 'n_second positions then their rates (2 n_second = n_dyn);'
+                                 ' this model has n_second = %r, n_dyn = %r'
+                                 % (m2, model.n_dyn))
+        self.opt[k.O_SECOND] = 1.0 if second_order else 0.0
         self.mem = np.zeros(k.N_MEM + len(model.event_kind))
         self.counters = np.zeros(k.N_CNT, dtype=np.int64)
         self.ev_kind = np.ascontiguousarray(model.event_kind, dtype=np.int64)

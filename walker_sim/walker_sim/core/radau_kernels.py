@@ -96,8 +96,8 @@ TOL_T = 1e-12        # time tolerance of a located switch [s]
 # Layout of the float option vector.
 O_RTOL, O_HMAX, O_HMIN, O_HINIT, O_HEVENT, O_NERR, O_MAXSTEPS, O_MAXEVENTS, O_MAXIT, \
     O_NDYN, O_MAXREC, O_ZENO_N, O_ZENO_DT, O_FIXED, O_THETA_JAC, O_HEV_ADAPT, \
-    O_EXTRAP = range(17)
-N_OPT = 17
+    O_EXTRAP, O_SECOND = range(18)
+N_OPT = 18
 # O_THETA_JAC: recompute the Jacobian after a step whose Newton contracted slower than
 # this (THETA_JAC by default). O_HEV_ADAPT > 0: the first step after a mode switch starts
 # from the first step accepted after the previous switch of the same function (kept in
@@ -109,7 +109,10 @@ N_OPT = 17
 # (not after a switch, a recorded crossing or a Newton failure, nor at the start of a
 # call). Newton still does at least two iterations: RADAU5's acceptance after the first
 # one (by the contraction estimate of the previous step) was measured and not kept (it
-# let the errors of T, S reach 1e-5 at rtol 2e-5, for 5 % more speed).
+# let the errors of T, S reach 1e-5 at rtol 2e-5, for 5 % more speed). O_SECOND > 0: the
+# model's dynamic states are m positions and then their m rates (dx_i/dt = v_i exactly,
+# O_NDYN = 2 m), and the Newton systems are solved through an m x m matrix instead of
+# the 2m x 2m one (:func:`block_solve`), as RADAU5 does for second-order systems.
 # Layout of the float memory vector carried from call to call.
 M_H, M_ETA, M_JOK, M_LAST_REJ = range(4)
 N_MEM = 4            # then, with O_HEV_ADAPT, one first-step size per switching function
@@ -194,11 +197,31 @@ def lu_solve(a, piv, b):
 @njit(cache=True)
 def block_solve(a, piv, jac, lam_h, b):
     """Solve (lam_h I - J) x = b in place, with J = [[J_dd, 0], [J_qd, 0]]: the states past
-    ndyn = a.shape[0] are quadratures that feed nothing back, so only the J_dd block is
-    factored (in a) and the quadrature rows follow by substitution."""
-    nd = a.shape[0]
+    ndyn = piv.shape[0] are quadratures that feed nothing back, so only the J_dd block is
+    factored (in a) and the quadrature rows follow by substitution.
+
+    a.shape[0] = ndyn / 2 (the second-order form, O_SECOND): the first m = ndyn / 2 states
+    are positions whose rates are the next m (J_dd = [[0, I], [J21, J22]] exactly), and a
+    holds the factors of the m x m matrix lam_h^2 I - lam_h J22 - J21 (see
+    :func:`build_lu`): with x = (u, v), b = (b1, b2), v = lam_h u - b1 and
+    (lam_h^2 I - lam_h J22 - J21) u = b2 + (lam_h I - J22) b1, as RADAU5 does for
+    second-order systems."""
+    nd = piv.shape[0]
     n = b.shape[0]
-    lu_solve(a, piv, b[:nd])
+    m = a.shape[0]
+    if m == nd:
+        lu_solve(a, piv, b[:nd])
+    else:
+        for i in range(m):
+            acc = b[m + i] + lam_h * b[i]
+            for j in range(m):
+                acc -= jac[m + i, m + j] * b[j]
+            b[m + i] = acc
+        lu_solve(a, piv, b[m:nd])
+        for i in range(m):
+            u = b[m + i]
+            b[m + i] = lam_h * u - b[i]
+            b[i] = u
     for i in range(nd, n):
         acc = b[i]
         for j in range(nd):
@@ -272,15 +295,26 @@ def fd_jacobian(rhs, t, y, p, s, f0, jac, ndyn, ytmp, ftmp):
 
 @njit(cache=True)
 def build_lu(jac, h, ar, pr, ac, pc):
+    """LU factors of the real and complex Newton matrices lam I - J_dd (lam = LAM_R / h,
+    LAM_C / h), or, in the second-order form (ar.shape[0] = pr.shape[0] / 2, see
+    :func:`block_solve`), of lam^2 I - lam J22 - J21."""
     n = ar.shape[0]
     fr = LAM_R / h
     fc = LAM_C / h
-    for i in range(n):
-        for j in range(n):
-            ar[i, j] = -jac[i, j]
-            ac[i, j] = -jac[i, j]
-        ar[i, i] += fr
-        ac[i, i] += fc
+    if n == pr.shape[0]:
+        for i in range(n):
+            for j in range(n):
+                ar[i, j] = -jac[i, j]
+                ac[i, j] = -jac[i, j]
+            ar[i, i] += fr
+            ac[i, i] += fc
+    else:
+        for i in range(n):
+            for j in range(n):
+                ar[i, j] = -fr * jac[n + i, n + j] - jac[n + i, j]
+                ac[i, j] = -fc * jac[n + i, n + j] - jac[n + i, j]
+            ar[i, i] += fr * fr
+            ac[i, i] += fc * fc
     ok1 = lu_factor(ar, pr)
     ok2 = lu_factor(ac, pc)
     return ok1 and ok2
@@ -447,12 +481,15 @@ def step_core(rhs, t, y, h, p, s, z, jac, ar, pr, ac, pc, scale, nerr, maxit, fn
 # a compiled call increments and decrements the reference count of every array it is
 # handed, a few nanoseconds each, 25 for a whole Work.
 @njit(cache=True, inline='always')
-def new_work(n, m, ndyn, zeno_n):
+def new_work(n, m, ndyn, zeno_n, second=False):
     """The work arrays of one integrate() call, for n states (the first ndyn dynamic: the
-    factored block), m switching functions and a Zeno ring of zeno_n switch times."""
-    return Work(jac=np.zeros((n, n)), ar=np.empty((ndyn, ndyn)),
+    factored block), m switching functions and a Zeno ring of zeno_n switch times. The
+    pivots are ndyn long; the factored matrices ndyn x ndyn, or ndyn / 2 square in the
+    second-order form (second, O_SECOND: see :func:`block_solve`)."""
+    nf = ndyn // 2 if second else ndyn
+    return Work(jac=np.zeros((n, n)), ar=np.empty((nf, nf)),
                 pr=np.empty(ndyn, dtype=np.int64),
-                ac=np.empty((ndyn, ndyn), dtype=np.complex128),
+                ac=np.empty((nf, nf), dtype=np.complex128),
                 pc=np.empty(ndyn, dtype=np.int64), z=np.zeros((3, n)), q=np.zeros((3, n)),
                 fst=np.zeros((3, n)), f0=np.empty(n), y1=np.empty(n), scale=np.empty(n),
                 ftmp=np.empty(n), ytmp=np.empty(n), err=np.empty(n), w0=np.empty(n),
@@ -886,7 +923,8 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
         the call with ST_LOGFULL before the next step.
     :returns: a status code ST_*; after ST_NAN, tv[0] and y hold the last finite state.
     """
-    w = new_work(y.shape[0], ev_kind.shape[0], int(opt[O_NDYN]), max(1, int(opt[O_ZENO_N])))
+    w = new_work(y.shape[0], ev_kind.shape[0], int(opt[O_NDYN]), max(1, int(opt[O_ZENO_N])),
+                 opt[O_SECOND] > 0.0)
     t = tv[0]
     h = mem[M_H] if mem[M_H] > 0.0 else opt[O_HINIT]
     if opt[O_FIXED] > 0.0:

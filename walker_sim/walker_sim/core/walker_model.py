@@ -53,6 +53,9 @@ class WalkerModel:
 
     n_state = N_STATE
     n_dyn = N_DYN
+    # the first 4 states are positions (x_h, y_h, theta_r, theta_l) whose rates are the
+    # next 4 (Radau's second_order option)
+    n_second = 4
     n_err = N_STATE
     # 0: switch (changes the right-hand side), 1: record, 2: terminal
     event_kind = np.array([0, 0, 0, 0, 0, 0, 1, 2], dtype=np.int64)
