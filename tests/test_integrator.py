@@ -293,3 +293,43 @@ def test_extrapolated_start_keeps_the_passive_gait_and_the_energy_balance():
         assert W_g == pytest.approx(Wg_ref, rel=max(1e-4, 3.0 * abs(W0 / Wg_ref - 1.0)))
         assert abs(dE - W_g) <= 1.5 * abs(dE_def - W_def), (rtol, dE - W_g)
         assert st['rhs_evals'] < 0.85 * st0['rhs_evals'], (rtol, st, st0)
+
+
+# --- the second-order form of the Newton systems (Radau(second_order=True)) --------------
+
+class SecondOrderOscillator(Oscillator):
+    n_second = 1         # y[0] is a position, y[1] its rate
+
+
+def test_second_order_form_solves_the_same_steps():
+    # the Newton systems solved through the m x m matrix of the positions: the same
+    # solution, to the tolerance, at the same cost in evaluations, on the oscillator and
+    # on the walker (contact and swing)
+    p = np.array([2.0])
+    exact0 = np.cos(20.0)
+    for rtol in (1e-5, 1e-9):
+        out = []
+        for model, so in ((Oscillator, False), (SecondOrderOscillator, True)):
+            integ = Radau(model, rtol=rtol, hmax=1.0, second_order=so)
+            integ.reset(0.0, [1.0, 0.0, 0.0], p)
+            assert integ.advance(10.0, p).status == 0
+            out.append((integ.y.copy(), integ.stats()['rhs_evals']))
+        assert abs(out[1][0][0] - exact0) <= 2.0 * abs(out[0][0][0] - exact0) + 1e-12
+        assert out[1][1] <= 1.05 * out[0][1]
+    base = dict(atol_scale=5e-3, h_event_adapt=True)
+    T_ref, S_ref, W_ref, *_ = _passive(1e-11)
+    for rtol in (1e-6, 2e-5):
+        T0, S0, W0, dE0, st0 = _passive(rtol, **base)
+        T, S, W_g, dE, st = _passive(rtol, second_order=True, **base)
+        err0 = max(abs(T0 - T_ref) / T_ref, abs(S0 - S_ref) / S_ref)
+        err = max(abs(T - T_ref) / T_ref, abs(S - S_ref) / S_ref)
+        assert err <= 1.5 * err0 + 0.1 * rtol, (rtol, err, err0)
+        assert W_g == pytest.approx(W0, rel=10 * rtol)
+        assert abs(st['rhs_evals'] - st0['rhs_evals']) <= 0.05 * st0['rhs_evals']
+
+
+def test_second_order_form_is_refused_for_a_model_without_it():
+    with pytest.raises(ValueError, match='n_second'):
+        Radau(Oscillator, second_order=True)
+    with pytest.raises(ValueError, match='n_second'):
+        Radau(ProtheroRobinson, second_order=True)

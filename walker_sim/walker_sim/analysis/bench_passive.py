@@ -15,9 +15,11 @@ The settings measured here:
   is resolved by its absolute scale and the swing by rtol) and ``h_event_adapt`` (the first
   step after a switch is the one that worked after that switch the last time, instead of
   h_event), ``extrapolate`` (Newton starts from the previous step's polynomial within a
-  mode, not from zero) and ``theta_jac = 3e-3`` (with that start the Newton contraction
-  is measured from a better guess, and a Jacobian is kept a little longer), at r and
-  r / 2 (atol halved with it) to show the metrics converge.
+  mode, not from zero), ``theta_jac = 3e-3`` (with that start the Newton contraction is
+  measured from a better guess, and a Jacobian is kept a little longer) and
+  ``second_order`` (Newton solves through the 4 x 4 matrix of the positions, the model's
+  rates being its velocities), at r, r / 2 and r / 4 (atol halved with it) to show how
+  the metrics move.
 
 Errors are those of the last stride's T and S and of the ground dissipation quadrature
 W_g at the end, against the defaults at rtol 1e-12; speed is simulated seconds per CPU
@@ -40,13 +42,12 @@ from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.json_util import json_safe
 
-#: (label, Radau options): each setting at a tolerance and at half of it (rtol and the
-#: absolute tolerances rtol * atol_scale * model.atol both halved)
+#: (label, Radau options): each setting at a tolerance and at half of it, 'after' halved
+#: twice (rtol and the absolute tolerances rtol * atol_scale * model.atol both halved)
 BEFORE = (('before', dict(rtol=1e-6)), ('before', dict(rtol=5e-7)))
-AFTER = (('after', dict(rtol=2e-5, atol_scale=5e-3, h_event_adapt=True, extrapolate=True,
-                        theta_jac=3e-3)),
-         ('after', dict(rtol=1e-5, atol_scale=5e-3, h_event_adapt=True, extrapolate=True,
-                        theta_jac=3e-3)))
+AFTER_OPTS = dict(atol_scale=5e-3, h_event_adapt=True, extrapolate=True, theta_jac=3e-3,
+                  second_order=True)
+AFTER = tuple(('after', dict(rtol=r, **AFTER_OPTS)) for r in (2e-5, 1e-5, 5e-6))
 GOAL_X, GOAL_ERR = 500.0, 1e-5
 
 
@@ -105,9 +106,11 @@ def run(quick=False):
         rs = [r for r in rows if r['label'] == label]
         ok = [r for r in rs if r['err'] <= GOAL_ERR]
         out[label] = max(ok, key=lambda r: r['x_realtime']) if ok else None
-        # convergence: how much the metrics move when the tolerance is halved
-        out['halving_' + label] = max(abs(rs[0]['T'] - rs[1]['T']) / abs(ref['T']),
-                                      abs(rs[0]['S'] - rs[1]['S']) / abs(ref['S']))
+        # convergence: how much the metrics move when the tolerance is halved (the
+        # largest move over the successive halvings)
+        out['halving_' + label] = max(
+            max(abs(a['T'] - b['T']) / abs(ref['T']), abs(a['S'] - b['S']) / abs(ref['S']))
+            for a, b in zip(rs[:-1], rs[1:]))
     if out['before'] and out['after']:
         out['ratio'] = out['after']['x_realtime'] / out['before']['x_realtime']
     return out
