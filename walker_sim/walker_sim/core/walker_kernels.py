@@ -34,18 +34,16 @@ def damper_active(s, leg):
 
 
 @njit(cache=True, inline='always')
-def foot_force(y, p, s, leg):
-    """Ground reaction on one foot, Eqs. A.1-A.2: (F_x, F_y) [N] and its power F . v_f [W].
+def foot_force(y, p, s, leg, c, sn):
+    """Ground reaction on one foot, Eqs. A.1-A.2: (F_x, F_y) [N] and its power F . v_f [W],
+    with c, sn = cos, sin of the leg's angle (computed once per evaluation by the caller).
 
     Zero unless the leg is in stance (Appendix A); B_y only acts while the foot moves down.
     """
     if not stance(s, leg):
         return 0.0, 0.0, 0.0
     l = p[P_L]
-    th = y[TH_R + leg]
     om = y[OM_R + leg]
-    c = np.cos(th)
-    sn = np.sin(th)
     vxf = y[VX_H] + l * c * om
     vyf = y[VY_H] + l * sn * om
     fx = -p[P_BX] * vxf
@@ -56,12 +54,13 @@ def foot_force(y, p, s, leg):
 
 
 @njit(cache=True, inline='always')
-def leg_rhs(y, p, leg, fx, fy, tau):
+def leg_rhs(y, p, leg, fx, fy, tau, c, sn):
     """Right-hand side R_j of leg j's Lagrange equation (B.6): generalized force of the
-    foot contact (B.5) and the hip input tau, minus dV/dtheta_j (hip spring and gravity)."""
+    foot contact (B.5) and the hip input tau, minus dV/dtheta_j (hip spring and gravity);
+    c, sn = cos, sin of the leg's angle."""
     l = p[P_L]
     th = y[TH_R + leg]
-    return (l * np.cos(th) * fx + l * np.sin(th) * fy + tau
+    return (l * c * fx + l * sn * fy + tau
             - p[P_KH] * th - p[P_MF] * p[P_G] * l * np.sin(th - p[P_ALPHA]))
 
 
@@ -75,12 +74,15 @@ def walker_rhs_core(y, p, s, tau_r, tau_l, out, q0):
     l = p[P_L]
     g = p[P_G]
     mt = p[P_MH] + 2.0 * mf
-    fxr, fyr, pwr_r = foot_force(y, p, s, 0)
-    fxl, fyl, pwr_l = foot_force(y, p, s, 1)
+    # each angle's cosine and sine once (the pieces used to take their own: 2 to 3 times
+    # the trigonometric calls, most of an evaluation's cost; the same values, so the
+    # same results to the bit)
     c_r = np.cos(y[TH_R])
     s_r = np.sin(y[TH_R])
     c_l = np.cos(y[TH_L])
     s_l = np.sin(y[TH_L])
+    fxr, fyr, pwr_r = foot_force(y, p, s, 0, c_r, s_r)
+    fxl, fyl, pwr_l = foot_force(y, p, s, 1, c_l, s_l)
     om_r = y[OM_R]
     om_l = y[OM_L]
     # hip rows: generalized forces - dV/dq + velocity terms moved to the right-hand side
@@ -88,8 +90,8 @@ def walker_rhs_core(y, p, s, tau_r, tau_l, out, q0):
           + mf * l * (s_r * om_r * om_r + s_l * om_l * om_l))
     r2 = (fyr + fyl - mt * g * np.cos(p[P_ALPHA])
           - mf * l * (c_r * om_r * om_r + c_l * om_l * om_l))
-    rr = leg_rhs(y, p, 0, fxr, fyr, tau_r)
-    rl = leg_rhs(y, p, 1, fxl, fyl, tau_l)
+    rr = leg_rhs(y, p, 0, fxr, fyr, tau_r, c_r, s_r)
+    rl = leg_rhs(y, p, 1, fxl, fyl, tau_l, c_l, s_l)
     # mass matrix [[mt, 0, a_r, a_l], [0, mt, b_r, b_l], [a_j, b_j, c, 0], ...] with
     # a_j = mf l cos, b_j = mf l sin, c = mf l^2: eliminate the leg rows (Schur complement)
     m11 = mt - mf * (c_r * c_r + c_l * c_l)
