@@ -277,13 +277,14 @@ def _passive(rtol, duration=6.0, **opts):
 
 
 def test_extrapolated_start_keeps_the_passive_gait_and_the_energy_balance():
-    """The passive benchmark's 'after' setting with the extrapolated Newton start: T, S
-    and the ground dissipation W_g as close to the rtol 1e-11 reference as without it,
-    to within the tolerance; the power balance E(t) - E(0) = W_g (passive walker) as good
-    as with the defaults at rtol 1e-6; at least 15 % fewer right-hand side evaluations."""
+    """The passive benchmark's 'after' setting with the extrapolated Newton start against
+    the same without it: T, S and the ground dissipation W_g as close to the rtol 1e-11
+    reference, to within the tolerance; the power balance E(t) - E(0) = W_g (passive
+    walker) as good as with the defaults at rtol 1e-6; at least 15 % fewer right-hand
+    side evaluations."""
     T_ref, S_ref, Wg_ref, _, _ = _passive(1e-11)
     *_, W_def, dE_def, _ = _passive(1e-6)
-    base = dict(atol_scale=5e-3, h_event_adapt=True, theta_jac=3e-3)
+    base = dict(atol_scale=5e-3, h_event_adapt=True, theta_jac=3e-3, second_order=True)
     for rtol in (2e-5, 1e-5, 5e-6):
         T0, S0, W0, dE0, st0 = _passive(rtol, **base)
         T, S, W_g, dE, st = _passive(rtol, extrapolate=True, **base)
