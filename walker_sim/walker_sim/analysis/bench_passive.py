@@ -14,7 +14,12 @@ The settings measured here:
 * ``after``: rtol r with the absolute tolerances scaled by ``atol_scale`` (so the contact
   is resolved by its absolute scale and the swing by rtol) and ``h_event_adapt`` (the first
   step after a switch is the one that worked after that switch the last time, instead of
-  h_event), at r and r / 2 (atol halved with it) to show the metrics converge.
+  h_event), ``extrapolate`` (Newton starts from the previous step's polynomial within a
+  mode, not from zero), ``theta_jac = 3e-3`` (with that start the Newton contraction is
+  measured from a better guess, and a Jacobian is kept a little longer) and
+  ``second_order`` (Newton solves through the 4 x 4 matrix of the positions, the model's
+  rates being its velocities), at r, r / 2 and r / 4 (atol halved with it) to show how
+  the metrics move.
 
 Errors are those of the last stride's T and S and of the ground dissipation quadrature
 W_g at the end, against the defaults at rtol 1e-12; speed is simulated seconds per CPU
@@ -37,11 +42,12 @@ from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.json_util import json_safe
 
-#: (label, Radau options): each setting at a tolerance and at half of it (rtol and the
-#: absolute tolerances rtol * atol_scale * model.atol both halved)
+#: (label, Radau options): each setting at a tolerance and at half of it, 'after' halved
+#: twice (rtol and the absolute tolerances rtol * atol_scale * model.atol both halved)
 BEFORE = (('before', dict(rtol=1e-6)), ('before', dict(rtol=5e-7)))
-AFTER = (('after', dict(rtol=2e-5, atol_scale=5e-3, h_event_adapt=True)),
-         ('after', dict(rtol=1e-5, atol_scale=5e-3, h_event_adapt=True)))
+AFTER_OPTS = dict(atol_scale=5e-3, h_event_adapt=True, extrapolate=True, theta_jac=3e-3,
+                  second_order=True)
+AFTER = tuple(('after', dict(rtol=r, **AFTER_OPTS)) for r in (2e-5, 1e-5, 5e-6))
 GOAL_X, GOAL_ERR = 500.0, 1e-5
 
 
@@ -75,6 +81,7 @@ def run_one(params, y0, duration, repeats, **opts):
     return {'wall': best, 'T': T, 'S': S, 'W_g': float(integ.y[wm.W_GROUND]),
             'strides': n - 1, 'steps': st['steps'], 'rejected': st['rejected'],
             'newton_failures': st['newton_failures'], 'jacobians': st['jacobians'],
+            'rhs_evals': st['rhs_evals'],
             'status': res.status}
 
 
@@ -99,9 +106,11 @@ def run(quick=False):
         rs = [r for r in rows if r['label'] == label]
         ok = [r for r in rs if r['err'] <= GOAL_ERR]
         out[label] = max(ok, key=lambda r: r['x_realtime']) if ok else None
-        # convergence: how much the metrics move when the tolerance is halved
-        out['halving_' + label] = max(abs(rs[0]['T'] - rs[1]['T']) / abs(ref['T']),
-                                      abs(rs[0]['S'] - rs[1]['S']) / abs(ref['S']))
+        # convergence: how much the metrics move when the tolerance is halved (the
+        # largest move over the successive halvings)
+        out['halving_' + label] = max(
+            max(abs(a['T'] - b['T']) / abs(ref['T']), abs(a['S'] - b['S']) / abs(ref['S']))
+            for a, b in zip(rs[:-1], rs[1:]))
     if out['before'] and out['after']:
         out['ratio'] = out['after']['x_realtime'] / out['before']['x_realtime']
     return out
@@ -117,13 +126,15 @@ def print_table(res):
           'errors relative to rtol = 1e-12 (T = %.9f s, S = %.9f m)'
           % (res['duration'], res['reference']['T'], res['reference']['S']))
     print('  (x realtime: simulated seconds per CPU second of the integrating process)')
-    print('  %-7s %-50s %7s %5s %6s %10s %9s %9s %9s' % (
-        'setting', 'Radau options', 'steps', 'rej', 'Nfail', 'x realtime', 'err T,S',
-        'err W_g', 'strides'))
+    w = max(len(_opts(r['opts'])) for r in res['rows'])
+    print('  %-7s %-*s %7s %5s %6s %6s %8s %10s %9s %9s %7s' % (
+        'setting', w, 'Radau options', 'steps', 'rej', 'Nfail', 'jac', 'f evals',
+        'x realtime', 'err T,S', 'err W_g', 'strides'))
     for r in res['rows']:
-        print('  %-7s %-50s %7d %5d %6d %10.1f %9.1e %9.1e %9d' % (
-            r['label'], _opts(r['opts']), r['steps'], r['rejected'], r['newton_failures'],
-            r['x_realtime'], r['err'], r['err_W_g'], r['strides']))
+        print('  %-7s %-*s %7d %5d %6d %6d %8d %10.1f %9.1e %9.1e %7d' % (
+            r['label'], w, _opts(r['opts']), r['steps'], r['rejected'],
+            r['newton_failures'], r['jacobians'], r['rhs_evals'], r['x_realtime'], r['err'],
+            r['err_W_g'], r['strides']))
     b, a = res['before'], res['after']
 
     def fig(r):
