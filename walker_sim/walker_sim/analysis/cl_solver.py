@@ -45,6 +45,10 @@ REL_STEP = 1e-5
 #: Perturbation of the Arnoldi directions (all coordinates at once: smaller, since the
 #: contact makes the map rough in mixed directions; 1e-5 moves |mu|max by 2e-4).
 ARNOLDI_STEP = 1e-6
+#: Relative accuracy of each Newton step's inner (GMRES) solve.
+ETA = 1e-3
+#: Inner iterations (strides) per Newton step before it is tried as it is.
+MAX_INNER = 40
 
 
 class SolveError(GaitError):
@@ -127,11 +131,83 @@ def _secant_update(A, Q, AQ):
     return A + (AQ - A @ Q) @ Q.T
 
 
+def _direction(smap, z, base, sc, d, step: float = ARNOLDI_STEP):
+    """J d of the scaled map at z (forward difference along d, one stride)."""
+    s = step / float(np.max(np.abs(d)))
+    try:
+        st = smap.stride(z + s * sc * d)
+    except GaitError as e:
+        raise SolveError('a perturbed stride does not walk: %s' % e) from None
+    return (st.z_end - base.z_end) / (s * sc)
+
+
+def gmres_step(smap, z, base, sc, A, r, eta: float = ETA, max_inner: int = MAX_INNER):
+    """The Newton step du with (J - I) du = -r to relative accuracy ``eta``: GMRES on the
+    directional derivatives of the map (one stride each), right-preconditioned by the
+    carried Jacobian, (A - I)^-1.
+
+    Why: where a multiplier is near 1, (J - I) is nearly singular and any error of A
+    (carried from the previous point, Broyden-updated) is amplified by 1/(1 - mu) in the
+    step, so Newton on A alone converges linearly (measured: a residual falling only
+    fourfold per iteration at K_h 1.875 even with a Krylov refresh each time, whose
+    random start misses the residual). Here the step is solved against the true J; A only
+    clusters the spectrum of (J - I)(A - I)^-1 near 1, so one to three inner iterations
+    suffice when A is close, and more (up to ``max_inner``) when it is not.
+
+    Returns (du, V, JV, relative inner residual): V, JV the directions (scaled) and
+    their derivatives, for the secant correction of A.
+    """
+    n = len(r)
+    b = -r
+    beta = float(np.linalg.norm(b))
+    lu = np.linalg.inv(A - np.eye(n))     # n <= a few hundred: cheap next to a stride
+    m = min(max_inner, n)
+    Q = np.zeros((n, m + 1))
+    H = np.zeros((m + 1, m))
+    V = np.zeros((n, m))
+    JV = np.zeros((n, m))
+    Q[:, 0] = b / beta
+    rel, y, k = 1.0, np.zeros(0), 0
+    for j in range(m):
+        v = lu @ Q[:, j]
+        jv = _direction(smap, z, base, sc, v)
+        V[:, j], JV[:, j] = v, jv
+        w = jv - v
+        for _ in range(2):
+            for i in range(j + 1):
+                h = float(Q[:, i] @ w)
+                H[i, j] += h
+                w = w - h * Q[:, i]
+        H[j + 1, j] = np.linalg.norm(w)
+        k = j + 1
+        e1 = np.zeros(k + 1)
+        e1[0] = beta
+        y = np.linalg.lstsq(H[:k + 1, :k], e1, rcond=None)[0]
+        rel = float(np.linalg.norm(H[:k + 1, :k] @ y - e1)) / beta
+        if rel <= eta or H[j + 1, j] < 1e-14 * beta:
+            break
+        Q[:, j + 1] = w / H[j + 1, j]
+    # du = (A - I)^-1 Q y = V y
+    return V[:, :k] @ y, V[:, :k], JV[:, :k], rel
+
+
+def _multi_secant(A, V, JV):
+    """A corrected so that A V = JV exactly (least change, V not orthonormal)."""
+    Qv, R = np.linalg.qr(V)
+    keep = np.abs(np.diag(R)) > 1e-10 * max(1e-300, float(np.max(np.abs(np.diag(R)))))
+    if not np.all(keep):
+        Qv, R, JV = Qv[:, keep], R[np.ix_(keep, keep)], JV[:, keep]
+    return A + (JV @ np.linalg.inv(R) - A @ Qv) @ Qv.T
+
+
 def solve(smap, z0, A0=None, tol: float = 1e-8, max_iter: int = 14, max_step: float = 0.2,
           multipliers: bool = True, m: int = KRYLOV) -> Solution:
-    """Newton on P(z) = z from z0 with the scaled Jacobian A0 (None: a full one), Broyden
-    updates and Krylov refreshes; the multipliers by Arnoldi at the fixed point.
-    SolveError when there is none (the walker falls or stalls, Newton stalls)."""
+    """Newton on P(z) = z from z0: each step by :func:`gmres_step` (the true Jacobian's
+    directional derivatives, preconditioned by the carried A0; None: a zero A0, plain
+    GMRES), damped (at most ``max_step`` block scales, halved when it does not lower the
+    residual); A is corrected on the directions used and by Broyden's rule on the step.
+    The multipliers by Arnoldi at the fixed point (``m`` directions). SolveError when
+    there is none (the walker falls or stalls, Newton stalls)."""
     s0 = smap.strides
     z = np.asarray(z0, float).copy()
     n = len(z)
@@ -140,14 +216,10 @@ def solve(smap, z0, A0=None, tol: float = 1e-8, max_iter: int = 14, max_step: fl
     except GaitError as e:
         raise SolveError('the start does not walk: %s' % e) from None
     sc = smap.layout.scales(z)
-    if A0 is None or A0.shape != (n, n):
-        A = full_jacobian(smap, z, base, sc)
-    else:
-        A = A0.copy()
-    fresh = 2 if A0 is None else 0      # 0 carried/updated, 1 Krylov refresh, 2 full
+    A = np.zeros((n, n)) if A0 is None or A0.shape != (n, n) else np.array(A0, float)
     res = _res(z, base.z_end, sc)
     it = 0
-    eye = np.eye(n)
+    inner = MAX_INNER
     while res >= tol:
         if it >= max_iter:
             raise SolveError('Newton did not converge: residual %.2e after %d iterations'
@@ -155,9 +227,10 @@ def solve(smap, z0, A0=None, tol: float = 1e-8, max_iter: int = 14, max_step: fl
         it += 1
         r = (base.z_end - z) / sc
         try:
-            du = np.linalg.solve(A - eye, -r)
+            du, V, JV, rel = gmres_step(smap, z, base, sc, A, r, max_inner=inner)
         except np.linalg.LinAlgError:
-            raise SolveError('DP - I is singular (a multiplier at 1: a fold)') from None
+            raise SolveError('A - I is singular (a multiplier at 1: a fold)') from None
+        A = _multi_secant(A, V, JV)
         big = float(np.max(np.abs(du)))
         if big > max_step:
             du *= max_step / big
@@ -172,28 +245,14 @@ def solve(smap, z0, A0=None, tol: float = 1e-8, max_iter: int = 14, max_step: fl
                 break
             du = du * 0.5
         if not res_new < res:
-            if fresh == 2:
-                raise SolveError('Newton stalled at residual %.2e (iteration %d)' % (res, it))
-            if fresh == 1 and n > FULL_MAX:
-                raise SolveError('Newton stalled at residual %.2e (iteration %d, after a '
-                                 'Krylov refresh)' % (res, it))
-            if fresh == 1:               # the Krylov refresh was not enough: all columns
-                A = full_jacobian(smap, z, base, sc)
-                fresh = 2
-            else:
-                _, Q, AQ = arnoldi(smap, z, base, sc, m)
-                A = _secant_update(A, Q, AQ)
-                fresh = 1
-            continue
+            if inner < n and rel > ETA:         # the inner solve was cut short: longer
+                inner = min(n, 2 * inner)
+                continue
+            raise SolveError('Newton stalled at residual %.2e (iteration %d; inner '
+                             'residual %.1e)' % (res, it, rel))
         y = (new.z_end - base.z_end) / sc
         A += np.outer(y - A @ du, du) / float(du @ du)
-        slow = res_new > 0.3 * res
         z, base, res = z + sc * du, new, res_new
-        fresh = 0
-        if slow and res >= tol:
-            _, Q, AQ = arnoldi(smap, z, base, sc, m)
-            A = _secant_update(A, Q, AQ)
-            fresh = 1
     mu = None
     if multipliers:
         mu, Q, AQ = arnoldi(smap, z, base, sc, m)
