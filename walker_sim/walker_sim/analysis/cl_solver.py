@@ -9,18 +9,26 @@ sweep the map changes little from one point to the next, and its Jacobian has on
 dozen multipliers above 1e-5 (the rest are the delay line and stiff neuron states,
 forgotten within a stride), so:
 
-* Newton starts with the previous point's Jacobian and updates it by Broyden's rule after
-  each step (no extra strides); when a step does not lower the residual (or lowers it
-  less than threefold) it refreshes the Jacobian on a Krylov subspace (below) at the
-  current z, and when that does not help either, computes it in full, column by column.
+* Each Newton step solves (J - I) du = -r by GMRES on directional derivatives of the map
+  (forward differences, one stride each), right-preconditioned by the Jacobian carried
+  from the previous point of the chain, (A - I)^-1 (:func:`gmres_step`). Carrying A alone
+  (Broyden updates, refreshes on a Krylov space from a random start) was not enough: near
+  a multiplier at 1, (J - I) is nearly singular, A's error is amplified by 1/(1 - mu) in
+  the step and Newton converged linearly (at K_h 1.875 of a speed-matched chain: a
+  residual falling fourfold per iteration, 14 iterations and 13 refreshes, no fixed
+  point). With the preconditioner the spectrum of (J - I)(A - I)^-1 clusters at 1 and
+  one to three directions per step suffice; the step is accurate against the true J
+  (inner residual ``ETA``) whatever A's error.
+* A is corrected on the directions used (multi-secant: A V = J V) and by Broyden's rule
+  on each accepted step, so the next point starts with a better one.
 * The multipliers are the Ritz values of an Arnoldi iteration on the Jacobian at the
-  fixed point: ``m`` directional derivatives (forward differences of the map, one stride
-  each), orthogonalised in block-scaled coordinates. Since A = D^-1 DP D (D the block
-  scales) has so few multipliers that are not tiny, its dominant invariant subspace is
-  inside a Krylov space of dimension m = 20; the Ritz values there equal the eigenvalues
-  of the full forward-difference Jacobian to about 1e-6 (tested in tests/test_figures.py).
-* The Jacobian carried on is then corrected on that subspace exactly (multi-secant:
-  A <- A + (A Q - A_old Q) Q^T, Q the Arnoldi basis), and keeps its old values elsewhere.
+  fixed point: ``m`` directional derivatives (one stride each), orthogonalised in
+  block-scaled coordinates. Since A = D^-1 DP D (D the block scales) has so few
+  multipliers that are not tiny, its dominant invariant subspace is inside a Krylov space
+  of dimension m = 20; the Ritz values there equal the eigenvalues of the full
+  forward-difference Jacobian to about 1e-5 (tested in tests/test_figures.py).
+* The Jacobian carried on is then corrected on that subspace too
+  (A <- A + (A Q - A_old Q) Q^T, Q the Arnoldi basis).
 
 A point is stable when every Ritz value is inside the unit circle (``stable``): the
 dominant multiplier is what decides, and it is among them.
@@ -37,9 +45,6 @@ from walker_sim.loop.stride_map import GaitError
 
 #: Krylov dimension of the multipliers (directional derivatives = strides).
 KRYLOV = 20
-#: The largest map for which a stalled Newton computes the full Jacobian (one stride per
-#: coordinate; beyond, a stall after a Krylov refresh is the end).
-FULL_MAX = 64
 #: Perturbation of the forward differences, in block scales (as ``loop.fixed_point``).
 REL_STEP = 1e-5
 #: Perturbation of the Arnoldi directions (all coordinates at once: smaller, since the

@@ -164,11 +164,18 @@ def match_speed(state, make_cfg, g0: float, v_target: float, rtol_v: float = 1e-
     lo = hi = None            # bracket ends (x, err)
     slope = dlogv_dlogg if dlogv_dlogg and dlogv_dlogg > 0 else 0.3
     cur, last_good = state, None
+    older = None              # (x, z) of the fixed point before cur (for the predictor)
     step_fail = 0
     while len(evals) < MAX_EVALS:
         cfg = make_cfg(math.exp(x))
+        start = _predicted(cur, older, last_good, x)
         try:
-            sol, smap = _solve(cur, cfg, multipliers=False)
+            try:
+                sol, smap = _solve(start, cfg, multipliers=False)
+            except PointFailure:
+                if start is cur:
+                    raise
+                sol, smap = _solve(cur, cfg, multipliers=False)
         except PointFailure as e:
             if last_good is None:
                 raise
@@ -181,6 +188,8 @@ def match_speed(state, make_cfg, g0: float, v_target: float, rtol_v: float = 1e-
         v = sol.stride.metrics.v
         err = math.log(v / v_target)
         evals.append((x, err))
+        if last_good is not None and cur is not None:
+            older = (last_good[0], np.asarray(cur['z'], float))
         last_good = (x, err)
         cur = _state(sol, smap, cfg)
         if abs(err) < rtol_v:
@@ -208,6 +217,20 @@ def match_speed(state, make_cfg, g0: float, v_target: float, rtol_v: float = 1e-
         sol.multipliers, Q, AQ = cs.arnoldi(smap, sol.z, sol.stride, sol.scales)
         sol.A = cs._secant_update(sol.A, Q, AQ)
     return sol, cfg, smap, len(evals), slope
+
+
+def _predicted(cur, older, last, x):
+    """The chain state ``cur`` (the fixed point at log g_p = last[0]) with its z moved
+    along the secant through the fixed point before it (``older``) to log g_p = x: a
+    first-order predictor for Newton's start. ``cur`` itself when there is no secant, the
+    layouts differ or x is more than twice the secant's length away."""
+    if older is None or last is None or cur is None:
+        return cur
+    x0, z0 = older
+    x1, z1 = last[0], np.asarray(cur['z'], float)
+    if z0.shape != z1.shape or x1 == x0 or abs(x - x1) > 2.0 * abs(x1 - x0):
+        return cur
+    return dict(cur, z=z1 + (z1 - z0) * ((x - x1) / (x1 - x0)))
 
 
 def speed_matched_point(state, curve: str, hip_stiffness: float, v_target: float,
@@ -245,10 +268,15 @@ def _speed_matched_step(state, curve, hip_stiffness, v_target, rtol_v):
     spec = CURVES[curve]
     g0 = state['g_p']
     hist = state.get('hist') or []
-    if hist and hist[-1][0] != state['kh']:       # extrapolate log g_p linearly in K_h
-        k1, g1 = hist[-1]
+    z_prev = np.asarray(state['z'], float)
+    if hist and hist[-1][0] != state['kh']:       # extrapolate log g_p and z linearly in K_h
+        k1, g1 = hist[-1][:2]
+        frac = (hip_stiffness - state['kh']) / (state['kh'] - k1)
         slope = (math.log(g0) - math.log(g1)) / (state['kh'] - k1)
         g0 = g0 * math.exp(max(-0.7, min(0.7, slope * (hip_stiffness - state['kh']))))
+        z1 = np.asarray(state['z'], float)
+        if len(hist[-1]) > 2 and np.shape(hist[-1][2]) == z1.shape and abs(frac) <= 2.0:
+            state = dict(state, z=z1 + (z1 - hist[-1][2]) * frac)
 
     def make(g):
         return loop_config(hip_stiffness, g, tau_c=spec['tau_c'], di=spec['di'])
@@ -258,7 +286,8 @@ def _speed_matched_step(state, curve, hip_stiffness, v_target, rtol_v):
     g = cfg.cpg_right.g_p
     out.update(curve=curve, v_target=v_target, speed_evals=n, g_p_relative=g / G_P_DEFAULT)
     return out, _state(sol, smap, cfg, g_p=g, dlog=slope, kh=hip_stiffness,
-                       v_target=v_target, hist=(hist + [(state['kh'], state['g_p'])])[-2:])
+                       v_target=v_target,
+                       hist=(hist + [(state['kh'], state['g_p'], z_prev)])[-2:])
 
 
 def _homotopy_start(curve, hip_stiffness, v_target, g_p_start, rtol_v, state=None):
