@@ -235,7 +235,7 @@ def test_continued_fixed_point_is_the_converged_transient(paper_gait):
              'spacing': smap.layout.spacing, 'cfg': cfg}
     out, st = cls.gait_point(state, hip_stiffness=12.0, g_p=19.0)
     assert out['stable'] and out['mu_max'] < 1.0
-    assert out['strides_simulated'] < len(r.z)        # fewer strides than one Jacobian
+    assert out['newton_strides'] < len(r.z)           # Newton: fewer strides than one Jacobian
     tr = cl.run(dataclasses.replace(cls.loop_config(12.0, 19.0), coupling='continuous'),
                 900.0, until_converged=1e-6)
     assert tr.walks and tr.converged, tr.reason

@@ -45,6 +45,9 @@ from walker_sim.loop.stride_map import GaitError
 
 #: Krylov dimension of the multipliers (directional derivatives = strides).
 KRYLOV = 20
+#: The largest map whose multipliers come from the full Jacobian (one stride per coordinate:
+#: 56 at the paper's tau_c = 50 ms, 256 at 0.3 s); beyond, from Arnoldi (see floquet).
+FULL_MAX = 300
 #: Perturbation of the forward differences, in block scales (as ``loop.fixed_point``).
 REL_STEP = 1e-5
 #: Perturbation of the Arnoldi directions (all coordinates at once: smaller, since the
@@ -71,7 +74,8 @@ class Solution:
     residual: float
     iterations: int
     strides: int               # map evaluations of this solve
-    multipliers: Optional[np.ndarray] = None   # Ritz values, largest |mu| first
+    multipliers: Optional[np.ndarray] = None   # largest |mu| first
+    newton_strides: int = 0    # map evaluations of Newton alone (without the multipliers)
 
     @property
     def stable(self) -> Optional[bool]:
@@ -258,8 +262,36 @@ def solve(smap, z0, A0=None, tol: float = 1e-8, max_iter: int = 14, max_step: fl
         y = (new.z_end - base.z_end) / sc
         A += np.outer(y - A @ du, du) / float(du @ du)
         z, base, res = z + sc * du, new, res_new
-    mu = None
+    sol = Solution(z, base, A, sc, res, it, smap.strides - s0)
+    sol.newton_strides = sol.strides
     if multipliers:
+        floquet(smap, sol, m)
+    return sol
+
+
+def floquet(smap, sol: Solution, m: int = KRYLOV) -> Solution:
+    """The multipliers of the fixed point ``sol`` (in place; its A becomes the Jacobian
+    they are the eigenvalues of): the eigenvalues of the full forward-difference Jacobian
+    (one stride per coordinate) for maps of up to ``FULL_MAX`` coordinates, else the Ritz
+    values of ``m`` Arnoldi steps.
+
+    Why not Arnoldi always: on the low-K_h gaits its Ritz values are not the Jacobian's.
+    Measured at the speed-matched K_h = 0, g_p = 2.085 gait: the full Jacobian's largest
+    |mu| is 0.692, and a perturbation along its eigenvector shrinks by 0.692 per stride for
+    ten strides, while 20 Arnoldi steps gave 2.59, 0.98, 1.27, 4.97, 0.86, 2.27, 0.84, 0.76
+    for perturbations of 1e-7 to 1e-4 and two random starts: the map is rough in mixed
+    directions there (all coordinates perturbed at once), and a spurious |mu| > 1 would
+    call a stable gait unstable."""
+    z, base, sc = sol.z, sol.stride, sol.scales
+    s0 = smap.strides
+    if len(z) <= FULL_MAX:
+        A = full_jacobian(smap, z, base, sc)
+        mu = np.linalg.eigvals(A)
+        mu = mu[np.argsort(-np.abs(mu), kind='stable')]
+        sol.A = A
+    else:
         mu, Q, AQ = arnoldi(smap, z, base, sc, m)
-        A = _secant_update(A, Q, AQ)
-    return Solution(z, base, A, sc, res, it, smap.strides - s0, mu)
+        sol.A = _secant_update(sol.A, Q, AQ)
+    sol.multipliers = mu
+    sol.strides = sol.newton_strides + smap.strides - s0
+    return sol

@@ -137,7 +137,7 @@ def summary(sol: cs.Solution, cfg: LoopConfig) -> dict:
     d.update(hip_stiffness=cfg.walker.hip_stiffness, slope=cfg.walker.slope, g_p=c.g_p,
              g_d=c.g_d_effective, g_i=c.g_i_effective, tau_c=c.tau_c, u0=c.u0,
              residual=sol.residual, newton_iterations=sol.iterations,
-             strides_simulated=sol.strides)
+             strides_simulated=sol.strides, newton_strides=sol.newton_strides)
     if sol.multipliers is not None:
         mu = sol.multipliers
         d.update(multipliers=[float(a) for a in np.abs(mu)[:8]],
@@ -214,8 +214,7 @@ def match_speed(state, make_cfg, g0: float, v_target: float, rtol_v: float = 1e-
         raise PointFailure('speed match did not converge in %d fixed points (v off by '
                            '%.2e relative)' % (MAX_EVALS, math.expm1(evals[-1][1])))
     if multipliers:
-        sol.multipliers, Q, AQ = cs.arnoldi(smap, sol.z, sol.stride, sol.scales)
-        sol.A = cs._secant_update(sol.A, Q, AQ)
+        cs.floquet(smap, sol)
     return sol, cfg, smap, len(evals), slope
 
 

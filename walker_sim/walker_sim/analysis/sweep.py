@@ -27,8 +27,8 @@ the chain is recorded as skipped. Nothing a point does stops the sweep.
 
 Cache: ``<cache_dir>/<function>/<key[:2]>/<key>.pkl``, key = sha256 of the function's
 qualified name, its parameters, the code version (sha256 of the sources of
-walker_sim/core, walker_sim/loop, cpg_controller/core and the function's own module,
-:func:`code_version`) and, for a chain point, the key of the point before it (the first
+walker_sim/core, walker_sim/loop, cpg_controller/core, the function's own module and the
+walker_sim.analysis modules it imports, e.g. the closed-loop solver, :func:`code_version`) and, for a chain point, the key of the point before it (the first
 one: the seed's fingerprint). Files are written atomically by the worker as soon as the
 point finishes (and by the client if the worker's disk is not the client's), so a run
 stopped by Ctrl-C and started again, or a rerun, computes only what is not there. A
@@ -53,6 +53,7 @@ import sys
 import tempfile
 import time
 import traceback
+import types
 from typing import Any, Callable, Dict, List, Optional, Sequence, Union
 
 import numpy as np
@@ -149,9 +150,12 @@ def _source_files(func: Callable) -> List[str]:
     for d in dirs:
         files += [os.path.join(d, f) for f in sorted(os.listdir(d)) if f.endswith('.py')]
     mod = sys.modules.get(func.__module__)
-    path = getattr(mod, '__file__', None)
-    if path and os.path.abspath(path) not in files:
-        files.append(os.path.abspath(path))
+    mods = [mod] + [m for m in vars(mod).values() if isinstance(m, types.ModuleType) and
+                    m.__name__.startswith('walker_sim.analysis.')] if mod else []
+    for m in mods:                  # the point's module and the analysis modules it imports
+        path = getattr(m, '__file__', None)
+        if path and os.path.abspath(path) not in files:
+            files.append(os.path.abspath(path))
     return files
 
 
