@@ -276,17 +276,27 @@ def _eta_min(curve):
     return get
 
 
+def _edge_point(ctx, curve):
+    """The lowest stable speed-matched gait the K_h edge's bisection found, or None."""
+    e = (ctx.data.get('speed_edges') or {}).get(curve) or {}
+    return e.get('ok_point')
+
+
 def _eta_at(curve, where):
     def get(ctx):
         pts = _curve(ctx, curve)
         if not pts:
             return None, 'no stable speed-matched gait' + _sm_failure(ctx, curve)
         p = pts[-1] if where == 'top' else pts[0]
+        edge = _edge_point(ctx, curve) if where == 'bottom' else None
+        if edge is not None and edge['hip_stiffness'] < p['hip_stiffness']:
+            p = edge
         want = 61.05 if where == 'top' else None
-        note = ('eta of the stable speed-matched gait at the %s K_h of the curve, K_h = %g '
+        note = ('eta of the stable speed-matched gait at the %s K_h of the curve%s, K_h = %g '
                 '(g_p = %.4g, f = %.4g 1/s, |mu|max = %.4f)'
-                % ('highest' if where == 'top' else 'lowest', p['hip_stiffness'], p['g_p'],
-                   p['f'], p['mu_max']))
+                % ('highest' if where == 'top' else 'lowest',
+                   ' (the edge bisection\'s last stable point)' if p is edge else '',
+                   p['hip_stiffness'], p['g_p'], p['f'], p['mu_max']))
         if want is not None and abs(p['hip_stiffness'] - want) > 1e-9:
             note += '; NOT at K_h = 61.05: no stable speed-matched gait there' + \
                 _sm_failure(ctx, curve)
@@ -450,7 +460,7 @@ register_claim(Claim('eta_top_no_delay', 'Sect. 3.2.2, Fig. 8',
                      _cmd('eta_top_no_delay'), digits=0.005))
 register_claim(Claim('eta_bottom_no_delay', 'Sect. 3.2.2, Fig. 8',
                      'without g_d, g_i, tau_c: eta 62.5 % at the lowest stride frequency',
-                     62.5, '%', _SM, _eta_at('no_delay', 'bottom'),
+                     62.5, '%', _SM + ('speed_edges',), _eta_at('no_delay', 'bottom'),
                      _cmd('eta_bottom_no_delay'), digits=0.05))
 register_claim(Claim('kh_min_no_delay', 'Sect. 3.2.2, Fig. 7',
                      'without g_d, g_i, tau_c: minimal K_h 0.15 N m/rad', 0.15, 'N m/rad',

@@ -263,6 +263,13 @@ def speed_matched_point(state, curve: str, hip_stiffness: float, v_target: float
         state, target = new, float(hip_stiffness)
 
 
+def speed_matched_start(state, curve: str, hip_stiffness: float, v_target: float) -> dict:
+    """The first point of a Fig. 7 curve as a task (its up and down chains start from its
+    state): :func:`speed_matched_point` from the chain seed ``state``."""
+    out, st = speed_matched_point(state, curve, hip_stiffness, v_target)
+    return {'summary': out, 'state': st}
+
+
 def _speed_matched_step(state, curve, hip_stiffness, v_target, rtol_v):
     spec = CURVES[curve]
     g0 = state['g_p']
@@ -320,7 +327,7 @@ GAIT_PARAMS = ('hip_stiffness', 'g_p', 'u0', 'tau_c', 'gd_scale')
 
 def gait_point(state, hip_stiffness: float = 10.0, g_p: float = 19.0, u0: float = 1.0,
                tau_c: float = 0.05, gd_rule: str = 'default', gd_scale: float = 1.0,
-               require_stable: bool = True, max_halvings: int = 2):
+               require_stable: bool = True, max_halvings: int = 4):
     """The fixed point at these parameters, from the previous point's. ``gd_rule``:
     'default' (0.08 g_p, times ``gd_scale``), 'zero' (g_d = 0), 'delay' (0.08 g_p
     tau_c / 50 ms). Where Newton fails from the previous point, the step (all parameters
@@ -436,11 +443,13 @@ def speed_edge(state, curve: str, ok_value: float, bad_value: float, v_of_kh: di
                tol: float):
     """The smallest K_h of a speed-matched curve with a stable gait: bisection between a
     stable speed-matched point (``state``) and one without a stable gait; the passive
-    speed at intermediate K_h is interpolated (linear in K_h) from ``v_of_kh``."""
+    speed at intermediate K_h is interpolated (linear in K_h) from ``v_of_kh``.
+    ``ok_point``: the summary of the lowest stable gait the bisection found (None when
+    every midpoint was unstable or had no fixed point)."""
     ks = sorted(v_of_kh)
     a, b = float(ok_value), float(bad_value)
     good = state
-    mu_a = None
+    mu_a, ok_point = None, None
     reason = 'no stable gait'
     while abs(b - a) > tol:
         c = 0.5 * (a + b)
@@ -450,13 +459,13 @@ def speed_edge(state, curve: str, ok_value: float, bad_value: float, v_of_kh: di
         except PointFailure as e:
             out, reason = None, e.reason
         if out is not None and out['stable']:
-            a, good, mu_a = c, st, out['mu_max']
+            a, good, mu_a, ok_point = c, st, out['mu_max'], out
         else:
             b = c
             if out is not None:
                 reason = 'unstable (|mu|max %.5f)' % out['mu_max']
     return {'edge': 0.5 * (a + b), 'bracket': [a, b], 'mu_at_ok': mu_a,
-            'bad_reason': reason, 'tol': tol}
+            'bad_reason': reason, 'tol': tol, 'ok_point': ok_point}
 
 
 def base_point() -> dict:

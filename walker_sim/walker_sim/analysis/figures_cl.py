@@ -6,7 +6,9 @@ Products:
 
 * ``speed_matched`` (Figs. 6 to 8): for every K_h of Fig. 5's grid, the g_p at which the
   closed loop walks at the passive walker's speed there, three curves (default feedback,
-  g_d = g_i = 0, g_d = g_i = tau_c = 0), each two chains from K_h = 10 (up and down).
+  g_d = g_i = 0, g_d = g_i = tau_c = 0), each two chains (up and down) from its point at
+  K_h = 10 (``speed_starts``, one task per curve: the homotopy to the curve's feedback is
+  done once, not once per chain).
 * ``speed_edges``: the smallest K_h with a stable speed-matched gait, per curve whose
   down chain ends before K_h = 0 (bisection).
 * ``fig6_series``: one stride of the speed-matched default gait at K_h = 0 and 61.05,
@@ -72,44 +74,82 @@ def _passive_v(inputs) -> Dict[float, float]:
     return {p['hip_stiffness']: p['v'] for p in inputs['kh_sweep']['points']}
 
 
+def _sm_start_items(ctx, inputs):
+    v = _passive_v(inputs)
+    return [Task(cls.speed_matched_start, {'state': _seed(inputs), 'curve': curve,
+                                           'hip_stiffness': 10.0, 'v_target': v[10.0]},
+                 label='speed-matched %s K_h 10' % curve) for curve in cls.CURVES]
+
+
+def _sm_start_finish(ctx, inputs, results):
+    return {r.params['curve']: {'summary': r.value['summary'] if r.ok else None,
+                                'state': r.value['state'] if r.ok else None,
+                                'reason': r.reason} for r in results}
+
+
+F.register_product(F.Product('speed_starts', _sm_start_items, _sm_start_finish,
+                             needs=('kh_sweep', 'cl_base'),
+                             doc='the speed-matched gait of each Fig. 7 curve at K_h = 10, '
+                                 'where its up and down chains start'))
+
+
 def _sm_items(ctx, inputs):
     v = _passive_v(inputs)
     grid = sorted(v)
     up, down = _split(grid, 10.0)
     items = []
     for curve in cls.CURVES:
-        for name, ks in (('up', up), ('down', down)):
+        start = inputs['speed_starts'][curve]
+        if start['state'] is None:
+            continue
+        for name, ks in (('up', up[1:]), ('down', down[1:])):
             items.append(Chain(cls.speed_matched_point,
                                [{'curve': curve, 'hip_stiffness': k, 'v_target': v[k]}
-                                for k in ks], seed=_seed(inputs),
+                                for k in ks], seed=start['state'],
                                label='speed-matched %s %s' % (curve, name), stop_after=1))
     return items
 
 
 def _sm_finish(ctx, inputs, results):
     out = {'curves': {c: [] for c in cls.CURVES}, 'failures': [], 'down_end': {},
-           'states': {}}
+           'states': {}, 'edge_start': {}}
     i = 0
     for curve in cls.CURVES:
+        start = inputs['speed_starts'][curve]
+        if start['state'] is None:
+            out['failures'].append({'curve': curve, 'chain': 'start', 'hip_stiffness': 10.0,
+                                    'reason': start['reason']})
+            continue
+        out['curves'][curve].append(start['summary'])
+        first = {'params': {'hip_stiffness': 10.0}, 'state': start['state']}
+        stable = {10.0: start['state']} if start['summary'].get('stable') else {}
         for name in ('up', 'down'):
             res = results[i]
             i += 1
-            last_ok = None
+            last_ok = first
             for r in res:
                 if r.ok:
                     out['curves'][curve].append(r.value)
-                    last_ok = r
+                    last_ok = {'params': r.params, 'state': r.state}
+                    if r.value.get('stable'):
+                        stable[r.params['hip_stiffness']] = r.state
                     if r.params['hip_stiffness'] in (0.0, 61.05) and curve == 'default':
                         out['states'][r.params['hip_stiffness']] = r.state
                 else:
                     out['failures'].append({'curve': curve, 'chain': name,
                                             'hip_stiffness': r.params['hip_stiffness'],
                                             'reason': r.reason})
-                    if name == 'down' and curve not in out['down_end'] and last_ok:
-                        out['down_end'][curve] = {'ok': last_ok.params['hip_stiffness'],
+                    if name == 'down' and curve not in out['down_end']:
+                        out['down_end'][curve] = {'ok': last_ok['params']['hip_stiffness'],
                                                   'bad': r.params['hip_stiffness'],
-                                                  'state': last_ok.state,
+                                                  'state': last_ok['state'],
                                                   'reason': r.reason}
+        # where the stable range ends below: the lowest stable K_h and the grid K_h below
+        # it (unstable or without a fixed point), for the bisection of speed_edges
+        below = sorted(k for k in _passive_v(inputs) if stable and k < min(stable))
+        if below:
+            k0 = min(stable)
+            out['edge_start'][curve] = {'ok': k0, 'bad': below[-1], 'state': stable[k0]}
     for curve in cls.CURVES:
         pts = {p['hip_stiffness']: p for p in out['curves'][curve]}
         out['curves'][curve] = [pts[k] for k in sorted(pts)]
@@ -117,7 +157,7 @@ def _sm_finish(ctx, inputs, results):
 
 
 F.register_product(F.Product('speed_matched', _sm_items, _sm_finish,
-                             needs=('kh_sweep', 'cl_base'),
+                             needs=('kh_sweep', 'speed_starts'),
                              doc='speed-matched closed-loop gaits against K_h'))
 
 
@@ -125,10 +165,10 @@ def _edge_items(ctx, inputs):
     sm = inputs['speed_matched']
     v = _passive_v(inputs)
     items = []
-    for curve, e in sorted(sm['down_end'].items()):
+    for curve, e in sorted(sm['edge_start'].items()):
         items.append(Task(cls.speed_edge, {'state': e['state'], 'curve': curve,
                                            'ok_value': e['ok'], 'bad_value': e['bad'],
-                                           'v_of_kh': v, 'tol': 1.0 if ctx.quick else 0.02},
+                                           'v_of_kh': v, 'tol': 0.05 if ctx.quick else 0.01},
                           label='K_h edge %s' % curve))
     return items
 
@@ -212,6 +252,20 @@ def _fig7_plot(ctx, path):
             x, y = _curve_xy(pts, key)
             ax.plot(x, y, ls, color=c, marker='.', ms=5, label='CPG: ' + lab)
         ax.set_ylabel(ylabel)
+    edges = ctx.data.get('speed_edges') or {}
+    for curve, e in edges.items():
+        if e.get('edge') is not None:
+            c, ls, lab = CURVE_STYLE[curve]
+            for ax in axes:
+                ax.axvline(e['edge'], color='C2', ls=ls, lw=0.9)
+            axes[2].plot([], [], color='C2', ls=ls, lw=0.9,
+                         label='lowest K_h with a stable gait, %s: %.3g' % (lab, e['edge']))
+    for key, curve in (('kh_min_no_di', 'no_di'), ('kh_min_no_delay', 'no_delay')):
+        axes[2].plot([PAPER_CL[key]], [0.04], marker='^', color='C2', ls='none', ms=7,
+                     mfc='white' if curve == 'no_di' else 'C2',
+                     label='paper: lowest K_h, %s: %g' % (CURVE_STYLE[curve][2],
+                                                         PAPER_CL[key]),
+                     transform=axes[2].get_xaxis_transform())
     axes[1].axhline(PAPER_CL['f_cpg'], color='C3', lw=0.8, ls='--',
                     label=r'$f_{CPG}$ = 0.62 1/s')
     for curve, pts in curves.items():
@@ -336,11 +390,11 @@ F.register_figure(F.Figure(
 
 F.register_figure(F.Figure(
     '7', 'Resonance tuning at the passive speed: S, 1/T, g_p relative',
-    needs=('kh_sweep', 'speed_matched'), rows=_sm_rows, plot=_fig7_plot,
+    needs=('kh_sweep', 'speed_matched', 'speed_edges'), rows=_sm_rows, plot=_fig7_plot,
     csv_columns=SM_COLUMNS))
 F.register_figure(F.Figure(
     '8', 'Energy and efficiency of the speed-matched gaits: E_m, W_m, W_g, eta',
-    needs=('kh_sweep', 'speed_matched'), rows=_sm_rows, plot=_fig8_plot,
+    needs=('kh_sweep', 'speed_matched', 'speed_edges'), rows=_sm_rows, plot=_fig8_plot,
     csv_columns=SM_COLUMNS))
 
 
@@ -352,7 +406,7 @@ GD_RULES = {'zero': ('k', ':', 'g_d = 0'), 'default': ('k', '-', 'g_d = 0.08 g_p
 
 def tau_grid(quick: bool) -> List[float]:
     if quick:
-        return [0.0, 0.05, 0.15, 0.3]
+        return [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3]
     return [0.0, 0.01, 0.025, 0.04, 0.05, 0.06, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225,
             0.25, 0.275, 0.3]
 
@@ -365,7 +419,7 @@ def _tau_items(ctx, inputs):
             pre = []
             if rule == 'zero':      # g_d = 0 is reached from the default gait by scaling g_d
                 pre = [{'hip_stiffness': 10.0, 'g_p': 19.0, 'tau_c': 0.05,
-                        'gd_rule': 'default', 'gd_scale': x} for x in (1.0, 0.6, 0.3)]
+                        'gd_rule': 'default', 'gd_scale': x} for x in (1.0, 0.6, 0.3, 0.0)]
             items.append(Chain(cls.gait_point, pre + [{'hip_stiffness': 10.0, 'g_p': 19.0,
                                                        'tau_c': t, 'gd_rule': rule}
                                                       for t in ts], seed=_seed(inputs),
@@ -513,7 +567,7 @@ GP_STYLE = {2.0: ('k', '-'), 20.0: ('k', '-.'), 60.0: ('0.55', '-'), 100.0: ('k'
 
 def kh10_grid(quick: bool) -> List[float]:
     if quick:
-        return [0.0, 10.0, 40.0, 100.0]
+        return [0.0, 5.0, 10.0, 20.0, 40.0, 70.0, 100.0]
     return [0.0, 0.5, 1.0, 1.5, 2.5, 3.5, 5.0, 7.5, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0,
             50.0, 61.05, 70.0, 80.0, 100.0]
 
@@ -531,10 +585,8 @@ def _seed_items(ctx, inputs):
                    seed=seed, label='g_p up at K_h 10', stop_after=1),
              Chain(cls.gait_point, [{'hip_stiffness': SEED_KH[2.0], 'g_p': g} for g in down],
                    seed=seed, label='g_p down at K_h %g' % SEED_KH[2.0], stop_after=1)]
-    if ctx.quick:          # g_p = 20 and 100 only (see fig10_gp)
-        items = [Chain(cls.gait_point, [{'hip_stiffness': 10.0, 'g_p': g}
-                                        for g in (19.0, 20.0, 100.0)],
-                       seed=seed, label='g_p up at K_h 10', stop_after=1)]
+    if ctx.quick:          # g_p = 20 and 100 only (see fig10_gp), reached by the same steps
+        items = items[:1]
     return items + [
             Chain(cls.gait_point, [{'hip_stiffness': k, 'g_p': g, 'u0': u} for k, g, u in
                                    ((10.0, 19.0, 1.0), (7.5, 20.0, 1.0), (5.0, 20.0, 1.0))],
@@ -563,7 +615,7 @@ F.register_product(F.Product('gp_seeds', _seed_items, _seed_finish, needs=('cl_b
 
 def u0_grid(quick: bool):
     if quick:
-        return [1.0, 0.12], [1.0, 8.19]
+        return [1.0, 0.5, 0.25, 0.12], [1.0, 2.2, 4.5, 8.19]
     return [1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.12], [1.0, 1.5, 2.2, 3.2, 4.5, 6.0, 7.2, 8.19]
 
 
