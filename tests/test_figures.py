@@ -256,6 +256,88 @@ def test_speed_match_hits_the_target_speed(paper_gait):
     assert out['stable'] == (out['mu_max'] < 1.0)
 
 
+class _LinearMap:
+    """A stand-in for CoupledStrideMap: z' = c + M (z - c), M with a slow mode (0.995)."""
+
+    class _Layout:
+        @staticmethod
+        def scales(z):
+            return np.ones(len(z))
+
+    class _Stride:
+        def __init__(self, z_end):
+            self.z_end = z_end
+
+    def __init__(self, M, c):
+        self.M, self.c = M, c
+        self.layout = self._Layout()
+        self.strides = 0
+
+    def stride(self, z):
+        self.strides += 1
+        return self._Stride(self.c + self.M @ (z - self.c))
+
+
+def test_newton_steps_are_exact_where_the_carried_jacobian_is_off_on_the_slow_mode():
+    """Near a multiplier at 1 a carried Jacobian's error is amplified by 1/(1 - mu): with
+    A0 off by 0.015 on the slow mode (0.995 taken for 0.98), the preconditioned GMRES
+    steps still solve against the true map, so Newton converges in a few steps, while the
+    step from A0 alone gains less than a factor 2 per iteration."""
+    from walker_sim.analysis import cl_solver as cs
+    rng = np.random.default_rng(3)
+    n = 30
+    Q = np.linalg.qr(rng.standard_normal((n, n)))[0]
+    lam = np.concatenate([[0.995, 0.9, 0.7], 1e-3 * rng.standard_normal(n - 3)])
+    M = Q @ np.diag(lam) @ Q.T
+    c = rng.standard_normal(n)
+    A0 = Q @ np.diag(np.concatenate([[0.98], lam[1:]])) @ Q.T
+    z0 = c + 0.05 * Q[:, 0] + 0.01 * Q[:, 1]
+    smap = _LinearMap(M, c)
+    sol = cs.solve(smap, z0, A0, tol=1e-10, multipliers=True)
+    assert sol.iterations <= 3 and np.max(np.abs(sol.z - c)) < 1e-9
+    assert abs(abs(sol.multipliers[0]) - 0.995) < 1e-6       # the full Jacobian's
+    # the plain step with A0 shrinks the slow error only by 0.015 / 0.02 per iteration
+    z = z0.copy()
+    r0 = np.max(np.abs(M @ (z - c) + c - z))
+    for _ in range(3):
+        f = c + M @ (z - c)
+        z = z + np.linalg.solve(A0 - np.eye(n), -(f - z))
+    assert np.max(np.abs(c + M @ (z - c) - z)) > 0.05 * r0
+
+
+def test_low_kh_multipliers_are_the_perturbation_growth():
+    """At the speed-matched K_h = 0 gait (g_p 2.085) the multipliers of the figures'
+    solver (full forward-difference Jacobian, |mu|max 0.69) are what a small perturbation
+    does over strides, where Arnoldi's Ritz values were not (a spurious |mu| > 1, see
+    cl_solver.floquet): a perturbation of 1e-6 along either sign of the slow eigenvector
+    decays by |mu|max per stride."""
+    from walker_sim.analysis import cl_solver as cs
+    from walker_sim.analysis import closed_loop_sweeps as cls
+    from walker_sim.loop import fixed_point as fp
+    cfg = cls.loop_config(0.0, 2.085)
+    r = fp.closed_loop_fixed_point(cfg, max_duration=200.0)
+    smap = fp.CoupledStrideMap(cfg)
+    sol = cs.solve(smap, r.z, None)
+    mu = sol.multipliers
+    assert sol.stable and sol.mu_max < 0.9, np.abs(mu[:4])
+    w, V = np.linalg.eig(sol.A)
+    i = int(np.argmax(np.abs(w)))
+    assert abs(w[i].imag) < 1e-9                  # a real slow mode here (0.69)
+    v = np.real(V[:, i]) * sol.scales
+    v /= np.max(np.abs(v / sol.scales))
+    follows = []
+    for sign in (1.0, -1.0):
+        z = sol.z + sign * 1e-6 * v
+        d = []
+        for _ in range(8):
+            z = smap.stride(z).z_end
+            d.append(np.max(np.abs(z - sol.z) / sol.scales))
+        assert d[-1] < 0.2 * d[0], (sign, d)
+        rates = [b / a for a, b in zip(d[:5], d[1:5])]     # above the map's noise
+        follows.append(np.allclose(rates, abs(w[i]), rtol=0.02))
+    assert all(follows)
+
+
 #: the closed-loop figure set, even with --quick, did not finish within an hour on the
 #: 2-core machine (about 90 fixed points; the speed-matched points towards K_h = 0 converge
 #: slowly, issue 10 is open on it): the tests below run only when asked for

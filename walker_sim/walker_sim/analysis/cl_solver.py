@@ -93,13 +93,15 @@ def _res(z, f, sc):
 
 
 def full_jacobian(smap, z, base, sc):
-    """The scaled forward-difference Jacobian, column by column (n strides)."""
+    """The scaled forward-difference Jacobian D^-1 DP D (D = diag(sc)), column by column
+    (n strides): column i is the change of z_end in block scales per block scale of
+    z_i."""
     n = len(z)
     A = np.empty((n, n))
     for i in range(n):
         zp = z.copy()
         zp[i] += REL_STEP * sc[i]
-        A[:, i] = (smap.stride(zp).z_end - base.z_end) / (REL_STEP * sc[i])
+        A[:, i] = (smap.stride(zp).z_end - base.z_end) / (REL_STEP * sc)
     return A
 
 
