@@ -47,6 +47,7 @@ def fixed_point_vs_transient() -> dict:
             'transient_converged': tr.converged,
             'fixed_point_wall_s': t_fp, 'fixed_point_sim_s': r.seconds_simulated,
             'continued_wall_s': t_cont, 'continued_strides': out['strides_simulated'],
+            'continued_newton_strides': out['newton_strides'],
             'continued_sim_s': out['strides_simulated'] * out['T'],
             'ratio_transient_over_fixed_point': t_tr / t_fp,
             'ratio_transient_over_continued': t_tr / t_cont,
@@ -92,6 +93,9 @@ def print_table(r: dict) -> None:
                                      f['fixed_point_sim_s']))
     print('  %-44s %10.1f %12.1f' % ('fixed point continued from K_h 10 to 10.5',
                                      f['continued_wall_s'], f['continued_sim_s']))
+    print('  (the continued point: %d strides, %d of them Newton, the rest its full '
+          'Jacobian for the multipliers)' % (f['continued_strides'],
+                                             f['continued_newton_strides']))
     print('  transient / fixed point: %.1fx; transient / continued point: %.1fx; '
           'T, S agree to %.1e, %.1e' % (f['ratio_transient_over_fixed_point'],
                                         f['ratio_transient_over_continued'],
