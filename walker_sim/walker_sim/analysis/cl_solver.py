@@ -1,5 +1,5 @@
 """Closed-loop fixed points for the figures' sweeps: Newton that carries its Jacobian along
-a continuation, and Floquet multipliers by Arnoldi (pure; the map is
+a continuation, and their Floquet multipliers (pure; the map is
 ``loop.fixed_point.CoupledStrideMap``, the same as ``cpgwalk closed-loop --fixed-point``).
 
 Why not ``loop.fixed_point.find_fixed_point`` point by point: it computes a forward-
@@ -21,17 +21,15 @@ forgotten within a stride), so:
   (inner residual ``ETA``) whatever A's error.
 * A is corrected on the directions used (multi-secant: A V = J V) and by Broyden's rule
   on each accepted step, so the next point starts with a better one.
-* The multipliers are the Ritz values of an Arnoldi iteration on the Jacobian at the
-  fixed point: ``m`` directional derivatives (one stride each), orthogonalised in
-  block-scaled coordinates. Since A = D^-1 DP D (D the block scales) has so few
-  multipliers that are not tiny, its dominant invariant subspace is inside a Krylov space
-  of dimension m = 20; the Ritz values there equal the eigenvalues of the full
-  forward-difference Jacobian to about 1e-5 (tested in tests/test_figures.py).
-* The Jacobian carried on is then corrected on that subspace too
-  (A <- A + (A Q - A_old Q) Q^T, Q the Arnoldi basis).
+* The multipliers (:func:`floquet`) are the eigenvalues of the full forward-difference
+  Jacobian at the fixed point (one stride per coordinate), which also becomes the A
+  carried on. Arnoldi (``m`` directional derivatives, :func:`arnoldi`) would be cheaper,
+  since A = D^-1 DP D (D the block scales) has only about a dozen multipliers that are
+  not tiny, and at the paper's default its Ritz values equal the full Jacobian's to
+  about 2e-5 (tested in tests/test_figures.py); but on the low-K_h gaits they do not
+  (see :func:`floquet`), so it is used only for maps beyond ``FULL_MAX`` coordinates.
 
-A point is stable when every Ritz value is inside the unit circle (``stable``): the
-dominant multiplier is what decides, and it is among them.
+A point is stable when every multiplier is inside the unit circle (``stable``).
 """
 
 import dataclasses
@@ -171,7 +169,7 @@ def gmres_step(smap, z, base, sc, A, r, eta: float = ETA, max_inner: int = MAX_I
     n = len(r)
     b = -r
     beta = float(np.linalg.norm(b))
-    lu = np.linalg.inv(A - np.eye(n))     # n <= a few hundred: cheap next to a stride
+    pre = np.linalg.inv(A - np.eye(n))    # n <= a few hundred: cheap next to a stride
     m = min(max_inner, n)
     Q = np.zeros((n, m + 1))
     H = np.zeros((m + 1, m))
@@ -180,7 +178,7 @@ def gmres_step(smap, z, base, sc, A, r, eta: float = ETA, max_inner: int = MAX_I
     Q[:, 0] = b / beta
     rel, y, k = 1.0, np.zeros(0), 0
     for j in range(m):
-        v = lu @ Q[:, j]
+        v = pre @ Q[:, j]
         jv = _direction(smap, z, base, sc, v)
         V[:, j], JV[:, j] = v, jv
         w = jv - v
