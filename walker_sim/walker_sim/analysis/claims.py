@@ -263,23 +263,26 @@ def _sm_failure(ctx, curve):
                                        for x in f[:2])) if f else ''
 
 
+def _edge_point(ctx, curve):
+    """The lowest stable speed-matched gait the K_h edge's bisection found, or None."""
+    e = (ctx.data.get('speed_edges') or {}).get(curve) or {}
+    return e.get('ok_point')
+
+
 def _eta_min(curve):
     def get(ctx):
         pts = _curve(ctx, curve)
         if not pts:
             return None, 'no stable speed-matched gait' + _sm_failure(ctx, curve)
+        edge = _edge_point(ctx, curve)
+        if edge is not None and edge['hip_stiffness'] < pts[0]['hip_stiffness']:
+            pts = [edge] + pts              # the edge bisection's last stable gait too
         p = min(pts, key=lambda p: p['eta'])
         return p['eta'], ('smallest eta over the %d stable speed-matched gaits (K_h %g to %g), '
                           'at K_h = %g (g_p = %.4g, f = %.4g 1/s)%s'
                           % (len(pts), pts[0]['hip_stiffness'], pts[-1]['hip_stiffness'],
                              p['hip_stiffness'], p['g_p'], p['f'], _sm_failure(ctx, curve)))
     return get
-
-
-def _edge_point(ctx, curve):
-    """The lowest stable speed-matched gait the K_h edge's bisection found, or None."""
-    e = (ctx.data.get('speed_edges') or {}).get(curve) or {}
-    return e.get('ok_point')
 
 
 def _eta_at(curve, where):
@@ -318,8 +321,9 @@ def _kh_min(curve):
         if e.get('edge') is None:
             return None, 'edge not located: %s' % e.get('bad_reason')
         return e['edge'], ('bisection (to %g N m/rad) between the lowest K_h with a stable '
-                           'speed-matched gait, %g, and %g, where %s'
-                           % (e['tol'], e['bracket'][0], e['bracket'][1], e['bad_reason']))
+                           'speed-matched gait, %g, and %g, where %s%s'
+                           % (e['tol'], e['bracket'][0], e['bracket'][1], e['bad_reason'],
+                              _sm_failure(ctx, curve)))
     return get
 
 
@@ -440,7 +444,8 @@ register_claim(Claim('f_tracks_pdw', 'Sect. 3.2.1, Fig. 7',
                      _f_tracks_pdw, _cmd('f_tracks_pdw')))
 register_claim(Claim('eta_min_speed_matched', 'Sect. 3.2.1, Fig. 8',
                      'speed-matched CPG walking: minimal eta 96.9 % at K_h = 0', 96.9, '%',
-                     _SM, _eta_min('default'), _cmd('eta_min_speed_matched'), digits=0.05))
+                     _SM + ('speed_edges',), _eta_min('default'),
+                     _cmd('eta_min_speed_matched'), digits=0.05))
 register_claim(Claim('eta_kh61', 'Sect. 3.2.1, Fig. 6b',
                      'eta = 99.4 % at K_h = 61.05 N m/rad', 99.4, '%', _SM, _eta61,
                      _cmd('eta_kh61'), digits=0.05))
@@ -450,7 +455,8 @@ register_claim(Claim('kh_min_no_di', 'Sect. 3.2.2, Fig. 7',
                      digits=0.005))
 register_claim(Claim('eta_min_no_di', 'Sect. 3.2.2, Fig. 8',
                      'without g_d, g_i: eta down to 66.8 % at the lowest stride length', 66.8,
-                     '%', _SM, _eta_min('no_di'), _cmd('eta_min_no_di'), digits=0.05))
+                     '%', _SM + ('speed_edges',), _eta_min('no_di'), _cmd('eta_min_no_di'),
+                     digits=0.05))
 register_claim(Claim('eta_top_no_di', 'Sect. 3.2.2, Fig. 8',
                      'without g_d, g_i: eta 58.3 % at the highest stride frequency', 58.3, '%',
                      _SM, _eta_at('no_di', 'top'), _cmd('eta_top_no_di'), digits=0.05))

@@ -28,7 +28,8 @@ the chain is recorded as skipped. Nothing a point does stops the sweep.
 Cache: ``<cache_dir>/<function>/<key[:2]>/<key>.pkl``, key = sha256 of the function's
 qualified name, its parameters, the code version (sha256 of the sources of
 walker_sim/core, walker_sim/loop, cpg_controller/core, the function's own module and the
-walker_sim.analysis modules it imports, e.g. the closed-loop solver, :func:`code_version`) and, for a chain point, the key of the point before it (the first
+walker_sim.analysis modules it imports, e.g. the closed-loop solver:
+:func:`code_version`) and, for a chain point, the key of the point before it (the first
 one: the seed's fingerprint). Files are written atomically by the worker as soon as the
 point finishes (and by the client if the worker's disk is not the client's), so a run
 stopped by Ctrl-C and started again, or a rerun, computes only what is not there. A
