@@ -350,6 +350,7 @@ needs_cl_run = pytest.mark.skipif(
 @pytest.fixture(scope='module')
 def quick_cl(tmp_path_factory):
     """`cpgwalk figures --only 6,7,8,9,10 --quick` once for the tests below."""
+    from conftest import CPGWALK
     import subprocess
     out = tmp_path_factory.mktemp('figs_cl')
     r = subprocess.run([CPGWALK, 'figures', '--only', '6,7,8,9,10', '--quick', '--out',
