@@ -406,25 +406,35 @@ GD_RULES = {'zero': ('k', ':', 'g_d = 0'), 'default': ('k', '-', 'g_d = 0.08 g_p
 
 def tau_grid(quick: bool) -> List[float]:
     if quick:
-        return [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3]
+        return [0.0, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3]
     return [0.0, 0.01, 0.025, 0.04, 0.05, 0.06, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225,
             0.25, 0.275, 0.3]
 
 
-def _tau_items(ctx, inputs):
-    up, down = _split(tau_grid(ctx.quick), 0.05)
-    items = []
-    for rule in GD_RULES:
+def _tau_chains(quick: bool):
+    """[(g_d rule, chain name, points)] of the tau_c sweep: for g_d = 0.08 g_p and g_d
+    following tau_c, up and down from the paper's 50 ms; for g_d = 0 one chain up from
+    tau_c = 0, where g_d following tau_c is 0 too: the default gait is taken to tau_c = 0,
+    g_d scaled to 0 there, then tau_c goes up. (Scaling g_d to 0 at 50 ms fails: |mu|max
+    rises from 0.971 to 0.989 at 0.3 g_d, and the g_d = 0 gait ends between tau_c 25 and
+    50 ms, |mu|max 0.985 at 25 ms.)"""
+    grid = tau_grid(quick)
+    up, down = _split(grid, 0.05)
+    out = []
+    for rule in ('default', 'delay'):
         for name, ts in (('up', up), ('down', down)):
-            pre = []
-            if rule == 'zero':      # g_d = 0 is reached from the default gait by scaling g_d
-                pre = [{'hip_stiffness': 10.0, 'g_p': 19.0, 'tau_c': 0.05,
-                        'gd_rule': 'default', 'gd_scale': x} for x in (1.0, 0.6, 0.3, 0.0)]
-            items.append(Chain(cls.gait_point, pre + [{'hip_stiffness': 10.0, 'g_p': 19.0,
-                                                       'tau_c': t, 'gd_rule': rule}
-                                                      for t in ts], seed=_seed(inputs),
-                               label='tau_c %s %s' % (rule, name), stop_after=1))
-    return items
+            out.append((rule, name, [{'hip_stiffness': 10.0, 'g_p': 19.0, 'tau_c': t,
+                                      'gd_rule': rule} for t in ts]))
+    pre = [{'hip_stiffness': 10.0, 'g_p': 19.0, 'tau_c': 0.0, 'gd_rule': 'default',
+            'gd_scale': x} for x in (1.0, 0.0)]
+    out.append(('zero', 'up', pre + [{'hip_stiffness': 10.0, 'g_p': 19.0, 'tau_c': t,
+                                      'gd_rule': 'zero'} for t in grid]))
+    return out
+
+
+def _tau_items(ctx, inputs):
+    return [Chain(cls.gait_point, pts, seed=_seed(inputs), label='tau_c %s %s' % (rule, name),
+                  stop_after=1) for rule, name, pts in _tau_chains(ctx.quick)]
 
 
 def _chain_points(results, names):
@@ -445,9 +455,9 @@ def _chain_points(results, names):
 
 
 def _tau_finish(ctx, inputs, results):
-    names = [(rule, c) for rule in GD_RULES for c in ('up', 'down')]
+    names = [(rule, c) for rule, c, _ in _tau_chains(ctx.quick)]
     pts, fails, ends = _chain_points(results, names)
-    for k in pts:        # (the homotopy to g_d = 0 runs under the default rule: not shown)
+    for k in pts:        # (the way to g_d = 0 runs under the default rule: not shown)
         pts[k] = sorted({p['tau_c']: p for p in pts[k] if p['gd_rule'] == k}.values(),
                         key=lambda p: p['tau_c'])
     up_end = None
