@@ -279,9 +279,12 @@ def floquet(smap, sol: Solution, m: int = KRYLOV) -> Solution:
     Measured at the speed-matched K_h = 0, g_p = 2.085 gait: the full Jacobian's largest
     |mu| is 0.692, and a perturbation along its eigenvector shrinks by 0.692 per stride for
     ten strides, while 20 Arnoldi steps gave 2.59, 0.98, 1.27, 4.97, 0.86, 2.27, 0.84, 0.76
-    for perturbations of 1e-7 to 1e-4 and two random starts: the map is rough in mixed
-    directions there (all coordinates perturbed at once), and a spurious |mu| > 1 would
-    call a stable gait unstable."""
+    for perturbations of 1e-7 to 1e-4 and two random starts. Not Arnoldi's fault: on the
+    full Jacobian itself (exact products) 20 steps give its eigenvalues to all digits from
+    any start; but that Jacobian is far from normal (||J||_2 = 24.9 against |mu|max
+    0.69), so the error of the directional forward differences (the map's noise over a
+    perturbation of 1e-6) is amplified into the Ritz values, and a spurious |mu| > 1
+    would call a stable gait unstable."""
     z, base, sc = sol.z, sol.stride, sol.scales
     s0 = smap.strides
     if len(z) <= FULL_MAX:
