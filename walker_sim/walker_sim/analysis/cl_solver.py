@@ -1,5 +1,5 @@
 """Closed-loop fixed points for the figures' sweeps: Newton that carries its Jacobian along
-a continuation, and Floquet multipliers by Arnoldi (pure; the map is
+a continuation, and their Floquet multipliers (pure; the map is
 ``loop.fixed_point.CoupledStrideMap``, the same as ``cpgwalk closed-loop --fixed-point``).
 
 Why not ``loop.fixed_point.find_fixed_point`` point by point: it computes a forward-
@@ -9,21 +9,27 @@ sweep the map changes little from one point to the next, and its Jacobian has on
 dozen multipliers above 1e-5 (the rest are the delay line and stiff neuron states,
 forgotten within a stride), so:
 
-* Newton starts with the previous point's Jacobian and updates it by Broyden's rule after
-  each step (no extra strides); when a step does not lower the residual (or lowers it
-  less than threefold) it refreshes the Jacobian on a Krylov subspace (below) at the
-  current z, and when that does not help either, computes it in full, column by column.
-* The multipliers are the Ritz values of an Arnoldi iteration on the Jacobian at the
-  fixed point: ``m`` directional derivatives (forward differences of the map, one stride
-  each), orthogonalised in block-scaled coordinates. Since A = D^-1 DP D (D the block
-  scales) has so few multipliers that are not tiny, its dominant invariant subspace is
-  inside a Krylov space of dimension m = 20; the Ritz values there equal the eigenvalues
-  of the full forward-difference Jacobian to about 1e-6 (tested in tests/test_figures.py).
-* The Jacobian carried on is then corrected on that subspace exactly (multi-secant:
-  A <- A + (A Q - A_old Q) Q^T, Q the Arnoldi basis), and keeps its old values elsewhere.
+* Each Newton step solves (J - I) du = -r by GMRES on directional derivatives of the map
+  (forward differences, one stride each), right-preconditioned by the Jacobian carried
+  from the previous point of the chain, (A - I)^-1 (:func:`gmres_step`). Carrying A alone
+  (Broyden updates, refreshes on a Krylov space from a random start) was not enough: near
+  a multiplier at 1, (J - I) is nearly singular, A's error is amplified by 1/(1 - mu) in
+  the step and Newton converged linearly (at K_h 1.875 of a speed-matched chain: a
+  residual falling fourfold per iteration, 14 iterations and 13 refreshes, no fixed
+  point). With the preconditioner the spectrum of (J - I)(A - I)^-1 clusters at 1 and
+  one to three directions per step suffice; the step is accurate against the true J
+  (inner residual ``ETA``) whatever A's error.
+* A is corrected on the directions used (multi-secant: A V = J V) and by Broyden's rule
+  on each accepted step, so the next point starts with a better one.
+* The multipliers (:func:`floquet`) are the eigenvalues of the full forward-difference
+  Jacobian at the fixed point (one stride per coordinate), which also becomes the A
+  carried on. Arnoldi (``m`` directional derivatives, :func:`arnoldi`) would be cheaper,
+  since A = D^-1 DP D (D the block scales) has only about a dozen multipliers that are
+  not tiny, and at the paper's default its Ritz values equal the full Jacobian's to
+  about 2e-5 (tested in tests/test_figures.py); but on the low-K_h gaits they do not
+  (see :func:`floquet`), so it is used only for maps beyond ``FULL_MAX`` coordinates.
 
-A point is stable when every Ritz value is inside the unit circle (``stable``): the
-dominant multiplier is what decides, and it is among them.
+A point is stable when every multiplier is inside the unit circle (``stable``).
 """
 
 import dataclasses
@@ -37,14 +43,18 @@ from walker_sim.loop.stride_map import GaitError
 
 #: Krylov dimension of the multipliers (directional derivatives = strides).
 KRYLOV = 20
-#: The largest map for which a stalled Newton computes the full Jacobian (one stride per
-#: coordinate; beyond, a stall after a Krylov refresh is the end).
-FULL_MAX = 64
+#: The largest map whose multipliers come from the full Jacobian (one stride per coordinate:
+#: 56 at the paper's tau_c = 50 ms, 256 at 0.3 s); beyond, from Arnoldi (see floquet).
+FULL_MAX = 300
 #: Perturbation of the forward differences, in block scales (as ``loop.fixed_point``).
 REL_STEP = 1e-5
 #: Perturbation of the Arnoldi directions (all coordinates at once: smaller, since the
 #: contact makes the map rough in mixed directions; 1e-5 moves |mu|max by 2e-4).
 ARNOLDI_STEP = 1e-6
+#: Relative accuracy of each Newton step's inner (GMRES) solve.
+ETA = 1e-3
+#: Inner iterations (strides) per Newton step before it is tried as it is.
+MAX_INNER = 40
 
 
 class SolveError(GaitError):
@@ -62,7 +72,8 @@ class Solution:
     residual: float
     iterations: int
     strides: int               # map evaluations of this solve
-    multipliers: Optional[np.ndarray] = None   # Ritz values, largest |mu| first
+    multipliers: Optional[np.ndarray] = None   # largest |mu| first
+    newton_strides: int = 0    # map evaluations of Newton alone (without the multipliers)
 
     @property
     def stable(self) -> Optional[bool]:
@@ -80,13 +91,15 @@ def _res(z, f, sc):
 
 
 def full_jacobian(smap, z, base, sc):
-    """The scaled forward-difference Jacobian, column by column (n strides)."""
+    """The scaled forward-difference Jacobian D^-1 DP D (D = diag(sc)), column by column
+    (n strides): column i is the change of z_end in block scales per block scale of
+    z_i."""
     n = len(z)
     A = np.empty((n, n))
     for i in range(n):
         zp = z.copy()
         zp[i] += REL_STEP * sc[i]
-        A[:, i] = (smap.stride(zp).z_end - base.z_end) / (REL_STEP * sc[i])
+        A[:, i] = (smap.stride(zp).z_end - base.z_end) / (REL_STEP * sc)
     return A
 
 
@@ -127,11 +140,83 @@ def _secant_update(A, Q, AQ):
     return A + (AQ - A @ Q) @ Q.T
 
 
+def _direction(smap, z, base, sc, d, step: float = ARNOLDI_STEP):
+    """J d of the scaled map at z (forward difference along d, one stride)."""
+    s = step / float(np.max(np.abs(d)))
+    try:
+        st = smap.stride(z + s * sc * d)
+    except GaitError as e:
+        raise SolveError('a perturbed stride does not walk: %s' % e) from None
+    return (st.z_end - base.z_end) / (s * sc)
+
+
+def gmres_step(smap, z, base, sc, A, r, eta: float = ETA, max_inner: int = MAX_INNER):
+    """The Newton step du with (J - I) du = -r to relative accuracy ``eta``: GMRES on the
+    directional derivatives of the map (one stride each), right-preconditioned by the
+    carried Jacobian, (A - I)^-1.
+
+    Why: where a multiplier is near 1, (J - I) is nearly singular and any error of A
+    (carried from the previous point, Broyden-updated) is amplified by 1/(1 - mu) in the
+    step, so Newton on A alone converges linearly (measured: a residual falling only
+    fourfold per iteration at K_h 1.875 even with a Krylov refresh each time, whose
+    random start misses the residual). Here the step is solved against the true J; A only
+    clusters the spectrum of (J - I)(A - I)^-1 near 1, so one to three inner iterations
+    suffice when A is close, and more (up to ``max_inner``) when it is not.
+
+    Returns (du, V, JV, relative inner residual): V, JV the directions (scaled) and
+    their derivatives, for the secant correction of A.
+    """
+    n = len(r)
+    b = -r
+    beta = float(np.linalg.norm(b))
+    pre = np.linalg.inv(A - np.eye(n))    # n <= a few hundred: cheap next to a stride
+    m = min(max_inner, n)
+    Q = np.zeros((n, m + 1))
+    H = np.zeros((m + 1, m))
+    V = np.zeros((n, m))
+    JV = np.zeros((n, m))
+    Q[:, 0] = b / beta
+    rel, y, k = 1.0, np.zeros(0), 0
+    for j in range(m):
+        v = pre @ Q[:, j]
+        jv = _direction(smap, z, base, sc, v)
+        V[:, j], JV[:, j] = v, jv
+        w = jv - v
+        for _ in range(2):
+            for i in range(j + 1):
+                h = float(Q[:, i] @ w)
+                H[i, j] += h
+                w = w - h * Q[:, i]
+        H[j + 1, j] = np.linalg.norm(w)
+        k = j + 1
+        e1 = np.zeros(k + 1)
+        e1[0] = beta
+        y = np.linalg.lstsq(H[:k + 1, :k], e1, rcond=None)[0]
+        rel = float(np.linalg.norm(H[:k + 1, :k] @ y - e1)) / beta
+        if rel <= eta or H[j + 1, j] < 1e-14 * beta:
+            break
+        Q[:, j + 1] = w / H[j + 1, j]
+    # du = (A - I)^-1 Q y = V y
+    return V[:, :k] @ y, V[:, :k], JV[:, :k], rel
+
+
+def _multi_secant(A, V, JV):
+    """A corrected so that A V = JV exactly (least change, V not orthonormal)."""
+    Qv, R = np.linalg.qr(V)
+    keep = np.abs(np.diag(R)) > 1e-10 * max(1e-300, float(np.max(np.abs(np.diag(R)))))
+    if not np.all(keep):
+        Qv, R, JV = Qv[:, keep], R[np.ix_(keep, keep)], JV[:, keep]
+    return A + (JV @ np.linalg.inv(R) - A @ Qv) @ Qv.T
+
+
 def solve(smap, z0, A0=None, tol: float = 1e-8, max_iter: int = 14, max_step: float = 0.2,
           multipliers: bool = True, m: int = KRYLOV) -> Solution:
-    """Newton on P(z) = z from z0 with the scaled Jacobian A0 (None: a full one), Broyden
-    updates and Krylov refreshes; the multipliers by Arnoldi at the fixed point.
-    SolveError when there is none (the walker falls or stalls, Newton stalls)."""
+    """Newton on P(z) = z from z0: each step by :func:`gmres_step` (the true Jacobian's
+    directional derivatives, preconditioned by the carried A0; None: a zero A0, plain
+    GMRES), damped (at most ``max_step`` block scales, halved when it does not lower the
+    residual); A is corrected on the directions used and by Broyden's rule on the step.
+    The multipliers by Arnoldi at the fixed point (``m`` directions). SolveError when
+    there is none (the walker falls or stalls, Newton stalls)."""
     s0 = smap.strides
     z = np.asarray(z0, float).copy()
     n = len(z)
@@ -140,14 +225,10 @@ def solve(smap, z0, A0=None, tol: float = 1e-8, max_iter: int = 14, max_step: fl
     except GaitError as e:
         raise SolveError('the start does not walk: %s' % e) from None
     sc = smap.layout.scales(z)
-    if A0 is None or A0.shape != (n, n):
-        A = full_jacobian(smap, z, base, sc)
-    else:
-        A = A0.copy()
-    fresh = 2 if A0 is None else 0      # 0 carried/updated, 1 Krylov refresh, 2 full
+    A = np.zeros((n, n)) if A0 is None or A0.shape != (n, n) else np.array(A0, float)
     res = _res(z, base.z_end, sc)
     it = 0
-    eye = np.eye(n)
+    inner = MAX_INNER
     while res >= tol:
         if it >= max_iter:
             raise SolveError('Newton did not converge: residual %.2e after %d iterations'
@@ -155,9 +236,10 @@ def solve(smap, z0, A0=None, tol: float = 1e-8, max_iter: int = 14, max_step: fl
         it += 1
         r = (base.z_end - z) / sc
         try:
-            du = np.linalg.solve(A - eye, -r)
+            du, V, JV, rel = gmres_step(smap, z, base, sc, A, r, max_inner=inner)
         except np.linalg.LinAlgError:
-            raise SolveError('DP - I is singular (a multiplier at 1: a fold)') from None
+            raise SolveError('A - I is singular (a multiplier at 1: a fold)') from None
+        A = _multi_secant(A, V, JV)
         big = float(np.max(np.abs(du)))
         if big > max_step:
             du *= max_step / big
@@ -172,30 +254,47 @@ def solve(smap, z0, A0=None, tol: float = 1e-8, max_iter: int = 14, max_step: fl
                 break
             du = du * 0.5
         if not res_new < res:
-            if fresh == 2:
-                raise SolveError('Newton stalled at residual %.2e (iteration %d)' % (res, it))
-            if fresh == 1 and n > FULL_MAX:
-                raise SolveError('Newton stalled at residual %.2e (iteration %d, after a '
-                                 'Krylov refresh)' % (res, it))
-            if fresh == 1:               # the Krylov refresh was not enough: all columns
-                A = full_jacobian(smap, z, base, sc)
-                fresh = 2
-            else:
-                _, Q, AQ = arnoldi(smap, z, base, sc, m)
-                A = _secant_update(A, Q, AQ)
-                fresh = 1
-            continue
+            if inner < n and rel > ETA:         # the inner solve was cut short: longer
+                inner = min(n, 2 * inner)
+                continue
+            raise SolveError('Newton stalled at residual %.2e (iteration %d; inner '
+                             'residual %.1e)' % (res, it, rel))
         y = (new.z_end - base.z_end) / sc
         A += np.outer(y - A @ du, du) / float(du @ du)
-        slow = res_new > 0.3 * res
         z, base, res = z + sc * du, new, res_new
-        fresh = 0
-        if slow and res >= tol:
-            _, Q, AQ = arnoldi(smap, z, base, sc, m)
-            A = _secant_update(A, Q, AQ)
-            fresh = 1
-    mu = None
+    sol = Solution(z, base, A, sc, res, it, smap.strides - s0)
+    sol.newton_strides = sol.strides
     if multipliers:
+        floquet(smap, sol, m)
+    return sol
+
+
+def floquet(smap, sol: Solution, m: int = KRYLOV) -> Solution:
+    """The multipliers of the fixed point ``sol`` (in place; its A becomes the Jacobian
+    they are the eigenvalues of): the eigenvalues of the full forward-difference Jacobian
+    (one stride per coordinate) for maps of up to ``FULL_MAX`` coordinates, else the Ritz
+    values of ``m`` Arnoldi steps.
+
+    Why not Arnoldi always: on the low-K_h gaits its Ritz values are not the Jacobian's.
+    Measured at the speed-matched K_h = 0, g_p = 2.085 gait: the full Jacobian's largest
+    |mu| is 0.692, and a perturbation along its eigenvector shrinks by 0.692 per stride for
+    ten strides, while 20 Arnoldi steps gave 2.59, 0.98, 1.27, 4.97, 0.86, 2.27, 0.84, 0.76
+    for perturbations of 1e-7 to 1e-4 and two random starts. Not Arnoldi's fault: on the
+    full Jacobian itself (exact products) 20 steps give its eigenvalues to all digits from
+    any start; but that Jacobian is far from normal (||J||_2 = 24.9 against |mu|max
+    0.69), so the error of the directional forward differences (the map's noise over a
+    perturbation of 1e-6) is amplified into the Ritz values, and a spurious |mu| > 1
+    would call a stable gait unstable."""
+    z, base, sc = sol.z, sol.stride, sol.scales
+    s0 = smap.strides
+    if len(z) <= FULL_MAX:
+        A = full_jacobian(smap, z, base, sc)
+        mu = np.linalg.eigvals(A)
+        mu = mu[np.argsort(-np.abs(mu), kind='stable')]
+        sol.A = A
+    else:
         mu, Q, AQ = arnoldi(smap, z, base, sc, m)
-        A = _secant_update(A, Q, AQ)
-    return Solution(z, base, A, sc, res, it, smap.strides - s0, mu)
+        sol.A = _secant_update(sol.A, Q, AQ)
+    sol.multipliers = mu
+    sol.strides = sol.newton_strides + smap.strides - s0
+    return sol

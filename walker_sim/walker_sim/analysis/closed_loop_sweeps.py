@@ -137,7 +137,7 @@ def summary(sol: cs.Solution, cfg: LoopConfig) -> dict:
     d.update(hip_stiffness=cfg.walker.hip_stiffness, slope=cfg.walker.slope, g_p=c.g_p,
              g_d=c.g_d_effective, g_i=c.g_i_effective, tau_c=c.tau_c, u0=c.u0,
              residual=sol.residual, newton_iterations=sol.iterations,
-             strides_simulated=sol.strides)
+             strides_simulated=sol.strides, newton_strides=sol.newton_strides)
     if sol.multipliers is not None:
         mu = sol.multipliers
         d.update(multipliers=[float(a) for a in np.abs(mu)[:8]],
@@ -164,11 +164,18 @@ def match_speed(state, make_cfg, g0: float, v_target: float, rtol_v: float = 1e-
     lo = hi = None            # bracket ends (x, err)
     slope = dlogv_dlogg if dlogv_dlogg and dlogv_dlogg > 0 else 0.3
     cur, last_good = state, None
+    older = None              # (x, z) of the fixed point before cur (for the predictor)
     step_fail = 0
     while len(evals) < MAX_EVALS:
         cfg = make_cfg(math.exp(x))
+        start = _predicted(cur, older, last_good, x)
         try:
-            sol, smap = _solve(cur, cfg, multipliers=False)
+            try:
+                sol, smap = _solve(start, cfg, multipliers=False)
+            except PointFailure:
+                if start is cur:
+                    raise
+                sol, smap = _solve(cur, cfg, multipliers=False)
         except PointFailure as e:
             if last_good is None:
                 raise
@@ -181,6 +188,8 @@ def match_speed(state, make_cfg, g0: float, v_target: float, rtol_v: float = 1e-
         v = sol.stride.metrics.v
         err = math.log(v / v_target)
         evals.append((x, err))
+        if last_good is not None and cur is not None:
+            older = (last_good[0], np.asarray(cur['z'], float))
         last_good = (x, err)
         cur = _state(sol, smap, cfg)
         if abs(err) < rtol_v:
@@ -205,9 +214,22 @@ def match_speed(state, make_cfg, g0: float, v_target: float, rtol_v: float = 1e-
         raise PointFailure('speed match did not converge in %d fixed points (v off by '
                            '%.2e relative)' % (MAX_EVALS, math.expm1(evals[-1][1])))
     if multipliers:
-        sol.multipliers, Q, AQ = cs.arnoldi(smap, sol.z, sol.stride, sol.scales)
-        sol.A = cs._secant_update(sol.A, Q, AQ)
+        cs.floquet(smap, sol)
     return sol, cfg, smap, len(evals), slope
+
+
+def _predicted(cur, older, last, x):
+    """The chain state ``cur`` (the fixed point at log g_p = last[0]) with its z moved
+    along the secant through the fixed point before it (``older``) to log g_p = x: a
+    first-order predictor for Newton's start. ``cur`` itself when there is no secant, the
+    layouts differ or x is more than twice the secant's length away."""
+    if older is None or last is None or cur is None:
+        return cur
+    x0, z0 = older
+    x1, z1 = last[0], np.asarray(cur['z'], float)
+    if z0.shape != z1.shape or x1 == x0 or abs(x - x1) > 2.0 * abs(x1 - x0):
+        return cur
+    return dict(cur, z=z1 + (z1 - z0) * ((x - x1) / (x1 - x0)))
 
 
 def speed_matched_point(state, curve: str, hip_stiffness: float, v_target: float,
@@ -241,14 +263,26 @@ def speed_matched_point(state, curve: str, hip_stiffness: float, v_target: float
         state, target = new, float(hip_stiffness)
 
 
+def speed_matched_start(state, curve: str, hip_stiffness: float, v_target: float) -> dict:
+    """The first point of a Fig. 7 curve as a task (its up and down chains start from its
+    state): :func:`speed_matched_point` from the chain seed ``state``."""
+    out, st = speed_matched_point(state, curve, hip_stiffness, v_target)
+    return {'summary': out, 'state': st}
+
+
 def _speed_matched_step(state, curve, hip_stiffness, v_target, rtol_v):
     spec = CURVES[curve]
     g0 = state['g_p']
     hist = state.get('hist') or []
-    if hist and hist[-1][0] != state['kh']:       # extrapolate log g_p linearly in K_h
-        k1, g1 = hist[-1]
+    z_prev = np.asarray(state['z'], float)
+    if hist and hist[-1][0] != state['kh']:       # extrapolate log g_p and z linearly in K_h
+        k1, g1 = hist[-1][:2]
+        frac = (hip_stiffness - state['kh']) / (state['kh'] - k1)
         slope = (math.log(g0) - math.log(g1)) / (state['kh'] - k1)
         g0 = g0 * math.exp(max(-0.7, min(0.7, slope * (hip_stiffness - state['kh']))))
+        z1 = np.asarray(state['z'], float)
+        if len(hist[-1]) > 2 and np.shape(hist[-1][2]) == z1.shape and abs(frac) <= 2.0:
+            state = dict(state, z=z1 + (z1 - hist[-1][2]) * frac)
 
     def make(g):
         return loop_config(hip_stiffness, g, tau_c=spec['tau_c'], di=spec['di'])
@@ -258,7 +292,8 @@ def _speed_matched_step(state, curve, hip_stiffness, v_target, rtol_v):
     g = cfg.cpg_right.g_p
     out.update(curve=curve, v_target=v_target, speed_evals=n, g_p_relative=g / G_P_DEFAULT)
     return out, _state(sol, smap, cfg, g_p=g, dlog=slope, kh=hip_stiffness,
-                       v_target=v_target, hist=(hist + [(state['kh'], state['g_p'])])[-2:])
+                       v_target=v_target,
+                       hist=(hist + [(state['kh'], state['g_p'], z_prev)])[-2:])
 
 
 def _homotopy_start(curve, hip_stiffness, v_target, g_p_start, rtol_v, state=None):
@@ -292,7 +327,7 @@ GAIT_PARAMS = ('hip_stiffness', 'g_p', 'u0', 'tau_c', 'gd_scale')
 
 def gait_point(state, hip_stiffness: float = 10.0, g_p: float = 19.0, u0: float = 1.0,
                tau_c: float = 0.05, gd_rule: str = 'default', gd_scale: float = 1.0,
-               require_stable: bool = True, max_halvings: int = 2):
+               require_stable: bool = True, max_halvings: int = 4):
     """The fixed point at these parameters, from the previous point's. ``gd_rule``:
     'default' (0.08 g_p, times ``gd_scale``), 'zero' (g_d = 0), 'delay' (0.08 g_p
     tau_c / 50 ms). Where Newton fails from the previous point, the step (all parameters
@@ -408,11 +443,13 @@ def speed_edge(state, curve: str, ok_value: float, bad_value: float, v_of_kh: di
                tol: float):
     """The smallest K_h of a speed-matched curve with a stable gait: bisection between a
     stable speed-matched point (``state``) and one without a stable gait; the passive
-    speed at intermediate K_h is interpolated (linear in K_h) from ``v_of_kh``."""
+    speed at intermediate K_h is interpolated (linear in K_h) from ``v_of_kh``.
+    ``ok_point``: the summary of the lowest stable gait the bisection found (None when
+    every midpoint was unstable or had no fixed point)."""
     ks = sorted(v_of_kh)
     a, b = float(ok_value), float(bad_value)
     good = state
-    mu_a = None
+    mu_a, ok_point = None, None
     reason = 'no stable gait'
     while abs(b - a) > tol:
         c = 0.5 * (a + b)
@@ -422,13 +459,13 @@ def speed_edge(state, curve: str, ok_value: float, bad_value: float, v_of_kh: di
         except PointFailure as e:
             out, reason = None, e.reason
         if out is not None and out['stable']:
-            a, good, mu_a = c, st, out['mu_max']
+            a, good, mu_a, ok_point = c, st, out['mu_max'], out
         else:
             b = c
             if out is not None:
                 reason = 'unstable (|mu|max %.5f)' % out['mu_max']
     return {'edge': 0.5 * (a + b), 'bracket': [a, b], 'mu_at_ok': mu_a,
-            'bad_reason': reason, 'tol': tol}
+            'bad_reason': reason, 'tol': tol, 'ok_point': ok_point}
 
 
 def base_point() -> dict:
