@@ -142,7 +142,8 @@ def run(quick=False, repeat=1, realtime_check=False):
     if realtime_check:
         rt_dur = 3.0 if quick else 15.0
         out['realtime'] = []
-        for label, extra in (LAYOUTS[0], LAYOUTS[1]):
+        # the baseline against the defaults (the 'separate' row), not the next row
+        for label, extra in (LAYOUTS[0], ('separate', dict(LAYOUTS)['separate'])):
             g = graph_run(extra, 'realtime', rt_dur, 1.0)
             out['realtime'].append({'layout': label, 'sim_seconds': rt_dur + 1.0,
                                     'deadline_misses': g['deadline_misses'],
