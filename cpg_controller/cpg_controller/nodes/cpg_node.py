@@ -7,8 +7,9 @@ the stepper once and publishes the command for period k + N on ``~/command``
 publishes its internal state on ``~/state`` while that topic has a reader. The loop's
 messages go as CDR bytes (``ros.cdr``; ``fast_codec:=false``: rclpy message objects).
 The N commands the defined history implies (periods 0 .. N-1) go out as soon as the
-walker's subscription is matched, so the walker can start. A sample more than N periods ahead of the one expected (the node was restarted
-while the walker ran, or lost samples) re-synchronises it with the walker's period counter
+walker's subscription is matched, so the walker can start. A sample more than N periods
+ahead of the one expected (the node was restarted while the walker ran, or lost samples)
+re-synchronises it with the walker's period counter
 (``_resync``). Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless set), ``k_ee``; with
 ``ramp_time`` > 0 a change of u0, g_p or k_ee is ramped (``core.ramp.LiveParams``).
 """

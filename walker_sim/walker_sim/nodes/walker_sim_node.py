@@ -6,8 +6,8 @@ Owns sim time. Each control period k it publishes the sample of t_k = k h on
 then applies, over [t_k, t_{k+1}), the commands stamped t_k from ``/cpg_left/command`` and
 ``/cpg_right/command`` (zero-order hold, tau_j = -M_j: see the README on the sign of M_j)
 and reports every Poincare-section crossing on ``/gait/crossings``. The README's
-"Timing: the feedback delay is the pipeline" is the timing model. The commands wait in a ``core.command_buffer.CommandBuffer``; whether
-the walker still walks is the ``core.gait_watchdog.GaitWatchdog``'s verdict, the same as
+"Timing: the feedback delay is the pipeline" is the timing model. The commands wait in a
+``core.command_buffer.CommandBuffer``; whether the walker still walks is the ``core.gait_watchdog.GaitWatchdog``'s verdict, the same as
 offline.
 
 Modes: ``lockstep`` never steps past a command it lacks (it waits; after ``stale_timeout``
