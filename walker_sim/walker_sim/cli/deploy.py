@@ -255,3 +255,47 @@ class Respawner:
                     and t - self.t0 >= out.respawned):
                 return out
         return None
+
+
+# -- a dead node leaves the graph soon ----------------------------------------------------
+
+#: DDS participant lease under --respawn [s]: a SIGKILLed node cannot say goodbye, so its
+#: publishers stay in everyone's graph until its lease runs out (Fast DDS's default: 20 s).
+#: Meanwhile walker_sim's guard sees two publishers on the respawned CPG's command topic
+#: (the dead one and the new one) and refuses both (safe, but the CPG is not back for up
+#: to 20 s: seen in a fresh-clone test run). With a 2 s lease the dead one goes within 2 s.
+RESPAWN_LEASE_S = 2
+RESPAWN_ANNOUNCE_S = 0.5
+LEASE_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<!-- written by cpgwalk run --respawn: a short participant lease, so that a killed node's
+     endpoints leave the graph within %(lease)g s (deploy.RESPAWN_LEASE_S) -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="cpgwalk_respawn" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseDuration><sec>%(lease)d</sec></leaseDuration>
+          <leaseAnnouncement><sec>0</sec><nanosec>%(announce_ns)d</nanosec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
+</profiles>
+"""
+PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def respawn_env(env: dict, log_dir: str) -> Optional[str]:
+    """Point the graph's Fast DDS at a profile with a short participant lease (see
+    RESPAWN_LEASE_S); the file's path, or None when the user gave a profile of their own
+    (theirs is kept: its lease is theirs to set)."""
+    if any(env.get(v) for v in PROFILE_VARS):
+        return None
+    os.makedirs(log_dir, exist_ok=True)
+    path = os.path.join(log_dir, 'fastdds_respawn_profile.xml')
+    with open(path, 'w') as fh:
+        fh.write(LEASE_PROFILE % {'lease': RESPAWN_LEASE_S,
+                                  'announce_ns': int(RESPAWN_ANNOUNCE_S * 1e9)})
+    for v in PROFILE_VARS:
+        env[v] = path
+    return path

@@ -263,6 +263,8 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
         sets['recorder'] = sets.get('recorder', []) + [
             '-p', 'use_sim_time:=true', '-p', 'directory:=%s' % record,
             '-p', 'report_file:=%s' % recorder_report_file(log_dir)]
+    if getattr(args, 'respawn', False):
+        deploy.respawn_env(env, log_dir)        # a killed CPG's endpoints go within 2 s
     foxglove = getattr(args, 'foxglove', None)
     if foxglove is not None:
         # the live view on sim time, as the bag: log times from /clock
