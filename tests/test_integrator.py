@@ -10,6 +10,8 @@ from walker_sim.core.radau_kernels import EVENTS_SIG, KEY_SIG, RHS_SIG
 from walker_sim.core.walker_model import P_TAU_R, WalkerModel
 from walker_sim.core.walker_params import WalkerParams
 
+from conftest import passive_walk
+
 
 # --- test models -------------------------------------------------------------------------
 @njit(RHS_SIG, cache=True)
@@ -258,22 +260,7 @@ def test_extrapolated_newton_start_keeps_the_accuracy():
     assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-7, errs
 
 
-def _passive(rtol, duration=6.0, **opts):
-    from walker_sim.core import walker_model as wm
-    params = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
-    model = WalkerModel(params)
-    p = model.param_vector()
-    y0, _, _ = default_initial_state(params)
-    integ = Radau(model, rtol=rtol, log_capacity=10000, **opts)
-    integ.reset(0.0, y0, p)
-    integ.s[wm.G_SECTION] = 1.0
-    res = integ.advance(duration, p)
-    assert res.status == 0, res.message
-    up = [(t, y) for t, i, d, y in zip(res.event_t, res.event_index, res.event_dir,
-                                       res.event_y) if i == wm.G_SECTION and d > 0]
-    (t0, ya), (t1, yb) = up[-2], up[-1]
-    e = float(np.sum(model.energy(integ.y, p)) - np.sum(model.energy(y0, p)))
-    return t1 - t0, yb[wm.X_H] - ya[wm.X_H], integ.y[wm.W_GROUND], e, integ.stats()
+_passive = passive_walk       # conftest: the same run for both test files
 
 
 def test_extrapolated_start_keeps_the_passive_gait_and_the_energy_balance():

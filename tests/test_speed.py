@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import Run, fresh_domain
+from conftest import Run, fresh_domain, passive_walk
 from test_nodes import ros, ros_domain  # noqa: F401  (the in-process ROS fixtures)
 from walker_sim.cli import composed
 from walker_sim.core import walker_model as wm
@@ -81,21 +81,7 @@ def test_monitor_takes_the_latencies_from_the_crossings(ros):
 
 # -- the integrator: the first step after a switch ------------------------------------------
 
-def _walk(rtol, duration=6.0, **opts):
-    params = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
-    model = WalkerModel(params)
-    p = model.param_vector()
-    y0, _, _ = default_initial_state(params)
-    integ = Radau(model, rtol=rtol, log_capacity=10000, **opts)
-    integ.reset(0.0, y0, p)
-    integ.s[wm.G_SECTION] = 1.0
-    res = integ.advance(duration, p)
-    assert res.status == 0, res.message
-    up = [(t, y) for t, i, d, y in zip(res.event_t, res.event_index, res.event_dir,
-                                       res.event_y) if i == wm.G_SECTION and d > 0]
-    (t0, ya), (t1, yb) = up[-2], up[-1]
-    e = float(np.sum(model.energy(integ.y, p)) - np.sum(model.energy(y0, p)))
-    return (t1 - t0, yb[wm.X_H] - ya[wm.X_H], integ.y[wm.W_GROUND], e, integ.stats())
+_walk = passive_walk       # conftest: the same run for both test files
 
 
 def test_adaptive_first_step_after_a_switch_keeps_the_gait_and_the_energy_balance():
