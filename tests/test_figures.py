@@ -186,6 +186,29 @@ def test_claim_f_pdw_kh10_alone(cpgwalk, tmp_path):
     assert not (tmp_path / 'claims.json').exists()        # --claim alone prints only
 
 
+@pytest.mark.slow
+def test_speed_control_claims_alone_match_the_paper(cpgwalk, tmp_path):
+    """Sect. 3.3 on the closed loop's fixed points, alone: the speed-control chain (K_h = 5,
+    g_p = 20, u0 from 1 to 0.12 and 8.19), not Fig. 10's sweep (about 10 points)."""
+    keys = ('speed_v_min', 'speed_v_max', 'speed_s_min', 'speed_s_max')
+    args = ['figures', '--quick', '--out', str(tmp_path), '--workers', '2', '--json']
+    for k in keys:
+        args += ['--claim', k]
+    r = cpgwalk(*args)
+    assert r.returncode == 0, r.stderr[-2000:]
+    d = json.loads(r.stdout)
+    rows = d['claims']
+    assert list(rows) == list(keys)
+    assert d['meta']['points']['computed'] <= 16, d['meta']   # the chain, not Fig. 10's
+    for k, paper in zip(keys, (0.28, 0.75, 0.20, 0.54)):
+        assert rows[k]['ours'] == pytest.approx(paper, abs=0.01), rows[k]   # its 2 digits
+        assert rows[k]['agrees'] is True, rows[k]
+        assert 'u0 = %s' % ('0.12' if k.endswith('min') else '8.19') in rows[k]['note']
+    # u0 sets the speed: faster and longer strides from 0.12 to 8.19
+    assert rows['speed_v_max']['ours'] > 2 * rows['speed_v_min']['ours']
+    assert rows['speed_s_max']['ours'] > 2 * rows['speed_s_min']['ours']
+
+
 def test_figures_refuses_unknown_figure_and_claim(cpgwalk):
     r = cpgwalk('figures', '--only', '3,11')
     assert r.returncode == 2 and 'no figure 11' in r.stderr

@@ -387,13 +387,13 @@ def _good_eta_delay(ctx):
 
 def _speed(key, which):
     def get(ctx):
-        pts = ctx.data['gp_kh']['speed']
+        sc = ctx.data['speed_control']
         u = 0.12 if which == 'min' else 8.19
-        p = [x for x in pts if abs(x['u0'] - u) < 1e-9]
+        p = [x for x in sc['points'] if abs(x['u0'] - u) < 1e-9]
         if not p:
-            f = [x for x in ctx.data['gp_kh']['speed_failures'] if abs(x['u0'] - u) < 1e-9]
+            f = [x for x in sc['failures'] if abs(x['u0'] - u) < 1e-9]
             return None, ('no stable gait at u0 = %g: %s' % (u, f[0]['reason'] if f else
-                          'not reached (%s)' % ctx.data['gp_seeds'].get('speed_seed_reason')))
+                          'not reached (%s)' % sc['seed_reason']))
         p = p[0]
         return p[key], ('fixed point at K_h = 5, g_p = 20, u0 = %g, continued in u0 from 1 '
                         '(v = %.4f m/s, S = %.4f m, f = %.4f 1/s, eta = %.3f %%, |mu|max = '
@@ -486,7 +486,7 @@ for _key, _which, _u, _paper, _unit in (('speed_v_min', 'min', 'v', 0.28, 'm/s')
                                         ('speed_s_max', 'max', 'S', 0.54, 'm')):
     register_claim(Claim(_key, 'Sect. 3.3', 'g_p = 20, K_h = 5, u0 = %s: %s = %s %s' % (
         '0.12' if _which == 'min' else '8.19', _u, '%.2f' % _paper, _unit), _paper, _unit,
-        ('gp_seeds', 'gp_kh'), _speed(_u, _which), _cmd(_key), digits=0.005))
+        ('speed_control',), _speed(_u, _which), _cmd(_key), digits=0.005))
 for _g in (2, 20, 60, 100):
     register_claim(Claim('fig10_kh_range_gp%d' % _g, 'Sect. 3.3, Fig. 10',
                          'range of K_h with stable gait for g_p = %d (plotted, not stated)'

@@ -18,8 +18,8 @@ Products:
   the last by regula falsi on |mu|max = 1.
 * ``gp_seeds``, ``gp_kh`` (Fig. 10): g_p followed at K_h = 10 from 19 to 2, 20, 60 and
   100, then K_h up and down from there for each; the ends of the stable ranges.
-* ``speed_control`` (Sect. 3.3): u0 from 1 down to 0.12 and up to 8.19 at K_h = 5,
-  g_p = 20 (reached from K_h = 10, g_p = 19).
+* ``speed_seed``, ``speed_control`` (Sect. 3.3, in ``fig10.csv``): the gait at K_h = 5,
+  g_p = 20 (reached from K_h = 10, g_p = 19), then u0 from 1 down to 0.12 and up to 8.19.
 """
 
 import math
@@ -597,30 +597,24 @@ def _seed_items(ctx, inputs):
                    seed=seed, label='g_p down at K_h %g' % SEED_KH[2.0], stop_after=1)]
     if ctx.quick:          # g_p = 20 and 100 only (see fig10_gp), reached by the same steps
         items = items[:1]
-    return items + [
-            Chain(cls.gait_point, [{'hip_stiffness': k, 'g_p': g, 'u0': u} for k, g, u in
-                                   ((10.0, 19.0, 1.0), (7.5, 20.0, 1.0), (5.0, 20.0, 1.0))],
-                  seed=seed, label='speed-control seed', stop_after=1)]
+    return items
 
 
 def _seed_finish(ctx, inputs, results):
     seeds, values, fails = {}, {}, []
-    for res in results[:-1]:
+    for res in results:
         for r in res:
             if r.ok:
                 seeds[r.params['g_p']] = r.state
                 values[r.params['g_p']] = r.value
             else:
                 fails.append({'g_p': r.params['g_p'], 'reason': r.reason})
-    sc = results[-1][-1]
     return {'seeds': {g: seeds[g] for g in FIG10_GP if g in seeds},
-            'values': {g: values[g] for g in FIG10_GP if g in values}, 'failures': fails,
-            'speed_seed': sc.state if sc.ok else None,
-            'speed_seed_reason': '' if sc.ok else sc.reason}
+            'values': {g: values[g] for g in FIG10_GP if g in values}, 'failures': fails}
 
 
 F.register_product(F.Product('gp_seeds', _seed_items, _seed_finish, needs=('cl_base',),
-                             doc='the gait at K_h = 10 for g_p 2, 20, 60, 100; K_h 5, g_p 20'))
+                             doc='the gait at K_h = 10 for g_p 2, 20, 60, 100'))
 
 
 def u0_grid(quick: bool):
@@ -640,13 +634,6 @@ def _gpkh_items(ctx, inputs):
             items.append(Chain(cls.gait_point, [{'hip_stiffness': k, 'g_p': g} for k in ks],
                                seed=seeds[g], label='g_p %g K_h %s' % (g, name),
                                stop_after=1))
-    sseed = inputs['gp_seeds']['speed_seed']
-    if sseed is not None:
-        lo, hi = u0_grid(ctx.quick)
-        for name, us in (('down', lo[1:]), ('up', hi[1:])):
-            items.append(Chain(cls.gait_point, [{'hip_stiffness': 5.0, 'g_p': 20.0, 'u0': u}
-                                                for u in us], seed=sseed,
-                               label='u0 %s' % name, stop_after=1))
     return items
 
 
@@ -673,20 +660,66 @@ def _gpkh_finish(ctx, inputs, results):
             i += 1
         curves[g] = sorted(pts, key=lambda p: p['hip_stiffness'])
         ranges[g] = ends
-    speed = []
-    sfails = []
-    for res in results[i:]:
+    return {'curves': curves, 'failures': fails, 'ends': ranges}
+
+
+F.register_product(F.Product('gp_kh', _gpkh_items, _gpkh_finish, needs=('gp_seeds',),
+                             doc='the gait against K_h for g_p 2, 20, 60, 100'))
+
+
+# -- Sect. 3.3: speed control by u0 ------------------------------------------------------
+# Products of their own (not part of Fig. 10's): `cpgwalk figures --claim speed_v_max`
+# computes these 3 + 13 points (--quick 3 + 6), not Fig. 10's sweep.
+
+SPEED_KH, SPEED_GP = 5.0, 20.0
+
+
+def _speed_seed_items(ctx, inputs):
+    return [Chain(cls.gait_point, [{'hip_stiffness': k, 'g_p': g, 'u0': u} for k, g, u in
+                                   ((10.0, 19.0, 1.0), (7.5, SPEED_GP, 1.0),
+                                    (SPEED_KH, SPEED_GP, 1.0))],
+                  seed=_seed(inputs), label='speed-control seed', stop_after=1)]
+
+
+def _speed_seed_finish(ctx, inputs, results):
+    sc = results[0][-1]
+    return {'state': sc.state if sc.ok else None, 'value': sc.value if sc.ok else None,
+            'reason': '' if sc.ok else sc.reason}
+
+
+F.register_product(F.Product('speed_seed', _speed_seed_items, _speed_seed_finish,
+                             needs=('cl_base',),
+                             doc='the gait at K_h = 5, g_p = 20, u0 = 1 (from K_h 10, g_p 19)'))
+
+
+def _speed_items(ctx, inputs):
+    sseed = inputs['speed_seed']['state']
+    if sseed is None:
+        return []
+    lo, hi = u0_grid(ctx.quick)
+    return [Chain(cls.gait_point, [{'hip_stiffness': SPEED_KH, 'g_p': SPEED_GP, 'u0': u}
+                                   for u in us], seed=sseed, label='u0 %s' % name,
+                  stop_after=1) for name, us in (('down', lo[1:]), ('up', hi[1:]))]
+
+
+def _speed_finish(ctx, inputs, results):
+    speed, fails = [], []
+    seed = inputs['speed_seed']
+    if seed['value'] is not None:
+        speed.append(seed['value'])                     # u0 = 1, where both chains start
+    for res in results:
         for r in res:
             if r.ok:
                 speed.append(r.value)
             else:
-                sfails.append({'u0': r.params['u0'], 'reason': r.reason})
-    return {'curves': curves, 'failures': fails, 'ends': ranges,
-            'speed': sorted(speed, key=lambda p: p['u0']), 'speed_failures': sfails}
+                fails.append({'u0': r.params['u0'], 'reason': r.reason})
+    return {'points': sorted(speed, key=lambda p: p['u0']), 'failures': fails,
+            'seed_reason': seed['reason']}
 
 
-F.register_product(F.Product('gp_kh', _gpkh_items, _gpkh_finish, needs=('gp_seeds',),
-                             doc='the gait against K_h for g_p 2, 20, 60, 100; and u0'))
+F.register_product(F.Product('speed_control', _speed_items, _speed_finish,
+                             needs=('speed_seed',),
+                             doc='u0 from 1 down to 0.12 and up to 8.19 at K_h = 5, g_p = 20'))
 
 
 def kh_range(ctx, g):
@@ -706,7 +739,7 @@ def _fig10_rows(ctx):
                          'S_m': p['S'], 'f_per_s': p['f'], 'E_m_J_per_kg_m': p['E_m'],
                          'eta_percent': p['eta'], 'mu_abs_max': p['mu_max'],
                          'stable': p['stable'], 'u0': p['u0']})
-    for p in ctx.data['gp_kh']['speed']:
+    for p in ctx.data['speed_control']['points']:
         rows.append({'g_p': 20.0, 'K_h_Nm_per_rad': 5.0, 'v_m_per_s': p['v'], 'S_m': p['S'],
                      'f_per_s': p['f'], 'E_m_J_per_kg_m': p['E_m'], 'eta_percent': p['eta'],
                      'mu_abs_max': p['mu_max'], 'stable': p['stable'], 'u0': p['u0']})
@@ -738,6 +771,6 @@ def _fig10_plot(ctx, path):
 
 F.register_figure(F.Figure(
     '10', 'Speed by the afferent strength: v, S, 1/T, E_m, eta against K_h for g_p 2 to 100',
-    needs=('gp_seeds', 'gp_kh'), rows=_fig10_rows, plot=_fig10_plot,
+    needs=('gp_seeds', 'gp_kh', 'speed_control'), rows=_fig10_rows, plot=_fig10_plot,
     csv_columns=('g_p', 'K_h_Nm_per_rad', 'u0', 'v_m_per_s', 'S_m', 'f_per_s',
                  'E_m_J_per_kg_m', 'eta_percent', 'mu_abs_max', 'stable')))
