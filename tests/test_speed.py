@@ -118,10 +118,16 @@ def test_bench_passive_runs(cpgwalk):
 @pytest.mark.slow
 @pytest.mark.usefixtures('no_leftover_nodes')
 def test_bench_lockstep_runs(cpgwalk):
-    r = cpgwalk('bench', '--lockstep', '--quick', timeout=1800)
+    r = cpgwalk('bench', '--lockstep', '--quick', '--duration', '2', timeout=1800)
     assert r.returncode == 0, r.stderr
     assert 'composed' in r.stdout and 'offline sampled loop' in r.stdout
+    assert '3 s simulated per run' in r.stdout      # --duration 2 after --quick's 1 s warm start
     assert ' NO ' not in r.stdout           # every layout computed the same strides
+
+
+def test_bench_lockstep_refuses_a_bad_duration(cpgwalk):
+    r = cpgwalk('bench', '--lockstep', '--duration', '0')
+    assert r.returncode == 2 and '--duration must be > 0 s' in r.stderr and not r.stdout
 
 
 # -- composed: the graph ----------------------------------------------------------------

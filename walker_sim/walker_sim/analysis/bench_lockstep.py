@@ -34,6 +34,7 @@ import dataclasses
 import json
 import os
 import subprocess
+import sys
 import time
 
 from walker_sim.analysis import bench_loop
@@ -116,8 +117,10 @@ def offline(duration, warmup):
             'python_steps_per_second': sim / cfg.control_period / w_python}
 
 
-def run(quick=False, repeat=1, realtime_check=False):
-    duration, warmup = (3.0, 1.0) if quick else (10.0, 2.0)
+def run(quick=False, repeat=1, realtime_check=False, duration=None):
+    """The rows; ``duration``: closed-loop sim seconds of each run (default 10, quick 3)."""
+    d, warmup = (3.0, 1.0) if quick else (10.0, 2.0)
+    duration = d if duration is None else float(duration)
     best = {}
     ref = None
     same = {}
@@ -182,8 +185,13 @@ def print_table(res):
 
 
 def main(args):
+    duration = getattr(args, 'duration', None)
+    if duration is not None and not duration > 0:
+        print('cpgwalk bench --lockstep: --duration must be > 0 s (closed-loop seconds of '
+              'each run), got %r' % duration, file=sys.stderr)
+        return 2
     res = run(quick=getattr(args, 'quick', False), repeat=getattr(args, 'repeat', 1),
-              realtime_check=getattr(args, 'realtime_check', False))
+              realtime_check=getattr(args, 'realtime_check', False), duration=duration)
     if getattr(args, 'json', False):
         print(json.dumps(json_safe(res)))
     else:

@@ -289,6 +289,8 @@ def table(res) -> str:
 def main(args) -> int:
     from cpg_controller.ros import exit_codes
     from walker_sim.json_util import json_safe
+    if args.duration is None:
+        args.duration = 600.0
     if not (args.duration > 0 and args.warmup >= 0):
         print('cpgwalk: error: --duration %g / --warmup %g: allowed: a positive duration and '
               'a warm start >= 0 [s]' % (args.duration, args.warmup), file=sys.stderr)

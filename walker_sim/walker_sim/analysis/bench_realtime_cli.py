@@ -4,9 +4,9 @@ CLI module so that adding them there is one line."""
 
 def add_arguments(p) -> None:
     from walker_sim.cli.main import _finite_float
-    p.add_argument('--duration', type=_finite_float('--duration'), default=600.0,
-                   help='realtime: closed-loop seconds of the graph (default 600, the '
-                        'goal\'s 10 minutes)')
+    p.add_argument('--duration', type=_finite_float('--duration'), default=None,
+                   help='closed-loop seconds of each graph run: realtime (default 600, the '
+                        'goal\'s 10 minutes) and --lockstep (default 10, --quick 3)')
     p.add_argument('--warmup', type=_finite_float('--warmup'), default=2.0,
                    help='realtime: warm start before the loop closes [s] (default 2)')
     p.add_argument('--rt-priority', type=int, default=80, choices=range(1, 100),
