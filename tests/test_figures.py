@@ -209,6 +209,39 @@ def test_speed_control_claims_alone_match_the_paper(cpgwalk, tmp_path):
     assert rows['speed_s_max']['ours'] > 2 * rows['speed_s_min']['ours']
 
 
+def test_fig10_gp2_curve_comes_from_its_own_chain():
+    """g_p = 2 (product gp2_kh: K_h up from the speed-matched gait at K_h = 0) joins Fig.
+    10's curves and its claim reads its range and where the chain ended."""
+    import types
+    from walker_sim.analysis import figures_cl as fcl
+    from walker_sim.analysis.sweep import PointResult
+
+    def pt(k, stable=True):
+        return {'hip_stiffness': k, 'stable': stable}
+    chain = [PointResult({'hip_stiffness': 0.0, 'g_p': 2.0}, True, pt(0.0)),
+             PointResult({'hip_stiffness': 0.5, 'g_p': 2.0}, True, pt(0.5)),
+             PointResult({'hip_stiffness': 1.0, 'g_p': 2.0}, False, reason='Newton stalled'),
+             PointResult({'hip_stiffness': 1.5, 'g_p': 2.0}, False, reason='skipped')]
+    ctx = types.SimpleNamespace(quick=False, data={})
+    g2 = fcl._gp2_finish(ctx, {}, [chain])
+    assert [p['hip_stiffness'] for p in g2['curve']] == [0.0, 0.5] and g2['end'] == 1.0
+    ctx.data = {'gp2_kh': g2, 'gp_seeds': {'failures': []},
+                'gp_kh': {'curves': {20.0: [pt(5.0), pt(10.0), pt(20.0, False)]},
+                          'ends': {20.0: {}}, 'failures': []}}
+    curves = fcl.fig10_curves(ctx)
+    assert list(curves) == [2.0, 20.0]
+    assert fcl.kh_range(ctx, 2.0) == (0.0, 0.5) and fcl.kh_range(ctx, 20.0) == (5.0, 10.0)
+    by_key = {c.key: c for c in claims_mod.CLAIMS}
+    value, note = by_key['fig10_kh_range_gp2'].ours(ctx)
+    assert value == [0.0, 0.5] and 'K_h 1 Newton stalled' in note, note
+    grows, note = by_key['fig10_range_grows_with_gp'].ours(ctx)
+    assert grows is True and 'g_p 2: 0.5, g_p 20: 5' in note
+    # --quick computes no g_p = 2: the product has nothing to do and says why
+    qctx = types.SimpleNamespace(quick=True, data={})
+    assert fcl._gp2_items(qctx, {'speed_matched': {'states': {0.0: {}}}}) == []
+    assert fcl._gp2_finish(qctx, {}, [])['reason'] == 'not computed with --quick'
+
+
 def test_figures_refuses_unknown_figure_and_claim(cpgwalk):
     r = cpgwalk('figures', '--only', '3,11')
     assert r.returncode == 2 and 'no figure 11' in r.stderr

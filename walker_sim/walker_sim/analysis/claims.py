@@ -408,13 +408,23 @@ def _kh_range(g):
             return None, 'not computed with --quick (g_p 20 and 100 only): run `%s`' % (
                 _cmd('fig10_kh_range_gp%d' % g))
         lo, hi = kh_range(ctx, g)
-        if lo is None:
-            f = [x for x in ctx.data['gp_seeds']['failures'] if x['g_p'] == g]
-            return None, 'no stable gait at the seed K_h for g_p = %g%s' % (
-                g, (': ' + f[0]['reason']) if f else ' (not reached)')
-        ends = ctx.data['gp_kh']['ends'].get(g, {})
-        fails = {(x['chain']): x['reason'] for x in ctx.data['gp_kh']['failures']
-                 if x['g_p'] == g}
+        if g == 2.0:        # from the speed-matched gait at K_h = 0, K_h up (gp2_kh)
+            g2 = ctx.data['gp2_kh']
+            if lo is None:
+                return None, 'no stable gait for g_p = 2 from the speed-matched gait at ' \
+                    'K_h = 0: %s' % (g2['reason'] or 'none stable')
+            ends = {} if g2['end'] is None else {'up': g2['end']}
+            fails = {'up': g2['failures'][0]['reason']} if g2['failures'] else {}
+        else:
+            if lo is None:
+                f = [x for x in ctx.data['gp_seeds']['failures'] if x['g_p'] == g]
+                return None, 'no stable gait at the seed K_h for g_p = %g%s' % (
+                    g, (': ' + f[0]['reason']) if f else ' (not reached)')
+            ends = ctx.data['gp_kh']['ends'].get(g, {})
+            fails = {}
+            for x in ctx.data['gp_kh']['failures']:     # the first failure of each chain
+                if x['g_p'] == g:
+                    fails.setdefault(x['chain'], x['reason'])
         grid = kh10_grid(ctx.quick)
         return [lo, hi], ('stable (|mu|max < 1) from K_h = %g to %g on the grid %g .. %g; '
                           'below: %s; above: %s' % (
@@ -490,11 +500,13 @@ for _key, _which, _u, _paper, _unit in (('speed_v_min', 'min', 'v', 0.28, 'm/s')
 for _g in (2, 20, 60, 100):
     register_claim(Claim('fig10_kh_range_gp%d' % _g, 'Sect. 3.3, Fig. 10',
                          'range of K_h with stable gait for g_p = %d (plotted, not stated)'
-                         % _g, None, 'N m/rad', ('gp_seeds', 'gp_kh'), _kh_range(float(_g)),
+                         % _g, None, 'N m/rad', ('gp_seeds', 'gp_kh') + (
+                             ('gp2_kh',) if _g == 2 else ()), _kh_range(float(_g)),
                          _cmd('fig10_kh_range_gp%d' % _g)))
 register_claim(Claim('fig10_range_grows_with_gp', 'Sect. 3.3, Fig. 10',
                      'the range of K_h with stable walking increases with g_p', True, '',
-                     ('gp_seeds', 'gp_kh'), _range_grows, _cmd('fig10_range_grows_with_gp')))
+                     ('gp_seeds', 'gp_kh', 'gp2_kh'), _range_grows,
+                     _cmd('fig10_range_grows_with_gp')))
 
 
 # -- evaluating -------------------------------------------------------------------------

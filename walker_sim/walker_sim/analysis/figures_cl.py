@@ -16,8 +16,9 @@ Products:
 * ``tau_sweep`` (Fig. 9) and ``max_delay``: tau_c from 0 up at K_h = 10, g_p = 19 for
   g_d = 0, g_d = 0.08 g_p and g_d = 0.08 g_p tau_c / 50 ms; the largest stable tau_c of
   the last by regula falsi on |mu|max = 1.
-* ``gp_seeds``, ``gp_kh`` (Fig. 10): g_p followed at K_h = 10 from 19 to 2, 20, 60 and
-  100, then K_h up and down from there for each; the ends of the stable ranges.
+* ``gp_seeds``, ``gp_kh`` (Fig. 10): g_p followed at K_h = 10 from 19 to 20, 60 and 100,
+  then K_h up and down from there for each; the ends of the stable ranges. ``gp2_kh``:
+  g_p = 2 from the speed-matched default gait at K_h = 0 (g_p 2.085), K_h up from 0.
 * ``speed_seed``, ``speed_control`` (Sect. 3.3, in ``fig10.csv``): the gait at K_h = 5,
   g_p = 20 (reached from K_h = 10, g_p = 19), then u0 from 1 down to 0.12 and up to 8.19.
 """
@@ -582,22 +583,18 @@ def kh10_grid(quick: bool) -> List[float]:
             50.0, 61.05, 70.0, 80.0, 100.0]
 
 
-#: where each g_p's K_h chains start (g_p is followed there from the paper's 19): g_p = 2
-#: has no stable gait at K_h = 10 (|mu|max 1.24 already at g_p = 8), but has one at low K_h
-SEED_KH = {2.0: 2.5, 20.0: 10.0, 60.0: 10.0, 100.0: 10.0}
+#: where each g_p's K_h chains start (g_p is followed there from the paper's 19). g_p = 2
+#: is not: it has no stable gait at K_h = 10 (|mu|max 1.24 already at g_p = 8), and
+#: followed down in g_p at K_h = 2.5 the gait is lost below g_p = 3.5 (Newton stalls
+#: after four halvings of the step). It starts instead from the speed-matched default gait
+#: at K_h = 0 of Fig. 7 (g_p 2.085 there, the paper's g_p,default = 2.0): product gp2_kh.
+SEED_KH = {2.0: 0.0, 20.0: 10.0, 60.0: 10.0, 100.0: 10.0}
 
 
 def _seed_items(ctx, inputs):
     up = [19.0, 20.0, 30.0, 45.0, 60.0, 80.0, 100.0]
-    down = [19.0, 12.0, 8.0, 5.0, 3.5, 2.5, 2.0]
-    seed = _seed(inputs)
-    items = [Chain(cls.gait_point, [{'hip_stiffness': 10.0, 'g_p': g} for g in up],
-                   seed=seed, label='g_p up at K_h 10', stop_after=1),
-             Chain(cls.gait_point, [{'hip_stiffness': SEED_KH[2.0], 'g_p': g} for g in down],
-                   seed=seed, label='g_p down at K_h %g' % SEED_KH[2.0], stop_after=1)]
-    if ctx.quick:          # g_p = 20 and 100 only (see fig10_gp), reached by the same steps
-        items = items[:1]
-    return items
+    return [Chain(cls.gait_point, [{'hip_stiffness': 10.0, 'g_p': g} for g in up],
+                  seed=_seed(inputs), label='g_p up at K_h 10', stop_after=1)]
 
 
 def _seed_finish(ctx, inputs, results):
@@ -667,6 +664,49 @@ F.register_product(F.Product('gp_kh', _gpkh_items, _gpkh_finish, needs=('gp_seed
                              doc='the gait against K_h for g_p 2, 20, 60, 100'))
 
 
+def _gp2_items(ctx, inputs):
+    if 2.0 not in fig10_gp(ctx.quick):
+        return []
+    st = inputs['speed_matched']['states'].get(0.0)
+    if st is None:
+        return []
+    return [Chain(cls.gait_point, [{'hip_stiffness': k, 'g_p': 2.0} for k in
+                                   kh10_grid(ctx.quick)], seed=st,
+                  label='g_p 2 K_h up (from the speed-matched gait at K_h 0)', stop_after=1)]
+
+
+def _gp2_finish(ctx, inputs, results):
+    if not results:
+        why = ('not computed with --quick' if 2.0 not in fig10_gp(ctx.quick) else
+               'no speed-matched default gait at K_h = 0 to start from')
+        return {'curve': [], 'failures': [], 'end': None, 'reason': why}
+    pts, fails, end = [], [], None
+    for r in results[0]:
+        if r.ok:
+            pts.append(r.value)
+        else:
+            fails.append({'g_p': 2.0, 'chain': 'up', 'hip_stiffness':
+                          r.params['hip_stiffness'], 'reason': r.reason})
+            if end is None:
+                end = r.params['hip_stiffness']
+    return {'curve': pts, 'failures': fails, 'end': end,
+            'reason': fails[0]['reason'] if fails and not pts else ''}
+
+
+F.register_product(F.Product('gp2_kh', _gp2_items, _gp2_finish, needs=('speed_matched',),
+                             doc='the gait against K_h for g_p = 2, from the speed-matched '
+                                 'gait at K_h = 0'))
+
+
+def fig10_curves(ctx) -> Dict[float, List[dict]]:
+    """{g_p: points sorted by K_h} of Fig. 10, g_p = 2 where gp2_kh was computed."""
+    out = dict(ctx.data['gp_kh']['curves'])
+    g2 = ctx.data.get('gp2_kh')
+    if g2 and g2['curve']:
+        out[2.0] = sorted(g2['curve'], key=lambda p: p['hip_stiffness'])
+    return {g: out[g] for g in sorted(out)}
+
+
 # -- Sect. 3.3: speed control by u0 ------------------------------------------------------
 # Products of their own (not part of Fig. 10's): `cpgwalk figures --claim speed_v_max`
 # computes these 3 + 13 points (--quick 3 + 6), not Fig. 10's sweep.
@@ -724,7 +764,7 @@ F.register_product(F.Product('speed_control', _speed_items, _speed_finish,
 
 def kh_range(ctx, g):
     """(lowest, highest stable K_h on the grid, note) for g_p = g."""
-    pts = [p for p in ctx.data['gp_kh']['curves'].get(g, []) if p['stable']]
+    pts = [p for p in fig10_curves(ctx).get(g, []) if p['stable']]
     ks = [p['hip_stiffness'] for p in pts]
     if not ks:
         return None, None
@@ -733,7 +773,7 @@ def kh_range(ctx, g):
 
 def _fig10_rows(ctx):
     rows = []
-    for g, pts in ctx.data['gp_kh']['curves'].items():
+    for g, pts in fig10_curves(ctx).items():
         for p in pts:
             rows.append({'g_p': g, 'K_h_Nm_per_rad': p['hip_stiffness'], 'v_m_per_s': p['v'],
                          'S_m': p['S'], 'f_per_s': p['f'], 'E_m_J_per_kg_m': p['E_m'],
@@ -749,7 +789,7 @@ def _fig10_rows(ctx):
 def _fig10_plot(ctx, path):
     plt = F._plt()
     fig, axes = plt.subplots(5, 1, figsize=(7.5, 13), sharex=True, constrained_layout=True)
-    for g, pts in ctx.data['gp_kh']['curves'].items():
+    for g, pts in fig10_curves(ctx).items():
         st = [p for p in pts if p['stable']]
         c, ls = GP_STYLE[g]
         x = [p['hip_stiffness'] for p in st]
@@ -771,6 +811,6 @@ def _fig10_plot(ctx, path):
 
 F.register_figure(F.Figure(
     '10', 'Speed by the afferent strength: v, S, 1/T, E_m, eta against K_h for g_p 2 to 100',
-    needs=('gp_seeds', 'gp_kh', 'speed_control'), rows=_fig10_rows, plot=_fig10_plot,
+    needs=('gp_seeds', 'gp_kh', 'gp2_kh', 'speed_control'), rows=_fig10_rows, plot=_fig10_plot,
     csv_columns=('g_p', 'K_h_Nm_per_rad', 'u0', 'v_m_per_s', 'S_m', 'f_per_s',
                  'E_m_J_per_kg_m', 'eta_percent', 'mu_abs_max', 'stable')))
