@@ -395,14 +395,9 @@ def test_low_kh_multipliers_are_the_perturbation_growth():
 
 
 #: the closed-loop --quick figure set takes about 12 minutes of one core here (about 70
-#: fixed points, the K_h edges' bisections most of it): the tests below run only when
-#: asked for
-FULL_FIGURES = os.environ.get('CPGWALK_FIGURE_TESTS') == 'closed-loop'
-needs_cl_run = pytest.mark.skipif(
-    not FULL_FIGURES, reason='the closed-loop --quick figure set takes about 12 minutes of '
-    'one core here; set CPGWALK_FIGURE_TESTS=closed-loop to run it')
-
-
+#: fixed points, the K_h edges' bisections most of it): one run shared by the tests below,
+#: all marked slow (`scripts/test -m "not slow"` leaves them out). They used to be opt-in
+#: (CPGWALK_FIGURE_TESTS=closed-loop); that variable is no longer needed.
 @pytest.fixture(scope='module')
 def quick_cl(tmp_path_factory):
     """`cpgwalk figures --only 6,7,8,9,10 --quick` once for the tests below."""
@@ -422,7 +417,6 @@ def _csv(path):
 
 
 @pytest.mark.slow
-@needs_cl_run
 def test_figures_6_to_10_quick_write_files_and_finite_claims(quick_cl):
     out, r = quick_cl
     assert r.returncode == 0, r.stderr[-3000:]
@@ -443,7 +437,24 @@ def test_figures_6_to_10_quick_write_files_and_finite_claims(quick_cl):
 
 
 @pytest.mark.slow
-@needs_cl_run
+def test_closed_loop_claims_match_the_paper_where_the_model_should(quick_cl):
+    """The rows the README says agree, from the --quick closed-loop set: the efficiency at
+    the top of the speed-matched curves and the speed control, to the paper's digits."""
+    out, r = quick_cl
+    rows = json.loads((out / 'claims.json').read_text())['claims']
+    for key in ('eta_kh61', 'eta_top_no_delay', 'speed_v_min', 'speed_v_max', 'speed_s_min',
+                'speed_s_max'):
+        assert rows[key]['agrees'] is True, rows[key]
+    assert rows['eta_kh61']['ours'] == pytest.approx(99.4, abs=0.05)
+    assert rows['eta_top_no_delay']['ours'] == pytest.approx(99.97, abs=0.005)
+    # the speed-matched minimum at K_h = 0: 96.9 % in the paper, 97.0 % here (README)
+    assert rows['eta_min_speed_matched']['ours'] == pytest.approx(96.9, abs=0.3)
+    # without D, I and delay eta stays at the top as high as with them; without D and I
+    # alone it falls (58.3 % in the paper): the feedback's role, as Sect. 3.2.2 says
+    assert rows['eta_top_no_di']['ours'] < 70.0 < rows['eta_top_no_delay']['ours']
+
+
+@pytest.mark.slow
 def test_speed_matched_gaits_walk_at_the_passive_speed(quick_cl):
     out, r = quick_cl
     rows = _csv(out / 'fig7.csv')
@@ -459,7 +470,6 @@ def test_speed_matched_gaits_walk_at_the_passive_speed(quick_cl):
 
 
 @pytest.mark.slow
-@needs_cl_run
 def test_stable_points_have_multipliers_inside_the_unit_circle(quick_cl):
     out, r = quick_cl
     n = 0
