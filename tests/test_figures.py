@@ -240,6 +240,10 @@ def test_fig10_gp2_curve_comes_from_its_own_chain():
     qctx = types.SimpleNamespace(quick=True, data={})
     assert fcl._gp2_items(qctx, {'speed_matched': {'states': {0.0: {}}}}) == []
     assert fcl._gp2_finish(qctx, {}, [])['reason'] == 'not computed with --quick'
+    # ... and `--claim fig10_kh_range_gp2 --quick` does not compute Figs. 7, 8 to say so
+    assert 'gp2_kh' in claims_mod.claims_needs(['fig10_kh_range_gp2'])
+    assert 'gp2_kh' not in claims_mod.claims_needs(['fig10_kh_range_gp2',
+                                                    'fig10_range_grows_with_gp'], quick=True)
 
 
 def test_figures_refuses_unknown_figure_and_claim(cpgwalk):

@@ -33,6 +33,10 @@ class Claim:
     command: str = ''
     pending: str = ''          # why ours is not computed at all yet
     digits: Optional[float] = None    # half a unit of the paper's last stated digit
+    quick_needs: Optional[Sequence[str]] = None   # the products under --quick, if fewer
+
+    def needs_for(self, quick: bool) -> Sequence[str]:
+        return self.needs if not quick or self.quick_needs is None else self.quick_needs
 
 
 CLAIMS: List[Claim] = []
@@ -502,21 +506,22 @@ for _g in (2, 20, 60, 100):
                          'range of K_h with stable gait for g_p = %d (plotted, not stated)'
                          % _g, None, 'N m/rad', ('gp_seeds', 'gp_kh') + (
                              ('gp2_kh',) if _g == 2 else ()), _kh_range(float(_g)),
-                         _cmd('fig10_kh_range_gp%d' % _g)))
+                         _cmd('fig10_kh_range_gp%d' % _g),
+                         quick_needs=('gp_seeds', 'gp_kh')))   # g_p = 2: not in --quick
 register_claim(Claim('fig10_range_grows_with_gp', 'Sect. 3.3, Fig. 10',
                      'the range of K_h with stable walking increases with g_p', True, '',
                      ('gp_seeds', 'gp_kh', 'gp2_kh'), _range_grows,
-                     _cmd('fig10_range_grows_with_gp')))
+                     _cmd('fig10_range_grows_with_gp'), quick_needs=('gp_seeds', 'gp_kh')))
 
 
 # -- evaluating -------------------------------------------------------------------------
 
-def claims_needs(keys: Sequence[str]) -> List[str]:
+def claims_needs(keys: Sequence[str], quick: bool = False) -> List[str]:
     by_key = {c.key: c for c in CLAIMS}
     bad = [k for k in keys if k not in by_key]
     if bad:
         raise ValueError('no claim %s; known: %s' % (', '.join(bad), ', '.join(by_key)))
-    return sorted({p for k in keys for p in by_key[k].needs})
+    return sorted({p for k in keys for p in by_key[k].needs_for(quick)})
 
 
 def _number(x):
@@ -536,8 +541,8 @@ def evaluate(ctx, keys: Optional[Sequence[str]] = None) -> Dict[str, dict]:
         if c.pending:
             row['note'] = c.pending
             row['command'] = ''
-        elif not all(p in ctx.data for p in c.needs):
-            missing = [p for p in c.needs if p not in ctx.data]
+        elif not all(p in ctx.data for p in c.needs_for(ctx.quick)):
+            missing = [p for p in c.needs_for(ctx.quick) if p not in ctx.data]
             row['note'] = ('not computed in this run (needs %s): run `%s`'
                            % (', '.join(missing), _cmd(c.key)))
         else:

@@ -552,7 +552,7 @@ def cmd_figures(args):
     try:
         keys = [] if (args.claim and not args.only) else figures.parse_only(args.only)
         claim_keys = list(args.claim or [])
-        needs = claims.claims_needs(claim_keys)
+        needs = claims.claims_needs(claim_keys, quick=args.quick)
     except ValueError as e:
         _usage_error(e)
     if args.workers is not None and args.workers < 1:
