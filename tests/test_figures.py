@@ -209,6 +209,43 @@ def test_speed_control_claims_alone_match_the_paper(cpgwalk, tmp_path):
     assert rows['speed_s_max']['ours'] > 2 * rows['speed_s_min']['ours']
 
 
+def test_fig10_gp2_curve_comes_from_its_own_chain():
+    """g_p = 2 (product gp2_kh: K_h up from the speed-matched gait at K_h = 0) joins Fig.
+    10's curves and its claim reads its range and where the chain ended."""
+    import types
+    from walker_sim.analysis import figures_cl as fcl
+    from walker_sim.analysis.sweep import PointResult
+
+    def pt(k, stable=True):
+        return {'hip_stiffness': k, 'stable': stable}
+    chain = [PointResult({'hip_stiffness': 0.0, 'g_p': 2.0}, True, pt(0.0)),
+             PointResult({'hip_stiffness': 0.5, 'g_p': 2.0}, True, pt(0.5)),
+             PointResult({'hip_stiffness': 1.0, 'g_p': 2.0}, False, reason='Newton stalled'),
+             PointResult({'hip_stiffness': 1.5, 'g_p': 2.0}, False, reason='skipped')]
+    ctx = types.SimpleNamespace(quick=False, data={})
+    g2 = fcl._gp2_finish(ctx, {}, [chain])
+    assert [p['hip_stiffness'] for p in g2['curve']] == [0.0, 0.5] and g2['end'] == 1.0
+    ctx.data = {'gp2_kh': g2, 'gp_seeds': {'failures': []},
+                'gp_kh': {'curves': {20.0: [pt(5.0), pt(10.0), pt(20.0, False)]},
+                          'ends': {20.0: {}}, 'failures': []}}
+    curves = fcl.fig10_curves(ctx)
+    assert list(curves) == [2.0, 20.0]
+    assert fcl.kh_range(ctx, 2.0) == (0.0, 0.5) and fcl.kh_range(ctx, 20.0) == (5.0, 10.0)
+    by_key = {c.key: c for c in claims_mod.CLAIMS}
+    value, note = by_key['fig10_kh_range_gp2'].ours(ctx)
+    assert value == [0.0, 0.5] and 'K_h 1 Newton stalled' in note, note
+    grows, note = by_key['fig10_range_grows_with_gp'].ours(ctx)
+    assert grows is True and 'g_p 2: 0.5, g_p 20: 5' in note
+    # --quick computes no g_p = 2: the product has nothing to do and says why
+    qctx = types.SimpleNamespace(quick=True, data={})
+    assert fcl._gp2_items(qctx, {'speed_matched': {'states': {0.0: {}}}}) == []
+    assert fcl._gp2_finish(qctx, {}, [])['reason'] == 'not computed with --quick'
+    # ... and `--claim fig10_kh_range_gp2 --quick` does not compute Figs. 7, 8 to say so
+    assert 'gp2_kh' in claims_mod.claims_needs(['fig10_kh_range_gp2'])
+    assert 'gp2_kh' not in claims_mod.claims_needs(['fig10_kh_range_gp2',
+                                                    'fig10_range_grows_with_gp'], quick=True)
+
+
 def test_figures_refuses_unknown_figure_and_claim(cpgwalk):
     r = cpgwalk('figures', '--only', '3,11')
     assert r.returncode == 2 and 'no figure 11' in r.stderr
@@ -362,14 +399,9 @@ def test_low_kh_multipliers_are_the_perturbation_growth():
 
 
 #: the closed-loop --quick figure set takes about 12 minutes of one core here (about 70
-#: fixed points, the K_h edges' bisections most of it): the tests below run only when
-#: asked for
-FULL_FIGURES = os.environ.get('CPGWALK_FIGURE_TESTS') == 'closed-loop'
-needs_cl_run = pytest.mark.skipif(
-    not FULL_FIGURES, reason='the closed-loop --quick figure set takes about 12 minutes of '
-    'one core here; set CPGWALK_FIGURE_TESTS=closed-loop to run it')
-
-
+#: fixed points, the K_h edges' bisections most of it): one run shared by the tests below,
+#: all marked slow (`scripts/test -m "not slow"` leaves them out). They used to be opt-in
+#: (CPGWALK_FIGURE_TESTS=closed-loop); that variable is no longer needed.
 @pytest.fixture(scope='module')
 def quick_cl(tmp_path_factory):
     """`cpgwalk figures --only 6,7,8,9,10 --quick` once for the tests below."""
@@ -389,7 +421,6 @@ def _csv(path):
 
 
 @pytest.mark.slow
-@needs_cl_run
 def test_figures_6_to_10_quick_write_files_and_finite_claims(quick_cl):
     out, r = quick_cl
     assert r.returncode == 0, r.stderr[-3000:]
@@ -410,7 +441,24 @@ def test_figures_6_to_10_quick_write_files_and_finite_claims(quick_cl):
 
 
 @pytest.mark.slow
-@needs_cl_run
+def test_closed_loop_claims_match_the_paper_where_the_model_should(quick_cl):
+    """The rows the README says agree, from the --quick closed-loop set: the efficiency at
+    the top of the speed-matched curves and the speed control, to the paper's digits."""
+    out, r = quick_cl
+    rows = json.loads((out / 'claims.json').read_text())['claims']
+    for key in ('eta_kh61', 'eta_top_no_delay', 'speed_v_min', 'speed_v_max', 'speed_s_min',
+                'speed_s_max'):
+        assert rows[key]['agrees'] is True, rows[key]
+    assert rows['eta_kh61']['ours'] == pytest.approx(99.4, abs=0.05)
+    assert rows['eta_top_no_delay']['ours'] == pytest.approx(99.97, abs=0.005)
+    # the speed-matched minimum at K_h = 0: 96.9 % in the paper, 97.0 % here (README)
+    assert rows['eta_min_speed_matched']['ours'] == pytest.approx(96.9, abs=0.3)
+    # without D, I and delay eta stays at the top as high as with them; without D and I
+    # alone it falls (58.3 % in the paper): the feedback's role, as Sect. 3.2.2 says
+    assert rows['eta_top_no_di']['ours'] < 70.0 < rows['eta_top_no_delay']['ours']
+
+
+@pytest.mark.slow
 def test_speed_matched_gaits_walk_at_the_passive_speed(quick_cl):
     out, r = quick_cl
     rows = _csv(out / 'fig7.csv')
@@ -426,7 +474,6 @@ def test_speed_matched_gaits_walk_at_the_passive_speed(quick_cl):
 
 
 @pytest.mark.slow
-@needs_cl_run
 def test_stable_points_have_multipliers_inside_the_unit_circle(quick_cl):
     out, r = quick_cl
     n = 0
