@@ -244,6 +244,9 @@ def test_fig10_gp2_curve_comes_from_its_own_chain():
     assert 'gp2_kh' in claims_mod.claims_needs(['fig10_kh_range_gp2'])
     assert 'gp2_kh' not in claims_mod.claims_needs(['fig10_kh_range_gp2',
                                                     'fig10_range_grows_with_gp'], quick=True)
+    assert claims_mod.claims_needs(['fig10_kh_range_gp2', 'fig10_kh_range_gp60'],
+                                   quick=True) == []
+    assert 'gp_kh' in claims_mod.claims_needs(['fig10_kh_range_gp20'], quick=True)
 
 
 def test_figures_refuses_unknown_figure_and_claim(cpgwalk):

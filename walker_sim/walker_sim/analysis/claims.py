@@ -507,7 +507,8 @@ for _g in (2, 20, 60, 100):
                          % _g, None, 'N m/rad', ('gp_seeds', 'gp_kh') + (
                              ('gp2_kh',) if _g == 2 else ()), _kh_range(float(_g)),
                          _cmd('fig10_kh_range_gp%d' % _g),
-                         quick_needs=('gp_seeds', 'gp_kh')))   # g_p = 2: not in --quick
+                         # g_p 2 and 60 are not in --quick: the row says so, computing nothing
+                         quick_needs=() if _g in (2, 60) else None))
 register_claim(Claim('fig10_range_grows_with_gp', 'Sect. 3.3, Fig. 10',
                      'the range of K_h with stable walking increases with g_p', True, '',
                      ('gp_seeds', 'gp_kh', 'gp2_kh'), _range_grows,
