@@ -611,7 +611,7 @@ def _seed_finish(ctx, inputs, results):
 
 
 F.register_product(F.Product('gp_seeds', _seed_items, _seed_finish, needs=('cl_base',),
-                             doc='the gait at K_h = 10 for g_p 2, 20, 60, 100'))
+                             doc='the gait at K_h = 10 for g_p 20, 60, 100'))
 
 
 def u0_grid(quick: bool):
@@ -661,7 +661,7 @@ def _gpkh_finish(ctx, inputs, results):
 
 
 F.register_product(F.Product('gp_kh', _gpkh_items, _gpkh_finish, needs=('gp_seeds',),
-                             doc='the gait against K_h for g_p 2, 20, 60, 100'))
+                             doc='the gait against K_h for g_p 20, 60, 100 (g_p 2: gp2_kh)'))
 
 
 def _gp2_items(ctx, inputs):
