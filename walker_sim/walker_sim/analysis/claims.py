@@ -501,14 +501,16 @@ for _key, _which, _u, _paper, _unit in (('speed_v_min', 'min', 'v', 0.28, 'm/s')
     register_claim(Claim(_key, 'Sect. 3.3', 'g_p = 20, K_h = 5, u0 = %s: %s = %s %s' % (
         '0.12' if _which == 'min' else '8.19', _u, '%.2f' % _paper, _unit), _paper, _unit,
         ('speed_control',), _speed(_u, _which), _cmd(_key), digits=0.005))
+from walker_sim.analysis.figures_cl import fig10_gp  # noqa: E402  (the g_p of --quick)
+
 for _g in (2, 20, 60, 100):
     register_claim(Claim('fig10_kh_range_gp%d' % _g, 'Sect. 3.3, Fig. 10',
                          'range of K_h with stable gait for g_p = %d (plotted, not stated)'
                          % _g, None, 'N m/rad', ('gp_seeds', 'gp_kh') + (
                              ('gp2_kh',) if _g == 2 else ()), _kh_range(float(_g)),
                          _cmd('fig10_kh_range_gp%d' % _g),
-                         # g_p 2 and 60 are not in --quick: the row says so, computing nothing
-                         quick_needs=() if _g in (2, 60) else None))
+                         # a g_p --quick leaves out: the row says so, computing nothing
+                         quick_needs=None if _g in fig10_gp(True) else ()))
 register_claim(Claim('fig10_range_grows_with_gp', 'Sect. 3.3, Fig. 10',
                      'the range of K_h with stable walking increases with g_p', True, '',
                      ('gp_seeds', 'gp_kh', 'gp2_kh'), _range_grows,
