@@ -9,16 +9,16 @@ as a deadline miss. Times are integer nanoseconds of the system clock (comparabl
 processes on one host); no ROS, no clock of its own: callers pass the times in.
 """
 
-import dataclasses
 import math
-from typing import Dict, List, Sequence
+from typing import Dict, List, NamedTuple, Sequence
 
 NAN = math.nan
 LEGS = ('right', 'left')
 
 
-@dataclasses.dataclass(frozen=True)
-class Latency:
+# NamedTuples, not frozen dataclasses: as immutable, and several of each are made every
+# control period (a frozen dataclass's __init__ cost about 4 % of the composed graph's CPU)
+class Latency(NamedTuple):
     """Transport latencies of one applied command [s] (NaN: not measured)."""
 
     state: float = NAN        # sample published by the walker -> received by the CPG
@@ -29,8 +29,7 @@ class Latency:
 NO_LATENCY = Latency()
 
 
-@dataclasses.dataclass(frozen=True)
-class Applied:
+class Applied(NamedTuple):
     """The command a leg applies over one period."""
 
     effort: float             # M [N m]
@@ -39,8 +38,7 @@ class Applied:
     fresh: bool               # False: the previous command held (a deadline miss)
 
 
-@dataclasses.dataclass(frozen=True)
-class _Pending:
+class _Pending(NamedTuple):
     effort: float
     feedback_step: int        # the period of the sample it was computed from (-1: history)
     sample_received_ns: int   # when the CPG received that sample (0: history command)
@@ -58,6 +56,7 @@ class CommandBuffer:
     def __init__(self, legs: Sequence[str] = LEGS, ring: int = 10000):
         self.legs = tuple(legs)
         self._pending: Dict[str, Dict[int, _Pending]] = {leg: {} for leg in self.legs}
+        self._queues = tuple(self._pending[leg] for leg in self.legs)     # for have()
         self.applied = {leg: Applied(0.0, 0, NO_LATENCY, False) for leg in self.legs}
         self.misses = 0           # leg-periods applied with a held command
         self.late = 0             # commands that arrived after their period was applied
@@ -84,7 +83,10 @@ class CommandBuffer:
 
     def have(self, k: int) -> bool:
         """Both legs' commands for period k are in."""
-        return all(k in self._pending[leg] for leg in self.legs)
+        for pending in self._queues:
+            if k not in pending:
+                return False
+        return True
 
     def missing(self, k: int) -> List[str]:
         """The legs whose command for period k is not in."""

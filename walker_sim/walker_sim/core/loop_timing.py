@@ -39,6 +39,10 @@ class LoopTiming:
         self.capacity = n
         self.dropped = 0
         self.last = -1
+        # applied() runs every period: its arrays looked up once
+        self._legs = tuple((self.data['round_trip_' + leg], self.data['state_' + leg],
+                            self.data['command_' + leg], i)
+                           for i, leg in enumerate(('right', 'left')))
 
     def wake(self, k: int, late: float) -> None:
         """The loop published the sample of period k ``late`` seconds after its time."""
@@ -50,13 +54,14 @@ class LoopTiming:
         if not 0 <= k < self.capacity:
             self.dropped += 1
             return
-        for leg, a in (('right', right), ('left', left)):
-            self.data['round_trip_' + leg][k] = a.latency.round_trip
-            self.data['state_' + leg][k] = a.latency.state
-            self.data['command_' + leg][k] = a.latency.command
-        self.fresh[k, 0] = 1 if right.fresh else 0
-        self.fresh[k, 1] = 1 if left.fresh else 0
-        self.last = max(self.last, k)
+        for (rt, st, cm, i), a in zip(self._legs, (right, left)):
+            lat = a.latency
+            rt[k] = lat.round_trip
+            st[k] = lat.state
+            cm[k] = lat.command
+            self.fresh[k, i] = 1 if a.fresh else 0
+        if k > self.last:
+            self.last = k
 
     def arrays(self) -> Dict[str, np.ndarray]:
         n = self.last + 1

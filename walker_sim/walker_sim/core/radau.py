@@ -24,7 +24,7 @@ loop's ``sampled_kernels.run_periods`` and ``coupled_kernels.run_chunks``) call 
 """
 
 import dataclasses
-from typing import Optional
+from typing import Optional, Tuple
 
 import numpy as np
 
@@ -189,6 +189,28 @@ class Radau:
         return AdvanceResult(int(status), self.t, self._ev_t[:ne].copy(),
                              self._ev_i[:ne].copy(), self._ev_d[:ne].copy(),
                              self._ev_y[:ne].copy(), samples, log)
+
+    def advance_period(self, t_end: float, p: np.ndarray) -> Tuple[int, int]:
+        """:meth:`advance` for a caller that steps often (walker_sim's control period): the
+        same integration, without its per-call copies. ``p`` must be a C-contiguous float
+        array (``model.param_vector``); no samples, no step log, no record limit. Returns
+        (status, events): the events of this call are :meth:`recorded_events` (events)."""
+        if len(self._hl):
+            raise RuntimeError('advance_period keeps no step log; use advance()')
+        self.opt[self.k.O_MAXREC] = 0
+        io = np.zeros(3, dtype=np.int64)
+        status = (self._bound or self._free)(
+            self.tv, self.y, p, self.s, self.atol, self.ev_kind, self.ev_dir, float(t_end),
+            self.opt, self.mem, self.counters, self._ev_t, self._ev_i, self._ev_d,
+            self._ev_y, self._no_ts, self._no_ys, self._hl, io)
+        if io[0] > len(self._ev_t):
+            raise RuntimeError('event log overflow: %d events, capacity %d; advance in '
+                               'shorter pieces' % (io[0], len(self._ev_t)))
+        return int(status), int(io[0])
+
+    def _free(self, *args):
+        return self.k.integrate(self.model.rhs, self.model.events, self.model.mode_key,
+                                *args)
 
     # -- the public interface of compiled drivers ---------------------------------------
     def kernel_args(self, p) -> tuple:

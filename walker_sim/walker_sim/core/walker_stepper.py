@@ -5,25 +5,27 @@ Pure (no ROS). The offline sampled closed loop's per-period path
 in lockstep and the offline model compute the same numbers.
 """
 
-import dataclasses
-from typing import List, Tuple
+from typing import List, NamedTuple, Tuple
 
 import numpy as np
 
 from walker_sim.core import walker_model as wm
 from walker_sim.core.radau import Radau
+from walker_sim.core import radau_status
 from walker_sim.core.radau_status import ST_DONE
 from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams
 
 
-@dataclasses.dataclass
-class PeriodResult:
-    """What one control period did."""
+class PeriodResult(NamedTuple):
+    """What one control period did (a NamedTuple: one is made every period)."""
 
     status: int                 # integrator status (radau_status; ST_DONE: period end)
-    message: str
     crossings: List[Tuple[float, int, np.ndarray]]   # (t, direction, state) on the section
+
+    @property
+    def message(self) -> str:
+        return radau_status.message(self.status)
 
     @property
     def ok(self) -> bool:
@@ -73,10 +75,9 @@ class WalkerStepper:
         """Integrate over [t_k, t_{k+1}) with tau held; k advances when it got there."""
         self.p[wm.P_TAU_R] = tau_r
         self.p[wm.P_TAU_L] = tau_l
-        res = self.integ.advance((self.k + 1) * self.h, self.p)
-        crossings = [(float(te), int(de), ye) for te, ie, de, ye in
-                     zip(res.event_t, res.event_index, res.event_dir, res.event_y)
-                     if ie == wm.G_SECTION]
-        if res.status == ST_DONE:
+        status, n_events = self.integ.advance_period((self.k + 1) * self.h, self.p)
+        crossings = [(te, de, ye) for te, ie, de, ye in
+                     self.integ.recorded_events(n_events, wm.G_SECTION)] if n_events else []
+        if status == ST_DONE:
             self.k += 1
-        return PeriodResult(res.status, res.message, crossings)
+        return PeriodResult(status, crossings)

@@ -192,6 +192,7 @@ class WalkerSimNode(ManagedController):
         self._wake = None           # future completed when period _want's commands are in
         self._want = 0
         self.wait_seconds = 0.0     # steady-clock time spent in the executor (waiting)
+        self._cpu0 = 0.0            # process CPU time when the loop started
         self._make_topics(o)
         y0 = self._initial_state()
         start = (dataclasses.replace(self.walker_params, slope=o.warmup_slope)
@@ -466,6 +467,7 @@ class WalkerSimNode(ManagedController):
         self.get_logger().info('graph connected; %s mode, h = %g s, warm start %g s'
                                % (o.mode, self.h, o.warmup))
         wall0 = time.monotonic()
+        self._cpu0 = time.process_time()        # this process's CPU over the loop
         if not self.use_cpg:
             self.watchdog.arm(0.0)          # passive: strides count from the start
         self._publish_sample()
@@ -608,6 +610,7 @@ class WalkerSimNode(ManagedController):
                       outcome='finished', valid=str(valid).lower(), invalid_reason=why,
                       deadline_misses=c.misses, late_commands=c.late,
                       periods=self.walker.k, loop_wall_seconds='%.6f' % loop_wall,
+                      loop_cpu_seconds='%.6f' % (time.process_time() - self._cpu0),
                       lookahead=c.lookahead, wait_seconds='%.6f' % self.wait_seconds,
                       x_realtime='%.4f' % (self.walker.t / max(loop_wall, 1e-9)),
                       **self.guard.summary())
