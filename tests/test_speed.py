@@ -53,6 +53,39 @@ def test_latency_log_hands_out_each_period_once_right_then_left():
     assert log.take() == ([], [], [])
 
 
+def test_advance_period_integrates_as_advance_does_to_the_bit():
+    """WalkerStepper's per-period path (Radau.advance_period, no per-call copies) against
+    Radau.advance over 3000 periods with varying hip inputs: the same states, statuses and
+    section crossings, bit for bit."""
+    from walker_sim.core.walker_stepper import WalkerStepper
+    p = WalkerParams(hip_stiffness=10.0)
+    y0, _, _ = default_initial_state(p)
+    a, b = WalkerStepper(p, 1e-3, y0), WalkerStepper(p, 1e-3, y0)
+    got, want = [], []
+    for k in range(3000):
+        tau = 0.05 * math.sin(0.01 * k)
+        r = a.step(tau, -tau)
+        got += r.crossings
+        b.p[wm.P_TAU_R], b.p[wm.P_TAU_L] = tau, -tau
+        res = b.integ.advance((k + 1) * 1e-3, b.p)
+        want += [(float(te), int(de), ye) for te, ie, de, ye in zip(
+            res.event_t, res.event_index, res.event_dir, res.event_y) if ie == wm.G_SECTION]
+        assert r.status == res.status == 0 and r.ok and r.message == res.message
+        assert np.array_equal(a.y, b.y), k
+    assert len(got) == len(want) >= 5
+    for (t1, d1, y1), (t2, d2, y2) in zip(got, want):
+        assert t1 == t2 and d1 == d2 and np.array_equal(y1, y2)
+        assert isinstance(t1, float) and isinstance(d1, int)
+
+
+def test_advance_period_refuses_a_step_log():
+    model = WalkerModel(WalkerParams())
+    integ = Radau(model, rtol=1e-6, step_log=10)
+    integ.reset(0.0, default_initial_state(WalkerParams())[0], model.param_vector())
+    with pytest.raises(RuntimeError, match='keeps no step log'):
+        integ.advance_period(1e-3, model.param_vector())
+
+
 def test_monitor_takes_the_latencies_from_the_crossings(ros):
     """Default latency_source: the per-stride p50/p99, slack and misses come from the
     lists each crossing carries (no /walker/state reader)."""
@@ -123,6 +156,10 @@ def test_bench_lockstep_runs(cpgwalk):
     assert 'composed' in r.stdout and 'offline sampled loop' in r.stdout
     assert '3 s simulated per run' in r.stdout      # --duration 2 after --quick's 1 s warm start
     assert ' NO ' not in r.stdout           # every layout computed the same strides
+    # walker_sim reports its loop's CPU (every row has a number in the walker us column)
+    rows = [ln.split() for ln in r.stdout.splitlines()
+            if ln.strip().startswith(('separate', 'composed'))]
+    assert len(rows) == 5 and all('nan' not in row for row in rows), r.stdout
 
 
 def test_bench_lockstep_refuses_a_bad_duration(cpgwalk):

@@ -93,6 +93,9 @@ def lockstep_row(label, g):
             'cpu_us_per_step': (1e6 * sum(share.values()) * wall / periods
                                 if share else float('nan')),
             'steps_per_second': periods / wall,
+            # walker_sim's process over its loop (composed: the whole graph's)
+            'walker_process_cpu_us_per_step': (1e6 * float(rep['loop_cpu_seconds']) / periods
+                                               if 'loop_cpu_seconds' in rep else float('nan')),
             'x_realtime': float(rep['x_realtime']),
             'wait_seconds': float(rep.get('wait_seconds', 'nan')),
             'deadline_misses': g['deadline_misses'], 'cpu_share': g.get('cpu_share', {}),
@@ -160,13 +163,14 @@ def print_table(res):
     print('Lockstep node graph, paper default (K_h = 10, g_p = 19, h = 1 ms, tau_c = 50 ms), '
           '%g s simulated per run (warm start included); Fast DDS on localhost'
           % res['sim_seconds'])
-    print('  %-34s %9s %10s %9s %11s %9s %7s %6s  %s' % (
-        'layout', 'steps/s', 'x realtime', 'vs before', 'vs offline', 'CPU us/st', 'misses',
-        'same', 'CPU share of one core'))
+    print('  %-34s %9s %10s %9s %11s %9s %9s %7s %6s  %s' % (
+        'layout', 'steps/s', 'x realtime', 'vs before', 'vs offline', 'CPU us/st', 'walker us',
+        'misses', 'same', 'CPU share of one core'))
     for r in res['rows']:
-        print('  %-34s %9.0f %10.2f %8.2fx %11.3f %9.0f %7d %6s  %s' % (
+        print('  %-34s %9.0f %10.2f %8.2fx %11.3f %9.0f %9.0f %7d %6s  %s' % (
             r['layout'], r['steps_per_second'], r['x_realtime'], r['ratio_to_before'],
-            r['ratio_to_offline_compiled'], r['cpu_us_per_step'], r['deadline_misses'],
+            r['ratio_to_offline_compiled'], r['cpu_us_per_step'],
+            r['walker_process_cpu_us_per_step'], r['deadline_misses'],
             'yes' if r['same_strides'] else 'NO', ', '.join(
                 '%s %.0f %%' % (k, 100 * v) for k, v in r['cpu_share'].items())))
     off = res['offline']
@@ -176,7 +180,8 @@ def print_table(res):
         'python_steps_per_second'], off['python_x_realtime']))
     print('  (same: the strides equal the first run\'s to the bit; vs offline: x realtime over '
           'the compiled offline loop\'s; CPU us/st: CPU time of all the graph\'s processes per '
-          'control period, from the first stride on)')
+          'control period, from the first stride on; walker us: CPU time of walker_sim\'s process '
+          'over its loop per period, for composed the whole graph\'s)')
     for r in res.get('realtime', []):
         print('  realtime %g s, %s: deadline misses %d, round trip p50/p99 %s/%s ms' % (
             r['sim_seconds'], r['layout'], r['deadline_misses'],

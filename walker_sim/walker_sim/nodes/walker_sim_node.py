@@ -312,9 +312,16 @@ class WalkerSimNode(ManagedController):
         self._on_command(leg, m)
 
     def _on_command(self, leg, m):
-        if not self.context.ok():
-            return                  # shutting down
-        if not self.guard.admit(leg, m, self.commands, stamp_ns, self.h_ns):
+        try:
+            admitted = self.guard.admit(leg, m, self.commands, stamp_ns, self.h_ns)
+        except Exception:
+            # the graph queries fail once the context is shut down (Ctrl-C, SIGTERM while
+            # a command was being handled): nothing to admit any more. Asked only then:
+            # Context.ok() on every command cost 2 % of the composed graph's CPU.
+            if self.context.ok():
+                raise
+            return
+        if not admitted:
             return                  # refused, counted and reported (never applied)
         self.commands.put(leg, m.step, m.effort, m.feedback_step, stamp_ns(m.sample_received),
                           stamp_ns(m.published), time.time_ns(), self.walker.k)
