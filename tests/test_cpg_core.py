@@ -134,3 +134,16 @@ def test_cpg_frequency_command(cpgwalk):
     r = cpgwalk('cpg-frequency', '--json')
     assert r.returncode == 0, r.stderr
     assert abs(json.loads(r.stdout)['f_cpg'] - 0.62) < 0.01
+
+
+def test_a_sample_that_drives_the_cpg_non_finite_is_refused_and_the_state_kept():
+    """A finite but absurd leg sample (1e308 rad) overflows the CPG's rates: the step
+    raises and the stepper keeps its previous state, so the next good sample goes on."""
+    st = cpg_core.CpgStepper(CpgParams(tau_c=0.0), 1e-3)
+    st.step(0.1, 0.0, 0)
+    st.step(0.1, 0.0, 1)
+    x, nxt = st.x, st.next_sample
+    with pytest.raises(FloatingPointError, match='non-finite'):
+        st.step(1e308, 1e308, 2)
+    assert st.x == x and st.next_sample == nxt
+    assert all(math.isfinite(v) for v in st.x)

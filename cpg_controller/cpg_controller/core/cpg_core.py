@@ -191,7 +191,8 @@ class CpgStepper:
         else:
             x = advance_prm(self.x, self.prev[0], self.prev[1], sample[0], sample[1], self.h,
                             self._prm)
-            if not all(math.isfinite(v) for v in x):
+            isf = math.isfinite          # (per sample: no generator)
+            if not (isf(x[0]) and isf(x[1]) and isf(x[2]) and isf(x[3]) and isf(x[4])):
                 raise FloatingPointError('CPG state became non-finite: %r' % (x,))
             self.x = x
         self.prev = sample
