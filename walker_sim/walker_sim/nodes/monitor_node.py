@@ -27,9 +27,13 @@ from walker_sim.core.gait_metrics import Crossing, StrideTracker, converged
 from walker_sim.nodes.options import MonitorOptions
 
 
-def percentile(values, q):
-    v = [x for x in values if math.isfinite(x)]
-    return float(np.percentile(v, q)) if v else math.nan
+def percentiles(values, qs=(50.0, 99.0)):
+    """The qs percentiles of the finite values (NaN each when there is none)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if not len(v):
+        return tuple(math.nan for _ in qs)
+    return tuple(float(x) for x in np.percentile(v, qs))
 
 
 class MonitorNode(Node):
@@ -95,14 +99,12 @@ class MonitorNode(Node):
         out.energy_expenditure = st.E_exp
         out.efficiency = st.eta
         out.cost_per_distance = st.E_m
-        out.latency_state_p50 = percentile(self.lat_state, 50)
-        out.latency_state_p99 = percentile(self.lat_state, 99)
-        out.latency_command_p50 = percentile(self.lat_cmd, 50)
-        out.latency_command_p99 = percentile(self.lat_cmd, 99)
-        out.round_trip_p50 = percentile(self.round_trip, 50)
-        out.round_trip_p99 = percentile(self.round_trip, 99)
-        rt = [x for x in self.round_trip if math.isfinite(x)]
-        out.slack_min = self.opts.tau_c - max(rt) if rt else math.nan
+        out.latency_state_p50, out.latency_state_p99 = percentiles(self.lat_state)
+        out.latency_command_p50, out.latency_command_p99 = percentiles(self.lat_cmd)
+        out.round_trip_p50, out.round_trip_p99 = percentiles(self.round_trip)
+        rt = np.asarray(self.round_trip, dtype=float)
+        rt = rt[np.isfinite(rt)]
+        out.slack_min = self.opts.tau_c - float(rt.max()) if len(rt) else math.nan
         out.deadline_misses = self.misses_total - self.misses_at_stride
         out.converged = converged(self.tracker.strides, self.opts.convergence_tol)
         self.misses_at_stride = self.misses_total
