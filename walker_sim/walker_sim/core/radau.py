@@ -14,13 +14,18 @@ Usage::
 functions with the signatures in ``radau_kernels``), ``n_state``, ``n_dyn`` (states that
 feed back into the dynamics; the rest are quadratures), ``n_err`` (states in the error
 norm), ``event_kind`` and ``event_dir`` (int arrays, see :func:`radau_kernels.integrate`)
-and ``atol`` (absolute tolerance per state, scaled by ``rtol``).
+and ``atol`` (absolute tolerance per state, scaled by ``rtol``); optionally ``jacobian``
+(compiled, ``radau_kernels.JAC_SIG``: d rhs / d y for the frozen signs) for
+``Radau(analytic_jac=True)``, and ``integrate_jac`` (the integrator with it bound, for
+``bound=True``).
 
 Compiled drivers that run many periods or chunks without returning to Python (the closed
 loop's ``sampled_kernels.run_periods`` and ``coupled_kernels.run_chunks``) call the same
 ``radau_kernels.integrate`` on this object's arrays; they get them from the public
 :meth:`Radau.kernel_args` and :meth:`Radau.log_args`, and read what happened back through
-:meth:`Radau.recorded_events`. Status codes are in ``radau_status``.
+:meth:`Radau.recorded_events`. Status codes are in ``radau_status``. Those drivers call
+``integrate``, whose Jacobian is by forward differences: ``analytic_jac`` applies to
+:meth:`Radau.advance` only.
 """
 
 import dataclasses
@@ -69,7 +74,7 @@ class Radau:
                  zeno_events: int = 200, zeno_window: float = 0.01,
                  fixed_step: float = 0.0, theta_jac: float = 1e-3,
                  h_event_adapt: bool = False, extrapolate: bool = False,
-                 second_order: bool = False,
+                 second_order: bool = False, analytic_jac: bool = False,
                  log_capacity: int = 4096, step_log: int = 0, bound: bool = False):
         if not (0.0 < rtol < 1e-2):
             raise ValueError('rtol = %r out of range; allowed: 0 < rtol < 1e-2' % (rtol,))
@@ -118,6 +123,20 @@ class Radau:
                                  ' this model has n_second = %r, n_dyn = %r'
                                  % (m2, model.n_dyn))
         self.opt[k.O_SECOND] = 1.0 if second_order else 0.0
+        # analytic_jac: the model's compiled Jacobian instead of forward differences of rhs
+        # (radau_kernels.integrate_jac); the same steps up to the Jacobian's rounding
+        self._jacobian = None
+        if analytic_jac:
+            self._jacobian = getattr(model, 'jacobian', None)
+            if self._jacobian is None:
+                raise ValueError('analytic_jac needs a model with a compiled jacobian(t, y, '
+                                 'p, s, jac) (signature radau_kernels.JAC_SIG); this model '
+                                 '(%s) has none: use analytic_jac=False (forward '
+                                 'differences)'
+                                 % ((model if isinstance(model, type) else type(model))
+                                    .__name__,))
+            if bound:
+                self._bound = getattr(model, 'integrate_jac', None)
         self.mem = np.zeros(k.N_MEM + len(model.event_kind))
         self.counters = np.zeros(k.N_CNT, dtype=np.int64)
         self.ev_kind = np.ascontiguousarray(model.event_kind, dtype=np.int64)
@@ -177,6 +196,9 @@ class Radau:
                 + (ts, ys, self._hl, io))
         if self._bound is not None:
             status = self._bound(*args)
+        elif self._jacobian is not None:
+            status = k.integrate_jac(self.model.rhs, self._jacobian, self.model.events,
+                                     self.model.mode_key, *args)
         else:
             status = k.integrate(self.model.rhs, self.model.events, self.model.mode_key,
                                  *args)

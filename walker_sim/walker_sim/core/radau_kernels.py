@@ -9,6 +9,11 @@ on-disk cache stays valid):
 * ``events(t, y, p, g)``: values of the switching functions;
 * ``mode_key(s)``: an integer that changes exactly when the right-hand side changes.
 
+and may supply a fourth, ``jacobian(t, y, p, s, jac)``: d rhs / d y into the n x n array
+jac (every entry), for the signs s. :func:`integrate` takes forward differences of rhs;
+:func:`integrate_jac` (``Radau(analytic_jac=True)``) calls the model's Jacobian instead,
+the same integrator otherwise.
+
 Why Radau IIA (3 stages, order 5): the ground contact makes the system extremely stiff
 (B_x = 1e6 N s/m acting on a 0.04 kg foot gives eigenvalues near -2.5e7 1/s), so the method
 must be L-stable; Radau IIA is L-stable and stiffly accurate, of order 5 at the step ends,
@@ -124,9 +129,11 @@ F8A = types.float64[::1]
 RHS_SIG = types.void(types.float64, F8A, F8A, F8A, F8A)
 EVENTS_SIG = types.void(types.float64, F8A, F8A, F8A)
 KEY_SIG = types.int64(F8A)
+JAC_SIG = types.void(types.float64, F8A, F8A, F8A, types.float64[:, ::1])
 RHS_T = types.FunctionType(RHS_SIG)
 EVENTS_T = types.FunctionType(EVENTS_SIG)
 KEY_T = types.FunctionType(KEY_SIG)
+JAC_T = types.FunctionType(JAC_SIG)
 
 # The work arrays of one integrate() call, made by new_work. Step solve: the Jacobian jac,
 # the LU factors ar, pr (real) and ac, pc (complex) of the Newton matrices, the stage
@@ -802,12 +809,14 @@ def take_switch(rhs, events, t, y, h, h_new, i_stop, th_stop, p, s, ev_kind, opt
 
 
 @njit(cache=True, inline='always')
-def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind, ev_dir,
-              t_end, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io, w):
+def step_loop(rhs, jacobian, analytic, events, mode_key, t, h, eta, last_rej, y, p, s, atol,
+              ev_kind, ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io,
+              w):
     """The step loop of :func:`integrate` from (t, y), with step size h, Newton contraction
     estimate eta and last_rej (the last step was rejected); w.g0 and w.f0 hold the
-    switching functions and the right-hand side at the start. Returns (status, t, h, eta,
-    last_rej)."""
+    switching functions and the right-hand side at the start. The Jacobian is the model's
+    ``jacobian`` when analytic, else forward differences of rhs. Returns (status, t, h,
+    eta, last_rej)."""
     rtol, fixed = opt[O_RTOL], opt[O_FIXED]     # fixed > 0: fixed steps, no error control
     nerr, ndyn, maxit = int(opt[O_NERR]), int(opt[O_NDYN]), int(opt[O_MAXIT])
     fnewt = max(10.0 * UROUND / rtol, min(0.03, np.sqrt(rtol)))
@@ -827,9 +836,12 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
         if status != GO_ON:
             return status, t, h, eta, last_rej
         if need_jac:
-            fd_jacobian(rhs, t, y, p, s, f0, jac, ndyn, ytmp, ftmp)
+            if analytic:
+                jacobian(t, y, p, s, jac)
+            else:
+                fd_jacobian(rhs, t, y, p, s, f0, jac, ndyn, ytmp, ftmp)
+                cnt[C_FEV] += ndyn
             cnt[C_JEV] += 1
-            cnt[C_FEV] += ndyn
             jac_fresh, need_jac = True, False
         ratio = h / h_prev if h_prev > 0.0 else 0.0     # 0: Newton from zero increments
         ok, nit, theta, eta_new = trial_step(rhs, t, y, h, p, s, atol, rtol, nerr, maxit,
@@ -898,14 +910,45 @@ def step_loop(rhs, events, mode_key, t, h, eta, last_rej, y, p, s, atol, ev_kind
             return status, t, h, eta, last_rej
 
 
+@njit(JAC_SIG, cache=True)
+def no_jacobian(t, y, p, s, jac):
+    """Stands for the model's Jacobian in :func:`integrate`, which never calls it."""
+
+
+@njit(cache=True, inline='always')
+def integrate_body(rhs, jacobian, analytic, events, mode_key, tv, y, p, s, atol, ev_kind,
+                   ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io):
+    """What :func:`integrate` and :func:`integrate_jac` do (see integrate)."""
+    w = new_work(y.shape[0], ev_kind.shape[0], int(opt[O_NDYN]), max(1, int(opt[O_ZENO_N])),
+                 opt[O_SECOND] > 0.0)
+    t = tv[0]
+    h = mem[M_H] if mem[M_H] > 0.0 else opt[O_HINIT]
+    if opt[O_FIXED] > 0.0:
+        h = opt[O_FIXED]
+    events(t, y, p, w.g0)
+    rhs(t, y, p, s, w.f0)
+    cnt[C_FEV] += 1
+    status, t, h, eta, last_rej = step_loop(rhs, jacobian, analytic, events, mode_key, t, h,
+                                            mem[M_ETA], mem[M_LAST_REJ] > 0.0, y, p, s,
+                                            atol, ev_kind, ev_dir, t_end, opt, mem, cnt,
+                                            ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io, w)
+    tv[0] = t
+    mem[M_H] = h
+    mem[M_ETA] = eta
+    mem[M_LAST_REJ] = 1.0 if last_rej else 0.0
+    return status
+
+
 # 22 positional arguments: numba compiles integrate for one explicit signature (so that the
 # model functions can be FunctionType arguments: one compiled, disk-cached integrator for
 # every model), and such a signature takes neither keywords, defaults nor a struct.
-@njit(types.int64(RHS_T, EVENTS_T, KEY_T, F8A, F8A, F8A, F8A, F8A, types.int64[::1],
-                  types.int64[::1], types.float64, F8A, F8A, types.int64[::1],
-                  F8A, types.int64[::1], types.int64[::1], types.float64[:, ::1],
-                  F8A, types.float64[:, ::1], types.float64[:, ::1], types.int64[::1]),
-      cache=True)
+_ARGS_AFTER_MODEL = (F8A, F8A, F8A, F8A, F8A, types.int64[::1], types.int64[::1],
+                     types.float64, F8A, F8A, types.int64[::1], F8A, types.int64[::1],
+                     types.int64[::1], types.float64[:, ::1], F8A, types.float64[:, ::1],
+                     types.float64[:, ::1], types.int64[::1])
+
+
+@njit(types.int64(RHS_T, EVENTS_T, KEY_T, *_ARGS_AFTER_MODEL), cache=True)
 def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, opt, mem,
               cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io):
     """Integrate from tv[0] to t_end in place (tv[0], y, s, mem are updated).
@@ -922,23 +965,20 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
         model reads its past from; io[2] is the number of rows written. A full log stops
         the call with ST_LOGFULL before the next step.
     :returns: a status code ST_*; after ST_NAN, tv[0] and y hold the last finite state.
+
+    The Jacobian is taken by forward differences of rhs (ndyn evaluations, counted in
+    C_FEV); :func:`integrate_jac` is the same with the model's own.
     """
-    w = new_work(y.shape[0], ev_kind.shape[0], int(opt[O_NDYN]), max(1, int(opt[O_ZENO_N])),
-                 opt[O_SECOND] > 0.0)
-    t = tv[0]
-    h = mem[M_H] if mem[M_H] > 0.0 else opt[O_HINIT]
-    if opt[O_FIXED] > 0.0:
-        h = opt[O_FIXED]
-    events(t, y, p, w.g0)
-    rhs(t, y, p, s, w.f0)
-    cnt[C_FEV] += 1
-    status, t, h, eta, last_rej = step_loop(rhs, events, mode_key, t, h, mem[M_ETA],
-                                            mem[M_LAST_REJ] > 0.0, y, p, s, atol, ev_kind,
-                                            ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d,
-                                            ev_y,
-                                            ts, ys, hl, io, w)
-    tv[0] = t
-    mem[M_H] = h
-    mem[M_ETA] = eta
-    mem[M_LAST_REJ] = 1.0 if last_rej else 0.0
-    return status
+    return integrate_body(rhs, no_jacobian, False, events, mode_key, tv, y, p, s, atol,
+                          ev_kind, ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts,
+                          ys, hl, io)
+
+
+@njit(types.int64(RHS_T, JAC_T, EVENTS_T, KEY_T, *_ARGS_AFTER_MODEL), cache=True)
+def integrate_jac(rhs, jacobian, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end,
+                  opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io):
+    """:func:`integrate` with the model's Jacobian ``jacobian(t, y, p, s, jac)`` (JAC_SIG:
+    d rhs / d y for the frozen signs s, every entry of the n x n jac written) in place of
+    forward differences (``Radau(analytic_jac=True)``): no evaluations of rhs for it."""
+    return integrate_body(rhs, jacobian, True, events, mode_key, tv, y, p, s, atol, ev_kind,
+                          ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io)

@@ -3,7 +3,8 @@
 Imported lazily (compilation is cached on disk; see ``walker_model.py`` for the Python
 side and the meaning of every index below). No ROS import, no integrator knowledge: these
 are the three model functions the Radau integrator takes (right-hand side, switching
-functions, mode key) plus the energy of a state.
+functions, mode key), the analytic Jacobian of the right-hand side (Radau's opt-in
+``analytic_jac``) and the energy of a state.
 
 Coordinates (Eq. B.1): q = [x_h, y_h, theta_r, theta_l]; x along the ground, positive
 downhill (walking direction), y perpendicular to it; theta_j is leg j's angle to the ground
@@ -14,7 +15,8 @@ x_fj = x_h + l sin theta_j, y_fj = y_h - l cos theta_j).
 import numpy as np
 from numba import njit
 
-from walker_sim.core.radau_kernels import EVENTS_SIG, KEY_SIG, RHS_SIG, integrate
+from walker_sim.core.radau_kernels import (EVENTS_SIG, JAC_SIG, KEY_SIG, RHS_SIG, integrate,
+                                          integrate_jac)
 
 from walker_sim.core.walker_model import (  # noqa: E402  (layout lives with the model)
     OM_R, P_ALPHA, P_BX, P_BY, P_FALL, P_G, P_KH, P_KY, P_L, P_MF, P_MH, P_OMG, P_TAU_L,
@@ -119,11 +121,135 @@ def walker_rhs_core(y, p, s, tau_r, tau_l, out, q0):
     out[q0 + 4] = abs(pl)
 
 
+@njit(cache=True, inline='always')
+def walker_jac_core(y, p, s, tau_r, tau_l, jac, q0):
+    """The Jacobian d out / d y of :func:`walker_rhs_core` for the frozen signs s, into jac
+    (n x n, every entry written; the columns of x_h and of the quadratures are zero: the
+    right-hand side depends on neither). Within a mode the right-hand side is smooth (the
+    stance and damper flags come from s, not from y), so this is its exact derivative.
+
+    Forward mode by hand: the intermediate values of walker_rhs_core once, then for each
+    state k one pass of their derivatives along y[k] (d*: the derivative of * by y[k])."""
+    n = jac.shape[0]
+    for i in range(n):
+        for j in range(n):
+            jac[i, j] = 0.0
+    mf = p[P_MF]
+    l = p[P_L]
+    g = p[P_G]
+    kh = p[P_KH]
+    mt = p[P_MH] + 2.0 * mf
+    bx = p[P_BX]
+    ky = p[P_KY]
+    by = p[P_BY]
+    c_r = np.cos(y[TH_R])
+    s_r = np.sin(y[TH_R])
+    c_l = np.cos(y[TH_L])
+    s_l = np.sin(y[TH_L])
+    # d/dtheta of the gravity term mf g l sin(theta - alpha) of each leg equation
+    gr_r = mf * g * l * np.cos(y[TH_R] - p[P_ALPHA])
+    gr_l = mf * g * l * np.cos(y[TH_L] - p[P_ALPHA])
+    om_r = y[OM_R]
+    om_l = y[OM_L]
+    st_r = stance(s, 0)
+    st_l = stance(s, 1)
+    dmp_r = st_r and s[2] < 0.0
+    dmp_l = st_l and s[5] < 0.0
+    vxf_r = y[VX_H] + l * c_r * om_r
+    vyf_r = y[VY_H] + l * s_r * om_r
+    vxf_l = y[VX_H] + l * c_l * om_l
+    vyf_l = y[VY_H] + l * s_l * om_l
+    fxr, fyr, _ = foot_force(y, p, s, 0, c_r, s_r)
+    fxl, fyl, _ = foot_force(y, p, s, 1, c_l, s_l)
+    rr = leg_rhs(y, p, 0, fxr, fyr, tau_r, c_r, s_r)
+    rl = leg_rhs(y, p, 1, fxl, fyl, tau_l, c_l, s_l)
+    r1 = (fxr + fxl + mt * g * np.sin(p[P_ALPHA])
+          + mf * l * (s_r * om_r * om_r + s_l * om_l * om_l))
+    r2 = (fyr + fyl - mt * g * np.cos(p[P_ALPHA])
+          - mf * l * (c_r * om_r * om_r + c_l * om_l * om_l))
+    m11 = mt - mf * (c_r * c_r + c_l * c_l)
+    m22 = mt - mf * (s_r * s_r + s_l * s_l)
+    m12 = -mf * (c_r * s_r + c_l * s_l)
+    b1 = r1 - (c_r * rr + c_l * rl) / l
+    b2 = r2 - (s_r * rr + s_l * rl) / l
+    det = m11 * m22 - m12 * m12
+    ax = (m22 * b1 - m12 * b2) / det
+    ay = (m11 * b2 - m12 * b1) / det
+    # the leg equation's own terms in theta: d(l c fx + l s fy)/dtheta at fixed forces,
+    # the hip spring and gravity
+    lt_r = l * (c_r * fyr - s_r * fxr) - kh - gr_r
+    lt_l = l * (c_l * fyl - s_l * fxl) - kh - gr_l
+    for k in range(1, 8):            # column 0 (x_h): nothing depends on it
+        dyh = 1.0 if k == Y_H else 0.0
+        dthr = 1.0 if k == TH_R else 0.0
+        dthl = 1.0 if k == TH_L else 0.0
+        dvx = 1.0 if k == VX_H else 0.0
+        dvy = 1.0 if k == VY_H else 0.0
+        domr = 1.0 if k == OM_R else 0.0
+        doml = 1.0 if k == OM_L else 0.0
+        # the foot forces (Eqs. A.1-A.2) and their power
+        dfxr = dfyr = dpwr = 0.0
+        if st_r:
+            dvxf = dvx + l * (c_r * domr - s_r * om_r * dthr)
+            dvyf = dvy + l * (s_r * domr + c_r * om_r * dthr)
+            dfxr = -bx * dvxf
+            dfyr = -ky * (dyh + l * s_r * dthr)
+            if dmp_r:
+                dfyr -= by * dvyf
+            dpwr = dfxr * vxf_r + fxr * dvxf + dfyr * vyf_r + fyr * dvyf
+        dfxl = dfyl = dpwl = 0.0
+        if st_l:
+            dvxf = dvx + l * (c_l * doml - s_l * om_l * dthl)
+            dvyf = dvy + l * (s_l * doml + c_l * om_l * dthl)
+            dfxl = -bx * dvxf
+            dfyl = -ky * (dyh + l * s_l * dthl)
+            if dmp_l:
+                dfyl -= by * dvyf
+            dpwl = dfxl * vxf_l + fxl * dvxf + dfyl * vyf_l + fyl * dvyf
+        drr = l * (c_r * dfxr + s_r * dfyr) + lt_r * dthr
+        drl = l * (c_l * dfxl + s_l * dfyl) + lt_l * dthl
+        dr1 = dfxr + dfxl + mf * l * (c_r * om_r * om_r * dthr + 2.0 * s_r * om_r * domr
+                                      + c_l * om_l * om_l * dthl + 2.0 * s_l * om_l * doml)
+        dr2 = dfyr + dfyl - mf * l * (-s_r * om_r * om_r * dthr + 2.0 * c_r * om_r * domr
+                                      - s_l * om_l * om_l * dthl + 2.0 * c_l * om_l * doml)
+        dm11 = 2.0 * mf * (c_r * s_r * dthr + c_l * s_l * dthl)
+        dm22 = -dm11
+        dm12 = -mf * ((c_r * c_r - s_r * s_r) * dthr + (c_l * c_l - s_l * s_l) * dthl)
+        db1 = dr1 - (c_r * drr - s_r * rr * dthr + c_l * drl - s_l * rl * dthl) / l
+        db2 = dr2 - (s_r * drr + c_r * rr * dthr + s_l * drl + c_l * rl * dthl) / l
+        ddet = dm11 * m22 + m11 * dm22 - 2.0 * m12 * dm12
+        dax = (dm22 * b1 + m22 * db1 - dm12 * b2 - m12 * db2 - ax * ddet) / det
+        day = (dm11 * b2 + m11 * db2 - dm12 * b1 - m12 * db1 - ay * ddet) / det
+        jac[VX_H, k] = dax
+        jac[VY_H, k] = day
+        jac[OM_R, k] = (drr / (mf * l) - c_r * dax - s_r * day
+                        + (s_r * ax - c_r * ay) * dthr) / l
+        jac[OM_L, k] = (drl / (mf * l) - c_l * dax - s_l * day
+                        + (s_l * ax - c_l * ay) * dthl) / l
+        jac[q0, k] = dpwr + dpwl
+    jac[X_H, VX_H] = 1.0
+    jac[Y_H, VY_H] = 1.0
+    jac[TH_R, OM_R] = 1.0
+    jac[TH_L, OM_L] = 1.0
+    # the hip work tau_j omega_j and its absolute value (the derivative of |x| taken as
+    # sign(x), 0 at 0)
+    jac[q0 + 1, OM_R] = tau_r
+    jac[q0 + 2, OM_L] = tau_l
+    jac[q0 + 3, OM_R] = np.sign(tau_r * om_r) * tau_r
+    jac[q0 + 4, OM_L] = np.sign(tau_l * om_l) * tau_l
+
+
 @njit(RHS_SIG, cache=True)
 def walker_rhs(t, y, p, s, out):
     """The walker with the hip inputs held in p (P_TAU_R, P_TAU_L)."""
     walker_rhs_core(y, p, s, p[P_TAU_R], p[P_TAU_L], out, W_GROUND)
 
+
+
+@njit(JAC_SIG, cache=True)
+def walker_jacobian(t, y, p, s, jac):
+    """The Jacobian of :func:`walker_rhs` (Radau's ``analytic_jac``)."""
+    walker_jac_core(y, p, s, p[P_TAU_R], p[P_TAU_L], jac, W_GROUND)
 
 @njit(EVENTS_SIG, cache=True)
 def walker_events(t, y, p, g):
@@ -192,3 +318,15 @@ def walker_integrate(tv, y, p, s, atol, ev_kind, ev_dir, t_end, opt, mem, cnt, e
     """
     return integrate(walker_rhs, walker_events, walker_mode_key, tv, y, p, s, atol, ev_kind,
                      ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io)
+
+
+
+@njit
+def walker_integrate_jac(tv, y, p, s, atol, ev_kind, ev_dir, t_end, opt, mem, cnt, ev_t,
+                         ev_i, ev_d, ev_y, ts, ys, hl, io):
+    """``radau_kernels.integrate_jac`` with the walker's functions and its analytic Jacobian
+    bound at compile time (``Radau(analytic_jac=True, bound=True)``); see
+    :func:`walker_integrate`."""
+    return integrate_jac(walker_rhs, walker_jacobian, walker_events, walker_mode_key, tv, y,
+                         p, s, atol, ev_kind, ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d,
+                         ev_y, ts, ys, hl, io)

@@ -73,6 +73,8 @@ class WalkerModel:
         self.events = k.walker_events
         self.mode_key = k.walker_mode_key
         self.integrate = k.walker_integrate      # the integrator with these bound (faster)
+        self.jacobian = k.walker_jacobian        # d rhs / d y (Radau's analytic_jac)
+        self.integrate_jac = k.walker_integrate_jac   # the same bound, with the Jacobian
         self._energy = k.walker_energy
         self.params = params
         self.fall_height = 0.5 * params.leg_length if fall_height is None else fall_height
