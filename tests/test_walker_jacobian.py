@@ -138,6 +138,28 @@ def test_analytic_jacobian_integrates_the_same_gait():
     assert st0['rhs_evals'] - st['rhs_evals'] == wm.N_DYN * st['jacobians'], (st, st0)
 
 
+def test_analytic_jacobian_keeps_the_passive_gait_and_the_energy_balance():
+    """The passive benchmark's 'after' setting (bench_passive.AFTER_OPTS: analytic_jac
+    among them) against the same with forward differences: T, S and the ground dissipation
+    W_g as close to the rtol 1e-11 reference (within rtol), the power balance
+    E(t) - E(0) = W_g (passive walker) as good as with the defaults at rtol 1e-6, and at
+    least 20 % fewer right-hand side evaluations."""
+    from walker_sim.analysis.bench_passive import AFTER_OPTS
+    assert AFTER_OPTS.get('analytic_jac') is True
+    T_ref, S_ref, Wg_ref, _, _ = passive_walk(1e-11)
+    *_, W_def, dE_def, _ = passive_walk(1e-6)
+    fd = dict(AFTER_OPTS, analytic_jac=False)
+    for rtol in (2e-5, 1e-5, 5e-6):
+        T0, S0, W0, dE0, st0 = passive_walk(rtol, **fd)
+        T, S, W_g, dE, st = passive_walk(rtol, **AFTER_OPTS)
+        err0 = max(abs(T0 - T_ref) / T_ref, abs(S0 - S_ref) / S_ref)
+        err = max(abs(T - T_ref) / T_ref, abs(S - S_ref) / S_ref)
+        assert abs(err - err0) <= 0.1 * rtol, (rtol, err, err0)
+        assert abs(W_g - W0) <= 0.1 * rtol * abs(Wg_ref), (rtol, W_g, W0)
+        assert abs(dE - W_g) <= 1.5 * abs(dE_def - W_def), (rtol, dE - W_g)
+        assert st['rhs_evals'] < 0.8 * st0['rhs_evals'], (rtol, st, st0)
+
+
 def test_bound_integrator_with_the_jacobian_gives_the_same_steps():
     # Radau(bound=True, analytic_jac=True) calls walker_integrate_jac (the functions bound
     # at compile time): the same integrator, so the same result to the bit

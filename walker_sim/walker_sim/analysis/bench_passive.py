@@ -18,8 +18,9 @@ The settings measured here:
   mode, not from zero), ``theta_jac = 3e-3`` (with that start the Newton contraction is
   measured from a better guess, and a Jacobian is kept a little longer) and
   ``second_order`` (Newton solves through the 4 x 4 matrix of the positions, the model's
-  rates being its velocities), at r, r / 2 and r / 4 (atol halved with it) to show how
-  the metrics move.
+  rates being its velocities) and ``analytic_jac`` (the walker's own Jacobian instead of
+  8 forward-difference evaluations of the right-hand side per Jacobian), at r, r / 2 and
+  r / 4 (atol halved with it) to show how the metrics move.
 
 Errors are those of the last stride's T and S and of the ground dissipation quadrature
 W_g at the end, against the defaults at rtol 1e-12; speed is simulated seconds per CPU
@@ -46,7 +47,7 @@ from walker_sim.json_util import json_safe
 #: twice (rtol and the absolute tolerances rtol * atol_scale * model.atol both halved)
 BEFORE = (('before', dict(rtol=1e-6)), ('before', dict(rtol=5e-7)))
 AFTER_OPTS = dict(atol_scale=5e-3, h_event_adapt=True, extrapolate=True, theta_jac=3e-3,
-                  second_order=True)
+                  second_order=True, analytic_jac=True)
 AFTER = tuple(('after', dict(rtol=r, **AFTER_OPTS)) for r in (2e-5, 1e-5, 5e-6))
 GOAL_X, GOAL_ERR = 500.0, 1e-5
 
