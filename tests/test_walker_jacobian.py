@@ -160,6 +160,22 @@ def test_analytic_jacobian_keeps_the_passive_gait_and_the_energy_balance():
         assert st['rhs_evals'] < 0.8 * st0['rhs_evals'], (rtol, st, st0)
 
 
+def test_bench_jacobian_comparison_pairs_the_same_steps():
+    # python -m walker_sim.analysis.bench_passive --quick (the README's comparison): at
+    # each after tolerance the two rows solve the same steps, the analytic one with
+    # n_dyn = 8 fewer evaluations per Jacobian
+    from walker_sim.analysis.bench_passive import AFTER, jacobian_comparison
+    rows = jacobian_comparison(quick=True)['rows']
+    assert len(rows) == 2 * len(AFTER)
+    for fd, aj in zip(rows[0::2], rows[1::2]):
+        assert not fd['opts']['analytic_jac'] and aj['opts']['analytic_jac']
+        assert fd['opts']['rtol'] == aj['opts']['rtol']
+        for key in ('steps', 'rejected', 'newton_failures', 'jacobians', 'strides'):
+            assert aj[key] == fd[key], (key, aj, fd)
+        assert fd['rhs_evals'] - aj['rhs_evals'] == wm.N_DYN * aj['jacobians']
+        assert aj['err'] == pytest.approx(fd['err'], rel=1e-3, abs=1e-9)
+
+
 def test_bound_integrator_with_the_jacobian_gives_the_same_steps():
     # Radau(bound=True, analytic_jac=True) calls walker_integrate_jac (the functions bound
     # at compile time): the same integrator, so the same result to the bit

@@ -155,3 +155,44 @@ def main(args):
     else:
         print_table(res)
     return 0
+
+
+def jacobian_comparison(quick=False):
+    """The after setting with its analytic Jacobian against the same with forward
+    differences (``analytic_jac=False``), at each after tolerance, in one process and
+    interleaved (so that both see the same machine load): the rows as :func:`run` makes
+    them. ``python -m walker_sim.analysis.bench_passive [--quick]`` prints them."""
+    duration = 6.0 if quick else 30.0
+    repeats = 2 if quick else 5
+    params = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
+    y0 = start_state(params)
+    ref = run_one(params, y0, duration, 1, rtol=1e-12)
+    rows = []
+    for _, opts in AFTER:
+        for aj in (False, True):
+            o = dict(opts, analytic_jac=aj)
+            r = run_one(params, y0, duration, repeats, **o)
+            r.update(label='after', opts=o, x_realtime=duration / r['wall'],
+                     err=max(abs(r['T'] - ref['T']) / abs(ref['T']),
+                             abs(r['S'] - ref['S']) / abs(ref['S'])),
+                     err_W_g=abs(r['W_g'] - ref['W_g']) / abs(ref['W_g']))
+            rows.append(r)
+    return {'duration': duration, 'reference': ref, 'rows': rows}
+
+
+def print_jacobian_comparison(res):
+    print('Passive walking, K_h = 10: the after setting with analytic_jac=False (forward '
+          'differences) and True, %g s simulated per run' % res['duration'])
+    print('  %-5s %-12s %7s %5s %6s %6s %8s %10s %9s %9s' % (
+        'rtol', 'analytic_jac', 'steps', 'rej', 'Nfail', 'jac', 'f evals', 'x realtime',
+        'err T,S', 'err W_g'))
+    for r in res['rows']:
+        print('  %-5g %-12s %7d %5d %6d %6d %8d %10.1f %9.1e %9.1e' % (
+            r['opts']['rtol'], r['opts']['analytic_jac'], r['steps'], r['rejected'],
+            r['newton_failures'], r['jacobians'], r['rhs_evals'], r['x_realtime'], r['err'],
+            r['err_W_g']))
+
+
+if __name__ == '__main__':
+    import sys
+    print_jacobian_comparison(jacobian_comparison(quick='--quick' in sys.argv[1:]))
