@@ -176,21 +176,33 @@ def test_bench_jacobian_comparison_pairs_the_same_steps():
         assert aj['err'] == pytest.approx(fd['err'], rel=1e-3, abs=1e-9)
 
 
-def test_bound_integrator_with_the_jacobian_gives_the_same_steps():
-    # Radau(bound=True, analytic_jac=True) calls walker_integrate_jac (the functions bound
-    # at compile time): the same integrator, so the same result to the bit
+def test_every_entry_point_uses_the_jacobian_and_gives_the_same_steps():
+    # advance and advance_period (walker_sim's per-period path), each free and bound
+    # (walker_integrate_jac: the functions bound at compile time), with analytic_jac: the
+    # same integrator, so the same result to the bit, and all of them without the forward
+    # differences' n_dyn evaluations per Jacobian
     model = WalkerModel(PARAMS)
     p = model.param_vector()
     y0, _, _ = default_initial_state(PARAMS)
-    out = []
-    for bound in (False, True):
-        integ = Radau(model, rtol=1e-7, analytic_jac=True, bound=bound)
-        integ.reset(0.0, y0, p)
-        for k in range(1, 11):              # in short calls, as the walker node does
-            assert integ.advance(0.05 * k, p).status == 0
-        out.append((integ.y.copy(), integ.stats()))
-    assert np.array_equal(out[0][0], out[1][0]) and out[0][1] == out[1][1]
-    assert out[0][1]['events'] > 2                  # through impacts
+    out = {}
+    for aj in (False, True):
+        for bound in (False, True):
+            for per_period in (False, True):
+                integ = Radau(model, rtol=1e-7, analytic_jac=aj, bound=bound)
+                integ.reset(0.0, y0, p)
+                for k in range(1, 101):     # in short calls, as the walker node does
+                    if per_period:
+                        assert integ.advance_period(0.01 * k, p)[0] == 0
+                    else:
+                        assert integ.advance(0.01 * k, p).status == 0
+                out[aj, bound, per_period] = (integ.y.copy(), integ.stats())
+    y_ref, st_ref = out[True, False, False]
+    assert st_ref['events'] > 2                      # through impacts
+    for key, (y, st) in out.items():
+        if key[0]:
+            assert np.array_equal(y, y_ref) and st == st_ref, key
+        else:
+            assert st['rhs_evals'] - st_ref['rhs_evals'] == wm.N_DYN * st['jacobians'], key
 
 
 # --- a small model with and without its Jacobian ------------------------------------------

@@ -25,7 +25,7 @@ loop's ``sampled_kernels.run_periods`` and ``coupled_kernels.run_chunks``) call 
 :meth:`Radau.kernel_args` and :meth:`Radau.log_args`, and read what happened back through
 :meth:`Radau.recorded_events`. Status codes are in ``radau_status``. Those drivers call
 ``integrate``, whose Jacobian is by forward differences: ``analytic_jac`` applies to
-:meth:`Radau.advance` only.
+:meth:`Radau.advance` and :meth:`Radau.advance_period` only.
 """
 
 import dataclasses
@@ -182,7 +182,6 @@ class Radau:
     def advance(self, t_end: float, p, sample_times=None, max_records: int = 0
                 ) -> AdvanceResult:
         """Integrate to t_end (or to a terminal event / the max_records-th record)."""
-        k = self.k
         p = np.ascontiguousarray(p, dtype=float)
         if sample_times is None:
             ts, ys = self._no_ts, self._no_ys
@@ -194,14 +193,7 @@ class Radau:
         tv, y, p, s, atol, ev_kind, ev_dir = self.kernel_args(p)
         args = ((tv, y, p, s, atol, ev_kind, ev_dir, float(t_end)) + self.log_args()
                 + (ts, ys, self._hl, io))
-        if self._bound is not None:
-            status = self._bound(*args)
-        elif self._jacobian is not None:
-            status = k.integrate_jac(self.model.rhs, self._jacobian, self.model.events,
-                                     self.model.mode_key, *args)
-        else:
-            status = k.integrate(self.model.rhs, self.model.events, self.model.mode_key,
-                                 *args)
+        status = (self._bound or self._free)(*args)
         ne = int(min(io[0], len(self._ev_t)))
         if io[0] > len(self._ev_t):
             raise RuntimeError('event log overflow: %d events, capacity %d; advance in '
@@ -231,6 +223,10 @@ class Radau:
         return int(status), int(io[0])
 
     def _free(self, *args):
+        """The integrator with the model's functions as arguments (not bound)."""
+        if self._jacobian is not None:
+            return self.k.integrate_jac(self.model.rhs, self._jacobian, self.model.events,
+                                        self.model.mode_key, *args)
         return self.k.integrate(self.model.rhs, self.model.events, self.model.mode_key,
                                 *args)
 
