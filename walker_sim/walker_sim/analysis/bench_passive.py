@@ -18,8 +18,9 @@ The settings measured here:
   mode, not from zero), ``theta_jac = 3e-3`` (with that start the Newton contraction is
   measured from a better guess, and a Jacobian is kept a little longer) and
   ``second_order`` (Newton solves through the 4 x 4 matrix of the positions, the model's
-  rates being its velocities), at r, r / 2 and r / 4 (atol halved with it) to show how
-  the metrics move.
+  rates being its velocities) and ``analytic_jac`` (the walker's own Jacobian instead of
+  8 forward-difference evaluations of the right-hand side per Jacobian), at r, r / 2 and
+  r / 4 (atol halved with it) to show how the metrics move.
 
 Errors are those of the last stride's T and S and of the ground dissipation quadrature
 W_g at the end, against the defaults at rtol 1e-12; speed is simulated seconds per CPU
@@ -46,7 +47,7 @@ from walker_sim.json_util import json_safe
 #: twice (rtol and the absolute tolerances rtol * atol_scale * model.atol both halved)
 BEFORE = (('before', dict(rtol=1e-6)), ('before', dict(rtol=5e-7)))
 AFTER_OPTS = dict(atol_scale=5e-3, h_event_adapt=True, extrapolate=True, theta_jac=3e-3,
-                  second_order=True)
+                  second_order=True, analytic_jac=True)
 AFTER = tuple(('after', dict(rtol=r, **AFTER_OPTS)) for r in (2e-5, 1e-5, 5e-6))
 GOAL_X, GOAL_ERR = 500.0, 1e-5
 
@@ -154,3 +155,44 @@ def main(args):
     else:
         print_table(res)
     return 0
+
+
+def jacobian_comparison(quick=False):
+    """The after setting with its analytic Jacobian against the same with forward
+    differences (``analytic_jac=False``), at each after tolerance, in one process and
+    interleaved (so that both see the same machine load): the rows as :func:`run` makes
+    them. ``python -m walker_sim.analysis.bench_passive [--quick]`` prints them."""
+    duration = 6.0 if quick else 30.0
+    repeats = 2 if quick else 5
+    params = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
+    y0 = start_state(params)
+    ref = run_one(params, y0, duration, 1, rtol=1e-12)
+    rows = []
+    for _, opts in AFTER:
+        for aj in (False, True):
+            o = dict(opts, analytic_jac=aj)
+            r = run_one(params, y0, duration, repeats, **o)
+            r.update(label='after', opts=o, x_realtime=duration / r['wall'],
+                     err=max(abs(r['T'] - ref['T']) / abs(ref['T']),
+                             abs(r['S'] - ref['S']) / abs(ref['S'])),
+                     err_W_g=abs(r['W_g'] - ref['W_g']) / abs(ref['W_g']))
+            rows.append(r)
+    return {'duration': duration, 'reference': ref, 'rows': rows}
+
+
+def print_jacobian_comparison(res):
+    print('Passive walking, K_h = 10: the after setting with analytic_jac=False (forward '
+          'differences) and True, %g s simulated per run' % res['duration'])
+    print('  %-5s %-12s %7s %5s %6s %6s %8s %10s %9s %9s' % (
+        'rtol', 'analytic_jac', 'steps', 'rej', 'Nfail', 'jac', 'f evals', 'x realtime',
+        'err T,S', 'err W_g'))
+    for r in res['rows']:
+        print('  %-5g %-12s %7d %5d %6d %6d %8d %10.1f %9.1e %9.1e' % (
+            r['opts']['rtol'], r['opts']['analytic_jac'], r['steps'], r['rejected'],
+            r['newton_failures'], r['jacobians'], r['rhs_evals'], r['x_realtime'], r['err'],
+            r['err_W_g']))
+
+
+if __name__ == '__main__':
+    import sys
+    print_jacobian_comparison(jacobian_comparison(quick='--quick' in sys.argv[1:]))

@@ -14,13 +14,18 @@ Usage::
 functions with the signatures in ``radau_kernels``), ``n_state``, ``n_dyn`` (states that
 feed back into the dynamics; the rest are quadratures), ``n_err`` (states in the error
 norm), ``event_kind`` and ``event_dir`` (int arrays, see :func:`radau_kernels.integrate`)
-and ``atol`` (absolute tolerance per state, scaled by ``rtol``).
+and ``atol`` (absolute tolerance per state, scaled by ``rtol``); optionally ``jacobian``
+(compiled, ``radau_kernels.JAC_SIG``: d rhs / d y for the frozen signs) for
+``Radau(analytic_jac=True)``, and ``integrate_jac`` (the integrator with it bound, for
+``bound=True``).
 
 Compiled drivers that run many periods or chunks without returning to Python (the closed
 loop's ``sampled_kernels.run_periods`` and ``coupled_kernels.run_chunks``) call the same
 ``radau_kernels.integrate`` on this object's arrays; they get them from the public
 :meth:`Radau.kernel_args` and :meth:`Radau.log_args`, and read what happened back through
-:meth:`Radau.recorded_events`. Status codes are in ``radau_status``.
+:meth:`Radau.recorded_events`. Status codes are in ``radau_status``. Those drivers call
+``integrate``, whose Jacobian is by forward differences: ``analytic_jac`` applies to
+:meth:`Radau.advance` and :meth:`Radau.advance_period` only.
 """
 
 import dataclasses
@@ -69,7 +74,7 @@ class Radau:
                  zeno_events: int = 200, zeno_window: float = 0.01,
                  fixed_step: float = 0.0, theta_jac: float = 1e-3,
                  h_event_adapt: bool = False, extrapolate: bool = False,
-                 second_order: bool = False,
+                 second_order: bool = False, analytic_jac: bool = False,
                  log_capacity: int = 4096, step_log: int = 0, bound: bool = False):
         if not (0.0 < rtol < 1e-2):
             raise ValueError('rtol = %r out of range; allowed: 0 < rtol < 1e-2' % (rtol,))
@@ -118,6 +123,20 @@ class Radau:
                                  ' this model has n_second = %r, n_dyn = %r'
                                  % (m2, model.n_dyn))
         self.opt[k.O_SECOND] = 1.0 if second_order else 0.0
+        # analytic_jac: the model's compiled Jacobian instead of forward differences of rhs
+        # (radau_kernels.integrate_jac); the same steps up to the Jacobian's rounding
+        self._jacobian = None
+        if analytic_jac:
+            self._jacobian = getattr(model, 'jacobian', None)
+            if self._jacobian is None:
+                raise ValueError('analytic_jac needs a model with a compiled jacobian(t, y, '
+                                 'p, s, jac) (signature radau_kernels.JAC_SIG); this model '
+                                 '(%s) has none: use analytic_jac=False (forward '
+                                 'differences)'
+                                 % ((model if isinstance(model, type) else type(model))
+                                    .__name__,))
+            if bound:
+                self._bound = getattr(model, 'integrate_jac', None)
         self.mem = np.zeros(k.N_MEM + len(model.event_kind))
         self.counters = np.zeros(k.N_CNT, dtype=np.int64)
         self.ev_kind = np.ascontiguousarray(model.event_kind, dtype=np.int64)
@@ -163,7 +182,6 @@ class Radau:
     def advance(self, t_end: float, p, sample_times=None, max_records: int = 0
                 ) -> AdvanceResult:
         """Integrate to t_end (or to a terminal event / the max_records-th record)."""
-        k = self.k
         p = np.ascontiguousarray(p, dtype=float)
         if sample_times is None:
             ts, ys = self._no_ts, self._no_ys
@@ -175,11 +193,7 @@ class Radau:
         tv, y, p, s, atol, ev_kind, ev_dir = self.kernel_args(p)
         args = ((tv, y, p, s, atol, ev_kind, ev_dir, float(t_end)) + self.log_args()
                 + (ts, ys, self._hl, io))
-        if self._bound is not None:
-            status = self._bound(*args)
-        else:
-            status = k.integrate(self.model.rhs, self.model.events, self.model.mode_key,
-                                 *args)
+        status = (self._bound or self._free)(*args)
         ne = int(min(io[0], len(self._ev_t)))
         if io[0] > len(self._ev_t):
             raise RuntimeError('event log overflow: %d events, capacity %d; advance in '
@@ -209,6 +223,10 @@ class Radau:
         return int(status), int(io[0])
 
     def _free(self, *args):
+        """The integrator with the model's functions as arguments (not bound)."""
+        if self._jacobian is not None:
+            return self.k.integrate_jac(self.model.rhs, self._jacobian, self.model.events,
+                                        self.model.mode_key, *args)
         return self.k.integrate(self.model.rhs, self.model.events, self.model.mode_key,
                                 *args)
 
