@@ -974,11 +974,26 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
                           ys, hl, io)
 
 
-@njit(types.int64(RHS_T, JAC_T, EVENTS_T, KEY_T, *_ARGS_AFTER_MODEL), cache=True)
-def integrate_jac(rhs, jacobian, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end,
-                  opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io):
+def _integrate_jac(rhs, jacobian, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end,
+                   opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io):
     """:func:`integrate` with the model's Jacobian ``jacobian(t, y, p, s, jac)`` (JAC_SIG:
     d rhs / d y for the frozen signs s, every entry of the n x n jac written) in place of
     forward differences (``Radau(analytic_jac=True)``): no evaluations of rhs for it."""
     return integrate_body(rhs, jacobian, True, events, mode_key, tv, y, p, s, atol, ev_kind,
                           ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io)
+
+
+_LAZY = {}
+
+
+def __getattr__(name):
+    """``integrate_jac`` (:func:`_integrate_jac` compiled for its explicit signature) is
+    made on first use: a second integrator doubles the cold compilation of this module
+    (29 s -> 51 s here), which only ``analytic_jac`` users should pay; numba's disk cache
+    serves it after that."""
+    if name != 'integrate_jac':
+        raise AttributeError('module %r has no attribute %r' % (__name__, name))
+    if name not in _LAZY:
+        _LAZY[name] = njit(types.int64(RHS_T, JAC_T, EVENTS_T, KEY_T, *_ARGS_AFTER_MODEL),
+                           cache=True)(_integrate_jac)
+    return _LAZY[name]

@@ -15,8 +15,8 @@ x_fj = x_h + l sin theta_j, y_fj = y_h - l cos theta_j).
 import numpy as np
 from numba import njit
 
-from walker_sim.core.radau_kernels import (EVENTS_SIG, JAC_SIG, KEY_SIG, RHS_SIG, integrate,
-                                          integrate_jac)
+from walker_sim.core import radau_kernels
+from walker_sim.core.radau_kernels import EVENTS_SIG, JAC_SIG, KEY_SIG, RHS_SIG, integrate
 
 from walker_sim.core.walker_model import (  # noqa: E402  (layout lives with the model)
     OM_R, P_ALPHA, P_BX, P_BY, P_FALL, P_G, P_KH, P_KY, P_L, P_MF, P_MH, P_OMG, P_TAU_L,
@@ -321,12 +321,23 @@ def walker_integrate(tv, y, p, s, atol, ev_kind, ev_dir, t_end, opt, mem, cnt, e
 
 
 
-@njit
-def walker_integrate_jac(tv, y, p, s, atol, ev_kind, ev_dir, t_end, opt, mem, cnt, ev_t,
-                         ev_i, ev_d, ev_y, ts, ys, hl, io):
+def _walker_integrate_jac(tv, y, p, s, atol, ev_kind, ev_dir, t_end, opt, mem, cnt, ev_t,
+                          ev_i, ev_d, ev_y, ts, ys, hl, io):
     """``radau_kernels.integrate_jac`` with the walker's functions and its analytic Jacobian
     bound at compile time (``Radau(analytic_jac=True, bound=True)``); see
     :func:`walker_integrate`."""
     return integrate_jac(walker_rhs, walker_jacobian, walker_events, walker_mode_key, tv, y,
                          p, s, atol, ev_kind, ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d,
                          ev_y, ts, ys, hl, io)
+
+
+def __getattr__(name):
+    """``walker_integrate_jac`` (:func:`_walker_integrate_jac` compiled) is made on first
+    use, with ``radau_kernels.integrate_jac`` (compiled on its first use too)."""
+    if name != 'walker_integrate_jac':
+        raise AttributeError('module %r has no attribute %r' % (__name__, name))
+    g = globals()
+    if 'integrate_jac' not in g:
+        g['integrate_jac'] = radau_kernels.integrate_jac
+    g[name] = njit(_walker_integrate_jac)
+    return g[name]

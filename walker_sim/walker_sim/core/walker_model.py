@@ -65,6 +65,12 @@ class WalkerModel:
     # absolute tolerance per state, in units of rtol
     atol = np.array([1.0, 1.0, 0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
 
+    @property
+    def integrate_jac(self):
+        """The integrator with these functions and the Jacobian bound (compiled on first
+        use: only ``Radau(analytic_jac=True, bound=True)`` asks for it)."""
+        return _kernels().walker_integrate_jac
+
     def __init__(self, params: WalkerParams = WalkerParams(), fall_height: float = None):
         if not isinstance(params, WalkerParams):
             raise TypeError('params must be a WalkerParams, got %r' % (type(params),))
@@ -74,7 +80,6 @@ class WalkerModel:
         self.mode_key = k.walker_mode_key
         self.integrate = k.walker_integrate      # the integrator with these bound (faster)
         self.jacobian = k.walker_jacobian        # d rhs / d y (Radau's analytic_jac)
-        self.integrate_jac = k.walker_integrate_jac   # the same bound, with the Jacobian
         self._energy = k.walker_energy
         self.params = params
         self.fall_height = 0.5 * params.leg_length if fall_height is None else fall_height
