@@ -6,11 +6,13 @@
 Each round runs ``cpgwalk run --mode lockstep --duration S`` (2 s warm start, the paper's
 default case) of OLD, then of NEW, each checkout with its own ``scripts/cpgwalk`` (set up
 first: ``scripts/setup`` in each), on a ROS domain of its own. Prints per run the multiple
-of real time over walker_sim's loop, the CPU time of the graph's processes per control
-period (from the first stride on, as ``cpgwalk bench --lockstep`` computes it) and the
-last stride's T and S; then the medians and the ratios NEW over OLD. Interleaving is what
-makes the ratio worth reading on a shared host whose speed drifts between minutes; the
-CPU time per period is the steadier figure (wall time also counts the others' load).
+of real time over walker_sim's loop, the CPU time per control period (below) and the
+last stride's T and S; then the medians and the ratio NEW over OLD. Interleaving is what
+makes the ratio worth reading on a shared host whose speed drifts between minutes. The CPU
+time per period is walker_sim's process over its loop (``loop_cpu_seconds`` of its final
+report; for ``composed`` the whole graph's), printed where the checkout reports it (nan
+for older ones); the composed loop is CPU-bound, so on a quiet machine it equals the wall
+time per period.
 
 To compare with an earlier commit: ``git worktree add --detach /tmp/old COMMIT`` and
 ``/tmp/old/scripts/setup``.
@@ -37,8 +39,9 @@ def one_run(checkout, layout, duration, domain):
                                                     r.stderr.strip()[-2000:]))
     g = json.loads(r.stdout)
     w = g['walker_sim']
-    wall, periods = float(w['loop_wall_seconds']), int(w['periods'])
-    cpu = 1e6 * sum(g['cpu_share'].values()) * wall / periods
+    periods = int(w['periods'])
+    cpu = (1e6 * float(w['loop_cpu_seconds']) / periods if 'loop_cpu_seconds' in w
+           else float('nan'))
     return {'x_realtime': float(w['x_realtime']), 'cpu_us_per_step': cpu,
             'T': g['T'], 'S': g['S']}
 
@@ -72,9 +75,8 @@ def main(argv=None):
     for k in ('old', 'new'):
         print('%-3s median: %.2fx real time, CPU %.1f us/period' % (
             k, med[k]['x_realtime'], med[k]['cpu_us_per_step']))
-    print('new / old: %.2fx the rate (medians), %.2fx less CPU per period'
-          % (med['new']['x_realtime'] / med['old']['x_realtime'],
-             med['old']['cpu_us_per_step'] / med['new']['cpu_us_per_step']))
+    print('new / old: %.2fx the rate (medians)'
+          % (med['new']['x_realtime'] / med['old']['x_realtime']))
     same = all(r['T'] == res['old'][0]['T'] and r['S'] == res['old'][0]['S']
                for r in res['old'] + res['new'])
     print('same T and S in every run (to the bit): %s' % ('yes' if same else 'NO'))
