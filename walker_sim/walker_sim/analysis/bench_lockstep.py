@@ -107,7 +107,10 @@ def offline(duration, warmup):
     sim seconds per wall second, and its strides."""
     cfg = dataclasses.replace(bench_loop.base_config(), warmup=warmup)
     y0, _ = cl.initial_walker_state(cfg)
-    cl.run_sampled(cfg, 0.5, y0=y0, reference=True)        # compile outside the timing
+    # compile (or load from numba's cache) both paths outside the timing: the compiled
+    # loop's first call used to fall inside it (1x real time after a kernel change)
+    cl.run_sampled(cfg, 0.5, y0=y0)
+    cl.run_sampled(cfg, 0.5, y0=y0, reference=True)
     t0 = time.perf_counter()
     cl.run_sampled(cfg, duration, y0=y0)
     w_kernel = time.perf_counter() - t0
@@ -180,8 +183,9 @@ def print_table(res):
         'python_steps_per_second'], off['python_x_realtime']))
     print('  (same: the strides equal the first run\'s to the bit; vs offline: x realtime over '
           'the compiled offline loop\'s; CPU us/st: CPU time of all the graph\'s processes per '
-          'control period, from the first stride on; walker us: CPU time of walker_sim\'s process '
-          'over its loop per period, for composed the whole graph\'s)')
+          'control period, from the first stride to the processes\' end, so it counts the '
+          'final flush too and is low for short runs; walker us: CPU time of walker_sim\'s '
+          'process over its loop per period, for composed the whole graph\'s)')
     for r in res.get('realtime', []):
         print('  realtime %g s, %s: deadline misses %d, round trip p50/p99 %s/%s ms' % (
             r['sim_seconds'], r['layout'], r['deadline_misses'],
