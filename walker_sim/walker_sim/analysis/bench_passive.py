@@ -86,12 +86,17 @@ def run_one(params, y0, duration, repeats, **opts):
             'status': res.status}
 
 
-def run(quick=False):
+def _case(quick):
+    """(duration, repeats, params, y0, reference run): the gait every row integrates."""
     duration = 6.0 if quick else 30.0
-    repeats = 2 if quick else 5
     params = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
     y0 = start_state(params)
-    ref = run_one(params, y0, duration, 1, rtol=1e-12)
+    return duration, 2 if quick else 5, params, y0, run_one(params, y0, duration, 1,
+                                                           rtol=1e-12)
+
+
+def run(quick=False):
+    duration, repeats, params, y0, ref = _case(quick)
     rows = []
     for label, opts in BEFORE + AFTER:
         r = run_one(params, y0, duration, repeats, **opts)
@@ -162,11 +167,7 @@ def jacobian_comparison(quick=False):
     differences (``analytic_jac=False``), at each after tolerance, in one process and
     interleaved (so that both see the same machine load): the rows as :func:`run` makes
     them. ``python -m walker_sim.analysis.bench_passive [--quick]`` prints them."""
-    duration = 6.0 if quick else 30.0
-    repeats = 2 if quick else 5
-    params = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
-    y0 = start_state(params)
-    ref = run_one(params, y0, duration, 1, rtol=1e-12)
+    duration, repeats, params, y0, ref = _case(quick)
     rows = []
     for _, opts in AFTER:
         for aj in (False, True):

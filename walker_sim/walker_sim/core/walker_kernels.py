@@ -122,6 +122,23 @@ def walker_rhs_core(y, p, s, tau_r, tau_l, out, q0):
 
 
 @njit(cache=True, inline='always')
+def foot_force_tangent(st, dmp, l, bx, ky, by, c, sn, om, vxf, vyf, fx, fy, dyh, dvx, dvy,
+                       dth, dom):
+    """One foot's force and power (Eqs. A.1-A.2) differentiated along the state direction
+    (dy_h, dvx_h, dvy_h, dtheta, domega) of its leg: (dF_x, dF_y, dP); zero in swing, B_y
+    only with the damper active (dmp)."""
+    if not st:
+        return 0.0, 0.0, 0.0
+    dvxf = dvx + l * (c * dom - sn * om * dth)
+    dvyf = dvy + l * (sn * dom + c * om * dth)
+    dfx = -bx * dvxf
+    dfy = -ky * (dyh + l * sn * dth)
+    if dmp:
+        dfy -= by * dvyf
+    return dfx, dfy, dfx * vxf + fx * dvxf + dfy * vyf + fy * dvyf
+
+
+@njit(cache=True, inline='always')
 def walker_jac_core(y, p, s, tau_r, tau_l, jac, q0):
     """The Jacobian d out / d y of :func:`walker_rhs_core` for the frozen signs s, into jac
     (n x n, every entry written; the columns of x_h and of the quadratures are zero: the
@@ -188,24 +205,12 @@ def walker_jac_core(y, p, s, tau_r, tau_l, jac, q0):
         domr = 1.0 if k == OM_R else 0.0
         doml = 1.0 if k == OM_L else 0.0
         # the foot forces (Eqs. A.1-A.2) and their power
-        dfxr = dfyr = dpwr = 0.0
-        if st_r:
-            dvxf = dvx + l * (c_r * domr - s_r * om_r * dthr)
-            dvyf = dvy + l * (s_r * domr + c_r * om_r * dthr)
-            dfxr = -bx * dvxf
-            dfyr = -ky * (dyh + l * s_r * dthr)
-            if dmp_r:
-                dfyr -= by * dvyf
-            dpwr = dfxr * vxf_r + fxr * dvxf + dfyr * vyf_r + fyr * dvyf
-        dfxl = dfyl = dpwl = 0.0
-        if st_l:
-            dvxf = dvx + l * (c_l * doml - s_l * om_l * dthl)
-            dvyf = dvy + l * (s_l * doml + c_l * om_l * dthl)
-            dfxl = -bx * dvxf
-            dfyl = -ky * (dyh + l * s_l * dthl)
-            if dmp_l:
-                dfyl -= by * dvyf
-            dpwl = dfxl * vxf_l + fxl * dvxf + dfyl * vyf_l + fyl * dvyf
+        dfxr, dfyr, dpwr = foot_force_tangent(st_r, dmp_r, l, bx, ky, by, c_r, s_r, om_r,
+                                              vxf_r, vyf_r, fxr, fyr, dyh, dvx, dvy, dthr,
+                                              domr)
+        dfxl, dfyl, dpwl = foot_force_tangent(st_l, dmp_l, l, bx, ky, by, c_l, s_l, om_l,
+                                              vxf_l, vyf_l, fxl, fyl, dyh, dvx, dvy, dthl,
+                                              doml)
         drr = l * (c_r * dfxr + s_r * dfyr) + lt_r * dthr
         drl = l * (c_l * dfxl + s_l * dfyl) + lt_l * dthl
         dr1 = dfxr + dfxl + mf * l * (c_r * om_r * om_r * dthr + 2.0 * s_r * om_r * domr
