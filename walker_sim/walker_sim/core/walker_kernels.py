@@ -67,6 +67,24 @@ def leg_rhs(y, p, leg, fx, fy, tau, c, sn):
 
 
 @njit(cache=True, inline='always')
+def hip_accelerations(mt, mf, l, c_r, s_r, c_l, s_l, r1, r2, rr, rl):
+    """The hip rows of B.6 with the leg rows eliminated: the mass matrix [[mt, 0, a_r,
+    a_l], [0, mt, b_r, b_l], [a_j, b_j, c, 0], ...] with a_j = mf l cos, b_j = mf l sin,
+    c = mf l^2 reduced to its 2 x 2 Schur complement [[m11, m12], [m12, m22]] (det) and
+    solved for the hip accelerations (ax, ay); r1, r2 the hip rows' right-hand sides, rr,
+    rl the legs'. Returns (m11, m22, m12, b1, b2, det, ax, ay), b1 and b2 the reduced
+    right-hand sides."""
+    m11 = mt - mf * (c_r * c_r + c_l * c_l)
+    m22 = mt - mf * (s_r * s_r + s_l * s_l)
+    m12 = -mf * (c_r * s_r + c_l * s_l)
+    b1 = r1 - (c_r * rr + c_l * rl) / l
+    b2 = r2 - (s_r * rr + s_l * rl) / l
+    det = m11 * m22 - m12 * m12
+    return (m11, m22, m12, b1, b2, det, (m22 * b1 - m12 * b2) / det,
+            (m11 * b2 - m12 * b1) / det)
+
+
+@njit(cache=True, inline='always')
 def walker_rhs_core(y, p, s, tau_r, tau_l, out, q0):
     """Lagrange's equations B.6 solved for the accelerations (out[0:8]) and the energy
     quadratures (out[q0:q0 + 5]) for the hip inputs tau_r, tau_l [N m] (generalized forces
@@ -94,16 +112,8 @@ def walker_rhs_core(y, p, s, tau_r, tau_l, out, q0):
           - mf * l * (c_r * om_r * om_r + c_l * om_l * om_l))
     rr = leg_rhs(y, p, 0, fxr, fyr, tau_r, c_r, s_r)
     rl = leg_rhs(y, p, 1, fxl, fyl, tau_l, c_l, s_l)
-    # mass matrix [[mt, 0, a_r, a_l], [0, mt, b_r, b_l], [a_j, b_j, c, 0], ...] with
-    # a_j = mf l cos, b_j = mf l sin, c = mf l^2: eliminate the leg rows (Schur complement)
-    m11 = mt - mf * (c_r * c_r + c_l * c_l)
-    m22 = mt - mf * (s_r * s_r + s_l * s_l)
-    m12 = -mf * (c_r * s_r + c_l * s_l)
-    b1 = r1 - (c_r * rr + c_l * rl) / l
-    b2 = r2 - (s_r * rr + s_l * rl) / l
-    det = m11 * m22 - m12 * m12
-    ax = (m22 * b1 - m12 * b2) / det
-    ay = (m11 * b2 - m12 * b1) / det
+    m11, m22, m12, b1, b2, det, ax, ay = hip_accelerations(mt, mf, l, c_r, s_r, c_l, s_l,
+                                                           r1, r2, rr, rl)
     out[X_H] = y[VX_H]
     out[Y_H] = y[VY_H]
     out[TH_R] = om_r
@@ -184,14 +194,8 @@ def walker_jac_core(y, p, s, tau_r, tau_l, jac, q0):
           + mf * l * (s_r * om_r * om_r + s_l * om_l * om_l))
     r2 = (fyr + fyl - mt * g * np.cos(p[P_ALPHA])
           - mf * l * (c_r * om_r * om_r + c_l * om_l * om_l))
-    m11 = mt - mf * (c_r * c_r + c_l * c_l)
-    m22 = mt - mf * (s_r * s_r + s_l * s_l)
-    m12 = -mf * (c_r * s_r + c_l * s_l)
-    b1 = r1 - (c_r * rr + c_l * rl) / l
-    b2 = r2 - (s_r * rr + s_l * rl) / l
-    det = m11 * m22 - m12 * m12
-    ax = (m22 * b1 - m12 * b2) / det
-    ay = (m11 * b2 - m12 * b1) / det
+    m11, m22, m12, b1, b2, det, ax, ay = hip_accelerations(mt, mf, l, c_r, s_r, c_l, s_l,
+                                                           r1, r2, rr, rl)
     # the leg equation's own terms in theta: d(l c fx + l s fy)/dtheta at fixed forces,
     # the hip spring and gravity
     lt_r = l * (c_r * fyr - s_r * fxr) - kh - gr_r
