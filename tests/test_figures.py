@@ -111,6 +111,23 @@ def test_sweep_on_a_local_cluster_caches_and_records_failures(tmp_path):
         assert sweep.stats['computed'] == 0 and sweep.client is None
 
 
+def test_the_code_version_covers_what_a_point_uses_transitively():
+    """A figure point's cache key hashes the sources it depends on: the model's folders,
+    its module and the analysis modules that uses, as modules (cl_solver) or by the names
+    of their functions and classes (sweep's PointFailure), so a change in any of them
+    computes the point again instead of serving a stale result."""
+    from walker_sim.analysis import closed_loop_sweeps as cls, sweep
+    names = {os.path.basename(f) for f in sweep._source_files(cls.speed_matched_point)}
+    assert {'closed_loop_sweeps.py', 'cl_solver.py', 'sweep.py'} <= names
+    assert {'radau.py', 'walker_kernels.py', 'coupled_model.py', 'cpg_core.py'} <= names
+    names = {os.path.basename(f) for f in sweep._source_files(rc.cascade_point)}
+    assert {'route_to_chaos.py', 'sweep.py', 'stride_map.py'} <= names
+    assert 'cl_solver.py' not in names      # what the passive points do not use
+    a = sweep.code_version(rc.cascade_point)
+    assert a == sweep.code_version(rc.cascade_point)
+    assert a != sweep.code_version(cls.speed_matched_point)
+
+
 def test_a_failed_chain_point_hands_its_state_on(tmp_path):
     pts = [{'slope': 2.6e-3, 'settle': 4, 'record': 2, 'periods': (1,)},
            {'slope': 0.5},                       # refused: an exception

@@ -28,8 +28,8 @@ the chain is recorded as skipped. Nothing a point does stops the sweep.
 Cache: ``<cache_dir>/<function>/<key[:2]>/<key>.pkl``, key = sha256 of the function's
 qualified name, its parameters, the code version (sha256 of the sources of
 walker_sim/core, walker_sim/loop, cpg_controller/core, the function's own module and the
-walker_sim.analysis modules it imports, e.g. the closed-loop solver:
-:func:`code_version`) and, for a chain point, the key of the point before it (the first
+walker_sim.analysis modules it uses, transitively, as modules or by the names of their
+functions and classes, e.g. the closed-loop solver: :func:`code_version`) and, for a chain point, the key of the point before it (the first
 one: the seed's fingerprint). Files are written atomically by the worker as soon as the
 point finishes (and by the client if the worker's disk is not the client's), so a run
 stopped by Ctrl-C and started again, or a rerun, computes only what is not there. A
@@ -150,14 +150,34 @@ def _source_files(func: Callable) -> List[str]:
     files = []
     for d in dirs:
         files += [os.path.join(d, f) for f in sorted(os.listdir(d)) if f.endswith('.py')]
-    mod = sys.modules.get(func.__module__)
-    mods = [mod] + [m for m in vars(mod).values() if isinstance(m, types.ModuleType) and
-                    m.__name__.startswith('walker_sim.analysis.')] if mod else []
-    for m in mods:                  # the point's module and the analysis modules it imports
+    for m in _analysis_modules(sys.modules.get(func.__module__)):
         path = getattr(m, '__file__', None)
         if path and os.path.abspath(path) not in files:
             files.append(os.path.abspath(path))
     return files
+
+
+def _analysis_modules(mod) -> List[types.ModuleType]:
+    """``mod`` and the walker_sim.analysis modules it uses, transitively: those imported as
+    modules and those whose functions or classes it imported by name (a point that calls
+    ``route_to_chaos`` through ``figures`` depends on what route_to_chaos imports too)."""
+    out, todo = [], [mod] if mod is not None else []
+    while todo:
+        m = todo.pop()
+        if m in out:
+            continue
+        out.append(m)
+        for v in vars(m).values():
+            if isinstance(v, types.ModuleType):
+                dep = v
+            elif isinstance(v, (types.FunctionType, type)):
+                dep = sys.modules.get(getattr(v, '__module__', '') or '')
+            else:
+                continue
+            if dep is not None and dep.__name__.startswith('walker_sim.analysis.') \
+                    and dep not in out:
+                todo.append(dep)
+    return out
 
 
 def code_version(func: Callable) -> str:
