@@ -29,8 +29,8 @@ Cache: ``<cache_dir>/<function>/<key[:2]>/<key>.pkl``, key = sha256 of the funct
 qualified name, its parameters, the code version (sha256 of the sources of
 walker_sim/core, walker_sim/loop, cpg_controller/core, the function's own module and the
 walker_sim.analysis modules it uses, transitively, as modules or by the names of their
-functions and classes, e.g. the closed-loop solver: :func:`code_version`) and, for a chain point, the key of the point before it (the first
-one: the seed's fingerprint). Files are written atomically by the worker as soon as the
+functions and classes, e.g. the closed-loop solver: :func:`code_version`) and, for a
+chain point, the key of the point before it (the first one: the seed's fingerprint). Files are written atomically by the worker as soon as the
 point finishes (and by the client if the worker's disk is not the client's), so a run
 stopped by Ctrl-C and started again, or a rerun, computes only what is not there. A
 sweep that finds everything cached does not start a cluster at all.

@@ -194,10 +194,8 @@ class Radau:
         args = ((tv, y, p, s, atol, ev_kind, ev_dir, float(t_end)) + self.log_args()
                 + (ts, ys, self._hl, io))
         status = (self._bound or self._free)(*args)
-        ne = int(min(io[0], len(self._ev_t)))
-        if io[0] > len(self._ev_t):
-            raise RuntimeError('event log overflow: %d events, capacity %d; advance in '
-                               'shorter pieces' % (io[0], len(self._ev_t)))
+        self._check_log(io)
+        ne = int(io[0])
         samples = None if sample_times is None else ys[:io[1]]
         log = self._hl[:io[2]].copy() if len(self._hl) else None
         return AdvanceResult(int(status), self.t, self._ev_t[:ne].copy(),
@@ -217,10 +215,13 @@ class Radau:
             self.tv, self.y, p, self.s, self.atol, self.ev_kind, self.ev_dir, float(t_end),
             self.opt, self.mem, self.counters, self._ev_t, self._ev_i, self._ev_d,
             self._ev_y, self._no_ts, self._no_ys, self._hl, io)
+        self._check_log(io)
+        return int(status), int(io[0])
+
+    def _check_log(self, io) -> None:
         if io[0] > len(self._ev_t):
             raise RuntimeError('event log overflow: %d events, capacity %d; advance in '
                                'shorter pieces' % (io[0], len(self._ev_t)))
-        return int(status), int(io[0])
 
     def _free(self, *args):
         """The integrator with the model's functions as arguments (not bound)."""

@@ -983,9 +983,6 @@ def _integrate_jac(rhs, jacobian, events, mode_key, tv, y, p, s, atol, ev_kind, 
                           ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io)
 
 
-_LAZY = {}
-
-
 def __getattr__(name):
     """``integrate_jac`` (:func:`_integrate_jac` compiled for its explicit signature) is
     made on first use: a second integrator doubles the cold compilation of this module
@@ -993,7 +990,6 @@ def __getattr__(name):
     serves it after that."""
     if name != 'integrate_jac':
         raise AttributeError('module %r has no attribute %r' % (__name__, name))
-    if name not in _LAZY:
-        _LAZY[name] = njit(types.int64(RHS_T, JAC_T, EVENTS_T, KEY_T, *_ARGS_AFTER_MODEL),
-                           cache=True)(_integrate_jac)
-    return _LAZY[name]
+    globals()[name] = njit(types.int64(RHS_T, JAC_T, EVENTS_T, KEY_T, *_ARGS_AFTER_MODEL),
+                           cache=True)(_integrate_jac)     # found directly from now on
+    return globals()[name]

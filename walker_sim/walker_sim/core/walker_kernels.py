@@ -254,11 +254,11 @@ def walker_rhs(t, y, p, s, out):
     walker_rhs_core(y, p, s, p[P_TAU_R], p[P_TAU_L], out, W_GROUND)
 
 
-
 @njit(JAC_SIG, cache=True)
 def walker_jacobian(t, y, p, s, jac):
     """The Jacobian of :func:`walker_rhs` (Radau's ``analytic_jac``)."""
     walker_jac_core(y, p, s, p[P_TAU_R], p[P_TAU_L], jac, W_GROUND)
+
 
 @njit(EVENTS_SIG, cache=True)
 def walker_events(t, y, p, g):
@@ -327,7 +327,6 @@ def walker_integrate(tv, y, p, s, atol, ev_kind, ev_dir, t_end, opt, mem, cnt, e
     """
     return integrate(walker_rhs, walker_events, walker_mode_key, tv, y, p, s, atol, ev_kind,
                      ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io)
-
 
 
 def _walker_integrate_jac(tv, y, p, s, atol, ev_kind, ev_dir, t_end, opt, mem, cnt, ev_t,
