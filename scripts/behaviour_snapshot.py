@@ -1,0 +1,186 @@
+"""Record what a set of cpgwalk commands compute, to compare two versions of the code.
+
+    scripts/cpgwalk python scripts/behaviour_snapshot.py --out snap.json [--quick]
+    CPGWALK=OTHER/scripts/cpgwalk python3 scripts/behaviour_snapshot.py --out old.json
+    python3 scripts/behaviour_snapshot.py --compare old.json new.json
+
+Runs each command of ``CASES`` through this checkout's ``scripts/cpgwalk`` (its JSON output),
+a short lockstep graph run with a bag (its strides, and a digest of every deterministic
+topic in the bag), and ``figures --claim`` for a few claims; drops what depends on the wall
+clock or the host (times, latencies, CPU shares, PIDs, paths, domains) and writes the rest
+as one JSON object. ``--compare`` prints every key whose value differs (floats compared to
+the bit) and exits 1 if any does. A restructuring of the code must leave the two snapshots
+equal.
+"""
+
+import argparse
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+CPGWALK = os.environ.get('CPGWALK', os.path.join(HERE, 'cpgwalk'))
+
+CL = ['closed-loop', '--hip-stiffness', '10', '--g-p', '19', '--u0', '1']
+CASES = {
+    'passive_default': ['passive', '--json'],
+    'passive_kh10': ['passive', '--hip-stiffness', '10', '--json', '--transient'],
+    'passive_limping': ['passive', '--slope', '8e-3', '--json'],
+    'cpg_frequency': ['cpg-frequency', '--json'],
+    'closed_loop_continuous': CL + ['--duration', '20', '--json'],
+    'closed_loop_sampled': CL + ['--coupling', 'sampled', '--duration', '20', '--json'],
+    'closed_loop_fixed_point': CL + ['--fixed-point', '--json'],
+    'closed_loop_speed': ['closed-loop', '--hip-stiffness', '5', '--g-p', '20', '--u0', '3',
+                          '--fixed-point', '--json'],
+}
+QUICK = ('passive_default', 'cpg_frequency', 'closed_loop_sampled', 'closed_loop_fixed_point')
+CLAIMS = ('f_cpg', 'f_pdw_kh10')
+
+# keys whose values depend on the host or the wall clock, at any depth
+VOLATILE = {'wall', 'wall_time', 'seconds', 'elapsed', 'cpu', 'cpu_share', 'pid', 'pids',
+            'domain', 'plot', 'out', 'record', 'bag', 'latency', 'latencies', 'slack',
+            'loop_cpu_seconds', 'realtime_factor', 'rate', 'cpu_us', 'log_dir', 'command',
+            'lat_', 'speed', 'x_real_time', 'started', 'finished', 'path', 'files'}
+# bag topics whose messages are the model's numbers (not transport timings)
+BAG_TOPICS = ('/joint_states', '/walker/state', '/cpg_left/state', '/cpg_right/state',
+              '/cpg_left/command', '/cpg_right/command', '/clock')
+
+
+def volatile(key: str) -> bool:
+    k = key.lower()
+    return k in VOLATILE or any(k.startswith(p) for p in ('lat_', 'wall', 'cpu', 'slack',
+                                                           'latency', 'time_'))
+
+
+def clean(value):
+    if isinstance(value, dict):
+        return {k: clean(v) for k, v in value.items() if not volatile(k)}
+    if isinstance(value, list):
+        return [clean(v) for v in value]
+    if isinstance(value, float):
+        return value.hex()          # to the bit
+    return value
+
+
+def cpgwalk(*args, timeout=1800):
+    p = subprocess.run([CPGWALK, *args], capture_output=True, text=True, timeout=timeout)
+    try:
+        out = json.loads(p.stdout) if p.stdout.strip().startswith('{') else p.stdout
+    except json.JSONDecodeError:
+        out = p.stdout
+    return {'rc': p.returncode, 'out': clean(out) if isinstance(out, dict) else out}
+
+
+def bag_digest(bag: str) -> dict:
+    info = subprocess.run([CPGWALK, 'bag', 'info', bag, '--json'], capture_output=True,
+                          text=True)
+    topics = {t['topic'] if isinstance(t, dict) else t: t
+              for t in json.loads(info.stdout).get('topics', [])} if info.returncode == 0 else {}
+    out = {'info_rc': info.returncode}
+    for topic in BAG_TOPICS:
+        if topics and topic not in topics:
+            continue
+        with tempfile.TemporaryDirectory() as d:
+            csv = os.path.join(d, 'x.csv')
+            p = subprocess.run([CPGWALK, 'bag', 'export', bag, '--topic', topic, '--csv', csv],
+                               capture_output=True, text=True)
+            if p.returncode != 0:
+                out[topic] = 'rc %d' % p.returncode
+                continue
+            with open(csv, 'rb') as fh:
+                data = fh.read()
+        # receive-time columns depend on the wall clock: keep only the model's columns
+        lines = data.decode().splitlines()
+        head = lines[0].split(',') if lines else []
+        keep = [i for i, h in enumerate(head) if not volatile(h) and 'log_time' not in h
+                and 'publish_time' not in h and 'receive' not in h]
+        body = '\n'.join(','.join(r.split(',')[i] for i in keep) for r in lines)
+        out[topic] = {'messages': len(lines) - 1,
+                      'sha256': hashlib.sha256(body.encode()).hexdigest()}
+    return out
+
+
+def graph_run() -> dict:
+    with tempfile.TemporaryDirectory() as d:
+        bag = os.path.join(d, 'run')
+        r = cpgwalk('run', '--duration', '4', '--set', 'walker_sim.warmup=3.0', '--json',
+                    '--record', bag)
+        res = r['out'] if isinstance(r['out'], dict) else {}
+        strides = res.get('strides', [])
+        keep = ('index', 'T', 'S', 'v', 'W', 'E_exp', 'eta', 'E_m', 't_start', 't_end')
+        return {'rc': r['rc'],
+                'strides': [{k: s[k] for k in keep if k in s} for s in strides],
+                'bag': bag_digest(bag)}
+
+
+def claims() -> dict:
+    out = {}
+    for key in CLAIMS:
+        with tempfile.TemporaryDirectory() as d:
+            r = cpgwalk('figures', '--claim', key, '--quick', '--out', d, '--json')
+            out[key] = r
+    return out
+
+
+def snapshot(quick: bool) -> dict:
+    snap = {}
+    for name, args in CASES.items():
+        if quick and name not in QUICK:
+            continue
+        print('[snapshot] %s' % name, file=sys.stderr, flush=True)
+        snap[name] = cpgwalk(*args)
+    print('[snapshot] graph run', file=sys.stderr, flush=True)
+    snap['graph'] = graph_run()
+    print('[snapshot] claims', file=sys.stderr, flush=True)
+    snap['claims'] = claims()
+    return snap
+
+
+def diff(a, b, path=''):
+    if type(a) is not type(b):
+        yield path, a, b
+    elif isinstance(a, dict):
+        for k in sorted(set(a) | set(b)):
+            if k not in a or k not in b:
+                yield path + '/' + k, a.get(k, '<missing>'), b.get(k, '<missing>')
+            else:
+                yield from diff(a[k], b[k], path + '/' + k)
+    elif isinstance(a, list):
+        if len(a) != len(b):
+            yield path + '[len]', len(a), len(b)
+        for i, (x, y) in enumerate(zip(a, b)):
+            yield from diff(x, y, '%s[%d]' % (path, i))
+    elif a != b:
+        yield path, a, b
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--out', help='write the snapshot here')
+    ap.add_argument('--quick', action='store_true', help='fewer cases')
+    ap.add_argument('--compare', nargs=2, metavar=('OLD', 'NEW'))
+    args = ap.parse_args(argv)
+    if args.compare:
+        with open(args.compare[0]) as fa, open(args.compare[1]) as fb:
+            a, b = json.load(fa), json.load(fb)
+        rows = list(diff(a, b))
+        for path, x, y in rows:
+            print('%s: %s -> %s' % (path, str(x)[:80], str(y)[:80]))
+        print('%d differences' % len(rows))
+        return 1 if rows else 0
+    if not args.out:
+        ap.error('--out FILE or --compare OLD NEW')
+    if os.path.exists(args.out):
+        ap.error('--out %s exists; not overwriting it' % args.out)
+    snap = snapshot(args.quick)
+    with open(args.out, 'w') as fh:
+        json.dump(snap, fh, indent=1, sort_keys=True)
+    print('[snapshot] written %s' % args.out, file=sys.stderr)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
