@@ -10,6 +10,7 @@
   <maintainer email="maintainers@cpgwalker.invalid">CPG walker maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>cpgwalk_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>

@@ -90,7 +90,7 @@ if [[ "${CPGWALK_ENV_PATHS_ONLY:-0}" != 1 ]]; then
     export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
   fi
 
-  # The workspace overlay (cpg_msgs, cpg_controller, walker_sim), once it is built.
+  # The workspace overlay (cpg_msgs, cpgwalk_common, cpg_controller, walker_sim), once built.
   if [[ "${CPGWALK_ENV_NO_OVERLAY:-0}" != 1 && -f "$CPGWALK_ROOT/install/setup.bash" ]]; then
     _cpgwalk_source "$CPGWALK_ROOT/install/setup.bash"
   fi

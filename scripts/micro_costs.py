@@ -41,7 +41,7 @@ def subscriber(seconds):
     from rclpy.experimental import EventsExecutor
     from rclpy.task import Future
     from sensor_msgs.msg import JointState
-    from cpg_controller.ros.qos import sample_qos
+    from cpgwalk_common.ros.qos import sample_qos
     rclpy.init()
     node = rclpy.create_node('micro_sub')
     node.create_subscription(JointState, 'micro_js', lambda m: None, sample_qos(10000))
@@ -58,7 +58,7 @@ def ros_costs():
     from rclpy.experimental import EventsExecutor
     from rclpy.task import Future
     from sensor_msgs.msg import JointState
-    from cpg_controller.ros.qos import sample_qos
+    from cpgwalk_common.ros.qos import sample_qos
     rclpy.init()
     node = rclpy.create_node('micro_pub')
     ex = EventsExecutor()

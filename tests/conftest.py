@@ -148,7 +148,7 @@ class Probe:
 
     def __init__(self, domain):
         import rclpy
-        from cpg_controller.ros.qos import latched_qos
+        from cpgwalk_common.ros.qos import latched_qos
         from cpg_msgs.msg import GaitMetrics
         self.rclpy = rclpy
         self.ctx = rclpy.Context()

@@ -4,7 +4,7 @@ import os
 
 import yaml
 
-from cpg_controller.core.parameters import as_dict, spec_map
+from cpgwalk_common.schema import as_dict, spec_map
 from walker_sim.core.walker_params import WalkerParams
 
 CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config')

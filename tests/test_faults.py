@@ -17,7 +17,7 @@ import time
 import pytest
 
 from conftest import ROOT, Probe, Run, env_for, fresh_domain
-from cpg_controller.ros import exit_codes
+from cpgwalk_common import exit_codes
 
 pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph,
               pytest.mark.slow]
@@ -41,7 +41,7 @@ class SafetyProbe(Probe):
         super().__init__(domain)
         from cpg_msgs.msg import WalkerState
         from diagnostic_msgs.msg import DiagnosticArray
-        from cpg_controller.ros.qos import sample_qos
+        from cpgwalk_common.ros.qos import sample_qos
         self.events = []
         self.states = []
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
@@ -198,8 +198,8 @@ def test_a_deactivated_cpg_sends_nothing_and_its_hip_is_safe_until_activated():
 
 def test_a_rogue_publisher_is_refused_counted_and_the_walker_is_unharmed():
     from cpg_msgs.msg import HipEffortCommand
-    from cpg_controller.ros.qos import latched_qos
-    from cpg_controller.ros.stamps import set_stamp
+    from cpgwalk_common.ros.qos import latched_qos
+    from cpgwalk_common.stamps import set_stamp
     domain = fresh_domain()
     run = Run(domain, '--mode', 'realtime', '--duration', '12', '--set',
               'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')

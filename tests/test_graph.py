@@ -214,7 +214,7 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on():
         probe.close()
         code, out, err = run.wait(timeout=300)
     # it went on to the end; the held commands make it not the model's: exit NOT_VALID
-    from cpg_controller.ros import exit_codes
+    from cpgwalk_common import exit_codes
     assert code == exit_codes.NOT_VALID, err
     g = json.loads(out)
     assert g['walks'] and not g['valid'] and 'max_miss_fraction = 0' in g['invalid_reason']
@@ -314,7 +314,7 @@ def test_realtime_misses_beyond_the_threshold_mark_the_run_not_valid():
     """A CPG stopped for 0.3 s in realtime: its commands are late, the walker holds the
     last one; more misses than max_miss_fraction: exit NOT_VALID, valid false, the strides
     with misses marked, and a WARN while the slack was negative."""
-    from cpg_controller.ros import exit_codes
+    from cpgwalk_common import exit_codes
     run = Run(fresh_domain(), '--mode', 'realtime', '--duration', '6', '--set',
               'walker_sim.warmup=1.0')
     pids = node_pids(run)

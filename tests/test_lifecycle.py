@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from cpg_controller.ros import exit_codes
-from cpg_controller.ros.qos import latched_qos
+from cpgwalk_common import exit_codes
+from cpgwalk_common.ros.qos import latched_qos
 
 rclpy = pytest.importorskip('rclpy')
 from rclpy.parameter import Parameter  # noqa: E402
@@ -58,7 +58,7 @@ def test_managed_walker_configures_activates_deactivates_and_cleans_up(ros):
     from cpg_msgs.msg import HipEffortCommand
     from diagnostic_msgs.msg import DiagnosticArray
     from lifecycle_msgs.msg import Transition
-    from cpg_controller.ros.stamps import set_stamp
+    from cpgwalk_common.stamps import set_stamp
     node = managed_walker(ros)
     # unconfigured: parameters declared (and settable), nothing built, no topics
     assert state(ros) == 'unconfigured'

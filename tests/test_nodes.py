@@ -9,7 +9,7 @@ import pytest
 
 from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import CpgParams
-from cpg_controller.ros.qos import latched_qos, sample_qos
+from cpgwalk_common.ros.qos import latched_qos, sample_qos
 from walker_sim.core.walker_stepper import WalkerStepper
 
 rclpy = pytest.importorskip('rclpy')
@@ -98,7 +98,7 @@ def test_cpg_node_commands_are_the_cpg_steppers(ros):
     from cpg_msgs.msg import HipEffortCommand
     from sensor_msgs.msg import JointState
     from cpg_controller.nodes.cpg_node import CpgNode
-    from cpg_controller.ros.stamps import set_stamp, stamp_ns
+    from cpgwalk_common.stamps import set_stamp, stamp_ns
     node = ros.add(CpgNode(context=ros.ctx, cli_args=['--ros-args', '-r', '__node:=cpg_left'],
                            parameter_overrides=[Parameter('leg', value='left'),
                                                 Parameter('g_p', value=19.0)]))
@@ -163,7 +163,7 @@ def test_walker_node_parameters_live_and_read_only(ros, walker_node):
 def test_walker_node_applies_the_commands_of_each_period_and_holds_missing_ones(
         ros, walker_node):
     from cpg_msgs.msg import HipEffortCommand
-    from cpg_controller.ros.stamps import set_stamp
+    from cpgwalk_common.stamps import set_stamp
     node = walker_node
     pubs = {leg: ros.probe.create_publisher(HipEffortCommand, '/cpg_%s/command' % leg,
                                             latched_qos(1000)) for leg in ('right', 'left')}
@@ -244,7 +244,7 @@ def test_an_event_report_waits_for_a_reader_and_then_arrives(ros):
     lost (a respawned CPG's re-sync report, seen lost on a loaded machine). The reporter
     holds it and sends it once a reader is there."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from cpg_controller.ros.reports import EventReporter
+    from cpgwalk_common.ros.reports import EventReporter
     node = ros.add(rclpy.create_node('reporter', context=ros.ctx))
     pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
     rep = EventReporter(node, pub, hold_s=30.0)

@@ -17,7 +17,7 @@ import types
 import pytest
 
 from conftest import node_processes
-from cpg_controller.ros import exit_codes
+from cpgwalk_common import exit_codes
 from conftest import CPGWALK, ROOT, Run, env_for, fresh_domain, node_pids
 from walker_sim.cli import orchestrate as orc
 from walker_sim.cli.main import build_parser

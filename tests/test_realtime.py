@@ -22,9 +22,9 @@ import pytest
 from conftest import ROOT, Run, cli, env_for, fresh_domain, node_pids
 from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import CpgParams
-from cpg_controller.nodes.realtime_options import (RealtimeOptions, cpu_list_text,
+from cpgwalk_common.realtime_options import (RealtimeOptions, cpu_list_text,
                                                    parse_cpu_list)
-from cpg_controller.ros import exit_codes
+from cpgwalk_common import exit_codes
 from walker_sim.cli import deploy, graph_config
 from walker_sim.core import loop_timing
 
@@ -94,7 +94,7 @@ class RefusingHost:
 
 
 def test_each_refused_setting_is_named_with_the_hosts_reason_and_nothing_raises():
-    from cpg_controller.ros.realtime import apply_host
+    from cpgwalk_common.realtime import apply_host
     opts = RealtimeOptions(rt_priority=50, lock_memory=True, cpu_affinity='1')
     out = {s.name: s for s in apply_host(opts, RefusingHost(errno.EPERM, errno.EINVAL,
                                                             errno.ENOMEM))}
@@ -152,8 +152,8 @@ def test_a_cpg_follows_the_walkers_period_counter_after_a_restart_or_lost_sample
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
     from cpg_controller.nodes.cpg_node import CpgNode
-    from cpg_controller.ros.qos import latched_qos, sample_qos
-    from cpg_controller.ros.stamps import set_stamp
+    from cpgwalk_common.ros.qos import latched_qos, sample_qos
+    from cpgwalk_common.stamps import set_stamp
     node = ros.add(CpgNode(context=ros.ctx, cli_args=['--ros-args', '-r', '__node:=cpg_left'],
                            parameter_overrides=[Parameter('leg', value='left'),
                                                 Parameter('g_p', value=19.0)]))

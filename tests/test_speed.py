@@ -90,7 +90,7 @@ def test_monitor_takes_the_latencies_from_the_crossings(ros):
     """Default latency_source: the per-stride p50/p99, slack and misses come from the
     lists each crossing carries (no /walker/state reader)."""
     from cpg_msgs.msg import GaitMetrics, SectionCrossing
-    from cpg_controller.ros.qos import latched_qos
+    from cpgwalk_common.ros.qos import latched_qos
     from walker_sim.nodes.monitor_node import MonitorNode
     node = ros.add(MonitorNode(context=ros.ctx))
     assert node.from_crossings

@@ -6,8 +6,8 @@ import subprocess
 import pytest
 
 from conftest import ROOT, env_for, fresh_domain
-from cpg_controller.ros import exit_codes
-from cpg_controller.ros import overrides
+from cpgwalk_common import exit_codes
+from cpgwalk_common import params_file as overrides
 from walker_sim.cli import graph_config
 
 CONFIG = os.path.join(ROOT, 'config')

@@ -9,7 +9,7 @@ with f_CPG = 0.62 1/s (the PI pole at the CPG's endogenous frequency, Sect. 2.2)
 import dataclasses
 import math
 
-from cpg_controller.core.parameters import param, validate
+from cpgwalk_common.schema import param, validate
 
 F_CPG_PAPER = 0.62   # [1/s] endogenous frequency the paper states for these parameters
 

@@ -25,14 +25,14 @@ from cpg_controller.core import cpg_core
 from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import PAPER_RUN, CpgParams
 from cpg_controller.core.ramp import LiveParams, ramp_samples
-from cpg_controller.nodes.options import CpgNodeOptions
-from cpg_controller.ros import params as ros_params
-from cpg_controller.ros import cdr, realtime
-from cpg_controller.ros.lifecycle import ManagedController
-from cpg_controller.ros.node_main import run_node
-from cpg_controller.ros.qos import latched_qos, sample_qos
-from cpg_controller.ros.reports import EventReporter
-from cpg_controller.ros.stamps import period_ns, set_stamp, stamp_ns
+from cpg_controller.node_options import CpgNodeOptions
+from cpgwalk_common.ros import params as ros_params
+from cpgwalk_common import cdr, realtime
+from cpgwalk_common.ros.lifecycle import ManagedController
+from cpgwalk_common.ros.node_main import run_node
+from cpgwalk_common.ros.qos import latched_qos, sample_qos
+from cpgwalk_common.ros.reports import EventReporter
+from cpgwalk_common.stamps import period_ns, set_stamp, stamp_ns
 
 
 def node_defaults(name: str) -> CpgNodeOptions:
@@ -68,7 +68,7 @@ class CpgNode(ManagedController):
         self.pub_cmd = self.create_publisher(HipEffortCommand, '~/command', latched_qos(depth))
         self.pub_state = self.create_publisher(CpgState, '~/state', 100)
         self._cmd_bytes = None
-        if self.opts.fast_codec:        # raw bytes, packed by cpg_controller.ros.cdr
+        if self.opts.fast_codec:        # raw bytes, packed by cpgwalk_common.cdr
             self._cmd_bytes = cdr.HipEffortCommandEncoder(self.joint)
             self._js_decoder = cdr.JointStateDecoder(cdr.WALKER_JOINT_NAMES)
             self.sub = self.create_subscription(JointState, '/joint_states',

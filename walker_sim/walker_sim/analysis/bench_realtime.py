@@ -155,7 +155,7 @@ def _wait_first_stride(proc, domain, on_started) -> None:
     import rclpy
     from cpg_msgs.msg import GaitMetrics
     from rclpy.executors import SingleThreadedExecutor
-    from cpg_controller.ros.qos import latched_qos
+    from cpgwalk_common.ros.qos import latched_qos
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node('cpgwalk_bench', context=ctx)
@@ -287,7 +287,7 @@ def table(res) -> str:
 
 
 def main(args) -> int:
-    from cpg_controller.ros import exit_codes
+    from cpgwalk_common import exit_codes
     from walker_sim.json_util import json_safe
     if args.duration is None:
         args.duration = 600.0

@@ -16,7 +16,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from cpg_controller.ros.stamps import split_ns, stamp_ns, stamp_seconds
+from cpgwalk_common.stamps import split_ns, stamp_ns, stamp_seconds
 from walker_sim.bag.reader import BagReader, flatten
 from walker_sim.bag.writer import BagError
 from walker_sim.core.gait_metrics import Crossing, StrideTracker

@@ -17,7 +17,7 @@ Command line (what ``cpgwalk run --composed`` starts)::
              [--node NAME2 --ros-args ...] ...
 
 one ``--node`` block per node (monitor, cpg_left, cpg_right, walker_sim); the ``--ros-args``
-of a block apply to that node only. Exit code: walker_sim's (``cpg_controller.ros.
+of a block apply to that node only. Exit code: walker_sim's (``cpgwalk_common.
 exit_codes``); BAD_ARGUMENTS with one line ``NAME: error: ...`` when a node refuses its
 parameters or the command line is wrong.
 """
@@ -25,7 +25,7 @@ parameters or the command line is wrong.
 import sys
 from typing import List, Tuple
 
-from cpg_controller.ros import exit_codes
+from cpgwalk_common import exit_codes
 
 #: the nodes a composed process can hold (their classes are imported when needed)
 KINDS = ('monitor', 'cpg_left', 'cpg_right', 'walker_sim')
@@ -87,7 +87,7 @@ def main(argv=None) -> int:
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
 
-    from cpg_controller.ros.node_main import die_with_parent, warn_undeclared
+    from cpgwalk_common.ros.node_main import die_with_parent, warn_undeclared
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         blocks = parse_blocks(argv)

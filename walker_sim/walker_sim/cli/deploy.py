@@ -3,7 +3,7 @@
 The options (README: "Deploying", "Realtime" and "Security"):
 
 * ``--rt-priority N``, ``--lock-memory``, ``--cpu-affinity LIST``: the realtime settings
-  (``cpg_controller.nodes.realtime_options``) of the three nodes of the loop (walker_sim,
+  (``cpgwalk_common.realtime_options``) of the three nodes of the loop (walker_sim,
   cpg_left, cpg_right), passed as ``-p`` before the user's ``--set`` (so a ``--set`` wins);
   the monitor and the recorder are not in the loop and keep their defaults. SCHED_FIFO is
   refused in lockstep mode: a lockstep graph computes as fast as it can, and at a realtime
@@ -31,8 +31,8 @@ import subprocess
 import time
 from typing import Dict, List, Optional
 
-from cpg_controller.nodes.realtime_options import parse_cpu_list
-from cpg_controller.ros import exit_codes
+from cpgwalk_common.realtime_options import parse_cpu_list
+from cpgwalk_common import exit_codes
 
 LOOP_NODES = ('walker_sim', 'cpg_left', 'cpg_right')
 RESPAWNABLE = ('cpg_left', 'cpg_right')

@@ -12,15 +12,15 @@ parameters makes `cpgwalk run` exit 2 too.
 from typing import Dict, List, Tuple
 
 from cpg_controller.core.cpg_params import CpgParams
-from cpg_controller.core.parameters import FieldSpec, check_value, specs
-from cpg_controller.nodes.options import CpgNodeOptions
-from cpg_controller.nodes.realtime_options import RealtimeOptions
-from cpg_controller.ros.overrides import (ParamFileError, flatten, load_params_file, nearest,
+from cpgwalk_common.schema import FieldSpec, check_value, specs
+from cpg_controller.node_options import CpgNodeOptions
+from cpgwalk_common.realtime_options import RealtimeOptions
+from cpgwalk_common.params_file import (ParamFileError, flatten, load_params_file, nearest,
                                           parse_value)
 from walker_sim.core.safety import SafetyParams
 from walker_sim.core.walker_params import WalkerParams
-from walker_sim.nodes.timing import LoopTimingOptions
-from walker_sim.nodes.options import MonitorOptions, RecorderOptions, SimNodeOptions
+from walker_sim.core.loop_timing import LoopTimingOptions
+from walker_sim.node_options import MonitorOptions, RecorderOptions, SimNodeOptions
 
 #: node name -> the core schemas it declares its parameters from
 NODE_SCHEMAS = {

@@ -30,7 +30,7 @@ import time
 import numpy as np
 
 from cpg_controller.core.cpg_params import CpgParams
-from cpg_controller.ros import exit_codes
+from cpgwalk_common import exit_codes
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.json_util import json_default as _json_default
 from walker_sim.json_util import json_safe as _json_safe

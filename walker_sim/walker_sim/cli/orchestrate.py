@@ -37,8 +37,8 @@ from typing import Dict, List, Optional, Tuple
 
 from rclpy.node import Node
 
-from cpg_controller.ros import exit_codes
-from cpg_controller.ros.node_main import PARENT_PID_ENV
+from cpgwalk_common import exit_codes
+from cpgwalk_common.ros.node_main import PARENT_PID_ENV
 from walker_sim.cli import deploy
 from walker_sim.cli import graph_config
 from walker_sim.cli import lifecycle_manager
@@ -485,7 +485,7 @@ class Watcher(Node):
         self.events: List[Tuple[float, str, Dict[str, str]]] = []  # (monotonic, node, kv)
         from cpg_msgs.msg import GaitMetrics
         from diagnostic_msgs.msg import DiagnosticArray
-        from cpg_controller.ros.qos import latched_qos
+        from cpgwalk_common.ros.qos import latched_qos
         self.create_subscription(GaitMetrics, '/gait/metrics', self.on_metrics,
                                  latched_qos())
         self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 100)

@@ -22,8 +22,8 @@ import time
 
 import yaml
 
-from cpg_controller.ros import exit_codes
-from cpg_controller.ros.overrides import nearest, parse_value
+from cpgwalk_common import exit_codes
+from cpgwalk_common.params_file import nearest, parse_value
 
 #: parameters rclpy declares on every node
 BUILTIN = ('use_sim_time', 'start_type_description_service')

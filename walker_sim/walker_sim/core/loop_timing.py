@@ -6,16 +6,21 @@ for each leg the latencies of the command it applied (``command_buffer.Latency``
 published -> received by the CPG, command published -> received by the walker, and the
 round trip) and whether it was fresh or held (a deadline miss). Preallocated arrays, one
 store per value per period, written to an ``.npz`` when the node ends; the benchmark
-(``analysis.bench_realtime``) summarises them with :func:`summary`.
+(``analysis.bench_realtime``) summarises them with :func:`summary`. The parameter that asks
+for the record is :class:`LoopTimingOptions`; :func:`recorder` makes it (or :class:`NoTiming`).
 
 Times are in seconds; NaN where nothing was measured (a held command, a command of the
 defined history, the first sample).
 """
 
+import dataclasses
 import math
+import sys
 from typing import Dict, Sequence
 
 import numpy as np
+
+from cpgwalk_common.schema import param, validate
 
 #: the iRobot ros2-performance thresholds, as fractions of the period
 LATE_FRACTION = 0.2           # late: latency above 20 % of the period
@@ -119,3 +124,52 @@ def histogram_summary(counts: Sequence[int], bin_width: float, overflow: int,
     out['too_late'] = int(c[edges - bin_width >= TOO_LATE_FRACTION * period].sum()) + (
         int(overflow) if (c.size * bin_width) >= TOO_LATE_FRACTION * period else 0)
     return out
+
+#: the longest record kept: 20 minutes at 1 kHz (7 float32 and 2 int8 a period, 37 MB)
+MAX_PERIODS = 1_200_000
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopTimingOptions:
+    """walker_sim's timing record (read-only)."""
+
+    timing_file: str = param('', '-', 'Write the loop\'s per-period timing (how late each '
+                             'sample went out against the wall-clock schedule, each leg\'s '
+                             'latencies, fresh or held) to this .npz file when the node '
+                             'ends; empty: not kept.')
+
+    def __post_init__(self):
+        validate(self)
+
+
+class NoTiming:
+    """The recorder when none is asked for: keeps nothing."""
+
+    def wake(self, k, late):
+        pass
+
+    def applied(self, k, right, left):
+        pass
+
+    def save(self, path, **meta):
+        pass
+
+
+def save(rec, path: str, **meta) -> None:
+    """Write the record ``rec`` to ``path`` if one was asked for; a file that cannot be
+    written is one error line on stderr (the run's results stand)."""
+    if not path:
+        return
+    try:
+        rec.save(path, **meta)
+    except OSError as e:
+        print('walker_sim: error: timing_file %s could not be written: %s' % (path, e),
+              file=sys.stderr, flush=True)
+
+
+def recorder(opts: LoopTimingOptions, periods):
+    """A LoopTiming for ``periods`` periods (None: as many as allowed), or NoTiming."""
+    if not opts.timing_file:
+        return NoTiming()
+    n = MAX_PERIODS if periods is None else min(int(periods), MAX_PERIODS)
+    return LoopTiming(max(n, 1))

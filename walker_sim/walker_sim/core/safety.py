@@ -41,7 +41,7 @@ import dataclasses
 import math
 from typing import Dict, List, Optional, Tuple
 
-from cpg_controller.core.parameters import param, validate
+from cpgwalk_common.schema import param, validate
 
 ON_TIMEOUT = ('zero', 'hold')
 #: refusal reasons, as counted and reported

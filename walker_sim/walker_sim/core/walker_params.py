@@ -9,7 +9,7 @@ import dataclasses
 
 import numpy as np
 
-from cpg_controller.core.parameters import param, validate
+from cpgwalk_common.schema import param, validate
 
 
 @dataclasses.dataclass(frozen=True)

@@ -25,10 +25,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from cpg_controller.ros import params as ros_params
-from cpg_controller.ros.node_main import run_node
+from cpgwalk_common.ros import params as ros_params
+from cpgwalk_common.ros.node_main import run_node
 from walker_sim.bag import msgdef
-from walker_sim.nodes.options import FoxgloveOptions
+from walker_sim.node_options import FoxgloveOptions
 from walker_sim.nodes.recorder_node import message_class
 
 LATCHED_DEPTH = 100     # messages of a latched topic kept for clients that come later

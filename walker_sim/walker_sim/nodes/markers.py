@@ -17,7 +17,7 @@ from geometry_msgs.msg import Point, TransformStamped
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from cpg_controller.ros.stamps import set_stamp
+from cpgwalk_common.stamps import set_stamp
 
 WORLD_FRAME, GROUND_FRAME = 'world', 'ground'
 

@@ -20,11 +20,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.node import Node
 
-from cpg_controller.ros import params as ros_params
-from cpg_controller.ros.node_main import run_node
-from cpg_controller.ros.qos import best_effort_qos, latched_qos
+from cpgwalk_common.ros import params as ros_params
+from cpgwalk_common.ros.node_main import run_node
+from cpgwalk_common.ros.qos import best_effort_qos, latched_qos
 from walker_sim.core.gait_metrics import Crossing, StrideTracker, converged
-from walker_sim.nodes.options import MonitorOptions
+from walker_sim.node_options import MonitorOptions
 
 
 def percentiles(values, qs=(50.0, 99.0)):

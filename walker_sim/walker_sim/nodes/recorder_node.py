@@ -27,10 +27,10 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
-from cpg_controller.ros import params as ros_params
-from walker_sim.nodes.options import RecorderOptions
-from cpg_controller.ros.node_main import run_node
-from cpg_controller.ros.stamps import NS_PER_S, split_ns
+from cpgwalk_common.ros import params as ros_params
+from walker_sim.node_options import RecorderOptions
+from cpgwalk_common.ros.node_main import run_node
+from cpgwalk_common.stamps import NS_PER_S, split_ns
 from walker_sim.bag import writer as bw
 
 

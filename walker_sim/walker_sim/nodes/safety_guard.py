@@ -21,7 +21,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_srvs.srv import Trigger
 
-from cpg_controller.ros import params as ros_params
+from cpgwalk_common.ros import params as ros_params
 from walker_sim.core import walker_model as wm
 from walker_sim.core.safety import SafetyParams, SafetySupervisor, stance_slip
 

@@ -14,13 +14,13 @@ Modes: ``lockstep`` never steps past a command it lacks (it waits; after ``stale
 seconds of steady-clock waiting it reports a stale command on ``/diagnostics`` and holds
 the previous one, counted as a deadline miss); ``realtime`` is paced by the wall clock
 (times ``speed_factor``) and holds the previous command when one is late (a deadline miss).
-With ``timing_file`` set it keeps the loop's per-period timing (``nodes.timing``) for the
+With ``timing_file`` set it keeps the loop's per-period timing (``core.loop_timing``) for the
 realtime benchmark.
 
 Start-up: the passive gait with the run's K_h on ``warmup_slope`` and ``warmup`` seconds
 of open loop (the CPGs are driven, their moments not applied), then the loop closes on
 ``slope``: the same warm start as ``cpgwalk closed-loop`` (``loop.warm_start``). Exit codes
-(``cpg_controller.ros.exit_codes``): OK when ``duration`` (closed-loop seconds, 0 = run
+(``cpgwalk_common.exit_codes``): OK when ``duration`` (closed-loop seconds, 0 = run
 until stopped) is done, BAD_ARGUMENTS for bad parameters, NO_GAIT when the walker fell or
 stalled (a final ERROR status on /diagnostics carries ``outcome`` and ``reason``),
 NOT_CONNECTED when the graph did not connect.
@@ -52,12 +52,12 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from cpg_controller.core.cpg_core import HIP_MOMENT_SIGN
-from cpg_controller.ros import cdr, exit_codes
-from cpg_controller.ros import params as ros_params
-from cpg_controller.ros.lifecycle import ManagedController
-from cpg_controller.ros.node_main import run_node
-from cpg_controller.ros.qos import latched_qos, sample_qos
-from cpg_controller.ros.stamps import period_ns, seconds_ns, set_stamp, stamp_ns
+from cpgwalk_common import cdr, exit_codes
+from cpgwalk_common.ros import params as ros_params
+from cpgwalk_common.ros.lifecycle import ManagedController
+from cpgwalk_common.ros.node_main import run_node
+from cpgwalk_common.ros.qos import latched_qos, sample_qos
+from cpgwalk_common.stamps import period_ns, seconds_ns, set_stamp, stamp_ns
 from walker_sim.core import walker_model as wm
 from walker_sim.core.command_buffer import CommandBuffer, LEGS
 from walker_sim.core.gait_watchdog import GaitWatchdog, Outcome, Verdict
@@ -68,8 +68,8 @@ from walker_sim.core.walker_stepper import WalkerStepper
 from walker_sim.loop.config import LoopConfig
 from walker_sim.loop.warm_start import initial_walker_state, stored_walker_state
 from walker_sim.nodes.markers import ground_transform, stick_figure
-from walker_sim.nodes import timing
-from walker_sim.nodes.options import SimNodeOptions
+from walker_sim.core import loop_timing as timing
+from walker_sim.node_options import SimNodeOptions
 from walker_sim.nodes.safety_guard import SafetyGuard
 
 #: /joint_states' names, in the order of its arrays
@@ -245,7 +245,7 @@ class WalkerSimNode(ManagedController):
             self.pub_tf_static = self.create_publisher(TFMessage, '/tf_static',
                                                        latched_qos(1))
             self._tf_slope = None
-        if o.fast_codec:        # raw bytes, decoded by cpg_controller.ros.cdr
+        if o.fast_codec:        # raw bytes, decoded by cpgwalk_common.cdr
             self._cmd_decoders = {leg: cdr.HipEffortCommandDecoder('%s_hip' % leg)
                                   for leg in LEGS}
             self.subs = [self.create_subscription(

@@ -29,10 +29,10 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 
-from cpg_controller.core.parameters import specs
-from cpg_controller.ros import exit_codes
-from cpg_controller.ros import overrides
-from cpg_controller.ros import realtime
+from cpgwalk_common.schema import specs
+from cpgwalk_common import exit_codes
+from cpgwalk_common import params_file as overrides
+from cpgwalk_common import realtime
 
 PARENT_PID_ENV = 'CPGWALK_PARENT_PID'
 PR_SET_PDEATHSIG = 1

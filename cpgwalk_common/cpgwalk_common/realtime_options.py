@@ -1,6 +1,6 @@
 """Realtime settings every node of the graph declares, as a core schema (pure: no ROS import).
 
-The node applies them itself once it is built (``cpg_controller.ros.realtime``): a
+The node applies them itself once it is built (``cpgwalk_common.realtime``): a
 SCHED_FIFO priority, memory locking, a CPU set, and garbage collection kept out of the
 callbacks. All are off by default (normal scheduling, Python's automatic collection) except
 the collector's timer, which costs nothing and removes the long collections (README:
@@ -11,7 +11,7 @@ the collector's timer, which costs nothing and removes the long collections (REA
 import dataclasses
 from typing import Tuple
 
-from cpg_controller.core.parameters import param, validate
+from cpgwalk_common.schema import param, validate
 
 #: the highest CPU number a list may name (Linux's default CONFIG_NR_CPUS is far below)
 MAX_CPU = 4095

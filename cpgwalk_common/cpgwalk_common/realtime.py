@@ -34,8 +34,8 @@ import sys
 import time
 from typing import Callable, List, Sequence
 
-from cpg_controller.core.parameters import specs
-from cpg_controller.nodes.realtime_options import RealtimeOptions
+from cpgwalk_common.schema import specs
+from cpgwalk_common.realtime_options import RealtimeOptions
 
 MCL_CURRENT = 1
 MCL_FUTURE = 2
@@ -175,7 +175,7 @@ class Realtime:
     """A node's realtime settings: declared at construction, applied by :meth:`apply`."""
 
     def __init__(self, node):
-        from cpg_controller.ros import params as ros_params
+        from cpgwalk_common.ros import params as ros_params
         self.node = node
         self.opts = ros_params.declare(node, RealtimeOptions)
         self.settings: List[Setting] = []
@@ -199,7 +199,7 @@ class Realtime:
             # on /diagnostics as soon as a reader has matched (ros.reports: a report sent
             # before would be lost; a fixed delay was not enough on a loaded machine)
             from diagnostic_msgs.msg import DiagnosticArray
-            from cpg_controller.ros.reports import EventReporter
+            from cpgwalk_common.ros.reports import EventReporter
             self._pub = self.node.create_publisher(DiagnosticArray, '/diagnostics', 10)
             self._reports = EventReporter(self.node, self._pub, hold_s=REPORT_HOLD)
             self._report()

@@ -18,7 +18,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType, SetParametersResult)
 from rclpy.parameter import Parameter
 
-from cpg_controller.core.parameters import check_value, spec_map, specs
+from cpgwalk_common.schema import check_value, spec_map, specs
 
 
 def descriptor(spec, read_only: bool = None, dynamic: bool = False,

@@ -9,7 +9,7 @@ from the nodes so that tools (``cli.graph_config``) can check a parameter file o
 import dataclasses
 
 from cpg_controller.core.cpg_params import CpgParams
-from cpg_controller.core.parameters import param, validate
+from cpgwalk_common.schema import param, validate
 from walker_sim.bag import writer as bw
 from walker_sim.core.walker_params import WalkerParams
 
@@ -69,7 +69,7 @@ class SimNodeOptions:
                                  '/walker/markers (visualization_msgs/MarkerArray); 0: '
                                  'off.', 0.0, 10.0)
     fast_codec: bool = param(True, '-', 'Publish /joint_states and read the commands as '
-                             'CDR bytes packed by the workspace (cpg_controller.ros.cdr: the '
+                             'CDR bytes packed by the workspace (cpgwalk_common.cdr: the '
                              'same messages, about 3x cheaper per period); false: through '
                              'rclpy message objects.')
     autostart: bool = param(True, '-', 'Managed lifecycle: configure and activate at '
