@@ -18,7 +18,7 @@ from numba import njit
 from walker_sim.core import radau_kernels
 from walker_sim.core.radau_kernels import EVENTS_SIG, JAC_SIG, KEY_SIG, RHS_SIG, integrate
 
-from walker_sim.core.walker_model import (  # noqa: E402  (layout lives with the model)
+from walker_sim.core.walker_layout import (
     OM_R, P_ALPHA, P_BX, P_BY, P_FALL, P_G, P_KH, P_KY, P_L, P_MF, P_MH, P_OMG, P_TAU_L,
     P_TAU_R, TH_L, TH_R, VX_H, VY_H, W_GROUND, X_H, Y_H, OM_L, G_SECTION, G_FALL)
 

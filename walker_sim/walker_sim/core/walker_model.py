@@ -15,32 +15,12 @@ when they turn the leg forward; how a CPG moment maps to them is decided by the 
 
 import numpy as np
 
+from walker_sim.core.walker_layout import (  # noqa: F401  (the model's public layout)
+    X_H, Y_H, TH_R, TH_L, VX_H, VY_H, OM_R, OM_L, W_GROUND, W_HIP_R, W_HIP_L, E_ABS_R, E_ABS_L,
+    N_DYN, N_STATE, G_YF_R, G_OM_R, G_VY_R, G_YF_L, G_OM_L, G_VY_L, G_SECTION, G_FALL,
+    N_EVENTS, PARAM_FIELDS, PARAM_NAMES, N_PARAM, P_MH, P_MF, P_L, P_G, P_KY, P_BY, P_BX,
+    P_OMG, P_ALPHA, P_KH, P_TAU_R, P_TAU_L, P_FALL, EVENT_NAMES)
 from walker_sim.core.walker_params import WalkerParams
-
-# the layout constants are plain ints; importing them does not compile anything
-X_H, Y_H, TH_R, TH_L, VX_H, VY_H, OM_R, OM_L = range(8)
-W_GROUND, W_HIP_R, W_HIP_L, E_ABS_R, E_ABS_L = range(8, 13)
-N_DYN = 8
-N_STATE = 13
-G_YF_R, G_OM_R, G_VY_R, G_YF_L, G_OM_L, G_VY_L, G_SECTION, G_FALL = range(8)
-N_EVENTS = 8
-# The kernel's parameter vector p: the WalkerParams fields below, in this order, then the
-# two hip inputs and the fall height. The P_* indices are derived from this one tuple, and
-# param_vector() fills p from it, so the order cannot be written twice.
-PARAM_FIELDS = ('hip_mass', 'foot_mass', 'leg_length', 'gravity', 'ground_stiffness',
-                'ground_damping_y', 'ground_damping_x', 'omega_ground', 'slope',
-                'hip_stiffness')
-PARAM_NAMES = PARAM_FIELDS + ('tau_r', 'tau_l', 'fall_height')
-N_PARAM = len(PARAM_NAMES)
-(P_MH, P_MF, P_L, P_G, P_KY, P_BY, P_BX, P_OMG, P_ALPHA, P_KH, P_TAU_R, P_TAU_L,
- P_FALL) = (PARAM_NAMES.index(name) for name in (
-     'hip_mass', 'foot_mass', 'leg_length', 'gravity', 'ground_stiffness',
-     'ground_damping_y', 'ground_damping_x', 'omega_ground', 'slope', 'hip_stiffness',
-     'tau_r', 'tau_l', 'fall_height'))
-
-EVENT_NAMES = ('foot_height_right', 'omega_minus_omegaG_right', 'foot_vy_right',
-               'foot_height_left', 'omega_minus_omegaG_left', 'foot_vy_left',
-               'section_theta_r_minus_theta_l', 'hip_below_fall_height')
 
 
 def _kernels():

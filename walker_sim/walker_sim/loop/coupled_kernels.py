@@ -1,6 +1,6 @@
 """Compiled right-hand side of the walker with both CPGs (continuous coupling), numba.
 
-Layouts in ``coupled_model``. The CPG equations are ``cpg_core.rates`` itself, compiled
+Layouts in ``coupled_layout``. The CPG equations are ``cpg_core.rates`` itself, compiled
 here, so the sampled and the continuous coupling share one source of Eqs. C.1 to C.5.
 """
 
@@ -13,12 +13,12 @@ from cpg_controller.core.cpg_core import (P_BETA as BETA, P_G_D as G_D, P_G_I as
                                           P_TAU_A as TAU_A, P_TAU_I as TAU_I,
                                           P_TAU_R as TAU_R, P_U0 as U0, P_W as W, PHI, U_E,
                                           U_F, V_E, V_F)
-from walker_sim.loop.coupled_model import (CPG_L, CPG_R, P_CLOSED, P_CPG_L, P_CPG_R, P_HIST,
-                                           P_NSEG, P_SEG, P_SIGN, P_TAU_C, Q0, SEG_LEN)
+from walker_sim.loop.coupled_layout import (CPG_L, CPG_R, P_CLOSED, P_CPG_L, P_CPG_R, P_HIST,
+                                            P_NSEG, P_SEG, P_SIGN, P_TAU_C, Q0, SEG_LEN)
 from walker_sim.core.radau_kernels import EVENTS_T, F8A, KEY_T, RHS_SIG, RHS_T, integrate
 from walker_sim.core.radau_status import ST_DONE, ST_LOGFULL
 from walker_sim.core.walker_kernels import walker_rhs_core
-from walker_sim.core.walker_model import OM_L, OM_R, TH_L, TH_R
+from walker_sim.core.walker_layout import OM_L, OM_R, TH_L, TH_R
 
 rates = cpg_core.rates
 moment = cpg_core.moment
