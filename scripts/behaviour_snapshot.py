@@ -77,11 +77,12 @@ def cpgwalk(*args, timeout=1800):
 def bag_digest(bag: str) -> dict:
     info = subprocess.run([CPGWALK, 'bag', 'info', bag, '--json'], capture_output=True,
                           text=True)
-    topics = {t['topic'] if isinstance(t, dict) else t: t
-              for t in json.loads(info.stdout).get('topics', [])} if info.returncode == 0 else {}
+    topics = ({t['name']: t for t in json.loads(info.stdout).get('topics', [])}
+              if info.returncode == 0 else {})
     out = {'info_rc': info.returncode}
     for topic in BAG_TOPICS:
-        if topics and topic not in topics:
+        if topic not in topics:
+            out[topic] = 'not in the bag'
             continue
         with tempfile.TemporaryDirectory() as d:
             csv = os.path.join(d, 'x.csv')
@@ -125,17 +126,23 @@ def claims() -> dict:
     return out
 
 
-def snapshot(quick: bool) -> dict:
+def snapshot(quick: bool, partial: str) -> dict:
+    """Every case, each saved to ``partial`` as soon as it is done (a second call with the
+    same file goes on where the first stopped)."""
     snap = {}
-    for name, args in CASES.items():
-        if quick and name not in QUICK:
+    if os.path.exists(partial):
+        with open(partial) as fh:
+            snap = json.load(fh)
+    steps = [(name, lambda a=args: cpgwalk(*a)) for name, args in CASES.items()
+             if not quick or name in QUICK]
+    steps += [('graph', graph_run), ('claims', claims)]
+    for name, step in steps:
+        if name in snap:
             continue
         print('[snapshot] %s' % name, file=sys.stderr, flush=True)
-        snap[name] = cpgwalk(*args)
-    print('[snapshot] graph run', file=sys.stderr, flush=True)
-    snap['graph'] = graph_run()
-    print('[snapshot] claims', file=sys.stderr, flush=True)
-    snap['claims'] = claims()
+        snap[name] = step()
+        with open(partial, 'w') as fh:
+            json.dump(snap, fh, indent=1, sort_keys=True)
     return snap
 
 
@@ -175,9 +182,11 @@ def main(argv=None) -> int:
         ap.error('--out FILE or --compare OLD NEW')
     if os.path.exists(args.out):
         ap.error('--out %s exists; not overwriting it' % args.out)
-    snap = snapshot(args.quick)
+    partial = args.out + '.partial'
+    snap = snapshot(args.quick, partial)
     with open(args.out, 'w') as fh:
         json.dump(snap, fh, indent=1, sort_keys=True)
+    os.remove(partial)
     print('[snapshot] written %s' % args.out, file=sys.stderr)
     return 0
 
