@@ -64,6 +64,59 @@ class AdvanceResult:
         return radau_status.message(self.status)
 
 
+def _options(k, model, *, rtol, hmax, hmin, h_init, h_event, max_steps, max_events,
+             newton_maxit, zeno_events, zeno_window, fixed_step, theta_jac, h_event_adapt,
+             extrapolate, second_order) -> np.ndarray:
+    """The kernels' option vector (radau_kernels' O_* slots)."""
+    opt = np.zeros(k.N_OPT)
+    opt[k.O_RTOL] = rtol
+    opt[k.O_HMAX] = hmax
+    opt[k.O_HMIN] = hmin
+    opt[k.O_HINIT] = h_init
+    opt[k.O_HEVENT] = h_event
+    opt[k.O_NERR] = model.n_err
+    opt[k.O_NDYN] = model.n_dyn
+    opt[k.O_MAXSTEPS] = max_steps
+    opt[k.O_MAXEVENTS] = max_events
+    opt[k.O_MAXIT] = newton_maxit
+    opt[k.O_ZENO_N] = zeno_events
+    opt[k.O_ZENO_DT] = zeno_window
+    opt[k.O_FIXED] = fixed_step
+    # theta_jac: a Newton contraction slower than this asks for a new Jacobian;
+    # h_event_adapt: the first step after a switch is the one that worked after the
+    # previous switch of that function (kept in mem), not h_event (radau_kernels)
+    opt[k.O_THETA_JAC] = theta_jac
+    opt[k.O_HEV_ADAPT] = 1.0 if h_event_adapt else 0.0
+    # extrapolate: Newton starts from the previous step's polynomial (same mode only),
+    # as in RADAU5, instead of zero stage increments (radau_kernels, O_EXTRAP)
+    opt[k.O_EXTRAP] = 1.0 if extrapolate else 0.0
+    # second_order: the model's dynamic states are positions then their rates
+    # (model.n_second positions, n_dyn = 2 n_second), and Newton solves through a
+    # matrix of half the size (radau_kernels, O_SECOND)
+    opt[k.O_SECOND] = 1.0 if second_order else 0.0
+    return opt
+
+
+def _check_second_order(model) -> None:
+    m2 = getattr(model, 'n_second', 0)
+    if not (m2 > 0 and 2 * m2 == model.n_dyn):
+        raise ValueError('second_order needs a model whose n_dyn dynamic states are '
+                         'n_second positions then their rates (2 n_second = n_dyn);'
+                         ' this model has n_second = %r, n_dyn = %r'
+                         % (m2, model.n_dyn))
+
+
+def _model_jacobian(model):
+    jac = getattr(model, 'jacobian', None)
+    if jac is None:
+        raise ValueError('analytic_jac needs a model with a compiled jacobian(t, y, '
+                         'p, s, jac) (signature radau_kernels.JAC_SIG); this model '
+                         '(%s) has none: use analytic_jac=False (forward '
+                         'differences)'
+                         % ((model if isinstance(model, type) else type(model)).__name__,))
+    return jac
+
+
 class Radau:
     """Radau IIA integrator state for one model: time, state, switch signs, step memory."""
 
@@ -90,53 +143,26 @@ class Radau:
         self.k = k
         self.rtol = float(rtol)
         self.atol = np.ascontiguousarray(np.asarray(model.atol, float) * rtol * atol_scale)
-        self.opt = np.zeros(k.N_OPT)
-        self.opt[k.O_RTOL] = rtol
-        self.opt[k.O_HMAX] = hmax
-        self.opt[k.O_HMIN] = hmin
-        self.opt[k.O_HINIT] = h_init
-        self.opt[k.O_HEVENT] = h_event
-        self.opt[k.O_NERR] = model.n_err
-        self.opt[k.O_NDYN] = model.n_dyn
-        self.opt[k.O_MAXSTEPS] = max_steps
-        self.opt[k.O_MAXEVENTS] = max_events
-        self.opt[k.O_MAXIT] = newton_maxit
-        self.opt[k.O_ZENO_N] = zeno_events
-        self.opt[k.O_ZENO_DT] = zeno_window
-        self.opt[k.O_FIXED] = fixed_step
-        # theta_jac: a Newton contraction slower than this asks for a new Jacobian;
-        # h_event_adapt: the first step after a switch is the one that worked after the
-        # previous switch of that function (kept in mem), not h_event (radau_kernels)
-        self.opt[k.O_THETA_JAC] = theta_jac
-        self.opt[k.O_HEV_ADAPT] = 1.0 if h_event_adapt else 0.0
-        # extrapolate: Newton starts from the previous step's polynomial (same mode only),
-        # as in RADAU5, instead of zero stage increments (radau_kernels, O_EXTRAP)
-        self.opt[k.O_EXTRAP] = 1.0 if extrapolate else 0.0
-        # second_order: the model's dynamic states are positions then their rates
-        # (model.n_second positions, n_dyn = 2 n_second), and Newton solves through a
-        # matrix of half the size (radau_kernels, O_SECOND)
         if second_order:
-            m2 = getattr(model, 'n_second', 0)
-            if not (m2 > 0 and 2 * m2 == model.n_dyn):
-                raise ValueError('second_order needs a model whose n_dyn dynamic states are '
-                                 'n_second positions then their rates (2 n_second = n_dyn);'
-                                 ' this model has n_second = %r, n_dyn = %r'
-                                 % (m2, model.n_dyn))
-        self.opt[k.O_SECOND] = 1.0 if second_order else 0.0
+            _check_second_order(model)
+        self.opt = _options(k, model, rtol=rtol, hmax=hmax, hmin=hmin, h_init=h_init,
+                            h_event=h_event, max_steps=max_steps, max_events=max_events,
+                            newton_maxit=newton_maxit, zeno_events=zeno_events,
+                            zeno_window=zeno_window, fixed_step=fixed_step,
+                            theta_jac=theta_jac, h_event_adapt=h_event_adapt,
+                            extrapolate=extrapolate, second_order=second_order)
         # analytic_jac: the model's compiled Jacobian instead of forward differences of rhs
         # (radau_kernels.integrate_jac); the same steps up to the Jacobian's rounding
         self._jacobian = None
         if analytic_jac:
-            self._jacobian = getattr(model, 'jacobian', None)
-            if self._jacobian is None:
-                raise ValueError('analytic_jac needs a model with a compiled jacobian(t, y, '
-                                 'p, s, jac) (signature radau_kernels.JAC_SIG); this model '
-                                 '(%s) has none: use analytic_jac=False (forward '
-                                 'differences)'
-                                 % ((model if isinstance(model, type) else type(model))
-                                    .__name__,))
+            self._jacobian = _model_jacobian(model)
             if bound:
                 self._bound = getattr(model, 'integrate_jac', None)
+        self._allocate(model, log_capacity, step_log)
+
+    def _allocate(self, model, log_capacity: int, step_log: int) -> None:
+        """The integrator's memory, counters, event log, step log and state arrays."""
+        k = self.k
         self.mem = np.zeros(k.N_MEM + len(model.event_kind))
         self.counters = np.zeros(k.N_CNT, dtype=np.int64)
         self.ev_kind = np.ascontiguousarray(model.event_kind, dtype=np.int64)
