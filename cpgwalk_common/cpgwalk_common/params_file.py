@@ -9,6 +9,7 @@ turn a YAML syntax error in a parameter file into one line with the file, line a
 """
 
 import difflib
+import os
 from typing import Dict, Iterable, List, Tuple
 
 import yaml
@@ -39,18 +40,27 @@ def params_files(argv: Iterable[str]) -> List[str]:
 
 def load_params_file(path: str) -> dict:
     """A ROS 2 parameter file as a dict; :class:`ParamFileError` with file:line:col."""
+    if os.path.isdir(path):
+        raise ParamFileError('parameter file %s is a directory; allowed: a YAML file of '
+                             'node_name: ros__parameters: ...' % path)
     try:
-        with open(path) as fh:
+        with open(path, encoding='utf-8') as fh:
             data = yaml.safe_load(fh)
     except OSError as e:
         raise ParamFileError('parameter file %s cannot be read: %s' % (path, e.strerror))
+    except UnicodeDecodeError as e:
+        raise ParamFileError('parameter file %s is not a text file (byte %d is not UTF-8); '
+                             'allowed: a YAML file of node_name: ros__parameters: ...'
+                             % (path, e.start))
     except yaml.YAMLError as e:
         mark = getattr(e, 'problem_mark', None)
         where = ('line %d, column %d' % (mark.line + 1, mark.column + 1)) if mark else '?'
         what = getattr(e, 'problem', None) or str(e).splitlines()[0]
         raise ParamFileError('parameter file %s: %s: %s (not valid YAML)' % (path, where, what))
     if data is None:
-        return {}
+        raise ParamFileError('parameter file %s holds no parameters (it is empty or only '
+                             'comments); allowed: a YAML file of node_name: ros__parameters: '
+                             '...' % path)
     if not isinstance(data, dict):
         raise ParamFileError('parameter file %s: expected a mapping of node names, each with '
                              'ros__parameters, got a %s' % (path, type(data).__name__))
