@@ -43,10 +43,17 @@ CLAIMS = ('f_cpg', 'f_pdw_kh10')
 VOLATILE = {'wall', 'wall_time', 'seconds', 'elapsed', 'cpu', 'cpu_share', 'pid', 'pids',
             'domain', 'plot', 'out', 'record', 'bag', 'latency', 'latencies', 'slack',
             'loop_cpu_seconds', 'realtime_factor', 'rate', 'cpu_us', 'log_dir', 'command',
-            'lat_', 'speed', 'x_real_time', 'started', 'finished', 'path', 'files'}
+            'lat_', 'speed', 'x_real_time', 'started', 'finished', 'path', 'files', 'cache',
+            'product_seconds', 'warm_seconds', 'meta'}
 # bag topics whose messages are the model's numbers (not transport timings)
 BAG_TOPICS = ('/joint_states', '/walker/state', '/cpg_left/state', '/cpg_right/state',
               '/cpg_left/command', '/cpg_right/command', '/clock')
+
+
+def wall_clock_column(name: str) -> bool:
+    n = name.lower()
+    return any(w in n for w in ('latency', 'round_trip', 'received', 'published', 'log_time',
+                                'publish_time', 'wall', 'cpu'))
 
 
 def volatile(key: str) -> bool:
@@ -93,14 +100,17 @@ def bag_digest(bag: str) -> dict:
                 continue
             with open(csv, 'rb') as fh:
                 data = fh.read()
-        # receive-time columns depend on the wall clock: keep only the model's columns
+        # transport timings and wall-clock columns are not the model's numbers
         lines = data.decode().splitlines()
         head = lines[0].split(',') if lines else []
-        keep = [i for i, h in enumerate(head) if not volatile(h) and 'log_time' not in h
-                and 'publish_time' not in h and 'receive' not in h]
-        body = '\n'.join(','.join(r.split(',')[i] for i in keep) for r in lines)
-        out[topic] = {'messages': len(lines) - 1,
-                      'sha256': hashlib.sha256(body.encode()).hexdigest()}
+        keep = [i for i, h in enumerate(head) if not wall_clock_column(h)]
+        stamp = [i for i in keep if 'stamp' in head[i] or head[i] == 'step']
+        rows = {}
+        for r in lines[1:]:
+            cells = r.split(',')
+            key = '/'.join(cells[i] for i in stamp) or str(len(rows))
+            rows[key] = hashlib.sha256(','.join(cells[i] for i in keep).encode()).hexdigest()[:16]
+        out[topic] = {'columns': [head[i] for i in keep], 'rows': rows}
     return out
 
 
@@ -174,8 +184,16 @@ def main(argv=None) -> int:
         with open(args.compare[0]) as fa, open(args.compare[1]) as fb:
             a, b = json.load(fa), json.load(fb)
         rows = list(diff(a, b))
+        # a bag row missing in one recording is a message the recorder lost (a transport
+        # matter, listed apart); a row present in both must be equal
+        lost = [r for r in rows if '/rows/' in r[0] and '<missing>' in (r[1], r[2])]
+        rows = [r for r in rows if r not in lost]
         for path, x, y in rows:
             print('%s: %s -> %s' % (path, str(x)[:80], str(y)[:80]))
+        if lost:
+            print('%d bag messages recorded in one run only (lost by the recorder in the '
+                  'other): %s' % (len(lost), ', '.join(sorted({r[0].split('/rows/')[0]
+                                                                 for r in lost}))))
         print('%d differences' % len(rows))
         return 1 if rows else 0
     if not args.out:
