@@ -31,6 +31,10 @@ myst_enable_extensions = [
 myst_heading_anchors = 4
 myst_dmath_double_inline = True
 
+# `--json`, `--set` and "quotes" stay as written (no en dashes, no curly quotes): these
+# pages are full of command lines
+smartquotes = False
+
 # warnings are errors (scripts/docs: -W --keep-going); -n: every reference must resolve
 nitpicky = True
 suppress_warnings = []
@@ -43,5 +47,6 @@ html_theme_options = {
     'page_width': '1180px',
     'sidebar_width': '250px',
 }
-html_static_path = []
+html_static_path = ['_static']
+html_css_files = ['cpgwalk.css']
 html_show_sourcelink = False

@@ -7,18 +7,20 @@ of wall time on this loaded 2-core host), the broken-link check a small site of 
 
 import argparse
 import dataclasses
+import importlib
 import os
 import subprocess
 import sys
-
-from cpg_controller.core.parameters import param
-from cpg_controller.ros import node_main
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOCS = os.path.join(ROOT, 'docs')
 sys.path.insert(0, os.path.join(DOCS, '_ext'))
 
 import cpgwalk_reference as ref  # noqa: E402  (docs/_ext is not a package)
+
+# the project's modules as the extension imports them (one place to repoint when they move)
+param = importlib.import_module(ref.specs.__module__).param
+node_main = ref.node_main
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,6 +86,16 @@ def test_every_node_of_the_graph_has_its_parameters_documented():
         for cls, _ in doc.schemas:
             for f in dataclasses.fields(cls):
                 assert '| `%s` |' % f.name in text, (doc.executable, cls.__name__, f.name)
+
+
+def test_the_documented_schemas_are_those_cpgwalk_run_checks_files_against():
+    """Two readings of what a node declares agree: its main()'s (the docs, --help) and
+    the table `cpgwalk run` checks parameter files with (cli/graph_config.py)."""
+    from walker_sim.cli.graph_config import NODE_SCHEMAS
+    for doc in ref.graph_nodes():
+        for name, _ in doc.names:
+            if name in NODE_SCHEMAS:
+                assert [c for c, _ in doc.schemas] == list(NODE_SCHEMAS[name]), name
 
 
 def _subcommands(parser, path=()):
@@ -154,7 +166,7 @@ def test_a_broken_internal_link_fails_the_build(tmp_path):
     src.mkdir()
     (src / 'conf.py').write_text(
         'exec(open(%r).read())\n'
-        'extensions = ["myst_parser"]\n' % os.path.join(DOCS, 'conf.py'))
+        'extensions = ["myst_parser"]\nhtml_static_path = []\n' % os.path.join(DOCS, 'conf.py'))
     (src / 'index.md').write_text('# Home\n\n```{toctree}\npage\n```\n\n'
                                   'Good: [it](page.md#a-heading), {doc}`page`.\n')
     (src / 'page.md').write_text('# Page\n\n## A heading\n\nText.\n')
