@@ -166,7 +166,10 @@ def option_entry(parser, action) -> Optional[str]:
     if action.help is argparse.SUPPRESS or isinstance(action, argparse._SubParsersAction):
         return None
     fmt = _formatter(parser)
-    term = fmt._format_action_invocation(action)
+    if action.option_strings:
+        term = fmt._format_action_invocation(action)
+    else:                       # a positional: its name, its choices are listed below
+        term = action.metavar if isinstance(action.metavar, str) else action.dest
     text = fmt._expand_help(action) if action.help else ''
     facts = []
     if isinstance(action.choices, range) and action.choices.step == 1:
