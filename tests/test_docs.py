@@ -9,6 +9,7 @@ import argparse
 import dataclasses
 import importlib
 import os
+import re
 import subprocess
 import sys
 
@@ -179,3 +180,15 @@ def test_a_broken_internal_link_fails_the_build(tmp_path):
     assert r.returncode != 0
     assert "local id not found in doc 'index': 'no-such-heading'" in r.stderr, r.stderr
     assert "'nowhere.md'" in r.stderr and "undefined label: 'no-such-label'" in r.stderr
+
+
+def test_the_readme_links_to_files_that_exist():
+    """README.md is not part of the site, so its relative links are checked here."""
+    with open(os.path.join(ROOT, 'README.md')) as fh:
+        text = fh.read()
+    links = re.findall(r'\]\(([^)#\s]+)(?:#[^)]*)?\)', text)
+    local = [link for link in links if '://' not in link]
+    assert 'docs/figures/fig6.png' in local
+    missing = [link for link in local if not os.path.exists(os.path.join(ROOT, link))]
+    assert not missing, missing
+    assert len(text.splitlines()) <= 300
