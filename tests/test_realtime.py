@@ -430,7 +430,7 @@ def test_a_killed_cpg_is_respawned_the_outage_reported_and_the_walker_uses_it_ag
 
 
 def test_the_wakeup_probe_measures_each_absolute_sleep():
-    from walker_sim.analysis import wakeup_probe
+    from walker_sim.bench import wakeup_probe
     t0 = time.monotonic()
     lat = wakeup_probe.measure(1e-3, 0.05)
     assert lat.shape == (50,) and np.all(np.isfinite(lat)) and np.all(lat >= 0.0)
@@ -455,6 +455,6 @@ def test_bench_realtime_prints_the_graph_beside_the_host(tmp_path):
         assert s['p50'] <= s['p99'] <= s['p99.9'] <= s['max'] and s['too_late'] <= s['late']
     assert set(res['goals']) == {'no_deadline_miss', 'round_trip_p99_le_1ms',
                                  'round_trip_max_within_2ms_of_host_max'}
-    from walker_sim.analysis import bench_realtime
+    from walker_sim.bench import realtime as bench_realtime
     text = bench_realtime.table(res)
     assert 'host wake-up: probe' in text and 'round trip' in text and 'goals:' in text

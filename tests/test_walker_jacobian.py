@@ -139,12 +139,12 @@ def test_analytic_jacobian_integrates_the_same_gait():
 
 
 def test_analytic_jacobian_keeps_the_passive_gait_and_the_energy_balance():
-    """The passive benchmark's 'after' setting (bench_passive.AFTER_OPTS: analytic_jac
+    """The passive benchmark's 'after' setting (bench.passive.AFTER_OPTS: analytic_jac
     among them) against the same with forward differences: T, S and the ground dissipation
     W_g as close to the rtol 1e-11 reference (within rtol), the power balance
     E(t) - E(0) = W_g (passive walker) as good as with the defaults at rtol 1e-6, and at
     least 20 % fewer right-hand side evaluations."""
-    from walker_sim.analysis.bench_passive import AFTER_OPTS
+    from walker_sim.bench.passive import AFTER_OPTS
     assert AFTER_OPTS.get('analytic_jac') is True
     T_ref, S_ref, Wg_ref, _, _ = passive_walk(1e-11)
     *_, W_def, dE_def, _ = passive_walk(1e-6)
@@ -161,10 +161,10 @@ def test_analytic_jacobian_keeps_the_passive_gait_and_the_energy_balance():
 
 
 def test_bench_jacobian_comparison_pairs_the_same_steps():
-    # python -m walker_sim.analysis.bench_passive --quick (the README's comparison): at
+    # python -m walker_sim.bench.passive --quick (the README's comparison): at
     # each after tolerance the two rows solve the same steps, the analytic one with
     # n_dyn = 8 fewer evaluations per Jacobian
-    from walker_sim.analysis.bench_passive import AFTER, jacobian_comparison
+    from walker_sim.bench.passive import AFTER, jacobian_comparison
     rows = jacobian_comparison(quick=True)['rows']
     assert len(rows) == 2 * len(AFTER)
     for fd, aj in zip(rows[0::2], rows[1::2]):

@@ -1,13 +1,52 @@
-"""The options of `cpgwalk bench realtime` (analysis.bench_realtime), kept apart from the
-CLI module so that adding them there is one line."""
+"""The options of `cpgwalk bench`, and the argparse types that check them.
+
+The types raise ``argparse.ArgumentTypeError`` with a message that opens with the option's
+name and says what is allowed ("--duration = 'x' is not a number; allowed: a finite
+number"), the form of the `cpgwalk` parser's one-line errors (exit code 2).
+"""
+
+import argparse
+import math
 
 
-def add_arguments(p) -> None:
-    from walker_sim.cli.main import _finite_float
-    p.add_argument('--duration', type=_finite_float('--duration'), default=None,
+def finite_float(name: str):
+    """argparse type: a finite float, for the option ``name``."""
+    allowed = 'a finite number'
+
+    def conv(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError('%s = %r is not a number; allowed: %s'
+                                             % (name, text, allowed))
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError('%s = %s is not finite; allowed: %s'
+                                             % (name, text, allowed))
+        return v
+    return conv
+
+
+def int_at_least(name: str, low: int):
+    """argparse type: an integer >= ``low``, for the option ``name``."""
+    def conv(text):
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError('%s = %r is not an integer; allowed: an integer '
+                                             '>= %d' % (name, text, low))
+        if n < low:
+            raise argparse.ArgumentTypeError('%s = %d is out of range; allowed: an integer '
+                                             '>= %d' % (name, n, low))
+        return n
+    return conv
+
+
+def _add_realtime(p) -> None:
+    """The options `cpgwalk bench realtime` reads (``--duration`` also ``--lockstep``)."""
+    p.add_argument('--duration', type=finite_float('--duration'), default=None,
                    help='closed-loop seconds of each graph run: realtime (default 600, the '
                         'goal\'s 10 minutes) and --lockstep (default 10, --quick 3)')
-    p.add_argument('--warmup', type=_finite_float('--warmup'), default=2.0,
+    p.add_argument('--warmup', type=finite_float('--warmup'), default=2.0,
                    help='realtime: warm start before the loop closes [s] (default 2)')
     p.add_argument('--rt-priority', type=int, default=80, choices=range(1, 100),
                    metavar='N', help='realtime: SCHED_FIFO priority of the graph and of '
@@ -18,3 +57,28 @@ def add_arguments(p) -> None:
     p.add_argument('--baseline', action='store_true',
                    help='realtime: also run the graph at normal priority (twice as long)')
     p.add_argument('--keep', metavar='DIR', help='realtime: keep the raw files in DIR')
+
+
+def add_arguments(p) -> None:
+    """Every option of `cpgwalk bench` on the (sub)parser ``p``."""
+    p.add_argument('target', nargs='?', choices=('integrator', 'realtime'),
+                   default='integrator', help='what to measure (default integrator)')
+    _add_realtime(p)
+    p.add_argument('--quick', action='store_true', help='short runs (for tests)')
+    p.add_argument('--no-graph', action='store_true', help='skip the node-graph part')
+    p.add_argument('--bag', metavar='DIR',
+                   help='only the bag-reading part, on this bag: bag info, metrics and '
+                        'export by the older path and by the current one, with ratios')
+    p.add_argument('--lockstep', action='store_true',
+                   help='only the lockstep graph: separate processes before/after, composed, '
+                        'and the offline loop (bench/lockstep.py)')
+    p.add_argument('--passive', action='store_true',
+                   help='only passive walking at K_h = 10, integrator settings before and '
+                        'after (bench/passive.py)')
+    p.add_argument('--repeat', type=int_at_least('--repeat', 1), default=1,
+                   help='with --lockstep: rounds of runs, the best of each kept (default 1)')
+    p.add_argument('--realtime-check', action='store_true',
+                   help='with --lockstep: a short realtime run before and after')
+    p.add_argument('--figures', action='store_true', help='the figures part alone: a fixed '
+                   'point against its transient, the figure set on 1 and 2 workers')
+    p.add_argument('--json', action='store_true')

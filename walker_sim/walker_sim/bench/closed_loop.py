@@ -9,6 +9,10 @@ zero-order hold at h against the continuous model) is printed beside it. The bas
 the continuous model through ``scipy.integrate.solve_ivp(method='Radau')``: the same
 compiled right-hand side, chunks of tau_c, the delayed leg state interpolated from the
 previous chunks' dense output, a restart at every switch. All in one process.
+
+:func:`offline` times the sampled loop over the interval of a graph run, compiled and
+period by period in Python: the reference the graph benchmarks (:mod:`.graph`,
+:mod:`.lockstep`) give their ratios to.
 """
 
 import dataclasses
@@ -17,13 +21,15 @@ import time
 import numpy as np
 
 from cpg_controller.core.cpg_params import CpgParams
-from walker_sim.loop import closed_loop as cl
-from walker_sim.loop import coupled_model as cm
+from walker_sim.bench.table import Column
+from walker_sim.bench.table import print_table as print_rows
 from walker_sim.core import walker_model as wm
-from walker_sim.loop.coupled_model import CoupledModel
 from walker_sim.core.gait_metrics import Crossing, StrideTracker
 from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams
+from walker_sim.loop import closed_loop as cl
+from walker_sim.loop import coupled_model as cm
+from walker_sim.loop.coupled_model import CoupledModel
 
 WARMUP = 2.0
 
@@ -32,6 +38,29 @@ def base_config():
     c = CpgParams(g_p=19.0)
     return cl.LoopConfig(walker=WalkerParams(slope=0.0, hip_stiffness=10.0), cpg_right=c,
                          cpg_left=c, warmup=WARMUP)
+
+
+def offline(duration, warmup):
+    """The offline sampled loop of :func:`base_config` over ``warmup`` + ``duration``
+    simulated seconds (the interval of a graph run): compiled and period by period in
+    Python (the graph's arithmetic without transport), as sim seconds and control periods
+    per wall second."""
+    cfg = dataclasses.replace(base_config(), warmup=warmup)
+    y0, _ = cl.initial_walker_state(cfg)
+    # compile (or load from numba's cache) both paths outside the timing: the compiled
+    # loop's first call used to fall inside it (1x real time after a kernel change)
+    cl.run_sampled(cfg, 0.5, y0=y0)
+    cl.run_sampled(cfg, 0.5, y0=y0, reference=True)
+    t0 = time.perf_counter()
+    cl.run_sampled(cfg, duration, y0=y0)
+    w_kernel = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    cl.run_sampled(cfg, duration, y0=y0, reference=True)
+    w_python = time.perf_counter() - t0
+    sim = duration + warmup
+    return {'compiled_x_realtime': sim / w_kernel, 'python_x_realtime': sim / w_python,
+            'compiled_steps_per_second': sim / cfg.control_period / w_kernel,
+            'python_steps_per_second': sim / cfg.control_period / w_python}
 
 
 def _timed(cfg, duration, y0, repeats):
@@ -194,21 +223,26 @@ def run(quick=False):
     return out
 
 
+COLUMNS = (Column('method', -19), Column('h [s]', 7), Column('rtol', 7), Column('steps', 8),
+           Column('wall [s]', 10), Column('x realtime', 10), Column('err T', 9),
+           Column('err S', 9), Column('err eta', 9), Column('notes', 0, '  '))
+
+
+def _note(r, res):
+    if 'ratio' in r:
+        return ('%g s simulated; ours %.0fx faster (continuous at rtol %.0e)'
+                % (r['duration'] + res['warmup'], r['ratio'], r['matched_rtol']))
+    if 'model_diff' in r:
+        m = r['model_diff']
+        return 'vs continuous model: T %.1e S %.1e eta %.1e' % (m['T'], m['S'], m['eta'])
+    return ''
+
+
 def print_table(res):
     print('Closed loop, %s: %g s warm start + %g s closed per run; errors of the last '
           "stride's T, S, eta against the same coupling at a much tighter rtol"
           % (res['case'], res['warmup'], res['duration']))
-    print('  %-19s %7s %7s %8s %10s %10s %9s %9s %9s  %s'
-          % ('method', 'h [s]', 'rtol', 'steps', 'wall [s]', 'x realtime', 'err T', 'err S',
-             'err eta', 'notes'))
-    for r in res['rows']:
-        note = ''
-        if 'model_diff' in r:
-            m = r['model_diff']
-            note = 'vs continuous model: T %.1e S %.1e eta %.1e' % (m['T'], m['S'], m['eta'])
-        if 'ratio' in r:
-            note = ('%g s simulated; ours %.0fx faster (continuous at rtol %.0e)'
-                    % (r['duration'] + res['warmup'], r['ratio'], r['matched_rtol']))
-        print('  %-19s %7s %7.0e %8d %10.3f %10.1f %9.1e %9.1e %9.1e  %s'
-              % (r['method'], '-' if r['h'] is None else '%g' % r['h'], r['rtol'],
-                 r['steps'], r['wall'], r['x_realtime'], r['T'], r['S'], r['eta'], note))
+    print_rows(COLUMNS, [[
+        r['method'], '-' if r['h'] is None else '%g' % r['h'], '%.0e' % r['rtol'],
+        '%d' % r['steps'], '%.3f' % r['wall'], '%.1f' % r['x_realtime'], '%.1e' % r['T'],
+        '%.1e' % r['S'], '%.1e' % r['eta'], _note(r, res)] for r in res['rows']])

@@ -7,8 +7,8 @@
    point continued from a neighbouring one (K_h 10 -> 10.5, as the figures' chains do,
    ``analysis.cl_solver``): wall and simulated seconds, and the ratios.
 2. The whole figure set (``cpgwalk figures``, all figures, a fresh cache) on 1 worker and
-   on 2 workers: wall times and the speed-up. ``--quick`` uses the coarse grids (and is
-   what the tests run); without it the default resolution, which is what the README
+   on 2 workers: wall times and the speed-up. ``--quick`` uses the coarse grids; without
+   it the default resolution, which is what the README
    reports (about twice the figures' own wall time: it runs them twice).
 """
 
@@ -19,6 +19,9 @@ import subprocess
 import sys
 import tempfile
 import time
+
+from walker_sim.bench.table import Column
+from walker_sim.bench.table import print_table as print_rows
 
 
 def fixed_point_vs_transient() -> dict:
@@ -85,14 +88,14 @@ def print_table(r: dict) -> None:
     f = r['fixed_point']
     print('Closed-loop fixed point vs the transient it replaces (K_h = 10, g_p = 19, '
           'continuous coupling)')
-    print('  %-44s %10s %12s' % ('', 'wall [s]', 'simulated [s]'))
-    print('  %-44s %10.1f %12.1f' % ('transient until within 1e-5 (%s)' % (
-        'converged' if f['transient_converged'] else 'NOT converged'),
-        f['transient_wall_s'], f['transient_sim_s']))
-    print('  %-44s %10.1f %12.1f' % ('fixed point from the warm start', f['fixed_point_wall_s'],
-                                     f['fixed_point_sim_s']))
-    print('  %-44s %10.1f %12.1f' % ('fixed point continued from K_h 10 to 10.5',
-                                     f['continued_wall_s'], f['continued_sim_s']))
+    print_rows((Column('', -44), Column('wall [s]', 10), Column('simulated [s]', 12)), [
+        ['transient until within 1e-5 (%s)' % (
+            'converged' if f['transient_converged'] else 'NOT converged'),
+         '%.1f' % f['transient_wall_s'], '%.1f' % f['transient_sim_s']],
+        ['fixed point from the warm start', '%.1f' % f['fixed_point_wall_s'],
+         '%.1f' % f['fixed_point_sim_s']],
+        ['fixed point continued from K_h 10 to 10.5', '%.1f' % f['continued_wall_s'],
+         '%.1f' % f['continued_sim_s']]])
     print('  (the continued point: %d strides, %d of them Newton, the rest its full '
           'Jacobian for the multipliers)' % (f['continued_strides'],
                                              f['continued_newton_strides']))

@@ -1,4 +1,5 @@
-"""`cpgwalk bench`: speed and accuracy of the walker integrator, with a scipy baseline.
+"""`cpgwalk bench`, integrator part: speed and accuracy of the walker integrator, with a
+scipy baseline.
 
 For each case (passive walking at K_h = 0 and K_h = 10 on the default slope) the walk
 starts from the stored fixed point and runs for a fixed simulated time. The reference is
@@ -11,20 +12,37 @@ ratio column is scipy's wall time over ours at the nearest error not worse than 
 All in one process, one core, so the ratios are comparable even on a noisy machine.
 """
 
-import json
 import time
 
 import numpy as np
 
-from walker_sim.loop import stride_map
-from walker_sim.loop.passive_gait import default_initial_state
+from walker_sim.bench.table import Column
+from walker_sim.bench.table import print_table as print_rows
 from walker_sim.core import walker_model as wm
 from walker_sim.core.radau import Radau
 from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams
+from walker_sim.loop import stride_map
+from walker_sim.loop.passive_gait import default_initial_state
 
 
-def _last_stride(ev_t, ev_i, ev_d, ev_y):
+def start_state(params):
+    """The passive gait of ``params`` on the section, settled onto its attractor (three
+    strides at rtol 1e-11 from the stored gait table's state), so that every run of a
+    benchmark starts from the same state."""
+    y0, on_section, _ = default_initial_state(params)
+    if not on_section:
+        raise RuntimeError('bench needs the stored gait table (scripts/make_gait_table.py)')
+    smap = stride_map.StrideMap(params, rtol=1e-11)
+    z = stride_map.reduce_state(y0)
+    for _ in range(3):
+        z, _ = smap(z)
+    return stride_map.full_state(z)
+
+
+def last_stride(ev_t, ev_i, ev_d, ev_y):
+    """(T, S, crossings) of the last stride in an event log: the time and hip travel
+    between the last two upward section crossings, and how many there were."""
     up = [(t, y) for t, i, d, y in zip(ev_t, ev_i, ev_d, ev_y)
           if i == wm.G_SECTION and d > 0]
     if len(up) < 2:
@@ -44,7 +62,7 @@ def run_ours(params, y0, duration, rtol, repeats=3):
         t0 = time.perf_counter()
         res = integ.advance(duration, p)
         best = min(best, time.perf_counter() - t0)
-    T, S, n = _last_stride(res.event_t, res.event_index, res.event_dir, res.event_y)
+    T, S, n = last_stride(res.event_t, res.event_index, res.event_dir, res.event_y)
     return {'wall': best, 'T': T, 'S': S, 'strides': n - 1, 'steps': integ.stats()['steps'],
             'status': res.status}
 
@@ -107,7 +125,7 @@ def run_scipy(params, y0, duration, rtol):
             raise RuntimeError('solve_ivp failed: %s' % sol.message)
     wall = time.perf_counter() - t_start
     # keep only the upward crossings, as for our integrator
-    T, S, n = _last_stride(ev_t, ev_i, ev_d, ev_y)
+    T, S, n = last_stride(ev_t, ev_i, ev_d, ev_y)
     return {'wall': wall, 'T': T, 'S': S, 'strides': n - 1, 'steps': steps, 'status': 0}
 
 
@@ -117,15 +135,7 @@ def _rel(a, b):
 
 def bench_case(kh, duration, our_tols, scipy_tols):
     params = WalkerParams(slope=2.6e-3, hip_stiffness=kh)
-    y0, on_section, _ = default_initial_state(params)
-    if not on_section:
-        raise RuntimeError('bench needs the stored gait table (scripts/make_gait_table.py)')
-    # settle onto the attractor first so every run starts on the same section state
-    smap = stride_map.StrideMap(params, rtol=1e-11)
-    z = stride_map.reduce_state(y0)
-    for _ in range(3):
-        z, _ = smap(z)
-    y0 = stride_map.full_state(z)
+    y0 = start_state(params)
     ref = run_ours(params, y0, duration, 1e-12, repeats=1)
     rows = []
     for tol in our_tols:
@@ -154,46 +164,27 @@ def bench_case(kh, duration, our_tols, scipy_tols):
             'reference_S': ref['S'], 'rows': rows}
 
 
-def main(args):
-    if getattr(args, 'bag', None):
-        from walker_sim.analysis import bench_bag
-        return bench_bag.main_reading(args.bag, getattr(args, 'json', False))
-    quick = getattr(args, 'quick', False)
+def run(quick=False):
+    """Both cases (K_h = 0 and 10), ``quick``: 6 s instead of 30 s and fewer tolerances."""
     duration = 6.0 if quick else 30.0
     our_tols = [1e-6, 1e-8] if quick else [1e-5, 1e-6, 1e-7, 1e-8, 1e-9]
     scipy_tols = [1e-6] if quick else [1e-6, 1e-7, 1e-8]
-    cases = [bench_case(kh, duration, our_tols, scipy_tols) for kh in (0.0, 10.0)]
-    from walker_sim.analysis import bench_graph, bench_loop
-    loop = bench_loop.run(quick)
-    graph = bag = None
-    from walker_sim.analysis import bench_bag
-    if not getattr(args, 'no_graph', False):
-        graph = bench_graph.run(quick)
-        bag = bench_bag.run(quick, plain=graph.pop('_lockstep_run'))
-    if getattr(args, 'json', False):
-        print(json.dumps({'passive': cases, 'closed_loop': loop, 'graph': graph,
-                          'bag': bag}))
-        return 0
+    return [bench_case(kh, duration, our_tols, scipy_tols) for kh in (0.0, 10.0)]
+
+
+COLUMNS = (Column('method', -15), Column('rtol', 8), Column('steps', 10),
+           Column('wall/sim s', 12), Column('x realtime', 10), Column('rel err', 10),
+           Column('strides', 8), Column('scipy/ours at <= error'))
+
+
+def print_table(cases):
     print('Passive walking, slope 2.6e-3 rad, %g s simulated per run; errors relative to '
-          'rtol = 1e-12' % duration)
+          'rtol = 1e-12' % cases[0]['duration'])
     for c in cases:
         print('\nK_h = %g N m/rad (reference T = %.9f s, S = %.9f m)'
               % (c['hip_stiffness'], c['reference_T'], c['reference_S']))
-        print('  %-15s %8s %10s %12s %10s %10s %8s %s' % ('method', 'rtol', 'steps',
-                                                          'wall/sim s', 'x realtime',
-                                                          'rel err', 'strides',
-                                                          'scipy/ours at <= error'))
-        for r in c['rows']:
-            ratio = ('%.1fx (ours at rtol %.0e)' % (r['ratio'], r['matched_rtol'])
-                     if 'ratio' in r else '')
-            print('  %-15s %8.0e %10d %12.3e %10.1f %10.2e %8d %s'
-                  % (r['method'], r['rtol'], r['steps'], r['wall_per_sim_s'],
-                     r['x_realtime'], r['err'], r['strides'], ratio))
-    print()
-    bench_loop.print_table(loop)
-    if graph is not None:
-        print()
-        bench_graph.print_table(graph)
-        print()
-        bench_bag.print_table(bag)
-    return 0
+        print_rows(COLUMNS, [[
+            r['method'], '%.0e' % r['rtol'], '%d' % r['steps'], '%.3e' % r['wall_per_sim_s'],
+            '%.1f' % r['x_realtime'], '%.2e' % r['err'], '%d' % r['strides'],
+            ('%.1fx (ours at rtol %.0e)' % (r['ratio'], r['matched_rtol'])
+             if 'ratio' in r else '')] for r in c['rows']])

@@ -30,16 +30,14 @@ Runs on a shared machine see different load; the layouts are run in turn (not at
 and ``--repeat`` runs the whole round more than once and keeps each layout's best.
 """
 
-import dataclasses
 import json
-import os
-import subprocess
 import sys
-import time
 
-from walker_sim.analysis import bench_loop
+from walker_sim.bench import closed_loop
+from walker_sim.bench.graph_run import cpu_share_text, graph_run
+from walker_sim.bench.table import Column
+from walker_sim.bench.table import print_table as print_rows
 from walker_sim.json_util import json_safe
-from walker_sim.loop import closed_loop as cl
 
 BEFORE = ['--set', 'monitor.latency_source=walker_state',
           '--set', 'walker_sim.min_state_subscribers=1',
@@ -57,27 +55,17 @@ LAYOUTS = (  # (label, extra `cpgwalk run` arguments)
     ('composed', ['--composed']),
 )
 STRIDE_KEYS = ('t_start', 't_end', 'T', 'S', 'W', 'E_exp', 'eta', 'E_m')
+COLUMNS = (Column('layout', -34), Column('steps/s', 9), Column('x realtime', 10),
+           Column('vs before', 9), Column('vs offline', 11), Column('CPU us/st', 9),
+           Column('walker us', 9), Column('misses', 7), Column('same', 6),
+           Column('CPU share of one core', 0, '  '))
 
 
-def _cpgwalk():
-    return os.path.join(os.environ.get('CPGWALK_ROOT', ''), 'scripts', 'cpgwalk')
-
-
-def graph_run(extra, mode, duration, warmup, timeout=900):
-    """One `cpgwalk run --json` on a free domain; its JSON object."""
-    env = dict(os.environ)
-    env.pop('ROS_DOMAIN_ID', None)
-    # a benchmark measures the misses, it does not judge them: no validity threshold
-    cmd = [_cpgwalk(), 'run', '--mode', mode, '--duration', repr(float(duration)),
-           '--set', 'walker_sim.warmup=%r' % float(warmup),
-           '--set', 'walker_sim.max_miss_fraction=1.0', '--json'] + list(extra)
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
+def _run(extra, mode, duration, warmup):
+    """One `cpgwalk run` of a layout; its JSON object."""
     # 5: it walked but missed more deadlines than max_miss_fraction (counted per leg, so
     # a realtime run on a starved machine can pass 100 %): a measurement all the same
-    if r.returncode not in (0, 5):
-        raise RuntimeError('%s failed (%d): %s' % (' '.join(cmd[1:]), r.returncode,
-                                                    r.stderr[-2000:]))
-    return json.loads(r.stdout)
+    return graph_run(mode, duration, warmup, extra, accept=(0, 5))[1]
 
 
 def strides_of(g):
@@ -102,27 +90,6 @@ def lockstep_row(label, g):
             'strides': len(g['strides'])}
 
 
-def offline(duration, warmup):
-    """The offline sampled loop over the same interval: (compiled, per period in Python)
-    sim seconds per wall second, and its strides."""
-    cfg = dataclasses.replace(bench_loop.base_config(), warmup=warmup)
-    y0, _ = cl.initial_walker_state(cfg)
-    # compile (or load from numba's cache) both paths outside the timing: the compiled
-    # loop's first call used to fall inside it (1x real time after a kernel change)
-    cl.run_sampled(cfg, 0.5, y0=y0)
-    cl.run_sampled(cfg, 0.5, y0=y0, reference=True)
-    t0 = time.perf_counter()
-    cl.run_sampled(cfg, duration, y0=y0)
-    w_kernel = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    cl.run_sampled(cfg, duration, y0=y0, reference=True)
-    w_python = time.perf_counter() - t0
-    sim = duration + warmup
-    return {'compiled_x_realtime': sim / w_kernel, 'python_x_realtime': sim / w_python,
-            'compiled_steps_per_second': sim / cfg.control_period / w_kernel,
-            'python_steps_per_second': sim / cfg.control_period / w_python}
-
-
 def run(quick=False, repeat=1, realtime_check=False, duration=None):
     """The rows; ``duration``: closed-loop sim seconds of each run (default 10, quick 3)."""
     d, warmup = (3.0, 1.0) if quick else (10.0, 2.0)
@@ -132,7 +99,7 @@ def run(quick=False, repeat=1, realtime_check=False, duration=None):
     same = {}
     for _ in range(max(1, repeat)):
         for label, extra in LAYOUTS:
-            g = graph_run(extra, 'lockstep', duration, warmup)
+            g = _run(extra, 'lockstep', duration, warmup)
             row = lockstep_row(label, g)
             s = strides_of(g)
             ref = s if ref is None else ref
@@ -145,7 +112,7 @@ def run(quick=False, repeat=1, realtime_check=False, duration=None):
         r['ratio_to_before'] = r['steps_per_second'] / base
         r['same_strides'] = same[r['layout']]
     out = {'sim_seconds': duration + warmup, 'rows': rows,
-           'offline': offline(duration, warmup)}
+           'offline': closed_loop.offline(duration, warmup)}
     for r in rows:
         r['ratio_to_offline_compiled'] = r['x_realtime'] / out['offline']['compiled_x_realtime']
     if realtime_check:
@@ -153,7 +120,7 @@ def run(quick=False, repeat=1, realtime_check=False, duration=None):
         out['realtime'] = []
         # the baseline against the defaults (the 'separate' row), not the next row
         for label, extra in (LAYOUTS[0], ('separate', dict(LAYOUTS)['separate'])):
-            g = graph_run(extra, 'realtime', rt_dur, 1.0)
+            g = _run(extra, 'realtime', rt_dur, 1.0)
             out['realtime'].append({'layout': label, 'sim_seconds': rt_dur + 1.0,
                                     'deadline_misses': g['deadline_misses'],
                                     'round_trip_p99_ms': g['latency_ms']['round_trip_p99'],
@@ -166,21 +133,17 @@ def print_table(res):
     print('Lockstep node graph, paper default (K_h = 10, g_p = 19, h = 1 ms, tau_c = 50 ms), '
           '%g s simulated per run (warm start included); Fast DDS on localhost'
           % res['sim_seconds'])
-    print('  %-34s %9s %10s %9s %11s %9s %9s %7s %6s  %s' % (
-        'layout', 'steps/s', 'x realtime', 'vs before', 'vs offline', 'CPU us/st', 'walker us',
-        'misses', 'same', 'CPU share of one core'))
-    for r in res['rows']:
-        print('  %-34s %9.0f %10.2f %8.2fx %11.3f %9.0f %9.0f %7d %6s  %s' % (
-            r['layout'], r['steps_per_second'], r['x_realtime'], r['ratio_to_before'],
-            r['ratio_to_offline_compiled'], r['cpu_us_per_step'],
-            r['walker_process_cpu_us_per_step'], r['deadline_misses'],
-            'yes' if r['same_strides'] else 'NO', ', '.join(
-                '%s %.0f %%' % (k, 100 * v) for k, v in r['cpu_share'].items())))
+    rows = [[r['layout'], '%.0f' % r['steps_per_second'], '%.2f' % r['x_realtime'],
+             '%.2fx' % r['ratio_to_before'], '%.3f' % r['ratio_to_offline_compiled'],
+             '%.0f' % r['cpu_us_per_step'], '%.0f' % r['walker_process_cpu_us_per_step'],
+             '%d' % r['deadline_misses'], 'yes' if r['same_strides'] else 'NO',
+             cpu_share_text(r['cpu_share'])] for r in res['rows']]
     off = res['offline']
-    print('  %-34s %9.0f %10.2f' % ('offline sampled loop, compiled', off[
-        'compiled_steps_per_second'], off['compiled_x_realtime']))
-    print('  %-34s %9.0f %10.2f' % ('offline, per period in Python', off[
-        'python_steps_per_second'], off['python_x_realtime']))
+    rows += [['offline sampled loop, compiled', '%.0f' % off['compiled_steps_per_second'],
+              '%.2f' % off['compiled_x_realtime']],
+             ['offline, per period in Python', '%.0f' % off['python_steps_per_second'],
+              '%.2f' % off['python_x_realtime']]]
+    print_rows(COLUMNS, rows)
     print('  (same: the strides equal the first run\'s to the bit; vs offline: x realtime over '
           'the compiled offline loop\'s; CPU us/st: CPU time of all the graph\'s processes per '
           'control period, from the first stride to the processes\' end, so it counts the '

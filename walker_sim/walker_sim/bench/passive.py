@@ -34,9 +34,9 @@ are in the README's benchmark section.
 import json
 import time
 
-import numpy as np
-
-from walker_sim.analysis import bench
+from walker_sim.bench.integrator import last_stride, start_state
+from walker_sim.bench.table import Column
+from walker_sim.bench.table import print_table as print_rows
 from walker_sim.core import walker_model as wm
 from walker_sim.core.radau import Radau
 from walker_sim.core.walker_model import WalkerModel
@@ -52,20 +52,6 @@ AFTER = tuple(('after', dict(rtol=r, **AFTER_OPTS)) for r in (2e-5, 1e-5, 5e-6))
 GOAL_X, GOAL_ERR = 500.0, 1e-5
 
 
-def start_state(params):
-    """The settled passive gait on the section, as ``bench.bench_case`` starts from."""
-    from walker_sim.loop import stride_map
-    from walker_sim.loop.passive_gait import default_initial_state
-    y0, on_section, _ = default_initial_state(params)
-    if not on_section:
-        raise RuntimeError('bench needs the stored gait table (scripts/make_gait_table.py)')
-    smap = stride_map.StrideMap(params, rtol=1e-11)
-    z = stride_map.reduce_state(y0)
-    for _ in range(3):
-        z, _ = smap(z)
-    return stride_map.full_state(z)
-
-
 def run_one(params, y0, duration, repeats, **opts):
     model = WalkerModel(params)
     p = model.param_vector()
@@ -77,7 +63,7 @@ def run_one(params, y0, duration, repeats, **opts):
         t0 = time.process_time()
         res = integ.advance(duration, p)
         best = min(best, time.process_time() - t0)
-    T, S, n = bench._last_stride(res.event_t, res.event_index, res.event_dir, res.event_y)
+    T, S, n = last_stride(res.event_t, res.event_index, res.event_dir, res.event_y)
     st = integ.stats()
     return {'wall': best, 'T': T, 'S': S, 'W_g': float(integ.y[wm.W_GROUND]),
             'strides': n - 1, 'steps': st['steps'], 'rejected': st['rejected'],
@@ -122,6 +108,16 @@ def run(quick=False):
     return out
 
 
+#: the integrator's work: steps, rejected steps, Newton failures, Jacobians, f evaluations
+COUNT_COLUMNS = (Column('steps', 7), Column('rej', 5), Column('Nfail', 6), Column('jac', 6),
+                 Column('f evals', 8))
+
+
+def _counts(r):
+    return ['%d' % r[k] for k in ('steps', 'rejected', 'newton_failures', 'jacobians',
+                                  'rhs_evals')]
+
+
 def _opts(o):
     return ', '.join('%s=%s' % (k, ('%g' % v) if isinstance(v, float) else v)
                      for k, v in o.items())
@@ -133,14 +129,12 @@ def print_table(res):
           % (res['duration'], res['reference']['T'], res['reference']['S']))
     print('  (x realtime: simulated seconds per CPU second of the integrating process)')
     w = max(len(_opts(r['opts'])) for r in res['rows'])
-    print('  %-7s %-*s %7s %5s %6s %6s %8s %10s %9s %9s %7s' % (
-        'setting', w, 'Radau options', 'steps', 'rej', 'Nfail', 'jac', 'f evals',
-        'x realtime', 'err T,S', 'err W_g', 'strides'))
-    for r in res['rows']:
-        print('  %-7s %-*s %7d %5d %6d %6d %8d %10.1f %9.1e %9.1e %7d' % (
-            r['label'], w, _opts(r['opts']), r['steps'], r['rejected'],
-            r['newton_failures'], r['jacobians'], r['rhs_evals'], r['x_realtime'], r['err'],
-            r['err_W_g'], r['strides']))
+    print_rows((Column('setting', -7), Column('Radau options', -w)) + COUNT_COLUMNS + (
+        Column('x realtime', 10), Column('err T,S', 9), Column('err W_g', 9),
+        Column('strides', 7)), [
+        [r['label'], _opts(r['opts'])] + _counts(r) + [
+            '%.1f' % r['x_realtime'], '%.1e' % r['err'], '%.1e' % r['err_W_g'],
+            '%d' % r['strides']] for r in res['rows']])
     b, a = res['before'], res['after']
 
     def fig(r):
@@ -166,7 +160,7 @@ def jacobian_comparison(quick=False):
     """The after setting with its analytic Jacobian against the same with forward
     differences (``analytic_jac=False``), at each after tolerance, in one process and
     interleaved (so that both see the same machine load): the rows as :func:`run` makes
-    them. ``python -m walker_sim.analysis.bench_passive [--quick]`` prints them."""
+    them. ``python -m walker_sim.bench.passive [--quick]`` prints them."""
     duration, repeats, params, y0, ref = _case(quick)
     rows = []
     for _, opts in AFTER:
@@ -184,14 +178,11 @@ def jacobian_comparison(quick=False):
 def print_jacobian_comparison(res):
     print('Passive walking, K_h = 10: the after setting with analytic_jac=False (forward '
           'differences) and True, %g s simulated per run' % res['duration'])
-    print('  %-5s %-12s %7s %5s %6s %6s %8s %10s %9s %9s' % (
-        'rtol', 'analytic_jac', 'steps', 'rej', 'Nfail', 'jac', 'f evals', 'x realtime',
-        'err T,S', 'err W_g'))
-    for r in res['rows']:
-        print('  %-5g %-12s %7d %5d %6d %6d %8d %10.1f %9.1e %9.1e' % (
-            r['opts']['rtol'], r['opts']['analytic_jac'], r['steps'], r['rejected'],
-            r['newton_failures'], r['jacobians'], r['rhs_evals'], r['x_realtime'], r['err'],
-            r['err_W_g']))
+    print_rows((Column('rtol', -5), Column('analytic_jac', -12)) + COUNT_COLUMNS + (
+        Column('x realtime', 10), Column('err T,S', 9), Column('err W_g', 9)), [
+        ['%g' % r['opts']['rtol'], str(r['opts']['analytic_jac'])] + _counts(r) + [
+            '%.1f' % r['x_realtime'], '%.1e' % r['err'], '%.1e' % r['err_W_g']]
+        for r in res['rows']])
 
 
 if __name__ == '__main__':

@@ -4,7 +4,7 @@ One command, two measurements at the same time and the same SCHED_FIFO priority:
 
 * the host: ``cyclictest -m -S -p P -i 1000`` (Debian package rt-tests; a thread on each
   CPU, since the graph runs on all of them) when it is installed,
-  else ``analysis.wakeup_probe`` (a thread of our own measuring its clock_nanosleep
+  else ``bench.wakeup_probe`` (a thread of our own measuring its clock_nanosleep
   overshoot at 1 kHz, an upper bound of the host's figure);
 * the graph: ``cpgwalk run --mode realtime --rt-priority P --lock-memory`` for
   ``--duration`` closed-loop seconds at h = 1 ms, walker_sim keeping its per-period timing
@@ -33,17 +33,14 @@ import tempfile
 
 import numpy as np
 
+from walker_sim.bench.graph_run import graph_run
+from walker_sim.bench.table import Column
+from walker_sim.bench.table import lines as table_lines
 from walker_sim.core import loop_timing
 
 GOAL_P99 = 1e-3             # [s] round trip p99
 GOAL_MAX_OVER_HOST = 2e-3   # [s] round trip max at most the host's max plus this
 HIST_US = 20000             # cyclictest histogram range [us]
-
-
-def _cpgwalk():
-    root = os.environ.get('CPGWALK_ROOT') or os.path.dirname(os.path.dirname(
-        os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
-    return os.path.join(root, 'scripts', 'cpgwalk')
 
 
 def _loadavg():
@@ -71,7 +68,7 @@ class Host:
                    '-D', '%ds' % int(math.ceil(duration))]
             self.name = 'cyclictest -m -S -p %d -i 1000 (a thread on each CPU)' % priority
         else:
-            cmd = [sys.executable, '-m', 'walker_sim.analysis.wakeup_probe', '--priority',
+            cmd = [sys.executable, '-m', 'walker_sim.bench.wakeup_probe', '--priority',
                    str(priority), '--duration', repr(float(duration)), '--out', self.npz]
             self.name = 'wakeup_probe (own thread, SCHED_FIFO %d, 1 kHz)' % priority
         self.proc = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT,
@@ -111,67 +108,15 @@ def read_cyclictest(path: str) -> dict:
     return loop_timing.histogram_summary(counts, 1e-6, overflow, maximum, 1e-3)
 
 
-def graph_run(priority, duration, warmup, timing_file, extra=(), on_started=None,
-              timeout=None):
-    """`cpgwalk run` in realtime with the given priority; (exit code, its --json result).
-
-    ``on_started()`` is called when the first stride arrives on /gait/metrics (the loop
-    is closed and running), so that the host's measurement covers the same interval."""
-    from walker_sim.cli import orchestrate
-    env = dict(os.environ)
-    domain = orchestrate.free_domain()
-    env['ROS_DOMAIN_ID'] = str(domain)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    cmd = [_cpgwalk(), 'run', '--mode', 'realtime', '--duration', repr(float(duration)),
-           '--set', 'walker_sim.warmup=%r' % float(warmup),
-           '--set', 'walker_sim.max_miss_fraction=1.0',      # measured here, not judged
-           '--set', 'walker_sim.timing_file=%s' % timing_file, '--json'] + list(extra)
+def _graph(priority, duration, warmup, timing_file, on_started=None):
+    """`cpgwalk run` in realtime with the given priority (0: normal), walker_sim keeping its
+    per-period timing in ``timing_file``; (exit code, its --json result). Its output stays
+    beside the timing file (``.json``, ``.log``)."""
+    extra = ['--set', 'walker_sim.timing_file=%s' % timing_file]
     if priority > 0:
-        cmd += ['--rt-priority', str(priority), '--lock-memory']
-    base = os.path.splitext(timing_file)[0]
-    with open(base + '.json', 'w') as out, open(base + '.log', 'w') as err:
-        proc = subprocess.Popen(cmd, stdout=out, stderr=err, env=env,
-                                start_new_session=True)
-        try:
-            _wait_first_stride(proc, domain, on_started)
-            proc.wait(timeout=timeout)
-        finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGTERM)
-                proc.wait()
-    with open(base + '.json') as fh:
-        text = fh.read()
-    if not text.strip():
-        with open(base + '.log') as fh:
-            raise RuntimeError('cpgwalk run failed (%d): %s' % (proc.returncode,
-                                                                 fh.read()[-2000:]))
-    return proc.returncode, json.loads(text)
-
-
-def _wait_first_stride(proc, domain, on_started) -> None:
-    """Until the run's first stride (then ``on_started()``) or its end."""
-    if on_started is None:
-        return
-    import rclpy
-    from cpg_msgs.msg import GaitMetrics
-    from rclpy.executors import SingleThreadedExecutor
-    from cpgwalk_common.ros.qos import latched_qos
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node('cpgwalk_bench', context=ctx)
-    got = []
-    node.create_subscription(GaitMetrics, '/gait/metrics', got.append, latched_qos())
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    try:
-        while not got and proc.poll() is None:
-            ex.spin_once(timeout_sec=0.1)
-    finally:
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
-    if got:
-        on_started()
+        extra += ['--rt-priority', str(priority), '--lock-memory']
+    return graph_run('realtime', duration, warmup, extra, on_started=on_started,
+                     log_base=os.path.splitext(timing_file)[0], accept=None, timeout=None)
 
 
 def graph_figures(path: str) -> dict:
@@ -210,7 +155,7 @@ def run(duration=600.0, priority=80, warmup=2.0, tool='auto', baseline=False, ke
         host.append(Host(priority, duration + 60.0, work, tool))
     timing_file = os.path.join(work, 'timing.npz')
     try:
-        code, g = graph_run(priority, duration, warmup, timing_file, on_started=start_host)
+        code, g = _graph(priority, duration, warmup, timing_file, on_started=start_host)
     finally:
         hs = host[0].stop() if host else None
     res['host_tool'] = host[0].name if host else None
@@ -222,7 +167,7 @@ def run(duration=600.0, priority=80, warmup=2.0, tool='auto', baseline=False, ke
     res['graph']['walker_deadline_misses'] = g.get('deadline_misses')
     if baseline:
         base_file = os.path.join(work, 'timing_normal.npz')
-        _, gb = graph_run(0, duration, warmup, base_file)
+        _graph(0, duration, warmup, base_file)
         res['baseline'] = graph_figures(base_file)
     res['load_after'] = _loadavg()
     res['goals'] = goals(res)
@@ -239,11 +184,25 @@ def goals(res) -> dict:
                                                           + GOAL_MAX_OVER_HOST)}
 
 
-def table(res) -> str:
-    h = res['graph']['period']
+COLUMNS = (Column('[ms]', -30), Column('p50', 9), Column('p99', 9), Column('p99.9', 9),
+           Column('max', 9), Column('late', 10), Column('too late', 10), Column('n', 9))
+
+
+def _stat_row(name, s):
+    """A statistics row of the table, or the name and '(not measured)'."""
+    if s is None:
+        return [name, '(not measured)']
 
     def ms(x):
-        return '%9.3f' % (1e3 * x) if x == x else '      n/a'
+        return '%.3f' % (1e3 * x) if x == x else 'n/a'
+    return [name, ms(s['p50']), ms(s['p99']), ms(s['p99.9']), ms(s['max']),
+            '%d' % s['late'], '%d' % s['too_late'], '%d' % s['n']]
+
+
+def table(res) -> str:
+    """The text of the result ``res`` of :func:`run`: the statistics side by side, the
+    deadline misses and the goals."""
+    h = res['graph']['period']
     rows = [('host wake-up: %s' % ('cyclictest' if res['host_tool'] and
                                    res['host_tool'].startswith('cyclictest') else 'probe'),
              res['host'])]
@@ -258,16 +217,8 @@ def table(res) -> str:
              % (1e3 * h, res['duration'], res['priority'], res['cpus'],
                 '/'.join('%.2f' % x for x in res['load_before']),
                 '/'.join('%.2f' % x for x in res['load_after'])),
-             'host: %s' % res['host_tool'],
-             '%-30s %9s %9s %9s %9s %10s %10s %9s' % ('[ms]', 'p50', 'p99', 'p99.9', 'max',
-                                                       'late', 'too late', 'n')]
-    for name, s in rows:
-        if s is None:
-            lines.append('%-30s (not measured)' % name)
-            continue
-        lines.append('%-30s %s %s %s %s %10d %10d %9d' % (
-            name, ms(s['p50']), ms(s['p99']), ms(s['p99.9']), ms(s['max']), s['late'],
-            s['too_late'], s['n']))
+             'host: %s' % res['host_tool']]
+    lines += table_lines(COLUMNS, [_stat_row(name, s) for name, s in rows], indent='')
     lines.append('late: above 20 %% of the period (%.3g ms); too late: above one period '
                  '(%.3g ms); the graph\'s latencies pool both legs' % (0.2e3 * h, 1e3 * h))
     lines.append('deadline misses: %d of %d closed-loop leg-periods%s' % (

@@ -19,7 +19,7 @@ import shutil
 import tempfile
 import time
 
-from walker_sim.analysis.bench_graph import graph_run
+from walker_sim.bench.graph_run import graph_run
 
 
 def build_long_bag(src, dst, reps):
@@ -44,16 +44,17 @@ def build_long_bag(src, dst, reps):
 
 
 def run(quick=False, plain=None):
-    from walker_sim.bag import tools
+    """The recording part; ``plain``: a lockstep run of the same length already made (the
+    graph part's), else one is made here."""
     from walker_sim.bag.reader import BagReader
     dur, warm = (3.0, 1.0) if quick else (10.0, 2.0)
     sim = dur + warm
     tmp = tempfile.mkdtemp(prefix='cpgwalk-bench-bag-')
     try:
         if plain is None:
-            plain = graph_run('lockstep', dur, warm)
+            _, plain = graph_run('lockstep', dur, warm)
         bag = os.path.join(tmp, 'run')
-        rec = graph_run('lockstep', dur, warm, record=bag)
+        _, rec = graph_run('lockstep', dur, warm, record=bag)
         x_plain = float(plain['walker_sim']['x_realtime'])
         x_rec = float(rec['walker_sim']['x_realtime'])
         size = sum(os.path.getsize(f) for f in BagReader(bag).files)

@@ -7,7 +7,7 @@ in its own process, so no other Python thread holds the interpreter lock. The Py
 around the sleep add a few microseconds that cyclictest (C) does not have: the probe's
 figures are an upper bound of the host's.
 
-    python -m walker_sim.analysis.wakeup_probe --priority 80 --duration 60 --out probe.npz
+    python -m walker_sim.bench.wakeup_probe --priority 80 --duration 60 --out probe.npz
 """
 
 import argparse

@@ -517,20 +517,8 @@ def cmd_bag(args):
 
 
 def cmd_bench(args):
-    if args.target == 'realtime':
-        from walker_sim.analysis import bench_realtime
-        return bench_realtime.main(args)
-    if args.lockstep:
-        from walker_sim.analysis import bench_lockstep
-        return bench_lockstep.main(args)
-    if args.passive:
-        from walker_sim.analysis import bench_passive
-        return bench_passive.main(args)
-    if getattr(args, 'figures', False):
-        from walker_sim.analysis import bench_figures
-        return bench_figures.main(args)
-    from walker_sim.analysis import bench
-    return bench.main(args)
+    from walker_sim import bench
+    return bench.run(args)
 
 
 def _interruptible():
@@ -841,31 +829,11 @@ def _add_bag(sub):
 
 
 def _add_bench(sub):
+    from walker_sim import bench
     p = sub.add_parser('bench', help='integrator speed and accuracy against scipy Radau; '
                                      '`bench realtime`: the graph\'s realtime timing beside '
                                      'the host\'s wake-up latency')
-    p.add_argument('target', nargs='?', choices=('integrator', 'realtime'),
-                   default='integrator', help='what to measure (default integrator)')
-    from walker_sim.analysis import bench_realtime_cli
-    bench_realtime_cli.add_arguments(p)
-    p.add_argument('--quick', action='store_true', help='short runs (for tests)')
-    p.add_argument('--no-graph', action='store_true', help='skip the node-graph part')
-    p.add_argument('--bag', metavar='DIR',
-                   help='only the bag-reading part, on this bag: bag info, metrics and '
-                        'export by the older path and by the current one, with ratios')
-    p.add_argument('--lockstep', action='store_true',
-                   help='only the lockstep graph: separate processes before/after, composed, '
-                        'and the offline loop (analysis/bench_lockstep.py)')
-    p.add_argument('--passive', action='store_true',
-                   help='only passive walking at K_h = 10, integrator settings before and '
-                        'after (analysis/bench_passive.py)')
-    p.add_argument('--repeat', type=_int_at_least('--repeat', 1), default=1,
-                   help='with --lockstep: rounds of runs, the best of each kept (default 1)')
-    p.add_argument('--realtime-check', action='store_true',
-                   help='with --lockstep: a short realtime run before and after')
-    p.add_argument('--figures', action='store_true', help='the figures part alone: a fixed '
-                   'point against its transient, the figure set on 1 and 2 workers')
-    p.add_argument('--json', action='store_true')
+    bench.add_arguments(p)
     p.set_defaults(func=cmd_bench)
 
 

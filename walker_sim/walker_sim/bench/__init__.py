@@ -1,0 +1,35 @@
+"""The benchmarks behind `cpgwalk bench`: one module per benchmark, beside the analyses.
+
+Entry points: :func:`add_arguments` puts the options on a parser, :func:`run` runs the
+benchmark they select and returns the exit code. Which module runs:
+
+* (default) :mod:`.suite`: the integrator against scipy (:mod:`.integrator`), the closed
+  loop (:mod:`.closed_loop`), the node graph (:mod:`.graph`) and recording
+  (:mod:`.recording`); ``--bag DIR``: only reading that bag (:mod:`.recording`);
+* ``--lockstep``: :mod:`.lockstep`; ``--passive``: :mod:`.passive`; ``--figures``:
+  :mod:`.figures`; ``realtime``: :mod:`.realtime` (with :mod:`.wakeup_probe`).
+
+Shared by them: :mod:`.graph_run` starts a `cpgwalk run` for a benchmark and returns its
+result, :mod:`.table` prints the tables. The graph is started as a subprocess of
+``scripts/cpgwalk run``; nothing here imports the command line (walker_sim.cli).
+"""
+
+from walker_sim.bench.arguments import add_arguments
+
+
+def run(args) -> int:
+    """The benchmark ``args`` (from :func:`add_arguments`) select; its exit code."""
+    if args.target == 'realtime':
+        from walker_sim.bench import realtime as chosen
+    elif args.lockstep:
+        from walker_sim.bench import lockstep as chosen
+    elif args.passive:
+        from walker_sim.bench import passive as chosen
+    elif getattr(args, 'figures', False):
+        from walker_sim.bench import figures as chosen
+    else:
+        from walker_sim.bench import suite as chosen
+    return chosen.main(args)
+
+
+__all__ = ['add_arguments', 'run']
