@@ -68,8 +68,7 @@ def test_run_hands_the_arguments_to_the_benchmark_they_name(monkeypatch, argv, m
 
 def _stand_in(tmp_path, monkeypatch, code, stdout):
     """A scripts/cpgwalk that writes its arguments to argv.txt and its ROS_DOMAIN_ID to
-    domain.txt, prints ``stdout`` and
-    exits with ``code``."""
+    domain.txt, prints ``stdout`` and exits with ``code``."""
     script = tmp_path / 'scripts' / 'cpgwalk'
     script.parent.mkdir()
     script.write_text('#!/bin/sh\nprintf "%%s\\n" "$@" > %s/argv.txt\necho "$ROS_DOMAIN_ID" '
