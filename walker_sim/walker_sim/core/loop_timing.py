@@ -6,7 +6,7 @@ for each leg the latencies of the command it applied (``command_buffer.Latency``
 published -> received by the CPG, command published -> received by the walker, and the
 round trip) and whether it was fresh or held (a deadline miss). Preallocated arrays, one
 store per value per period, written to an ``.npz`` when the node ends; the benchmark
-(``analysis.bench_realtime``) summarises them with :func:`summary`. The parameter that asks
+(``bench.realtime``) summarises them with :func:`summary`. The parameter that asks
 for the record is :class:`LoopTimingOptions`; :func:`recorder` makes it (or :class:`NoTiming`).
 
 Times are in seconds; NaN where nothing was measured (a held command, a command of the
