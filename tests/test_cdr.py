@@ -1,4 +1,4 @@
-"""The loop's two messages as CDR bytes (cpgwalk_common.cdr) against rclpy's own
+"""The loop's two messages as CDR bytes (cpgwalk_common.codec.cdr) against rclpy's own
 serialisation, both ways: the same values to the bit, for many shapes of message."""
 
 import math
@@ -9,7 +9,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
-from cpgwalk_common import cdr  # noqa: E402
+from cpgwalk_common.codec import cdr  # noqa: E402
 
 
 def _bits(x):

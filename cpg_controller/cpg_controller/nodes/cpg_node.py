@@ -26,8 +26,9 @@ from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import PAPER_RUN, CpgParams
 from cpg_controller.core.ramp import LiveParams, ramp_samples
 from cpg_controller.node_options import CpgNodeOptions
+from cpgwalk_common import realtime
+from cpgwalk_common.codec import cdr
 from cpgwalk_common.ros import params as ros_params
-from cpgwalk_common import cdr, realtime
 from cpgwalk_common.ros.lifecycle import ManagedController
 from cpgwalk_common.ros.node_main import run_node
 from cpgwalk_common.ros.qos import latched_qos, sample_qos

@@ -52,7 +52,8 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from cpg_controller.core.cpg_core import HIP_MOMENT_SIGN
-from cpgwalk_common import cdr, exit_codes
+from cpgwalk_common import exit_codes
+from cpgwalk_common.codec import cdr
 from cpgwalk_common.ros import params as ros_params
 from cpgwalk_common.ros.lifecycle import ManagedController
 from cpgwalk_common.ros.node_main import run_node
