@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from conftest import cli
-from walker_sim.bag import cdr
-from walker_sim.bag.bulk import BulkReader, read_summary
-from walker_sim.bag.reader import BagReader, flatten
+from cpgwalk_common.codec import cdr, msgdef
+from walker_sim.bag import columns
+from walker_sim.bag.bulk import BulkReader
+from walker_sim.bag.reader import BagReader, flatten, read_summary
 from walker_sim.bag.writer import BagWriter, qos_dict
 
 H = 1e-3
@@ -160,7 +161,6 @@ def test_layout_offsets_match_rclpy_and_rosbags_deserialization(bag):
     from sensor_msgs.msg import JointState
     d, sent = bag
     store = get_typestore(Stores.ROS2_JAZZY)
-    from walker_sim.bag import msgdef
     store.register(get_types_from_msg(
         open(msgdef.find_msg_file('cpg_msgs', 'WalkerState')).read(),
         'cpg_msgs/msg/WalkerState'))
@@ -169,8 +169,8 @@ def test_layout_offsets_match_rclpy_and_rosbags_deserialization(bag):
         data = sent[topic][5]
         lay = cdr.layout_of(typ, msgdef.definition(typ), data)
         rows = np.frombuffer(b''.join(sent[topic][:50]), np.uint8).reshape(50, -1)
-        assert lay.matches(rows).all()
-        cols = lay.columns(rows)
+        assert columns.matches(lay, rows).all()
+        cols = columns.columns(lay, rows)
         ours = {k: v[5].item() for k, v in cols.items()}
         ref = deserialize_message(data, cls)
         rb = store.deserialize_cdr(data, typ)

@@ -9,8 +9,21 @@ chunks), in file order:
   file has them too) give, per channel, the offset of every message inside the chunk as
   one numpy array; a chunk holding no wanted channel is not decompressed at all;
 * the messages of a wanted channel are gathered as rows of one ``uint8`` array per chunk,
-  checked against the topic's fixed CDR layout (:mod:`walker_sim.bag.cdr`, computed from
-  the schema stored in the bag and the first message) and decoded as numpy columns.
+  checked against the topic's fixed CDR layout (:func:`cpgwalk_common.codec.cdr.layout_of`,
+  computed from the schema stored in the bag and the first message) and decoded as numpy
+  columns (:mod:`walker_sim.bag.columns`).
+
+Why the data section's records are located here and not by the mcap library: the library
+parses every record of a chunk, and every entry of a message index, into a Python object
+(several microseconds each), which is what the numpy gather avoids. ``scripts/bench_mcap.py
+BAG`` reads the same topics both ways, checks the tables are equal and prints the ratio: on
+a 10-minute bag of the paper's run (3.2 million messages, 239 MB) reading /walker/state took
+4.1 s of CPU here and 42.7 s through ``mcap.reader.make_reader(...).iter_messages``
+(10.4x; /joint_states 2.9 s against 39.9 s). What is not per message is the library's: the
+summary (:func:`walker_sim.bag.reader.summary_of`), the Schema and Channel records, and
+chunk decompression with its CRC check; only the framing (opcode, length) of the
+top-level records and of the records inside a chunk, a chunk's message indexes and the
+heads of its Message records are read here.
 
 A topic whose messages do not all share one layout (a MarkerArray, diagnostics, or a
 layout that changes mid-bag) is decoded message by message with its schema instead, so
@@ -22,58 +35,34 @@ note in :attr:`BulkReader.damage`, as the per-message reader does.
 """
 
 import dataclasses
+import io
 import os
 import struct
-import zlib
 from typing import Dict, Iterable, List, Optional, Tuple
 
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.stream_reader import CRCValidationError
 import numpy as np
 
-from walker_sim.bag import cdr
-from walker_sim.bag.reader import MCAP_MAGIC, TopicInfo, check_mcap, flatten
+from cpgwalk_common.codec import cdr
+from walker_sim.bag import columns
+from walker_sim.bag.reader import MCAP_MAGIC, TopicInfo, check_mcap, flatten, summary_of
 from walker_sim.bag.writer import BagError
 
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_MESSAGE_INDEX = \
-    0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07
-OP_DATA_END = 0x0F
+# the opcodes the walk looks at, as plain ints (compared per record)
+OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_MESSAGE_INDEX, OP_DATA_END = (
+    int(op) for op in (Opcode.FOOTER, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE,
+                       Opcode.CHUNK, Opcode.MESSAGE_INDEX, Opcode.DATA_END))
 #: bytes of a Message record before its data: opcode, length, channel, sequence, 2 times
 MESSAGE_HEAD = 1 + 8 + 2 + 4 + 8 + 8
 
 
-@dataclasses.dataclass
-class Schema:
-    id: int
-    name: str
-    encoding: str
-    data: bytes
-
-
-@dataclasses.dataclass
-class Channel:
-    id: int
-    schema_id: int
-    topic: str
-    message_encoding: str
-
-
-def _string(buf, pos) -> Tuple[str, int]:
-    n = struct.unpack_from('<I', buf, pos)[0]
-    return bytes(buf[pos + 4:pos + 4 + n]).decode(), pos + 4 + n
-
-
-def _parse_schema(buf, pos) -> Schema:
-    sid = struct.unpack_from('<H', buf, pos)[0]
-    name, pos = _string(buf, pos + 2)
-    enc, pos = _string(buf, pos)
-    n = struct.unpack_from('<I', buf, pos)[0]
-    return Schema(sid, name, enc, bytes(buf[pos + 4:pos + 4 + n]))
-
-
-def _parse_channel(buf, pos) -> Channel:
-    cid, sid = struct.unpack_from('<HH', buf, pos)
-    topic, pos = _string(buf, pos + 4)
-    enc, pos = _string(buf, pos)
-    return Channel(cid, sid, topic, enc)
+def _definition_record(op, body):
+    """The Schema or Channel record (mcap's record classes) whose body is ``body``."""
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Channel, Schema
+    return (Schema if op == OP_SCHEMA else Channel).read(ReadDataStream(io.BytesIO(body)))
 
 
 @dataclasses.dataclass
@@ -105,7 +94,8 @@ class Table:
 class _TopicAcc:
     """What one wanted topic collects over the chunks."""
 
-    def __init__(self, channel: Channel, schema: Optional[Schema], fields, each=False):
+    def __init__(self, channel, schema, fields, each=False):
+        # channel, schema: mcap's Channel and Schema records (schema None when missing)
         self.channel = channel
         self.schema = schema
         self.fields = fields
@@ -134,7 +124,7 @@ class _TopicAcc:
                 try:
                     self.layout = cdr.layout_of(self.schema.name, self.schema.data.decode(),
                                                 first)
-                except cdr.NotFixed as e:
+                except cdr.CdrError as e:     # NotFixed among them
                     self.fixed, self.why = False, str(e)
             if self.fixed:
                 L = self.layout.length
@@ -142,9 +132,9 @@ class _TopicAcc:
                     self.fixed, self.why = False, 'messages of different lengths'
                 else:
                     if self.plan is None:
-                        self.plan = self.layout.plan(self.fields)
+                        self.plan = columns.plan(self.layout, self.fields)
                     sub = buf[start[:, None] + self.plan[0]]
-                    ok, cols = self.layout.decode(sub, self.plan)
+                    ok, cols = columns.decode(self.layout, sub, self.plan)
                     if not ok.all():
                         self.fixed, self.why = False, 'messages of different layouts'
                     else:
@@ -242,8 +232,8 @@ class BulkReader:
              ) -> Dict[str, Table]:
         """{topic: Table} for the wanted topics present in the bag (``fields``: per topic,
         the only columns wanted)."""
-        self.schemas: Dict[int, Schema] = {}
-        self.channels: Dict[int, Channel] = {}
+        self.schemas: Dict[int, object] = {}        # mcap Schema records by id
+        self.channels: Dict[int, object] = {}       # mcap Channel records by id
         self.topics, self.damage = {}, []
         self.chunks = self.chunks_decompressed = 0
         want = set(topics)
@@ -280,35 +270,27 @@ class BulkReader:
     def _read_file(self, path, want, fields, acc):
         with open(path, 'rb') as fh:
             data = memoryview(fh.read())
-        self.summary_channels = self._summary_channels(data)
+        self.summary_channels = self._summary_channels(path)
         self._walk(path, data, want, fields, acc)
 
-    def _summary_channels(self, buf) -> bool:
-        """Schemas and channels from the file's summary section, when it has one (the
-        footer, at the end before the closing magic, says where it starts)."""
-        n = len(buf)
-        foot = n - len(MCAP_MAGIC) - 29
-        if foot < len(MCAP_MAGIC) or bytes(buf[n - len(MCAP_MAGIC):]) != MCAP_MAGIC or \
-                buf[foot] != OP_FOOTER:
+    def _summary_channels(self, path) -> bool:
+        """Schemas and channels from the file's summary section (read with the mcap
+        library), when it has one that lists channels."""
+        summary = summary_of(path)
+        if summary is None or not summary.channels:
             return False
-        start = struct.unpack_from('<Q', buf, foot + 9)[0]
-        if not start or start >= foot:
-            return False
-        pos, found = start, False
-        while pos + 9 <= foot:
-            op = buf[pos]
-            ln = struct.unpack_from('<Q', buf, pos + 1)[0]
-            if pos + 9 + ln > foot:
-                return False
-            if op == OP_SCHEMA:
-                sc = _parse_schema(buf, pos + 9)
-                self.schemas[sc.id] = sc
-            elif op == OP_CHANNEL:
-                c = _parse_channel(buf, pos + 9)
-                self.channels[c.id] = c
-                found = True
-            pos += 9 + ln
-        return found
+        self.schemas.update(summary.schemas)
+        self.channels.update(summary.channels)
+        return True
+
+    def _definition(self, op, buf, body, ln):
+        """A Schema or Channel record (body at ``body``, ``ln`` bytes) of ``buf`` noted."""
+        try:
+            rec = _definition_record(op, bytes(buf[body:body + ln]))
+        except (McapError, struct.error, ValueError) as e:
+            raise _Damaged('a %s record does not parse (%s)'
+                           % ('schema' if op == OP_SCHEMA else 'channel', e)) from None
+        (self.schemas if op == OP_SCHEMA else self.channels)[rec.id] = rec
 
     def _walk(self, path, buf, want, fields, acc):
         """The top-level records in file order: definitions at once, then the chunks
@@ -349,12 +331,12 @@ class BulkReader:
                     .reshape(cnt, 2)
             elif op == OP_CHUNK:
                 items.append(('chunk', buf[body:body + ln], {}))
-            elif op == OP_SCHEMA:
-                sc = _parse_schema(buf, body)
-                self.schemas[sc.id] = sc
-            elif op == OP_CHANNEL:
-                c = _parse_channel(buf, body)
-                self.channels[c.id] = c
+            elif op in (OP_SCHEMA, OP_CHANNEL):
+                try:
+                    self._definition(op, buf, body, ln)
+                except _Damaged as e:
+                    damage.append(str(e))
+                    return items
             elif op == OP_MESSAGE:           # a message outside any chunk
                 items.append(('msg', pos))
             elif op in (OP_DATA_END, OP_FOOTER):
@@ -476,39 +458,31 @@ class BulkReader:
             ln = struct.unpack_from('<Q', data, pos + 1)[0]
             if pos + 9 + ln > end:
                 raise _Damaged('a record inside a chunk ends past its place')
-            if op == OP_SCHEMA:
-                sc = _parse_schema(data, pos + 9)
-                self.schemas[sc.id] = sc
-            elif op == OP_CHANNEL:
-                c = _parse_channel(data, pos + 9)
-                self.channels[c.id] = c
+            if op in (OP_SCHEMA, OP_CHANNEL):
+                self._definition(op, data, pos + 9, ln)
             elif op == OP_MESSAGE:
                 return True
             pos += 9 + ln
         return False
 
     def _decompress(self, body) -> bytes:
-        # the chunk's header: start, end, uncompressed size, crc, compression
-        usize, crc = struct.unpack_from('<QI', body, 16)
-        comp, p = _string(body, 28)
-        rlen = struct.unpack_from('<Q', body, p)[0]
-        records = body[p + 8:p + 8 + rlen]
-        if len(records) != rlen:
-            raise _Damaged('a chunk is shorter than its header says')
-        if comp == '':
-            data = bytes(records)
-        elif comp == 'zstd':
-            import zstandard
-            data = zstandard.ZstdDecompressor().decompress(records, max_output_size=usize)
-        elif comp == 'lz4':
-            import lz4.frame
-            data = lz4.frame.decompress(bytes(records))
-        else:
-            raise _Damaged('a chunk compressed with %r, which is not supported' % comp)
-        if len(data) != usize:
-            raise _Damaged('a chunk decompresses to %d bytes, not %d' % (len(data), usize))
-        if self.validate_crcs and crc and zlib.crc32(data) != crc:
-            raise _Damaged('a chunk fails its CRC check')
+        """The records of a chunk (its record body ``body``), decompressed and checked
+        against the chunk's CRC by the mcap library."""
+        from mcap.data_stream import ReadDataStream
+        from mcap.records import Chunk
+        from mcap.stream_reader import get_chunk_data_stream
+        try:
+            chunk = Chunk.read(ReadDataStream(io.BytesIO(body)))
+            stream, size = get_chunk_data_stream(chunk, validate_crc=self.validate_crcs)
+            data = stream.read(size)
+        except CRCValidationError:
+            raise _Damaged('a chunk fails its CRC check') from None
+        except Exception as e:     # the decompressors' own errors (zstd, lz4) among them
+            raise _Damaged('a chunk does not decompress (%s: %s)'
+                           % (type(e).__name__, e)) from None
+        if len(data) != chunk.uncompressed_size:
+            raise _Damaged('a chunk decompresses to %d bytes, not %d'
+                           % (len(data), chunk.uncompressed_size))
         return data
 
     def _walk_chunk(self, data) -> Dict[int, np.ndarray]:
@@ -521,12 +495,8 @@ class BulkReader:
             ln = struct.unpack_from('<Q', data, pos + 1)[0]
             if pos + 9 + ln > n:
                 raise _Damaged('a record inside a chunk ends past the chunk')
-            if op == OP_SCHEMA:
-                s = _parse_schema(data, pos + 9)
-                self.schemas[s.id] = s
-            elif op == OP_CHANNEL:
-                c = _parse_channel(data, pos + 9)
-                self.channels[c.id] = c
+            if op in (OP_SCHEMA, OP_CHANNEL):
+                self._definition(op, data, pos + 9, ln)
             elif op == OP_MESSAGE and not have_index:
                 cid = struct.unpack_from('<H', data, pos + 9)[0]
                 log = struct.unpack_from('<Q', data, pos + 15)[0]
@@ -537,63 +507,3 @@ class BulkReader:
 
 class _Damaged(Exception):
     pass
-
-
-OP_STATISTICS = 0x0B
-
-
-def read_summary(path: str) -> Optional[dict]:
-    """What ``bag info`` needs from an MCAP file's summary section, read from its end
-    (footer, then the summary: schemas, channels, statistics), without touching the data:
-    {'message_count', 'start_ns', 'end_ns', 'chunk_count', 'topics': {topic: {'type',
-    'count'}}}; None when the file has no summary or no statistics (a recording that did
-    not finish)."""
-    size = os.path.getsize(path)
-    tail = len(MCAP_MAGIC) + 29
-    if size < len(MCAP_MAGIC) + tail:
-        return None
-    with open(path, 'rb') as fh:
-        fh.seek(size - tail)
-        foot = fh.read(tail)
-        if foot[-len(MCAP_MAGIC):] != MCAP_MAGIC or foot[0] != OP_FOOTER:
-            return None
-        start = struct.unpack_from('<Q', foot, 9)[0]
-        if not start or start >= size - tail:
-            return None
-        fh.seek(start)
-        buf = fh.read(size - tail - start)
-    schemas, channels, stats = {}, {}, None
-    pos = 0
-    while pos + 9 <= len(buf):
-        op = buf[pos]
-        ln = struct.unpack_from('<Q', buf, pos + 1)[0]
-        if pos + 9 + ln > len(buf):
-            return None
-        body = pos + 9
-        if op == OP_SCHEMA:
-            sc = _parse_schema(buf, body)
-            schemas[sc.id] = sc
-        elif op == OP_CHANNEL:
-            c = _parse_channel(buf, body)
-            channels[c.id] = c
-        elif op == OP_STATISTICS:
-            count, _, _, _, _, chunks, t0, t1 = struct.unpack_from('<QHIIIIQQ', buf, body)
-            p = body + struct.calcsize('<QHIIIIQQ')
-            mlen = struct.unpack_from('<I', buf, p)[0]
-            per = {}
-            for q in range(p + 4, p + 4 + mlen, 10):
-                cid, cnt = struct.unpack_from('<HQ', buf, q)
-                per[cid] = cnt
-            stats = (count, chunks, t0, t1, per)
-        pos = body + ln
-    if stats is None:
-        return None
-    count, chunks, t0, t1, per = stats
-    topics = {}
-    for cid, c in channels.items():
-        sch = schemas.get(c.schema_id)
-        t = topics.setdefault(c.topic, {'type': sch.name if sch else '?', 'count': 0})
-        t['count'] += int(per.get(cid, 0))
-    return {'message_count': int(count), 'start_ns': int(t0) if count else None,
-            'end_ns': int(t1) if count else None, 'chunk_count': int(chunks),
-            'topics': topics}

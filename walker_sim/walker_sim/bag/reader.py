@@ -57,6 +57,48 @@ def check_mcap(path: str) -> None:
                        'record (opcode 0x%02x instead of 0x01)' % (path, head[n]))
 
 
+def summary_of(path: str):
+    """The MCAP summary section of the file (mcap's ``Summary``: schemas, channels,
+    statistics, chunk indexes), read from its end with the mcap library; None when there is
+    none: a file that does not end with the MCAP magic (a recording that did not finish),
+    whose footer says it has no summary, or whose summary does not parse."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+    n = len(MCAP_MAGIC)
+    with open(path, 'rb') as fh:
+        size = fh.seek(0, os.SEEK_END)
+        if size < 2 * n + 1:
+            return None
+        fh.seek(size - n)
+        if fh.read(n) != MCAP_MAGIC:
+            return None
+        fh.seek(0)
+        try:
+            return make_reader(fh).get_summary()
+        except (McapError, OSError, ValueError, struct.error):
+            return None
+
+
+def read_summary(path: str) -> Optional[dict]:
+    """What ``bag info`` needs from the file's summary (:func:`summary_of`), without
+    touching the data: {'message_count', 'start_ns', 'end_ns', 'chunk_count', 'topics':
+    {topic: {'type', 'count'}}}; None when the file has no summary or no statistics."""
+    summary = summary_of(path)
+    if summary is None or summary.statistics is None:
+        return None
+    st = summary.statistics
+    topics = {}
+    for cid, c in summary.channels.items():
+        sch = summary.schemas.get(c.schema_id)
+        t = topics.setdefault(c.topic, {'type': sch.name if sch else '?', 'count': 0})
+        t['count'] += int(st.channel_message_counts.get(cid, 0))
+    count = st.message_count
+    return {'message_count': int(count),
+            'start_ns': int(st.message_start_time) if count else None,
+            'end_ns': int(st.message_end_time) if count else None,
+            'chunk_count': int(st.chunk_count), 'topics': topics}
+
+
 def _file_order(name: str):
     """rosbag2 names the files of a bag <name>_0.mcap, <name>_1.mcap, ...: numeric order."""
     return [int(p) if p.isdigit() else p for p in re.split(r'(\d+)', name)]
@@ -246,7 +288,6 @@ class BagReader:
         return out
 
     def _info_from_summary(self) -> Optional[dict]:
-        from walker_sim.bag.bulk import read_summary
         sums = [read_summary(f) for f in self.files]
         if any(x is None for x in sums):
             return None

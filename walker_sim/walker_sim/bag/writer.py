@@ -16,7 +16,7 @@ from typing import Dict, List
 
 import yaml
 
-from walker_sim.bag import msgdef
+from cpgwalk_common.codec import msgdef
 
 INFINITE = {'sec': 9223372036, 'nsec': 854775807}   # rmw's RMW_DURATION_INFINITE
 COMPRESSIONS = ('none', 'zstd', 'lz4')

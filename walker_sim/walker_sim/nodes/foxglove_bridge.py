@@ -4,8 +4,8 @@ The ``foxglove-sdk`` package serves the Foxglove WebSocket protocol; this node g
 one channel per topic (``topics``, by default the stick figure and ``/tf_static``, joint
 states, walker state, commands, CPG states, metrics, crossings, diagnostics, ``/clock``)
 as it appears in the graph: message encoding ``cdr``, schema ``ros2msg`` with the type's
-full concatenated definition (as in the bags, ``walker_sim.bag.msgdef``), so Foxglove
-decodes every message itself. Raw subscriptions (the CDR bytes go out undeserialized)
+full concatenated definition (as in the bags, ``cpgwalk_common.codec.msgdef``), so
+Foxglove decodes every message itself. Raw subscriptions (the CDR bytes go out undeserialized)
 with the QoS the publishers offer, as the recorder subscribes; a latched topic
 (``/tf_static``, the crossings) comes with its history, and the bridge keeps that history
 and sends it again whenever a client subscribes to the channel (a latched message, such as
@@ -25,9 +25,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from cpgwalk_common.codec import msgdef
 from cpgwalk_common.ros import params as ros_params
 from cpgwalk_common.ros.node_main import run_node
-from walker_sim.bag import msgdef
 from walker_sim.node_options import FoxgloveOptions
 from walker_sim.nodes.recorder_node import message_class
 
