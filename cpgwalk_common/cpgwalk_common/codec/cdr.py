@@ -51,14 +51,13 @@ CDR_LE = ENCAPSULATION_LE[:2]
 WALKER_JOINT_NAMES = ('left_hip', 'right_hip')
 _HEADER = 4
 
-#: primitive type -> (struct code, numpy dtype (little endian), size [bytes]); CDR aligns
+#: primitive type -> (numpy dtype of its little-endian bytes, size [bytes]); CDR aligns
 #: each to its size
 PRIMITIVES = {
-    'bool': ('?', '?', 1), 'byte': ('B', 'u1', 1), 'char': ('B', 'u1', 1),
-    'uint8': ('B', 'u1', 1), 'int8': ('b', 'i1', 1), 'int16': ('h', '<i2', 2),
-    'uint16': ('H', '<u2', 2), 'int32': ('i', '<i4', 4), 'uint32': ('I', '<u4', 4),
-    'int64': ('q', '<i8', 8), 'uint64': ('Q', '<u8', 8), 'float32': ('f', '<f4', 4),
-    'float64': ('d', '<f8', 8)}
+    'bool': ('?', 1), 'byte': ('u1', 1), 'char': ('u1', 1), 'uint8': ('u1', 1),
+    'int8': ('i1', 1), 'int16': ('<i2', 2), 'uint16': ('<u2', 2), 'int32': ('<i4', 4),
+    'uint32': ('<u4', 4), 'int64': ('<i8', 8), 'uint64': ('<u8', 8),
+    'float32': ('<f4', 4), 'float64': ('<f8', 8)}
 
 
 class Stamp(NamedTuple):
@@ -407,7 +406,7 @@ class _Walk:
         return struct.unpack_from('<I', cur.buf, start)[0]
 
     def primitive(self, typ, name):
-        _, dt, size = PRIMITIVES[typ]
+        dt, size = PRIMITIVES[typ]
         self.cur.align(size)
         self.names.append(name)
         self.order.append(name)

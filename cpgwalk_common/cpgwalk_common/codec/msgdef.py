@@ -101,7 +101,8 @@ def type_key(name: str) -> str:
 
 
 def split_type(name: str):
-    """'sensor_msgs/msg/JointState' or 'sensor_msgs/JointState' -> ('sensor_msgs', 'JointState')."""
+    """('sensor_msgs', 'JointState') for 'sensor_msgs/msg/JointState' or
+    'sensor_msgs/JointState'; ValueError for any other form."""
     parts = name.split('/')
     if len(parts) == 3 and parts[1] == 'msg':
         return parts[0], parts[2]

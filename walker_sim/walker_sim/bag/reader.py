@@ -6,8 +6,9 @@ it, with a warning) or an ``.mcap`` file directly (which may have no summary). A
 that is not MCAP at all (empty, other magic bytes) is a :class:`BagError` at once. It
 reads the files front to back with mcap's streaming reader, so a truncated file yields
 every message of its complete chunks and then sets :attr:`BagReader.warning`, rather
-than failing. Messages are decoded with the
-``ros2msg`` schemas stored in the file (no ROS message packages needed).
+than failing. Messages are decoded with the ``ros2msg`` schemas stored in the file (no
+ROS message packages needed). ``bag info`` reads only each file's summary section
+(:func:`read_summary`, through mcap's seeking reader) when every file has one.
 """
 
 import dataclasses
