@@ -6,8 +6,9 @@ it, with a warning) or an ``.mcap`` file directly (which may have no summary). A
 that is not MCAP at all (empty, other magic bytes) is a :class:`BagError` at once. It
 reads the files front to back with mcap's streaming reader, so a truncated file yields
 every message of its complete chunks and then sets :attr:`BagReader.warning`, rather
-than failing. Messages are decoded with the
-``ros2msg`` schemas stored in the file (no ROS message packages needed).
+than failing. Messages are decoded with the ``ros2msg`` schemas stored in the file (no
+ROS message packages needed). ``bag info`` reads only each file's summary section
+(:func:`read_summary`, through mcap's seeking reader) when every file has one.
 """
 
 import dataclasses
@@ -55,6 +56,48 @@ def check_mcap(path: str) -> None:
     if len(head) > n and head[n] != HEADER_OPCODE:
         raise BagError('%s is not a valid MCAP file: the magic is not followed by a header '
                        'record (opcode 0x%02x instead of 0x01)' % (path, head[n]))
+
+
+def summary_of(path: str):
+    """The MCAP summary section of the file (mcap's ``Summary``: schemas, channels,
+    statistics, chunk indexes), read from its end with the mcap library; None when there is
+    none: a file that does not end with the MCAP magic (a recording that did not finish),
+    whose footer says it has no summary, or whose summary does not parse."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+    n = len(MCAP_MAGIC)
+    with open(path, 'rb') as fh:
+        size = fh.seek(0, os.SEEK_END)
+        if size < 2 * n + 1:
+            return None
+        fh.seek(size - n)
+        if fh.read(n) != MCAP_MAGIC:
+            return None
+        fh.seek(0)
+        try:
+            return make_reader(fh).get_summary()
+        except (McapError, OSError, ValueError, struct.error):
+            return None
+
+
+def read_summary(path: str) -> Optional[dict]:
+    """What ``bag info`` needs from the file's summary (:func:`summary_of`), without
+    touching the data: {'message_count', 'start_ns', 'end_ns', 'chunk_count', 'topics':
+    {topic: {'type', 'count'}}}; None when the file has no summary or no statistics."""
+    summary = summary_of(path)
+    if summary is None or summary.statistics is None:
+        return None
+    st = summary.statistics
+    topics = {}
+    for cid, c in summary.channels.items():
+        sch = summary.schemas.get(c.schema_id)
+        t = topics.setdefault(c.topic, {'type': sch.name if sch else '?', 'count': 0})
+        t['count'] += int(st.channel_message_counts.get(cid, 0))
+    count = st.message_count
+    return {'message_count': int(count),
+            'start_ns': int(st.message_start_time) if count else None,
+            'end_ns': int(st.message_end_time) if count else None,
+            'chunk_count': int(st.chunk_count), 'topics': topics}
 
 
 def _file_order(name: str):
@@ -246,7 +289,6 @@ class BagReader:
         return out
 
     def _info_from_summary(self) -> Optional[dict]:
-        from walker_sim.bag.bulk import read_summary
         sums = [read_summary(f) for f in self.files]
         if any(x is None for x in sums):
             return None
