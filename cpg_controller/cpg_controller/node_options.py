@@ -28,7 +28,7 @@ class CpgNodeOptions:
                                    '(cpgwalk param set cpg_left,cpg_right ...); -1: from '
                                    'the next sample.', -1, 1 << 62, live=True)
     fast_codec: bool = param(True, '-', 'Read /joint_states and publish the commands as '
-                             'CDR bytes packed by the workspace (cpgwalk_common.cdr: the '
+                             'CDR bytes packed by the workspace (cpgwalk_common.codec.cdr: the '
                              'same messages, about 3x cheaper per sample); false: through '
                              'rclpy message objects.')
     autostart: bool = param(True, '-', 'Managed lifecycle: configure and activate at '

@@ -69,7 +69,7 @@ class SimNodeOptions:
                                  '/walker/markers (visualization_msgs/MarkerArray); 0: '
                                  'off.', 0.0, 10.0)
     fast_codec: bool = param(True, '-', 'Publish /joint_states and read the commands as '
-                             'CDR bytes packed by the workspace (cpgwalk_common.cdr: the '
+                             'CDR bytes packed by the workspace (cpgwalk_common.codec.cdr: the '
                              'same messages, about 3x cheaper per period); false: through '
                              'rclpy message objects.')
     autostart: bool = param(True, '-', 'Managed lifecycle: configure and activate at '

@@ -5,7 +5,7 @@ remapping ``__node``). Subscribes to ``/joint_states``; for the sample of period
 the stepper once and publishes the command for period k + N on ``~/command``
 (``cpg_msgs/HipEffortCommand``, stamped t_{k+N}); every ``state_decimation``-th sample it
 publishes its internal state on ``~/state`` while that topic has a reader. The loop's
-messages go as CDR bytes (``ros.cdr``; ``fast_codec:=false``: rclpy message objects).
+messages go as CDR bytes (``cpgwalk_common.codec.cdr``; ``fast_codec:=false``: rclpy message objects).
 The N commands the defined history implies (periods 0 .. N-1) go out as soon as the
 walker's subscription is matched, so the walker can start. A sample more than N periods
 ahead of the one expected (the node was restarted while the walker ran, or lost samples)
@@ -69,7 +69,7 @@ class CpgNode(ManagedController):
         self.pub_cmd = self.create_publisher(HipEffortCommand, '~/command', latched_qos(depth))
         self.pub_state = self.create_publisher(CpgState, '~/state', 100)
         self._cmd_bytes = None
-        if self.opts.fast_codec:        # raw bytes, packed by cpgwalk_common.cdr
+        if self.opts.fast_codec:        # raw bytes, packed by cpgwalk_common.codec.cdr
             self._cmd_bytes = cdr.HipEffortCommandEncoder(self.joint)
             self._js_decoder = cdr.JointStateDecoder(cdr.WALKER_JOINT_NAMES)
             self.sub = self.create_subscription(JointState, '/joint_states',

@@ -10,7 +10,7 @@ closed-loop interval each time, a free domain each) in these layouts:
   (``walker_sim.publish_unread=true``), and the loop's messages go through rclpy's
   message objects (``fast_codec=false`` on walker_sim and both CPGs): the baseline;
 * ``separate, message objects``: the defaults but ``fast_codec=false`` (what the
-  workspace's CDR codec, ``cpgwalk_common.cdr``, saves alone);
+  workspace's CDR codec, ``cpgwalk_common.codec.cdr``, saves alone);
 * ``separate``: four processes, the defaults (latencies with the crossings, unread topics
   skipped, the loop's messages packed and unpacked as CDR bytes);
 * ``composed, message objects`` and ``composed``: the same two, all four nodes in one
