@@ -85,10 +85,10 @@ class SimNodeOptions:
 class MonitorOptions:
     """Parameters of the monitor node."""
 
-    tau_c: float = param(CpgParams().tau_c, 's', 'Feedback delay of the loop, the budget the slack is '
-                         'measured against.', 0.0, 1.0)
-    total_mass: float = param(WalkerParams().total_mass, 'kg', 'Walker mass 2 m_f + m_h for E_m (Eq. 3).', 0.0,
-                              1e3, low_open=True)
+    tau_c: float = param(CpgParams().tau_c, 's', 'Feedback delay of the loop, the budget the '
+                         'slack is measured against.', 0.0, 1.0)
+    total_mass: float = param(WalkerParams().total_mass, 'kg', 'Walker mass 2 m_f + m_h for '
+                              'E_m (Eq. 3).', 0.0, 1e3, low_open=True)
     convergence_tol: float = param(1e-4, '-', 'Relative tolerance of the converged flag.',
                                    0.0, 1.0, low_open=True)
     qos_depth: int = param(1000, '-', 'Queue depth of /walker/state.', 1, 100000)

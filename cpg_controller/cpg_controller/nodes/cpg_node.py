@@ -5,7 +5,8 @@ remapping ``__node``). Subscribes to ``/joint_states``; for the sample of period
 the stepper once and publishes the command for period k + N on ``~/command``
 (``cpg_msgs/HipEffortCommand``, stamped t_{k+N}); every ``state_decimation``-th sample it
 publishes its internal state on ``~/state`` while that topic has a reader. The loop's
-messages go as CDR bytes (``cpgwalk_common.codec.cdr``; ``fast_codec:=false``: rclpy message objects).
+messages go as CDR bytes (``cpgwalk_common.codec.cdr``; ``fast_codec:=false``: rclpy message
+objects).
 The N commands the defined history implies (periods 0 .. N-1) go out as soon as the
 walker's subscription is matched, so the walker can start. A sample more than N periods
 ahead of the one expected (the node was restarted while the walker ran, or lost samples)
