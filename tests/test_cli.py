@@ -195,7 +195,7 @@ def _failing_plot(*args, **kwargs):
 
 def test_results_are_printed_before_the_plot_so_a_failing_plot_loses_none(
         capsys, tmp_path, monkeypatch):
-    from walker_sim.analysis import plots
+    from walker_sim import plots
     monkeypatch.setattr(plots, 'plot_closed_loop', _failing_plot)
     monkeypatch.setattr(plots, 'plot_passive', _failing_plot)
     png = tmp_path / 'x.png'

@@ -5,7 +5,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from walker_sim.analysis import plots
+from walker_sim import plots
 
 
 def _strides(n=4):

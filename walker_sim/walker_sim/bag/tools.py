@@ -501,7 +501,7 @@ def _choose_stride(strides, t, want, path, reason):
 
 def plot(path, out, stride=None) -> int:
     """Fig. 6 of one stride (default: the last complete one), the strides and latencies."""
-    from walker_sim.analysis.plots import plot_stride_and_metrics
+    from walker_sim.plots import plot_stride_and_metrics
     r = BagReader(path)
     _require_topic(r, '/joint_states', path, 'the plot draws')
     js, strides, latency, params, runs = _read_for_plot(r, path)

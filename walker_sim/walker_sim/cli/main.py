@@ -109,7 +109,7 @@ def _writable_file(name, plot=False):
             raise argparse.ArgumentTypeError('%s = %r is a folder; allowed: a file name'
                                              % (name, text))
         if plot:
-            from walker_sim.analysis.plots import writable_formats
+            from walker_sim.plots import writable_formats
             formats = writable_formats()
             ext = os.path.splitext(path)[1].lstrip('.').lower()
             allowed = 'a file name ending in %s' % ', '.join('.' + f for f in formats)
@@ -223,7 +223,7 @@ def cmd_passive(args):
         sys.stdout.flush()
     code = exit_codes.OK if res.walks else exit_codes.NO_GAIT
     if plot:
-        from walker_sim.analysis.plots import plot_passive
+        from walker_sim.plots import plot_passive
         g = res.gait
         title = ('passive walker: slope %g rad, K_h %g N m/rad, from the %s\n%s'
                  % (params.slope, params.hip_stiffness, res.initial_state,
@@ -242,7 +242,7 @@ def cmd_passive(args):
 def cmd_passive_walk(args):
     """Walk passively for a number of strides, printing each, then write the gait plot."""
     from walker_sim.loop import passive_gait, stride_map
-    from walker_sim.analysis.plots import plot_passive
+    from walker_sim.plots import plot_passive
     if args.command == 'demo':
         print('cpgwalk: note: `cpgwalk demo` is now `cpgwalk passive-walk` (scripts/demo '
               'runs the node graph)', file=sys.stderr, flush=True)
@@ -365,7 +365,7 @@ def cmd_closed_loop(args):
         print('%.1f s simulated in %.2f s wall' % (res.t_end, wall), flush=True)
     code = exit_codes.OK if res.walks else exit_codes.NO_GAIT
     if args.plot:
-        from walker_sim.analysis.plots import plot_closed_loop
+        from walker_sim.plots import plot_closed_loop
         title = ('CPG walker, closed loop: %s coupling, h = %g s, rtol %g, %g s warm start\n'
                  'K_h %g N m/rad, slope %g rad, g_p %g, g_d %.4g, g_i %.4g, u0 %g, '
                  'k_eE %g N m, tau_c %g s'

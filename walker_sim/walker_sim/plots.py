@@ -1,4 +1,6 @@
-"""Figures of a simulated or recorded walk (matplotlib, Agg backend; no display needed).
+"""Figures of a simulated or recorded walk (matplotlib, Agg backend; no display needed),
+drawn by the CLI and the bag tools; :func:`pyplot` is also what the paper's figures
+(:mod:`walker_sim.paper`) draw with.
 
 Conventions every figure here keeps, so that a reader is not misled:
 
@@ -23,7 +25,9 @@ FLAT_RELATIVE = 1e-6
 RIGHT, LEFT = 'C3', 'C0'        # leg colours, as the Foxglove markers draw them
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (files only, no display), imported on first
+    use (matplotlib is slow to import and most commands draw nothing)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -103,7 +107,7 @@ def _series(ax, idx, values, style, color, label, unit='', slot=0):
 def plot_passive(path, times, samples, strides, title='', last_seconds=None):
     """Leg angles and velocities over the last seconds of a passive walk (both legs), and
     S, v, T per stride, into one figure (format from the extension)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(12, 7.5), constrained_layout=True)
     t = np.asarray(times)
     y = np.asarray(samples)
@@ -254,7 +258,7 @@ def plot_stride_and_metrics(path, cycle, strides, title, cycle_label='', hold=No
         next sample, as the offline loop traces it), 'pre' (the sample carries the M of
         the period that ended at it, as /joint_states does) or None (continuous).
     """
-    plt = _pyplot()
+    plt = pyplot()
     rows = 3 if latencies is not None else 2
     fig = plt.figure(figsize=(15, 4.0 * rows + 0.6), constrained_layout=True)
     grid = fig.add_gridspec(rows, 3)
