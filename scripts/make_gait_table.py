@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from walker_sim.analysis.continuation import continue_gait
+from walker_sim.sweep.continuation import continue_gait
 from walker_sim.loop import stride_map
 from walker_sim.loop.passive_gait import heel_strike_state
 from walker_sim.core.walker_params import WalkerParams

@@ -8,9 +8,12 @@ import os
 import numpy as np
 import pytest
 
-from walker_sim.analysis import claims as claims_mod
-from walker_sim.analysis import route_to_chaos as rc
-from walker_sim.analysis.sweep import Chain, Sweep, Task
+from walker_sim.paper import bifurcation_points as bp
+from walker_sim.paper import claims as claims_mod
+from walker_sim.paper import slope_points as sp
+from walker_sim.paper.registry import CLAIMS
+from walker_sim.sweep.engine import Sweep
+from walker_sim.sweep.items import Chain, Task
 
 #: The claim keys claims.json documents (README, "Figures and claims").
 DOCUMENTED_KEYS = (
@@ -29,7 +32,7 @@ COARSE = dict(rtol=1e-9, newton_tol=1e-9, method='bisect')
 @pytest.fixture(scope='module')
 def pitchfork():
     """The pitchfork from a coarse grid (steps of 5e-4 rad), narrowed to 2e-5 rad."""
-    return rc.locate_pitchfork(None, slope_start=7e-3, step=5e-4, tol=2e-5, **COARSE)
+    return bp.locate_pitchfork(None, slope_start=7e-3, step=5e-4, tol=2e-5, **COARSE)
 
 
 def test_pitchfork_is_a_multiplier_through_plus_one(pitchfork):
@@ -50,7 +53,7 @@ def test_pitchfork_is_a_multiplier_through_plus_one(pitchfork):
 
 def test_first_period_doubling_is_a_multiplier_through_minus_one(pitchfork):
     _, state = pitchfork
-    value, nxt = rc.locate_period_doubling(state, 1, tol=2e-5, first_step=5e-4,
+    value, nxt = bp.locate_period_doubling(state, 1, tol=2e-5, first_step=5e-4,
                                            switch=False, **COARSE)
     lo, hi = value['bracket']
     assert hi - lo <= 2e-5
@@ -61,16 +64,16 @@ def test_first_period_doubling_is_a_multiplier_through_minus_one(pitchfork):
 
 
 def test_feigenbaum_both_readings_of_eq5():
-    fb = rc.feigenbaum([0.0095929, 0.0101243, 0.0102330, 0.0102561])
+    fb = bp.feigenbaum([0.0095929, 0.0101243, 0.0102330, 0.0102561])
     gap = 0.0102561 - 0.0102330
-    assert fb['eq5_literal'] == pytest.approx(gap / (rc.FEIGENBAUM_DELTA - 1))
-    assert fb['geometric'] == pytest.approx(0.0102561 + gap / (rc.FEIGENBAUM_DELTA - 1))
+    assert fb['eq5_literal'] == pytest.approx(gap / (bp.FEIGENBAUM_DELTA - 1))
+    assert fb['geometric'] == pytest.approx(0.0102561 + gap / (bp.FEIGENBAUM_DELTA - 1))
     assert fb['delta_estimates'][-1] == pytest.approx((0.0102330 - 0.0101243) / gap)
 
 
 def test_locate_crossing_keeps_a_bracket():
     for method in ('bisect', 'illinois'):
-        root, lo, hi, n = rc.locate_crossing(lambda x: x ** 3 - 0.001, 0.0, -0.001, 1.0,
+        root, lo, hi, n = bp.locate_crossing(lambda x: x ** 3 - 0.001, 0.0, -0.001, 1.0,
                                              0.999, 1e-9, method)
         assert lo <= 0.1 <= hi and hi - lo <= 1e-9 and root == pytest.approx(0.1, abs=1e-9)
 
@@ -78,12 +81,12 @@ def test_locate_crossing_keeps_a_bracket():
 def _sweep_items():
     # three slopes of a continuation, a point that stalls (4e-4 rad: below the smallest
     # slope) and a point whose parameters are refused (an exception, not an outcome)
-    chain = Chain(rc.attractor, [{'slope': a, 'settle': 6, 'record': 4, 'periods': (1,)}
+    chain = Chain(sp.attractor, [{'slope': a, 'settle': 6, 'record': 4, 'periods': (1,)}
                                  for a in (2.6e-3, 2.4e-3, 2.2e-3)], label='chain')
     return [chain,
-            Task(rc.passive_gait_point, {'slope': 4e-4, 'hip_stiffness': 0.0,
+            Task(sp.passive_gait_point, {'slope': 4e-4, 'hip_stiffness': 0.0,
                                          'max_strides': 40}),
-            Task(rc.passive_gait_point, {'slope': 0.5, 'hip_stiffness': 0.0})]
+            Task(sp.passive_gait_point, {'slope': 0.5, 'hip_stiffness': 0.0})]
 
 
 def test_sweep_on_a_local_cluster_caches_and_records_failures(tmp_path):
@@ -113,19 +116,48 @@ def test_sweep_on_a_local_cluster_caches_and_records_failures(tmp_path):
 
 def test_the_code_version_covers_what_a_point_uses_transitively():
     """A figure point's cache key hashes the sources it depends on: the model's folders,
-    its module and the analysis modules that uses, as modules (cl_solver) or by the names
-    of their functions and classes (sweep's PointFailure), so a change in any of them
-    computes the point again instead of serving a stale result."""
-    from walker_sim.analysis import closed_loop_sweeps as cls, sweep
-    names = {os.path.basename(f) for f in sweep._source_files(cls.speed_matched_point)}
-    assert {'closed_loop_sweeps.py', 'cl_solver.py', 'sweep.py'} <= names
+    the sweep package (how a point is run), its module and the walker_sim modules that
+    uses, as modules (cl_solver) or by the names of their functions and classes (the
+    sweep's PointFailure, the passive orbits), so a change in any of them computes the
+    point again instead of serving a stale result."""
+    from walker_sim.paper import closed_loop_points as cls
+    from walker_sim.sweep import cache
+    names = {os.path.basename(f) for f in cache.source_files(cls.speed_matched_point)}
+    assert {'closed_loop_points.py', 'cl_solver.py', 'items.py', 'engine.py'} <= names
     assert {'radau.py', 'walker_kernels.py', 'coupled_model.py', 'cpg_core.py'} <= names
-    names = {os.path.basename(f) for f in sweep._source_files(rc.cascade_point)}
-    assert {'route_to_chaos.py', 'sweep.py', 'stride_map.py'} <= names
+    names = {os.path.basename(f) for f in cache.source_files(bp.cascade_point)}
+    assert {'bifurcation_points.py', 'passive_orbits.py', 'items.py', 'worker.py',
+            'stride_map.py'} <= names
     assert 'cl_solver.py' not in names      # what the passive points do not use
-    a = sweep.code_version(rc.cascade_point)
-    assert a == sweep.code_version(rc.cascade_point)
-    assert a != sweep.code_version(cls.speed_matched_point)
+    a = cache.code_version(bp.cascade_point)
+    assert a == cache.code_version(bp.cascade_point)
+    assert a != cache.code_version(cls.speed_matched_point)
+
+
+def test_the_code_version_changes_with_a_module_used_by_name(tmp_path, monkeypatch):
+    """A point whose module imports a function from a walker_sim module by name: editing
+    that module's file changes the code version (so the cached point is not served)."""
+    import importlib.util
+    import sys
+    from walker_sim.sweep import cache
+
+    def load(name, path):
+        spec = importlib.util.spec_from_file_location(name, path)
+        mod = importlib.util.module_from_spec(spec)
+        monkeypatch.setitem(sys.modules, name, mod)
+        spec.loader.exec_module(mod)
+        return mod
+    dep = tmp_path / 'dep.py'
+    dep.write_text('def helper(x):\n    return 2 * x\n')
+    load('walker_sim.test_cache_dep', dep)
+    point = tmp_path / 'point.py'
+    point.write_text('from walker_sim.test_cache_dep import helper\n\n\n'
+                     'def point(x):\n    return helper(x)\n')
+    func = load('test_cache_point', point).point
+    assert str(dep) in cache.source_files(func)
+    before = cache.code_version(func)
+    dep.write_text('def helper(x):\n    return 3 * x\n')
+    assert cache.code_version(func) != before
 
 
 def test_a_failed_chain_point_hands_its_state_on(tmp_path):
@@ -133,7 +165,7 @@ def test_a_failed_chain_point_hands_its_state_on(tmp_path):
            {'slope': 0.5},                       # refused: an exception
            {'slope': 2.4e-3, 'settle': 4, 'record': 2, 'periods': (1,)}]
     with Sweep(str(tmp_path), scheduler='inline', progress=False) as sweep:
-        (res,) = sweep.run([Chain(rc.attractor, pts)])
+        (res,) = sweep.run([Chain(sp.attractor, pts)])
     assert [r.ok for r in res] == [True, False, True]
     assert res[1].reason.startswith('error: ValueError')
     np.testing.assert_array_equal(res[1].state, res[0].state)
@@ -230,8 +262,8 @@ def test_fig10_gp2_curve_comes_from_its_own_chain():
     """g_p = 2 (product gp2_kh: K_h up from the speed-matched gait at K_h = 0) joins Fig.
     10's curves and its claim reads its range and where the chain ended."""
     import types
-    from walker_sim.analysis import figures_cl as fcl
-    from walker_sim.analysis.sweep import PointResult
+    from walker_sim.paper import speed_control as fcl
+    from walker_sim.sweep.items import PointResult
 
     def pt(k, stable=True):
         return {'hip_stiffness': k, 'stable': stable}
@@ -248,7 +280,7 @@ def test_fig10_gp2_curve_comes_from_its_own_chain():
     curves = fcl.fig10_curves(ctx)
     assert list(curves) == [2.0, 20.0]
     assert fcl.kh_range(ctx, 2.0) == (0.0, 0.5) and fcl.kh_range(ctx, 20.0) == (5.0, 10.0)
-    by_key = {c.key: c for c in claims_mod.CLAIMS}
+    by_key = {c.key: c for c in CLAIMS}
     value, note = by_key['fig10_kh_range_gp2'].ours(ctx)
     assert value == [0.0, 0.5] and 'K_h 1 Newton stalled' in note, note
     grows, note = by_key['fig10_range_grows_with_gp'].ours(ctx)
@@ -307,7 +339,7 @@ def test_continued_fixed_point_is_the_converged_transient(paper_gait):
     """A point reached by the figures' continuation (K_h 10 -> 12, carried Jacobian) is
     the gait a long transient at K_h = 12 converges to."""
     import dataclasses
-    from walker_sim.analysis import closed_loop_sweeps as cls
+    from walker_sim.paper import closed_loop_points as cls
     from walker_sim.loop import closed_loop as cl
     cfg, r, smap = paper_gait
     sc = smap.layout.scales(r.z)
@@ -324,7 +356,7 @@ def test_continued_fixed_point_is_the_converged_transient(paper_gait):
 
 
 def test_speed_match_hits_the_target_speed(paper_gait):
-    from walker_sim.analysis import closed_loop_sweeps as cls
+    from walker_sim.paper import closed_loop_points as cls
     cfg, r, smap = paper_gait
     sc = smap.layout.scales(r.z)
     state = {'z': r.z, 'A': (r.jacobian * sc[None, :]) / sc[:, None],
@@ -392,7 +424,7 @@ def test_low_kh_multipliers_are_the_perturbation_growth():
     cl_solver.floquet): a perturbation of 1e-6 along either sign of the slow eigenvector
     decays by |mu|max per stride."""
     from walker_sim.analysis import cl_solver as cs
-    from walker_sim.analysis import closed_loop_sweeps as cls
+    from walker_sim.paper import closed_loop_points as cls
     from walker_sim.loop import fixed_point as fp
     cfg = cls.loop_config(0.0, 2.085)
     r = fp.closed_loop_fixed_point(cfg, max_duration=200.0)

@@ -24,7 +24,7 @@ import time
 def fixed_point_vs_transient() -> dict:
     import dataclasses
     from walker_sim.analysis import cl_solver as cs
-    from walker_sim.analysis import closed_loop_sweeps as cls
+    from walker_sim.paper import closed_loop_points as cls
     from walker_sim.loop import closed_loop as cl
     from walker_sim.loop import fixed_point as fp
     cfg = dataclasses.replace(cl.LoopConfig(), coupling='continuous')

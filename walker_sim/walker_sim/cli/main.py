@@ -547,8 +547,8 @@ def _interruptible():
 def cmd_figures(args):
     """Figures (CSV + PNG) and the claims table, computed on the sweep engine."""
     import os
-    from walker_sim.analysis import claims, figures
-    from walker_sim.analysis.sweep import Sweep
+    from walker_sim.paper import claims, figures
+    from walker_sim.sweep.engine import Sweep
     try:
         keys = [] if (args.claim and not args.only) else figures.parse_only(args.only)
         claim_keys = list(args.claim or [])

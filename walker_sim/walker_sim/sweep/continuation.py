@@ -1,7 +1,9 @@
-"""Continuation of passive gaits across parameters (pure, offline analysis).
+"""Continuation of a passive gait across parameters, in one process (no Dask).
 
 Follows a period-1 fixed point of the passive stride map (``loop.stride_map``) from one
-(slope, K_h) to another by Newton steps along the straight line between them.
+(slope, K_h) to another by Newton steps along the straight line between them
+(``scripts/make_gait_table.py`` builds the gait table of ``loop.gait_table`` with it).
+A sweep's :class:`~walker_sim.sweep.items.Chain` is the same idea spread over workers.
 """
 
 import dataclasses

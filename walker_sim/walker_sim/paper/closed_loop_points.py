@@ -1,5 +1,5 @@
 """The CPG-driven walker along K_h, g_p, tau_c and u0 (Sect. 3.2, 3.3, Figs. 6 to 10):
-point functions for :mod:`walker_sim.analysis.sweep`, on the closed loop's fixed points.
+point functions for :mod:`walker_sim.sweep`, on the closed loop's fixed points.
 
 Every gait is a fixed point of the stride map of the continuous coupling
 (``loop.fixed_point.CoupledStrideMap``, level ground unless said), found by
@@ -8,19 +8,22 @@ state z and the Jacobian carried on); a chain's first point starts from the warm
 ``loop.fixed_point.closed_loop_fixed_point``. Stability is the Floquet multipliers'
 (largest |mu| < 1), never how long a walk lasted.
 
+* :func:`base_point` (task): the paper's default gait from its warm start, the seed of
+  every closed-loop chain.
 * :func:`speed_matched_point` (chain point, Figs. 6 to 8): at one K_h, the g_p for which
-  the closed loop walks at the passive walker's speed (Fig. 5, slope 2.6e-3) there, by a
-  safeguarded secant in log g_p on fixed points; curves ``default`` (g_d, g_i follow g_p),
-  ``no_di`` (g_d = g_i = 0) and ``no_delay`` (g_d = g_i = tau_c = 0). Their first point
-  (K_h = 10) is reached from the default gait by a homotopy (g_d, g_i scaled down to 0,
-  then tau_c down to 0), speed-matched at every step.
+  the closed loop walks at the passive walker's speed (Fig. 5, on the default slope)
+  there, by a safeguarded secant in log g_p on fixed points; curves ``default`` (g_d, g_i
+  follow g_p), ``no_di`` (g_d = g_i = 0) and ``no_delay`` (g_d = g_i = tau_c = 0). Their
+  first point (K_h = 10, :func:`speed_matched_start`) is reached from the default gait by
+  a homotopy (g_d, g_i scaled down to 0, then tau_c down to 0), speed-matched at every
+  step; :func:`speed_edge` bisects for the smallest K_h with a stable speed-matched gait.
 * :func:`gait_point` (chain point, Figs. 9, 10, Sect. 3.3): the fixed point for one set of
   parameters (tau_c, g_d rule, K_h, g_p, u0), continued from the previous.
 * :func:`stability_edge` (task): bisection between a stable point and one that is
   unstable or has no fixed point, on |mu|max - 1 (regula falsi when both ends have
   multipliers, plain bisection when one end has no fixed point).
-* :func:`orbit_series` (task, Fig. 6): theta_r, omega_r and M_r over one stride of a
-  fixed point, and of the passive gait at the same K_h.
+* :func:`fig6_point` (task, Fig. 6): theta_r, omega_r and M_r over one stride of a fixed
+  point (:func:`orbit_series`), and of the passive gait at the same K_h.
 """
 
 import dataclasses
@@ -32,12 +35,16 @@ import numpy as np
 from cpg_controller.core import cpg_core
 from cpg_controller.core.cpg_params import CpgParams
 from walker_sim.analysis import cl_solver as cs
-from walker_sim.analysis.sweep import PointFailure
 from walker_sim.core import walker_model as wm
 from walker_sim.loop import coupled_model as cm
 from walker_sim.loop import fixed_point as fp
+from walker_sim.loop import stride_map
 from walker_sim.loop.config import LoopConfig
 from walker_sim.loop.stride_map import GaitError
+from walker_sim.paper.numbers import DEFAULT_SLOPE
+from walker_sim.paper.passive_orbits import walker
+from walker_sim.paper.slope_points import passive_gait_point
+from walker_sim.sweep.items import PointFailure
 
 #: Appendix C's default afferent strength (Fig. 7's bottom panel is g_p relative to it).
 G_P_DEFAULT = CpgParams().g_p
@@ -502,11 +509,9 @@ def orbit_series(z, cfg: LoopConfig, spacing: float, n: int = 400) -> dict:
 def fig6_point(state, hip_stiffness: float, v_target: float) -> dict:
     """Fig. 6 at one K_h: the speed-matched default CPG gait's stride (from ``state``,
     the chain state of the Fig. 7 default curve there) and the passive gait's."""
-    from walker_sim.analysis import route_to_chaos as rc
-    from walker_sim.loop import stride_map
     cpg = orbit_series(state['z'], state['cfg'], state['spacing'])
-    pas = rc.passive_gait_point(2.6e-3, hip_stiffness)
-    params = rc.walker(2.6e-3, hip_stiffness)
+    pas = passive_gait_point(DEFAULT_SLOPE, hip_stiffness)
+    params = walker(DEFAULT_SLOPE, hip_stiffness)
     z = np.array([pas['fixed_point'][k] for k in stride_map.Z_NAMES])
     sim = stride_map.StrideSimulator(params, rtol=1e-10)
     ts = np.linspace(0.0, pas['T'] * (1 - 1e-9), 401)
