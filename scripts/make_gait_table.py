@@ -12,17 +12,18 @@ import sys
 
 import numpy as np
 
-from walker_sim.sweep.continuation import continue_gait
+from walker_sim.core.walker_params import WalkerParams
 from walker_sim.loop import stride_map
 from walker_sim.loop.passive_gait import heel_strike_state
-from walker_sim.core.walker_params import WalkerParams
+from walker_sim.paper.numbers import DEFAULT_SLOPE
+from walker_sim.sweep.continuation import continue_gait
 
 KH = [0.0, 2.5, 5.0, 10.0, 20.0, 35.0, 61.05]
-SLOPES = [1.0e-3, 2.6e-3, 5.0e-3]
+SLOPES = [1.0e-3, DEFAULT_SLOPE, 5.0e-3]
 
 
 def main():
-    base = WalkerParams(slope=2.6e-3, hip_stiffness=0.0)
+    base = WalkerParams(slope=DEFAULT_SLOPE, hip_stiffness=0.0)
     sim = stride_map.StrideSimulator(base, rtol=1e-9)
     wr = sim.walk(heel_strike_state(base), 60)
     if not wr.walks:
@@ -31,7 +32,7 @@ def main():
     rows = []
     prev_kh = (base, g0)
     for kh in KH:
-        pk = WalkerParams(slope=2.6e-3, hip_stiffness=kh)
+        pk = WalkerParams(slope=DEFAULT_SLOPE, hip_stiffness=kh)
         try:
             gk = continue_gait(prev_kh[0], pk, prev_kh[1].z, rtol=1e-9)
         except stride_map.GaitError as e:
@@ -39,8 +40,8 @@ def main():
             continue
         prev_kh = (pk, gk)
         prev = (pk, gk)
-        for sl in sorted(SLOPES, key=lambda s: abs(s - 2.6e-3)):
-            if sl < 2.6e-3 and prev[0].slope > 2.6e-3:
+        for sl in sorted(SLOPES, key=lambda s: abs(s - DEFAULT_SLOPE)):
+            if sl < DEFAULT_SLOPE and prev[0].slope > DEFAULT_SLOPE:
                 prev = (pk, gk)
             ps = WalkerParams(slope=sl, hip_stiffness=kh)
             try:

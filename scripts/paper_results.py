@@ -12,8 +12,9 @@ import sys
 import numpy as np
 
 from cpg_controller.core.cpg_params import CpgParams
-from walker_sim.loop import closed_loop as cl
 from walker_sim.core.walker_params import WalkerParams
+from walker_sim.loop import closed_loop as cl
+from walker_sim.paper import numbers as N
 
 CASES = [
     # label, K_h, cpg kwargs, extra config, longest duration, convergence tolerance
@@ -22,11 +23,14 @@ CASES = [
      1e-4),
     ('same, literal sign of M (+M on theta)', 10.0, dict(g_p=19.0),
      dict(hip_moment_sign=1.0), 60.0, 1e-4),
-    ('Sect. 3.3 speed control, slowest', 5.0, dict(g_p=20.0, u0=0.12), {}, 1500.0, 1e-3),
+    ('Sect. 3.3 speed control, slowest', 5.0, dict(g_p=20.0, u0=N.SPEED_U0_MIN.value), {},
+     1500.0, 1e-3),
     ('Sect. 3.3, u0 = 1', 5.0, dict(g_p=20.0, u0=1.0), {}, 1500.0, 1e-3),
-    ('Sect. 3.3 speed control, fastest', 5.0, dict(g_p=20.0, u0=8.19), {}, 200.0, None),
-    ('Fig. 8 highest frequency', 61.05, dict(g_p=60.0), {}, 200.0, 1e-4),
-    ('same without g_d, g_i', 61.05, dict(g_p=1000.0, g_d=0.0, g_i=0.0), {}, 200.0, 1e-4),
+    ('Sect. 3.3 speed control, fastest', 5.0, dict(g_p=20.0, u0=N.SPEED_U0_MAX.value), {},
+     200.0, None),
+    ('Fig. 8 highest frequency', N.KH_FIG6B.value, dict(g_p=60.0), {}, 200.0, 1e-4),
+    ('same without g_d, g_i', N.KH_FIG6B.value, dict(g_p=1000.0, g_d=0.0, g_i=0.0), {}, 200.0,
+     1e-4),
 ]
 
 
