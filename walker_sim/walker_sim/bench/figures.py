@@ -27,7 +27,7 @@ from walker_sim.bench.table import print_table as print_rows
 def fixed_point_vs_transient() -> dict:
     import dataclasses
     from walker_sim.analysis import cl_solver as cs
-    from walker_sim.analysis import closed_loop_sweeps as cls
+    from walker_sim.paper import closed_loop_points as cls
     from walker_sim.loop import closed_loop as cl
     from walker_sim.loop import fixed_point as fp
     cfg = dataclasses.replace(cl.LoopConfig(), coupling='continuous')
