@@ -108,7 +108,7 @@ def main(argv=None):
     import walker_sim.bag.bulk  # noqa: F401
     from walker_sim.bag.reader import BagReader
     if args.make_long:
-        from walker_sim.analysis.bench_bag import build_long_bag
+        from walker_sim.bench.recording import build_long_bag
         info = BagReader(args.make_long).info()
         build_long_bag(args.make_long, args.bag, max(1, round(600.0 / max(info['duration'],
                                                                           1e-9))))

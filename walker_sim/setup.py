@@ -10,7 +10,7 @@ package_name = 'walker_sim'
 setup(
     name=package_name,
     version='0.1.0',
-    # Every subpackage (walker_sim.core, walker_sim.analysis, ...) is picked up here.
+    # Every subpackage (walker_sim.core, walker_sim.loop, walker_sim.paper, ...) is picked up here.
     packages=find_packages(exclude=['test', 'test.*', 'tests', 'tests.*']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
