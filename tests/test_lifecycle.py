@@ -173,7 +173,7 @@ def test_a_failed_configure_leaves_it_unconfigured_and_autostart_raises(ros, mon
     assert 'no passive gait' in str(node.configure_error)
     assert ros.probe.count_publishers('/joint_states') == 0
     # the manager of `cpgwalk run --lifecycle` stops at the first transition that fails
-    from walker_sim.cli.lifecycle_manager import LifecycleManager, TransitionFailed
+    from walker_sim.cli.run.lifecycle_manager import LifecycleManager, TransitionFailed
     mgr = LifecycleManager(ros.probe, lambda t: ros.ex.spin_once(timeout_sec=t), 60.0)
     with pytest.raises(TransitionFailed, match='configure of walker_sim failed: the node '
                        'refused it [(]now unconfigured[)]'):
@@ -185,7 +185,7 @@ def test_a_failed_configure_leaves_it_unconfigured_and_autostart_raises(ros, mon
 
 
 def test_lifecycle_and_respawn_together_are_refused_before_anything_starts():
-    from walker_sim.cli import orchestrate as orc
+    from walker_sim.cli.run import plan as orc
     from walker_sim.cli.main import build_parser
     args = build_parser().parse_args(['run', '--lifecycle', '--respawn'])
     with pytest.raises(orc.PlanError, match='--lifecycle and --respawn together'):
@@ -204,7 +204,7 @@ def test_lifecycle_and_respawn_together_are_refused_before_anything_starts():
 def test_cpgwalk_run_lifecycle_walks_with_the_walker_active_and_deactivates_at_the_end(
         cpgwalk, layout):
     from conftest import Probe, Run, fresh_domain
-    from walker_sim.cli.lifecycle_manager import GOAL, UP, LifecycleManager
+    from walker_sim.cli.run.lifecycle_manager import GOAL, UP, LifecycleManager
     domain = fresh_domain()
     run = Run(domain, '--lifecycle', *layout, '--duration', '4', '--set',
               'walker_sim.warmup=3.0', '--json')
@@ -268,7 +268,7 @@ def test_walker_sim_deactivated_while_walking_applies_no_torque_until_activated(
     # the walker goes on (passively), and the CPGs' moments are applied again after
     from conftest import Run, fresh_domain
     from test_faults import SafetyProbe
-    from walker_sim.cli.lifecycle_manager import LifecycleManager
+    from walker_sim.cli.run.lifecycle_manager import LifecycleManager
     domain = fresh_domain()
     run = Run(domain, '--mode', 'realtime', '--duration', '12', '--set',
               'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')

@@ -265,7 +265,7 @@ def test_an_event_report_waits_for_a_reader_and_then_arrives(ros):
 def test_an_outage_ends_with_the_walkers_accepted_again_when_the_resync_report_is_lost():
     import time
     from types import SimpleNamespace
-    from walker_sim.cli.deploy import Outage, Respawner
+    from walker_sim.cli.run.deploy import Outage, Respawner
     said = []
     watcher = SimpleNamespace(events=[])
     t0 = time.monotonic()

@@ -11,6 +11,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 import types
 
@@ -19,8 +20,13 @@ import pytest
 from conftest import node_processes
 from cpgwalk_common import exit_codes
 from conftest import CPGWALK, ROOT, Run, env_for, fresh_domain, node_pids
-from walker_sim.cli import orchestrate as orc
 from walker_sim.cli.main import build_parser
+from walker_sim.cli.run.plan import NODE_NAMES, Plan, PlanError, build_plan
+from walker_sim.cli.run.report import (build_result, read_recorder_report, recording_report,
+                                       summary_lines)
+from walker_sim.cli.run.supervisor import NodeDied, Outcome, Supervisor
+from walker_sim.cli.run.watcher import Watcher, WalkerOutcome, walker_outcome
+from walker_sim.json_util import json_safe
 
 
 def run_args(*argv):
@@ -32,8 +38,8 @@ def no_probe():
 
 
 def plan_error(*argv, environ=None):
-    with pytest.raises(orc.PlanError) as e:
-        orc.build_plan(run_args(*argv), environ={} if environ is None else environ,
+    with pytest.raises(PlanError) as e:
+        build_plan(run_args(*argv), environ={} if environ is None else environ,
                        find_domain=no_probe)
     return e.value
 
@@ -90,7 +96,7 @@ def test_bad_duration_and_connect_timeout_are_refused():
 
 
 def test_the_plan_translates_the_arguments(tmp_path):
-    plan = orc.build_plan(
+    plan = build_plan(
         run_args('--duration', '7', '--mode', 'realtime', '--set', 'walker_sim.duration=9',
                  '--set', 'cpg_left.u0=2.0', '--record', str(tmp_path / 'bag'),
                  '--log-dir', str(tmp_path / 'logs'), '--json'),
@@ -121,16 +127,42 @@ def test_the_plan_translates_the_arguments(tmp_path):
 
 
 def test_without_ros_domain_id_the_plan_takes_a_free_domain_or_fails_with_code_4():
-    plan = orc.build_plan(run_args('--discovery', 'subnet'), environ={'ROS_DOMAIN_ID': ''},
+    plan = build_plan(run_args('--discovery', 'subnet'), environ={'ROS_DOMAIN_ID': ''},
                           find_domain=lambda: 77)
     assert plan.domain == 77 and plan.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
     assert plan.record is None and 'recorder' not in plan.sets
 
     def busy():
         raise RuntimeError('no free ROS domain found among [1, 2]; set ROS_DOMAIN_ID')
-    with pytest.raises(orc.PlanError) as e:
-        orc.build_plan(run_args(), environ={}, find_domain=busy)
+    with pytest.raises(PlanError) as e:
+        build_plan(run_args(), environ={}, find_domain=busy)
     assert e.value.code == exit_codes.NOT_CONNECTED and 'set ROS_DOMAIN_ID' in str(e.value)
+
+
+def test_the_plan_the_processes_and_the_report_need_no_ros():
+    # rclpy made unimportable: the plan is built (and refused), the report written, the
+    # parser made, with no ROS in the process
+    code = """
+import sys
+sys.modules['rclpy'] = None
+from walker_sim.cli.main import build_parser
+from walker_sim.cli.run import plan, processes, report, supervisor
+args = build_parser().parse_args(['run', '--duration', '3'])
+p = plan.build_plan(args, environ={'ROS_DOMAIN_ID': '9'})
+assert p.domain == 9 and p.sets['walker_sim'][:2] == ['-p', 'mode:=lockstep']
+try:
+    plan.build_plan(build_parser().parse_args(['run', '--set', 'x']), environ={})
+except plan.PlanError as e:
+    assert 'expected node.param=value' in str(e)
+out = supervisor.Outcome(wall_seconds=1.0)
+w = type('W', (), {'strides': [], 'diagnostics': [], 'sim_report': {}})()
+assert report.summary_lines(report.build_result(p, out, w), out) == ['0 strides in 1.0 s wall']
+assert not any(m == 'rclpy' or m.startswith('rclpy.') for m in sys.modules
+               if sys.modules[m] is not None)
+"""
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
 
 
 # -- the watcher and the report, from messages built here -------------------------------
@@ -152,21 +184,21 @@ FALL = 'fall: the hip dropped below 0.50 m at t = 12.345 s'
 
 
 def test_walker_outcome_comes_from_the_key_values_and_the_text_only_as_a_fallback():
-    got = orc.walker_outcome(status('the walker fell', 2, outcome='fall', reason=FALL))
-    assert got == orc.WalkerOutcome('fall', FALL, True)
+    got = walker_outcome(status('the walker fell', 2, outcome='fall', reason=FALL))
+    assert got == WalkerOutcome('fall', FALL, True)
     # the key-values win over a message in the old form
-    got = orc.walker_outcome(status('the walker stopped: something else', 2,
+    got = walker_outcome(status('the walker stopped: something else', 2,
                                     outcome='chattering', reason='stall: chattering'))
     assert (got.outcome, got.reason, got.structured) == ('chattering', 'stall: chattering',
                                                          True)
     # walker_sim before the contract: the reason parsed from the text
-    got = orc.walker_outcome(status('the walker stopped: %s' % FALL, 2))
-    assert got == orc.WalkerOutcome('', FALL, False)
+    got = walker_outcome(status('the walker stopped: %s' % FALL, 2))
+    assert got == WalkerOutcome('', FALL, False)
     # not an end of the walk
-    assert orc.walker_outcome(status('finished: 23.000 s simulated', outcome='finished',
+    assert walker_outcome(status('finished: 23.000 s simulated', outcome='finished',
                                      periods=23000)) is None
-    assert orc.walker_outcome(status('the walker stopped: x', 2, name='monitor')) is None
-    assert orc.walker_outcome(status('stale command: ...', 1)) is None
+    assert walker_outcome(status('the walker stopped: x', 2, name='monitor')) is None
+    assert walker_outcome(status('stale command: ...', 1)) is None
 
 
 @pytest.fixture
@@ -177,7 +209,7 @@ def watcher(monkeypatch):
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=fresh_domain())
     lines = []
-    w = orc.Watcher(ctx, say=lines.append)
+    w = Watcher(ctx, say=lines.append)
     w.lines = lines
     try:
         yield w
@@ -204,22 +236,22 @@ def test_watcher_and_report_of_a_fall_take_outcome_and_reason_from_key_values(wa
     watcher.on_diagnostics(array(status('the walker stopped: old text', 2)))
     watcher.on_diagnostics(array(status('the walker fell', 2, outcome='fall', reason=FALL)))
     watcher.on_diagnostics(array(status('the walker stopped: later old text', 2)))
-    assert watcher.walker_outcome == orc.WalkerOutcome('fall', FALL, True)
+    assert watcher.walker_outcome == WalkerOutcome('fall', FALL, True)
     assert len(watcher.strides) == 3 and watcher.strides[2]['index'] == 2
     assert watcher.sim_report == {}
     assert 'diagnostics: walker_sim: stale command: cpg_left' in watcher.lines
     assert watcher.lines[0].startswith('stride   0  t=   0.500 s  T=0.50000 s')
     assert watcher.diagnostics[0] == 'walker_sim: stale command: cpg_left'
 
-    plan = orc.Plan('p.yaml', {}, {}, 5, '/tmp/logs', None)
-    out = orc.Outcome(code=exit_codes.NO_GAIT, walks=False,
+    plan = Plan('p.yaml', {}, {}, 5, '/tmp/logs', None)
+    out = Outcome(code=exit_codes.NO_GAIT, walks=False,
                       reason=watcher.walker_outcome.reason, wall_seconds=3.0)
-    res = orc.build_result(plan, out, watcher)
+    res = build_result(plan, out, watcher)
     assert res['walks'] is False and res['reason'] == FALL and res['domain'] == 5
     assert res['S'] == pytest.approx(0.26) and res['latency_ms']['state_p99'] == pytest.approx(0.2)
     assert 'recording' not in res and 'cpu_share' not in res
-    json.dumps(orc._json_safe(res))
-    lines = orc.summary_lines(res, out)
+    json.dumps(json_safe(res))
+    lines = summary_lines(res, out)
     assert lines[0].startswith('summary over the last 3 strides: T = 0.50000 s')
     assert lines[-2:] == ['the walker stopped: %s' % FALL, '3 strides in 3.0 s wall']
 
@@ -233,14 +265,14 @@ def test_watcher_and_report_of_a_finished_run(watcher):
     assert watcher.walker_outcome is None
     assert watcher.sim_report['outcome'] == 'finished'
     assert watcher.sim_report['periods'] == '23000'
-    plan = orc.Plan('p.yaml', {}, {}, 5, '/tmp/logs', '/tmp/bag')
+    plan = Plan('p.yaml', {}, {}, 5, '/tmp/logs', '/tmp/bag')
     kids = [types.SimpleNamespace(name=n, cpu=c) for n, c in (('walker_sim', 9.0),
                                                              ('monitor', 2.0))]
-    out = orc.Outcome(cpu_mark={'walker_sim': 1.0, 'monitor': 1.0}, cpu_mark_time=10.0,
+    out = Outcome(cpu_mark={'walker_sim': 1.0, 'monitor': 1.0}, cpu_mark_time=10.0,
                       cpu_end_time=14.0, wall_seconds=20.0)
     counts = {'/joint_states': 23001, '/walker/state': 23001, '/clock': 23000,
               '/cpg_left/command': 23051, '/cpg_right/command': 23051}
-    res = orc.build_result(plan, out, watcher, kids, {'bag': '/tmp/bag',
+    res = build_result(plan, out, watcher, kids, {'bag': '/tmp/bag',
                                                       'message_counts': counts})
     assert res['walks'] is True and res['reason'] == ''
     assert res['deadline_misses'] == 4          # the walker's own count
@@ -251,11 +283,11 @@ def test_watcher_and_report_of_a_finished_run(watcher):
                                              '/cpg_right/command': 23051}}
     assert res['cpu_seconds'] == {'walker_sim': 9.0, 'monitor': 2.0}
     assert res['cpu_share'] == {'walker_sim': 2.0, 'monitor': 0.25}
-    lines = orc.summary_lines(res, out, plan.record)
+    lines = summary_lines(res, out, plan.record)
     assert lines[0] == 'recorded 115104 messages on 5 topics into /tmp/bag; dropped: 1'
     assert 'the walker stopped' not in ' '.join(lines)
     # no report file from the recorder: the drops are unknown, not everything
-    rec = orc.recording_report(orc.read_recorder_report('/nonexistent/recorder.json'),
+    rec = recording_report(read_recorder_report('/nonexistent/recorder.json'),
                                '/tmp/bag', watcher.sim_report)
     assert rec['dropped'] is None and rec['message_counts'] == {}
 
@@ -272,7 +304,7 @@ class _Executor:
 
 def walker_exit(rc, ended=None):
     """The supervisor's reading of walker_sim exiting with ``rc``."""
-    sup = orc.Supervisor(None, _Watcher(ended), _Executor(), None, print)
+    sup = Supervisor(None, _Watcher(ended), _Executor(), None, print)
     sup.OUTCOME_WAIT = 0.05
     child = types.SimpleNamespace(name='walker_sim',
                                   proc=types.SimpleNamespace(returncode=rc))
@@ -280,18 +312,18 @@ def walker_exit(rc, ended=None):
 
 
 def test_walker_sim_exit_codes_as_the_supervisor_reads_them():
-    fell = orc.WalkerOutcome('fall', FALL, True)
+    fell = WalkerOutcome('fall', FALL, True)
     assert walker_exit(exit_codes.OK) == (True, '')
     assert walker_exit(exit_codes.NO_GAIT, fell) == (False, FALL)
     # the transition: walker_sim's old exit code for a fall, with its outcome
     assert walker_exit(exit_codes.NODE_DIED, fell) == (False, FALL)
-    assert walker_exit(3, orc.WalkerOutcome('', 'stall: x', False)) == (False, 'stall: x')
+    assert walker_exit(3, WalkerOutcome('', 'stall: x', False)) == (False, 'stall: x')
     # exit 1 without an outcome is a crash (an uncaught exception), not a fall
-    with pytest.raises(orc._NodeDied) as e:
+    with pytest.raises(NodeDied) as e:
         walker_exit(exit_codes.NO_GAIT)
     assert 'without reporting why' in e.value.why
     for rc in (exit_codes.BAD_ARGUMENTS, exit_codes.NOT_CONNECTED, -9):
-        with pytest.raises(orc._NodeDied):
+        with pytest.raises(NodeDied):
             walker_exit(rc, fell)
 
 
@@ -300,7 +332,7 @@ def test_recorder_writes_its_report_atomically(tmp_path):
     path = tmp_path / 'recorder.json'
     write_json_atomically(str(path), {'bag': '/b', 'message_counts': {'/clock': 3}})
     write_json_atomically(str(path), {'bag': '/b', 'message_counts': {'/clock': 4}})
-    assert orc.read_recorder_report(str(path)) == {'bag': '/b',
+    assert read_recorder_report(str(path)) == {'bag': '/b',
                                                    'message_counts': {'/clock': 4}}
     assert os.listdir(tmp_path) == ['recorder.json']
 
@@ -385,7 +417,7 @@ def test_no_node_outlives_cpgwalk_run_killed_with_sigkill():
     pids = {}
     try:
         pids = node_pids(run)
-        assert sorted(pids) == sorted(orc.NODE_NAMES)
+        assert sorted(pids) == sorted(NODE_NAMES)
         for name, pid in pids.items():
             assert parent_of(pid) == run.proc.pid, name    # the orchestrator itself
         os.kill(run.proc.pid, signal.SIGKILL)

@@ -25,7 +25,7 @@ from cpg_controller.core.cpg_params import CpgParams
 from cpgwalk_common.realtime_options import (RealtimeOptions, cpu_list_text,
                                                    parse_cpu_list)
 from cpgwalk_common import exit_codes
-from walker_sim.cli import deploy, graph_config
+from walker_sim.cli.run import deploy, graph_config
 from walker_sim.core import loop_timing
 
 # -- the settings, without ROS ----------------------------------------------------------
@@ -242,7 +242,7 @@ def test_the_loop_timing_record_keeps_each_period_and_counts_the_rest(tmp_path):
 
 
 def test_realtime_options_go_to_the_loop_nodes_before_the_users_set():
-    from walker_sim.cli import orchestrate as orc
+    from walker_sim.cli.run import plan as orc
     from walker_sim.cli.main import build_parser
     args = build_parser().parse_args(['run', '--mode', 'realtime', '--rt-priority', '40',
                                       '--lock-memory', '--cpu-affinity', '1', '--set',
@@ -379,7 +379,7 @@ def test_a_setting_the_host_refuses_is_logged_and_reported_and_the_node_goes_on(
             assert time.monotonic() - t0 < 30, 'no report on /diagnostics'
             probe.spin(0.1)
         st = [s for s in seen if 'refused by the host' in s.message][0]
-        from walker_sim.cli.orchestrate import level_of
+        from walker_sim.cli.run.watcher import level_of
         assert st.name == 'cpg_left' and level_of(st) == 1                   # WARN
         assert proc.poll() is None and _chrt(proc.pid) == ('SCHED_FIFO', 3)
     finally:

@@ -8,7 +8,7 @@ import pytest
 from conftest import ROOT, env_for, fresh_domain
 from cpgwalk_common import exit_codes
 from cpgwalk_common import params_file as overrides
-from walker_sim.cli import graph_config
+from walker_sim.cli.run import graph_config
 
 CONFIG = os.path.join(ROOT, 'config')
 

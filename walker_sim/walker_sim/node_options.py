@@ -2,7 +2,7 @@
 import).
 
 The physics are ``core.walker_params.WalkerParams`` (walker_sim declares both). Kept apart
-from the nodes so that tools (``cli.graph_config``) can check a parameter file or a
+from the nodes so that tools (``cli.run.graph_config``) can check a parameter file or a
 ``--set`` against them without starting ROS.
 """
 

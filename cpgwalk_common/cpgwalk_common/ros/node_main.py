@@ -33,8 +33,8 @@ from cpgwalk_common.schema import specs
 from cpgwalk_common import exit_codes
 from cpgwalk_common import params_file as overrides
 from cpgwalk_common import realtime
+from cpgwalk_common.parent_pid import PARENT_PID_ENV
 
-PARENT_PID_ENV = 'CPGWALK_PARENT_PID'
 PR_SET_PDEATHSIG = 1
 
 

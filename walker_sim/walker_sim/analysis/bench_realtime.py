@@ -117,9 +117,9 @@ def graph_run(priority, duration, warmup, timing_file, extra=(), on_started=None
 
     ``on_started()`` is called when the first stride arrives on /gait/metrics (the loop
     is closed and running), so that the host's measurement covers the same interval."""
-    from walker_sim.cli import orchestrate
+    from walker_sim.cli.run.domain import free_domain
     env = dict(os.environ)
-    domain = orchestrate.free_domain()
+    domain = free_domain()
     env['ROS_DOMAIN_ID'] = str(domain)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     cmd = [_cpgwalk(), 'run', '--mode', 'realtime', '--duration', repr(float(duration)),

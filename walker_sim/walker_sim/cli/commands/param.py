@@ -20,10 +20,8 @@ import os
 import sys
 import time
 
-import yaml
-
 from cpgwalk_common import exit_codes
-from cpgwalk_common.params_file import nearest, parse_value
+from walker_sim.cli.validators import finite_float
 
 #: parameters rclpy declares on every node
 BUILTIN = ('use_sim_time', 'start_type_description_service')
@@ -31,6 +29,29 @@ BUILTIN = ('use_sim_time', 'start_type_description_service')
 SCHEDULE_MARGIN = 1.0
 _TYPES = {1: 'bool', 2: 'integer', 3: 'double', 4: 'string', 5: 'byte array',
           6: 'bool array', 7: 'integer array', 8: 'double array', 9: 'string array'}
+
+
+def add_parser(sub):
+    p = sub.add_parser('param', help="get/set/list/describe/dump running nodes' parameters")
+    p.add_argument('action', choices=('get', 'set', 'list', 'describe', 'dump'))
+    p.add_argument('node', help='node name, e.g. cpg_left or /walker_sim; several joined '
+                               'by commas (set: applied at one control period on all; '
+                               'dump: one file); graph: walker_sim,cpg_left,cpg_right,'
+                               'monitor')
+    p.add_argument('name', nargs='?')
+    p.add_argument('value', nargs='?', help='value as rcl reads it: 3 integer, 3.0, 1e-1, '
+                                            'inf, nan double, true bool, else a string')
+    p.add_argument('--timeout', type=finite_float('--timeout'), default=10.0)
+    p.set_defaults(func=run)
+
+
+def value_is_positional(argv):
+    """`cpgwalk param set NODE NAME -inf`: a VALUE that starts with '-' is a value, not an
+    option (argparse would take it for one): put '--' before it."""
+    if len(argv) >= 5 and argv[0] == 'param' and argv[1] == 'set' \
+            and argv[4].startswith('-') and argv[4] not in ('-h', '--help', '--timeout'):
+        return argv[:4] + ['--'] + argv[4:]
+    return argv
 
 
 class _Failed(Exception):
@@ -81,6 +102,7 @@ class _Session:
                                 'list').result.names)
 
     def check_declared(self, target, name):
+        from cpgwalk_common.params_file import nearest
         names = self.names(target)
         if name not in names:
             near = nearest(name, names)
@@ -166,6 +188,7 @@ def _describe(s, targets, args):
 def _dump(s, targets, args):
     """A parameter file of the running nodes (all declared parameters but rclpy's own and
     the one-shot apply_from_sample)."""
+    import yaml
     from rclpy.parameter import parameter_value_to_python
     out = {}
     for target in targets:
@@ -180,6 +203,7 @@ def _dump(s, targets, args):
 
 def _set(s, targets, args):
     from rclpy.parameter import Parameter
+    from cpgwalk_common.params_file import parse_value
     value = parse_value(args.value)
     for target in targets:
         s.check_declared(target, args.name)

@@ -190,7 +190,7 @@ def describe_exit(rc: int) -> str:
 
 
 class Respawner:
-    """Restarts dead CPG nodes of a :class:`orchestrate.Graph` and keeps the outages."""
+    """Restarts dead CPG nodes of a :class:`.processes.Graph` and keeps the outages."""
 
     def __init__(self, graph, watcher, say, t0: float):
         self.graph, self.watcher, self.say, self.t0 = graph, watcher, say, t0

@@ -1,0 +1,67 @@
+"""`cpgwalk bench`: integrator speed and accuracy against scipy's Radau, and the graph's
+timing (``bench realtime``, ``--lockstep``, ``--passive``, ``--bag``, ``--figures``)."""
+
+from walker_sim.cli.validators import finite_float, int_at_least
+
+
+def add_parser(sub):
+    p = sub.add_parser('bench', help='integrator speed and accuracy against scipy Radau; '
+                                     '`bench realtime`: the graph\'s realtime timing beside '
+                                     'the host\'s wake-up latency')
+    p.add_argument('target', nargs='?', choices=('integrator', 'realtime'),
+                   default='integrator', help='what to measure (default integrator)')
+    _add_realtime_arguments(p)
+    p.add_argument('--quick', action='store_true', help='short runs (for tests)')
+    p.add_argument('--no-graph', action='store_true', help='skip the node-graph part')
+    p.add_argument('--bag', metavar='DIR',
+                   help='only the bag-reading part, on this bag: bag info, metrics and '
+                        'export by the older path and by the current one, with ratios')
+    p.add_argument('--lockstep', action='store_true',
+                   help='only the lockstep graph: separate processes before/after, composed, '
+                        'and the offline loop (analysis/bench_lockstep.py)')
+    p.add_argument('--passive', action='store_true',
+                   help='only passive walking at K_h = 10, integrator settings before and '
+                        'after (analysis/bench_passive.py)')
+    p.add_argument('--repeat', type=int_at_least('--repeat', 1), default=1,
+                   help='with --lockstep: rounds of runs, the best of each kept (default 1)')
+    p.add_argument('--realtime-check', action='store_true',
+                   help='with --lockstep: a short realtime run before and after')
+    p.add_argument('--figures', action='store_true', help='the figures part alone: a fixed '
+                   'point against its transient, the figure set on 1 and 2 workers')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=run)
+
+
+def _add_realtime_arguments(p) -> None:
+    """The options of `cpgwalk bench realtime` (analysis.bench_realtime)."""
+    p.add_argument('--duration', type=finite_float('--duration'), default=None,
+                   help='closed-loop seconds of each graph run: realtime (default 600, the '
+                        'goal\'s 10 minutes) and --lockstep (default 10, --quick 3)')
+    p.add_argument('--warmup', type=finite_float('--warmup'), default=2.0,
+                   help='realtime: warm start before the loop closes [s] (default 2)')
+    p.add_argument('--rt-priority', type=int, default=80, choices=range(1, 100),
+                   metavar='N', help='realtime: SCHED_FIFO priority of the graph and of '
+                                     'the host measurement (default 80)')
+    p.add_argument('--host-tool', choices=('auto', 'cyclictest', 'probe'), default='auto',
+                   help='realtime: the host measurement (default: cyclictest if installed, '
+                        'else our own probe thread)')
+    p.add_argument('--baseline', action='store_true',
+                   help='realtime: also run the graph at normal priority (twice as long)')
+    p.add_argument('--keep', metavar='DIR', help='realtime: keep the raw files in DIR')
+
+
+def run(args):
+    if args.target == 'realtime':
+        from walker_sim.analysis import bench_realtime
+        return bench_realtime.main(args)
+    if args.lockstep:
+        from walker_sim.analysis import bench_lockstep
+        return bench_lockstep.main(args)
+    if args.passive:
+        from walker_sim.analysis import bench_passive
+        return bench_passive.main(args)
+    if getattr(args, 'figures', False):
+        from walker_sim.analysis import bench_figures
+        return bench_figures.main(args)
+    from walker_sim.analysis import bench
+    return bench.main(args)

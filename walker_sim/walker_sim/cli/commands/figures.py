@@ -1,0 +1,115 @@
+"""`cpgwalk figures`: the paper's figures (CSV + PNG) and the claims table, computed on
+the sweep engine (Dask)."""
+
+import json
+import os
+import sys
+import time
+
+from cpgwalk_common import exit_codes
+from walker_sim.cli.validators import scheduler, usage_error
+from walker_sim.json_util import json_default, json_safe
+
+
+def add_parser(sub):
+    p = sub.add_parser('figures', help="the paper's figures and the claims table, on Dask")
+    p.add_argument('--only', metavar='3,4,5', help='comma-separated figures (default: all '
+                                                   'registered)')
+    p.add_argument('--claim', action='append', metavar='KEY',
+                   help='compute and print one claim alone (repeatable); with --only, '
+                        'besides the figures')
+    p.add_argument('--out', default='figures', metavar='DIR',
+                   help='output folder for figN.png, figN.csv, claims.md, claims.json '
+                        '(default ./figures)')
+    p.add_argument('--cache', metavar='DIR', help='point cache (default DIR/cache)')
+    p.add_argument('--quick', action='store_true', help='coarse grids (CI): about a minute')
+    p.add_argument('--scheduler', type=scheduler, default='local',
+                   help="'local' (a LocalCluster, default), 'inline' (no Dask) or a "
+                        "scheduler address tcp://HOST:8786")
+    p.add_argument('--workers', type=int, default=None,
+                   help='LocalCluster worker processes, one thread each (default: cores)')
+    p.add_argument('--cached-only', action='store_true',
+                   help='compute nothing: draw from the points in the cache (the rest are '
+                        'failures saying so), e.g. while a long run is stopped')
+    p.add_argument('--json', action='store_true',
+                   help='print one JSON object: claims, files written, timing')
+    p.set_defaults(func=run)
+
+
+def _interruptible():
+    """Ctrl-C and SIGTERM stop a long computation cleanly (KeyboardInterrupt), also when
+    this process was started with SIGINT ignored (a background job of a script)."""
+    import signal
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, stop)
+
+
+def _log(msg):
+    print('[figures] %s' % msg, file=sys.stderr, flush=True)
+
+
+def run(args):
+    """Figures (CSV + PNG) and the claims table, computed on the sweep engine."""
+    from walker_sim.analysis import claims, figures
+    from walker_sim.analysis.sweep import Sweep
+    try:
+        keys = [] if (args.claim and not args.only) else figures.parse_only(args.only)
+        claim_keys = list(args.claim or [])
+        needs = claims.claims_needs(claim_keys, quick=args.quick)
+    except ValueError as e:
+        usage_error(e)
+    if args.workers is not None and args.workers < 1:
+        usage_error('--workers must be at least 1, got %d' % args.workers)
+    out = os.path.abspath(args.out)
+    os.makedirs(out, exist_ok=True)
+    t0 = time.perf_counter()
+    sweep = Sweep(out, cache_dir=args.cache, scheduler=args.scheduler, workers=args.workers)
+    sweep.cached_only = bool(getattr(args, 'cached_only', False))
+    ctx = figures.Context(sweep, out, quick=args.quick, log=_log)
+    files = []
+    _interruptible()
+    try:
+        with sweep:
+            if keys:
+                files += figures.make_figures(ctx, keys)
+            if needs:
+                ctx.compute(needs)
+    except KeyboardInterrupt:
+        _log('interrupted: the points finished so far are cached in %s; the same command '
+             'resumes from them' % sweep.cache_dir)
+        return exit_codes.INTERRUPTED
+    wall = time.perf_counter() - t0
+    rows = claims.evaluate(ctx, claim_keys or None)
+    meta = {'figures': keys, 'quick': args.quick, 'workers': sweep.workers,
+            'scheduler': args.scheduler, 'wall_seconds': round(wall, 1),
+            'product_seconds': {k: round(v, 1) for k, v in ctx.seconds.items()},
+            'points': sweep.totals, 'warm_seconds': [round(x, 2) for x in sweep.warm_seconds],
+            'cache': sweep.cache_dir}
+    if not claim_keys:
+        md, js = os.path.join(out, 'claims.md'), os.path.join(out, 'claims.json')
+        claims.write(rows, md, js, meta)
+        files += [md, js]
+    _log('wall time %.1f s (%s points computed, %s from the cache, %s failed) on %d worker%s'
+         % (wall, sweep.totals['computed'], sweep.totals['cached'], sweep.totals['failed'],
+            sweep.workers, 's' if sweep.workers > 1 else ''))
+    _print_result(args, rows, claim_keys, files, meta)
+    return exit_codes.OK
+
+
+def _print_result(args, rows, claim_keys, files, meta):
+    """The claims and the files written: one JSON object, or a line each."""
+    from walker_sim.analysis import claims
+    if args.json:
+        print(json.dumps(json_safe({'claims': rows, 'files': files, 'meta': meta}),
+                         default=json_default))
+        return
+    for r in rows.values():
+        if claim_keys or r['ours'] is not None:
+            print('%-26s paper %-10s ours %-12s %s' % (
+                r['key'], claims.fmt_value(r['paper']), claims.fmt_value(r['ours']),
+                '' if r['agrees'] is None else ('agrees' if r['agrees'] else 'differs')))
+    for f in files:
+        print('wrote %s' % f)

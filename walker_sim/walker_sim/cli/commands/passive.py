@@ -1,0 +1,100 @@
+"""`cpgwalk passive`: find the stable passive gait for a slope and hip stiffness."""
+
+import json
+import sys
+import time
+
+from cpgwalk_common import exit_codes
+from walker_sim.cli.commands.common import print_stride, write_plot
+from walker_sim.cli.validators import finite_float, int_at_least, walker_params, writable_file
+from walker_sim.json_util import json_default
+
+
+def add_parser(sub):
+    p = sub.add_parser('passive', help='find the stable passive gait')
+    p.add_argument('--slope', type=finite_float('--slope'), default=2.6e-3,
+                   help='ground slope alpha [rad], positive downhill (default 2.6e-3)')
+    p.add_argument('--hip-stiffness', type=finite_float('--hip-stiffness'), default=0.0,
+                   help='hip spring K_h [N m/rad] (default 0)')
+    p.add_argument('--strides', type=int_at_least('--strides', 1), default=150,
+                   help='most strides simulated for the transient (default 150)')
+    p.add_argument('--plot', metavar='FILE.png', type=writable_file('--plot', plot=True),
+                   help='write a plot of the gait (format from the extension: png, pdf, '
+                        'svg, ...; checked before the run)')
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    p.add_argument('--transient', action='store_true',
+                   help='with --json: include the per-stride transient list')
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from walker_sim.loop import passive_gait
+    params = walker_params(args)
+    t0 = time.perf_counter()
+    res = passive_gait.find_passive_gait(params, max_strides=args.strides,
+                                         on_stride=None if args.json else print_stride,
+                                         sample_dt=0.002 if args.plot else None)
+    wall = time.perf_counter() - t0
+    d = res.as_dict()
+    d.update({'slope': params.slope, 'hip_stiffness': params.hip_stiffness,
+              'pendulum_frequency': params.pendulum_frequency(), 'wall_seconds': wall})
+    plot = args.plot if args.plot and res.samples is not None else None
+    if plot:
+        d['plot'] = plot        # the file it is written to next
+    # the results first: a plot that fails to write must not lose them
+    if args.json:
+        if not args.transient:
+            d.pop('transient')
+        print(json.dumps(d, default=json_default), flush=True)
+    else:
+        _print_result(res, d, params)
+    code = exit_codes.OK if res.walks else exit_codes.NO_GAIT
+    if plot:
+        failed = _plot(plot, res, params)
+        if failed:
+            return failed
+        if not args.json:
+            print('plot written to %s' % plot)
+    return code
+
+
+def _print_result(res, d, params):
+    """The text after the strides: the gait found (or why there is none)."""
+    print()
+    if res.aperiodic:
+        print('aperiodic walking (from the %s):' % res.initial_state)
+        print('  %s' % res.reason)
+        print('  mean T = %.6f s   S = %.6f m (%.6f .. %.6f)   v = %.6f m/s'
+              % (d['T'], d['S'], d['S_range'][0], d['S_range'][1], d['v']))
+    elif not res.walks and res.gait is None:
+        print('no stable gait: %s' % res.reason)
+    else:
+        g = res.gait
+        print('periodic gait (period %d stride%s, from the %s):'
+              % (g.period, 's' if g.period > 1 else '', res.initial_state))
+        print('  T = %.6f s   S = %.6f m   v = %.6f m/s   f = 1/T = %.6f 1/s'
+              % (g.T, g.S, g.v, 1.0 / g.T))
+        print('  free swing-leg pendulum frequency f_pend = %.4f 1/s'
+              % params.pendulum_frequency())
+        for i, s in enumerate(g.strides):
+            print('  half-strides of stride %d: (T %.6f s, S %.6f m) and (T %.6f s, S %.6f m)'
+                  % (i + 1, s.T1, s.S1, s.T - s.T1, s.S - s.S1))
+        print('  Floquet multipliers |mu|: %s'
+              % ', '.join('%.4g' % m for m in d['multipliers']))
+        print('  %s; transient: %s strides'
+              % ('stable' if g.stable else 'UNSTABLE: ' + res.reason,
+                 res.strides_to_converge))
+    sys.stdout.flush()
+
+
+def _plot(plot, res, params):
+    """Write the gait plot; None, or the exit code of a plot that could not be written."""
+    from walker_sim.analysis.plots import plot_passive
+    g = res.gait
+    title = ('passive walker: slope %g rad, K_h %g N m/rad, from the %s\n%s'
+             % (params.slope, params.hip_stiffness, res.initial_state,
+                'periodic gait T = %.6f s, S = %.6f m' % (g.T, g.S) if g is not None
+                else 'no stable gait: %s' % res.reason))
+    return write_plot('--plot', plot, lambda path: plot_passive(
+        path, res.sample_times, res.samples, res.strides, title,
+        last_seconds=max(6.0, 3 * (g.T if g else 2.0))))

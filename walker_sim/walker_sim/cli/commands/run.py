@@ -1,0 +1,86 @@
+"""`cpgwalk run`: the ROS 2 node graph (walker_sim, cpg_left, cpg_right, monitor) as
+processes; the parts are in :mod:`walker_sim.cli.run`."""
+
+import json
+import sys
+
+from walker_sim.cli.run import deploy
+from walker_sim.cli.validators import finite_float, port
+
+
+def add_parser(sub):
+    p = sub.add_parser('run', help='run the node graph (four processes) and print metrics')
+    p.add_argument('--params', metavar='FILE',
+                   help='ROS 2 parameter file for all nodes (default '
+                        'config/paper_default.yaml)')
+    p.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep')
+    p.add_argument('--duration', type=finite_float('--duration'), default=30.0,
+                   help='closed-loop sim seconds after the warm start (default 30)')
+    p.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                   help='override one parameter of one node (repeatable)')
+    p.add_argument('--discovery', choices=('localhost', 'subnet'), default='localhost',
+                   help='ROS discovery range of the graph (default localhost)')
+    p.add_argument('--connect-timeout', type=finite_float('--connect-timeout'),
+                   default=60.0, help='seconds to wait for all nodes (default 60)')
+    p.add_argument('--log-dir', help='where the nodes write their logs (default '
+                                     'log/cpgwalk-run-<time>-<pid>)')
+    p.add_argument('--record', metavar='DIR',
+                   help='record every topic into the rosbag2 bag DIR (a new folder)')
+    p.add_argument('--foxglove', nargs='?', const=8765, default=None, metavar='PORT',
+                   type=port,
+                   help='serve the running graph to Foxglove on ws://127.0.0.1:PORT '
+                        '(default 8765; layout: config/foxglove_layout.json)')
+    p.add_argument('--composed', action='store_true',
+                   help='all four nodes in one process on one executor (still over the '
+                        'rmw transport; the recorder stays a process of its own)')
+    p.add_argument('--lifecycle', action='store_true',
+                   help='start the managed nodes unconfigured and drive their lifecycle '
+                        'transitions: configure walker_sim, configure and activate the '
+                        'CPGs, activate walker_sim; deactivate at the end (exit code 6 '
+                        'when a transition fails)')
+    p.add_argument('--json', action='store_true', help='print one JSON summary object')
+    deploy.add_arguments(p)         # --rt-priority, --lock-memory, --cpu-affinity, ...
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """The `cpgwalk run` command: the plan (it checks the arguments itself), the graph
+    under the supervisor, the report; the exit code."""
+    from walker_sim.cli.run.plan import PlanError, build_plan
+    out = sys.stderr if args.json else sys.stdout
+
+    def say(text):
+        print(text, file=out, flush=True)
+    try:
+        plan = build_plan(args)
+    except PlanError as e:
+        print('cpgwalk: error: %s' % e, file=sys.stderr)
+        return e.code
+    say(plan.banner())
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from walker_sim.cli.run import report
+    from walker_sim.cli.run.processes import Graph
+    from walker_sim.cli.run.supervisor import Supervisor
+    from walker_sim.cli.run.watcher import Watcher
+    from walker_sim.json_util import json_safe
+    ctx = rclpy.Context()
+    rclpy.init(args=deploy.watcher_args(plan), context=ctx, domain_id=plan.domain)
+    watcher = Watcher(ctx, say=None if plan.as_json else say)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(watcher)
+    graph = Graph(plan)
+    try:
+        outcome = Supervisor(plan, watcher, executor, graph, say).run()
+    finally:
+        executor.shutdown()
+        watcher.destroy_node()
+        rclpy.shutdown(context=ctx)
+    recorder = report.read_recorder_report(plan.recorder_report) if plan.record else None
+    result = report.build_result(plan, outcome, watcher, graph.children, recorder)
+    if plan.as_json:
+        print(json.dumps(json_safe(result)))
+    else:
+        for line in report.summary_lines(result, outcome, plan.record):
+            say(line)
+    return outcome.code

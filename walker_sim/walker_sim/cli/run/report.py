@@ -1,0 +1,177 @@
+"""What a `cpgwalk run` reports (no ROS): the ``--json`` object and the text summary,
+from the outcome, the strides and diagnostics the watcher collected, the recorder's counts
+and the children's CPU time.
+
+The outcome (``supervisor.Outcome``) and the watcher are read by their attributes only:
+``code``, ``walks``, ``reason``, ``wall_seconds``, ``cpu_mark``, ``cpu_mark_time``,
+``cpu_end_time``, ``outages``, ``lifecycle``; ``strides``, ``diagnostics``, ``sim_report``.
+"""
+
+import json
+import math
+from typing import List, Optional
+
+from cpgwalk_common import exit_codes
+from walker_sim.cli.run import deploy
+from walker_sim.cli.run.plan import Plan
+
+
+def metrics_dict(m) -> dict:
+    """A ``cpg_msgs/GaitMetrics`` message as the dict of one stride in the result."""
+    return {'index': m.stride_index, 't_start': m.t_start, 't_end': m.t_end,
+            'T': m.stride_period, 'S': m.stride_length, 'v': m.speed,
+            'f': m.stride_frequency, 'W_r': m.work_right, 'W_l': m.work_left, 'W': m.work,
+            'E_r': m.energy_right, 'E_l': m.energy_left, 'E_exp': m.energy_expenditure,
+            'eta': m.efficiency, 'E_m': m.cost_per_distance,
+            'latency_state_p50': m.latency_state_p50,
+            'latency_state_p99': m.latency_state_p99,
+            'latency_command_p50': m.latency_command_p50,
+            'latency_command_p99': m.latency_command_p99,
+            'round_trip_p50': m.round_trip_p50, 'round_trip_p99': m.round_trip_p99,
+            'slack_min': m.slack_min, 'deadline_misses': m.deadline_misses,
+            'converged': m.converged}
+
+
+def stride_line(d: dict) -> str:
+    """The line printed for each stride."""
+    def fin(x, scale=1.0):
+        return scale * x if math.isfinite(x) else float('nan')
+    def ms(x):
+        return 'n/a' if not math.isfinite(x) else '%.2f' % (1e3 * x)
+    return ('stride %3d  t=%8.3f s  T=%.5f s  S=%.5f m  v=%.5f m/s  eta=%7.3f %%  '
+            'E_m=%.5f J/(kg m)  p99 sample->CPG %s ms, CPG->walker %s ms  misses %d%s'
+            % (d['index'], d['t_end'], d['T'], d['S'], d['v'], fin(d['eta']), d['E_m'],
+               ms(d['latency_state_p99']), ms(d['latency_command_p99']),
+               d['deadline_misses'], '  (NOT the model: commands held)'
+               if d['deadline_misses'] else ''))
+
+
+def summarize(strides: List[dict], last_n: int = 5) -> dict:
+    def finite(xs):
+        return [x for x in xs if x is not None and math.isfinite(x)]
+    out = {}
+    tail = strides[-last_n:]
+    for key in ('T', 'S', 'v', 'f', 'W', 'E_exp', 'eta', 'E_m'):
+        vals = finite([s[key] for s in tail])
+        out[key] = sum(vals) / len(vals) if vals else None
+    lat = {}
+    for way, key in (('state', 'latency_state'), ('command', 'latency_command'),
+                     ('round_trip', 'round_trip')):
+        p50 = finite([s['%s_p50' % key] for s in strides])
+        p99 = finite([s['%s_p99' % key] for s in strides])
+        lat['%s_p50' % way] = 1e3 * sorted(p50)[len(p50) // 2] if p50 else None
+        lat['%s_p99' % way] = 1e3 * max(p99) if p99 else None
+    out['latency_ms'] = lat
+    slack = finite([s['slack_min'] for s in strides])
+    out['slack_min_ms'] = 1e3 * min(slack) if slack else None
+    out['deadline_misses'] = int(sum(s['deadline_misses'] for s in strides))
+    return out
+
+
+def read_recorder_report(path: str) -> dict:
+    """The recorder's result file (written on shutdown); {} if there is none."""
+    try:
+        with open(path) as fh:
+            rep = json.load(fh)
+    except (OSError, ValueError):
+        return {}
+    return rep if isinstance(rep, dict) else {}
+
+
+def recording_report(report: dict, record: str, sim_report: dict) -> dict:
+    """The recorder's per-topic counts (its result file) against what the nodes published;
+    ``dropped`` is None when either is unknown."""
+    counts = report.get('message_counts') or {}
+    expected = {}
+    if 'periods' in sim_report:
+        samples = int(sim_report['periods']) + 1
+        for topic in ('/joint_states', '/walker/state', '/clock'):
+            expected[topic] = samples
+        if 'lookahead' in sim_report:     # N pre-commands, then one per sample
+            for leg in ('left', 'right'):
+                expected['/cpg_%s/command' % leg] = samples + int(sim_report['lookahead'])
+    dropped = (sum(max(0, n - counts.get(t, 0)) for t, n in expected.items())
+               if expected and 'message_counts' in report else None)
+    return {'bag': record, 'message_counts': counts, 'expected': expected,
+            'dropped': dropped}
+
+
+def cpu_report(outcome, children) -> dict:
+    """``cpu_seconds`` per node, and ``cpu_share`` from the first stride to the end."""
+    out = {'cpu_seconds': {c.name: c.cpu for c in children}}
+    t0, t1 = outcome.cpu_mark_time, outcome.cpu_end_time
+    if t0 is not None and t1 is not None and t1 > t0:
+        out['cpu_share'] = {c.name: (c.cpu - outcome.cpu_mark.get(c.name, 0.0)) / (t1 - t0)
+                            for c in children}
+    return out
+
+
+def build_result(plan: Plan, outcome, watcher, children=(),
+                 recorder: Optional[dict] = None) -> dict:
+    """The ``--json`` object of a run.
+
+    :param watcher: what the watcher collected (``strides``, ``diagnostics``,
+        ``sim_report``).
+    :param children: the processes (``processes.Child``: ``name``, ``cpu``).
+    :param recorder: the recorder's result file (with --record).
+    """
+    strides = watcher.strides
+    result = {'walks': outcome.walks and outcome.code in (exit_codes.OK, exit_codes.NOT_VALID),
+              'reason': outcome.reason, 'domain': plan.domain, 'mode': plan.mode,
+              'params': plan.params_file, 'wall_seconds': outcome.wall_seconds,
+              'strides': strides, 'diagnostics': watcher.diagnostics[-50:]}
+    result.update(summarize(strides))
+    sim_report = watcher.sim_report
+    if 'deadline_misses' in sim_report:       # the walker's own count, warm start included
+        result['deadline_misses'] = int(sim_report['deadline_misses'])
+    result['walker_sim'] = sim_report
+    result['valid'] = sim_report.get('valid', 'true') != 'false'
+    result['invalid_reason'] = sim_report.get('invalid_reason', '')
+    if plan.record:
+        result['recording'] = recording_report(recorder or {}, plan.record, sim_report)
+    result.update(cpu_report(outcome, list(children)))
+    if plan.respawn:
+        result['outages'] = outcome.outages
+    if plan.lifecycle:
+        result['lifecycle'] = outcome.lifecycle
+    return result
+
+
+def summary_lines(result: dict, outcome, record: Optional[str] = None) -> List[str]:
+    """The text printed at the end of a run (without --json)."""
+    lines = []
+    if 'recording' in result:
+        rec = result['recording']
+        lines.append('recorded %d messages on %d topics into %s; dropped: %s'
+                     % (sum(rec['message_counts'].values()), len(rec['message_counts']),
+                        record, rec['dropped'] if rec['dropped'] is not None else 'unknown'))
+    strides = result['strides']
+    if strides:
+        lines += _stride_summary(strides)
+    for o in result.get('outages', []):
+        lines.append(deploy.Outage(o['node'], o['died_s'], o['returncode'], o['respawned_s'],
+                                   o['back_s'], o['resync_period']).line())
+    if not outcome.walks:
+        lines.append('the walker stopped: %s' % outcome.reason)
+    if not result.get('valid', True):
+        lines.append('NOT VALID: %s' % result['invalid_reason'])
+    lines.append('%d strides in %.1f s wall' % (len(strides), outcome.wall_seconds))
+    return lines
+
+
+def _stride_summary(strides: List[dict]) -> List[str]:
+    """The gait over the last strides and the latencies (deadline misses: of the strides,
+    as they came)."""
+    s = summarize(strides)
+    lat = s['latency_ms']
+
+    def num(x, fmt='%.2f'):
+        return 'n/a' if x is None else fmt % x
+    return ['summary over the last %d strides: T = %s s, S = %s m, v = %s m/s, '
+            'eta = %s %%, E_m = %s J/(kg m)'
+            % (min(5, len(strides)), num(s['T'], '%.5f'), num(s['S'], '%.5f'),
+               num(s['v'], '%.5f'), num(s['eta'], '%.3f'), num(s['E_m'], '%.5f')),
+            'latency sample->CPG p50/p99 %s/%s ms, CPG->walker p50/p99 %s/%s ms, '
+            'smallest slack %s ms, deadline misses %d'
+            % (num(lat['state_p50']), num(lat['state_p99']), num(lat['command_p50']),
+               num(lat['command_p99']), num(s['slack_min_ms']), s['deadline_misses'])]

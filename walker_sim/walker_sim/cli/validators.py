@@ -1,0 +1,168 @@
+"""What every `cpgwalk` command shares about its arguments: the checks and the error line.
+
+A bad argument is one line on stderr and exit code ``BAD_ARGUMENTS`` (2), whether argparse
+finds it (:class:`Parser`, with the ``type=`` converters below) or a command does once the
+arguments are parsed (:func:`usage_error`). The converters' messages name their option and
+what is allowed ("--rtol = 0 is out of range; allowed: 0 < rtol < 1e-2"), and they run when
+the arguments are parsed, so nothing is computed before a bad one is refused.
+"""
+
+import argparse
+import math
+import os
+import re
+import sys
+import tempfile
+
+from cpgwalk_common import exit_codes
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse whose errors are one line on stderr and exit BAD_ARGUMENTS (2).
+
+    argparse prints the usage before the message; the README promises one line naming the
+    option and what is allowed, so the usage is left to ``--help``. Messages of this
+    module's validators name their option already ("--rtol = 0 is out of range; ..."),
+    so argparse's "argument --rtol: " prefix is dropped there."""
+
+    def error(self, message):
+        m = re.match(r'argument (\S+): (.*)$', message, re.S)
+        if m and any(m.group(2).startswith(opt) for opt in m.group(1).split('/')):
+            message = m.group(2)
+        else:
+            message += ' (see %s --help)' % self.prog
+        print('%s: error: %s' % (self.prog, message.replace('\n', ' ')), file=sys.stderr)
+        raise SystemExit(exit_codes.BAD_ARGUMENTS)
+
+
+def usage_error(message):
+    """Exit BAD_ARGUMENTS (2) with one line on stderr, as argparse does."""
+    print('cpgwalk: error: %s' % message, file=sys.stderr)
+    raise SystemExit(exit_codes.BAD_ARGUMENTS)
+
+
+def float_in(name, allowed='a finite number', ok=None):
+    """argparse type: a finite float for which ok(v) holds; the message says what is
+    allowed, e.g. float_in('--rtol', '0 < rtol < 1e-2', lambda v: 0 < v < 1e-2)."""
+    def conv(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError('%s = %r is not a number; allowed: %s'
+                                             % (name, text, allowed))
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError('%s = %s is not finite; allowed: %s'
+                                             % (name, text, allowed))
+        if ok is not None and not ok(v):
+            raise argparse.ArgumentTypeError('%s = %s is out of range; allowed: %s'
+                                             % (name, text, allowed))
+        return v
+    return conv
+
+
+def finite_float(name):
+    """argparse type: any finite float."""
+    return float_in(name)
+
+
+def positive(name, unit=''):
+    """argparse type: a finite float > 0; ``unit`` (e.g. ' s') follows the bound."""
+    return float_in(name, '%s > 0%s' % (name.lstrip('-').replace('-', '_'), unit),
+                    lambda v: v > 0.0)
+
+
+def int_at_least(name, low):
+    """argparse type: an integer >= ``low``."""
+    def conv(text):
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError('%s = %r is not an integer; allowed: an integer '
+                                             '>= %d' % (name, text, low))
+        if n < low:
+            raise argparse.ArgumentTypeError('%s = %d is out of range; allowed: an integer '
+                                             '>= %d' % (name, n, low))
+        return n
+    return conv
+
+
+def port(text):
+    """argparse type of ``--foxglove``: a TCP port."""
+    try:
+        number = int(text)
+    except ValueError:
+        number = -1
+    if not 1 <= number <= 65535:
+        raise argparse.ArgumentTypeError('--foxglove = %r; allowed: a TCP port from 1 to '
+                                         '65535' % text)
+    return number
+
+
+def scheduler(text):
+    """argparse type of ``--scheduler``: 'local', 'inline' or a Dask scheduler address."""
+    if text in ('local', 'inline') or '://' in text or ':' in text:
+        return text
+    raise argparse.ArgumentTypeError("--scheduler must be 'local', 'inline' or a scheduler "
+                                     "address such as tcp://HOST:8786, got %r" % text)
+
+
+def _plot_extension(name, text, path):
+    """The ArgumentTypeError for a plot file whose extension matplotlib cannot write, or
+    None when it can."""
+    from walker_sim.analysis.plots import writable_formats
+    formats = writable_formats()
+    ext = os.path.splitext(path)[1].lstrip('.').lower()
+    allowed = 'a file name ending in %s' % ', '.join('.' + f for f in formats)
+    if not ext:
+        return argparse.ArgumentTypeError(
+            '%s = %r has no extension to name the plot format; allowed: %s'
+            % (name, text, allowed))
+    if ext not in formats:
+        return argparse.ArgumentTypeError(
+            '%s = %r: matplotlib cannot write .%s files; allowed: %s'
+            % (name, text, ext, allowed))
+    return None
+
+
+def writable_file(name, plot=False):
+    """argparse type: an output file this process can create or overwrite, checked when
+    the arguments are parsed, i.e. before anything is computed. With ``plot`` the
+    extension must name a format matplotlib writes. Returns the name as given."""
+    def conv(text):
+        path = os.path.abspath(os.path.expanduser(text))
+        if os.path.isdir(path):
+            raise argparse.ArgumentTypeError('%s = %r is a folder; allowed: a file name'
+                                             % (name, text))
+        if plot:
+            bad = _plot_extension(name, text, path)
+            if bad is not None:
+                raise bad
+        folder = os.path.dirname(path)
+        if not os.path.isdir(folder):
+            raise argparse.ArgumentTypeError(
+                '%s = %r: the folder %s %s; allowed: a file in an existing, writable folder'
+                % (name, text, folder, 'is not a folder' if os.path.exists(folder)
+                   else 'does not exist'))
+        try:        # a real write: os.access says yes to root on a read-only mount
+            fd, probe = tempfile.mkstemp(dir=folder, prefix='.cpgwalk-write-test-')
+            os.close(fd)
+            os.unlink(probe)
+        except OSError as e:
+            raise argparse.ArgumentTypeError(
+                '%s = %r: cannot create a file in the folder %s (%s); allowed: a file in a '
+                'writable folder' % (name, text, folder, e.strerror or e))
+        if os.path.exists(path) and not os.access(path, os.W_OK):
+            raise argparse.ArgumentTypeError('%s = %r exists and is not writable'
+                                             % (name, text))
+        return text
+    return conv
+
+
+def walker_params(args):
+    """The WalkerParams of ``--slope`` and ``--hip-stiffness``; a value the schema does not
+    allow is a usage error."""
+    from walker_sim.core.walker_params import WalkerParams
+    try:
+        return WalkerParams(slope=args.slope, hip_stiffness=args.hip_stiffness)
+    except ValueError as e:
+        usage_error(e)
