@@ -1,4 +1,4 @@
-"""The simulated walker node: a thin ROS adapter over ``core.walker_stepper.WalkerStepper``.
+"""The simulated walker node: a thin ROS adapter over ``core.sim_driver.SimDriver``.
 
 Owns sim time. Each control period k it publishes the sample of t_k = k h on
 ``/joint_states`` (theta, omega, and the M applied over the period that ended at t_k),
@@ -6,9 +6,15 @@ Owns sim time. Each control period k it publishes the sample of t_k = k h on
 then applies, over [t_k, t_{k+1}), the commands stamped t_k from ``/cpg_left/command`` and
 ``/cpg_right/command`` (zero-order hold, tau_j = -M_j: see the README on the sign of M_j)
 and reports every Poincare-section crossing on ``/gait/crossings``. The README's
-"Timing: the feedback delay is the pipeline" is the timing model. The commands wait in a
-``core.command_buffer.CommandBuffer``; whether the walker still walks is the ``core.gait_watchdog.GaitWatchdog``'s verdict, the same as
-offline.
+"Timing: the feedback delay is the pipeline" is the timing model.
+
+The loop itself is the driver's (``core.sim_driver``, no ROS): which command applies over
+each period (from the ``core.command_buffer.CommandBuffer`` the command callbacks fill),
+the pacing, the closing of the loop after the warm start, the end and its outcome
+(whether the walker still walks is the ``core.gait_watchdog.GaitWatchdog``'s verdict, the
+same as offline). This node is its host: it waits for commands by spinning the executor,
+and turns the driver's samples, crossings and reports into messages, parameters and
+lifecycle states.
 
 Modes: ``lockstep`` never steps past a command it lacks (it waits; after ``stale_timeout``
 seconds of steady-clock waiting it reports a stale command on ``/diagnostics`` and holds
@@ -60,9 +66,10 @@ from cpgwalk_common.ros.qos import latched_qos, sample_qos
 from cpgwalk_common.stamps import period_ns, seconds_ns, set_stamp, stamp_ns
 from walker_sim.core import walker_model as wm
 from walker_sim.core.command_buffer import CommandBuffer, LEGS
-from walker_sim.core.gait_watchdog import GaitWatchdog, Outcome, Verdict
+from walker_sim.core.gait_watchdog import GaitWatchdog
 from walker_sim.core.latency_log import LatencyLog
 from walker_sim.core.safety import SafetyParams
+from walker_sim.core.sim_driver import Host, Schedule, SimDriver
 from walker_sim.core.walker_params import PAPER_RUN, WalkerParams
 from walker_sim.core.walker_stepper import WalkerStepper
 from walker_sim.loop.config import LoopConfig
@@ -97,19 +104,11 @@ class WalkerSimNode(ManagedController):
         self.timing_opts = ros_params.declare(self, timing.LoopTimingOptions)
         self.safety_params = ros_params.declare(self, SafetyParams)
         o = self.opts
+        self.schedule = Schedule.from_options(o)     # ValueError: a bad warmup
         self.h = o.control_period
         self.h_ns = period_ns(o.control_period)
-        n = o.warmup / self.h
-        if abs(n - round(n)) > 1e-9 * max(n, 1.0):
-            raise ValueError('warmup = %g s is not a whole number of control periods'
-                             % o.warmup)
-        self.use_cpg = o.control == 'cpg'
-        self.realtime = o.mode == 'realtime'
-        self.pace = self.h / o.speed_factor          # wall seconds per period (realtime)
-        self.n_warm = int(round(n)) if self.use_cpg else -1
-        self.n_end = (int(round((o.warmup + o.duration) / self.h)) if o.duration > 0
-                      else None)
-        self.walker = self.guard = None     # built by configure
+        self.use_cpg = self.schedule.use_cpg
+        self.walker = self.guard = self.driver = None     # built by configure
         self.timing = timing.NoTiming()   # (configure makes the real one)
         self.looping = False        # the loop has started (cleanup is refused from then on)
         self.stop_requested = False  # lifecycle shutdown: end the run
@@ -180,29 +179,43 @@ class WalkerSimNode(ManagedController):
 
     def _build(self):
         o = self.opts
-        self.closed = False
+        n_end = self.schedule.n_end
         self.commands = CommandBuffer(LEGS, ring=max(min(o.qos_depth, 100000), 16))
         self.latencies = LatencyLog()   # handed out with each crossing (the monitor's)
         self._read = (True, True, True)     # /walker/state, /clock, /walker/markers read?
-        self.timing = timing.recorder(self.timing_opts, None if self.n_end is None
-                                      else self.n_end + 1)
-        self._miss_report = -1e9    # steady-clock time of the last miss report
-        self._pending_walker = None
-        self._close = (0, 0)        # (period, misses so far) when the loop closed
+        self.timing = timing.recorder(self.timing_opts, None if n_end is None else n_end + 1)
         self._wake = None           # future completed when period _want's commands are in
         self._want = 0
-        self.wait_seconds = 0.0     # steady-clock time spent in the executor (waiting)
+        self._executor = None       # what waiting spins (run, acquire)
         self._cpu0 = 0.0            # process CPU time when the loop started
         self._make_topics(o)
         y0 = self._initial_state()
         start = (dataclasses.replace(self.walker_params, slope=o.warmup_slope)
-                 if self.n_warm > 0 else self.walker_params)
+                 if self.schedule.n_warm > 0 else self.walker_params)
         self.walker = WalkerStepper(start, self.h, y0, rtol=o.rtol)
         self.watchdog = GaitWatchdog(self.walker.model.fall_height)
         self.guard = SafetyGuard(self, LEGS, self.subs, self.walker_params.leg_length,
                                  HIP_MOMENT_SIGN, self.safety_params)
+        self.driver = SimDriver(self.schedule, self.walker, self.watchdog, self.commands,
+                                self.guard, self._host(), self.walker_params,
+                                HIP_MOMENT_SIGN, timing=self.timing)
         # compile the bound integrator now (about 1.5 s), not inside the paced loop
         WalkerStepper(start, self.h, y0, rtol=o.rtol).step(0.0, 0.0)
+
+    def _host(self) -> Host:
+        """The node as the driver's host: waiting spins the executor, the rest are
+        messages."""
+        return Host(wait=self._wait_for_commands,
+                    poll=lambda: self._executor.spin_once(timeout_sec=0.0),
+                    active=lambda: self.active, stop_requested=lambda: self.stop_requested,
+                    publish_sample=self._publish_sample,
+                    publish_crossing=self._publish_crossing,
+                    stale_command=self._stale_command, deadline_miss=self._deadline_miss)
+
+    @property
+    def closed(self) -> bool:
+        """The loop is closed: the CPGs' moments are applied."""
+        return self.driver is not None and self.driver.closed
 
     def _unbuild(self):
         """Destroy what _build made (whatever of it exists)."""
@@ -217,7 +230,7 @@ class WalkerSimNode(ManagedController):
         for sub in getattr(self, 'subs', None) or []:
             self.destroy_subscription(sub)
         self.subs = []
-        self.walker = self.guard = None
+        self.walker = self.guard = self.driver = None
 
     def _make_topics(self, o):
         self._js = JointState(name=list(JOINT_NAMES))
@@ -285,21 +298,15 @@ class WalkerSimNode(ManagedController):
             self.guard.commit(safety)
         if new is not self.walker_params:
             self.walker_params = new
-            if self.walker is None:         # not configured: configure uses them
+            if self.driver is None:         # not configured: configure uses them
                 return ros_params.result(True)
-            self._pending_walker = new      # applied at the next period boundary
+            self.driver.change_params(new)  # applied at the next period boundary
             self.get_logger().info('parameters set: %s; applied from period %d' % (
                 ', '.join('%s = %r' % (p.name, p.value) for p in params), self.walker.k))
         return ros_params.result(True)
 
     def _apply_pending(self):
-        if self._pending_walker is None:
-            return
-        p = self._pending_walker
-        if self.n_warm > 0 and not self.closed:
-            p = dataclasses.replace(p, slope=self.opts.warmup_slope)
-        self.walker.set_params(p)
-        self._pending_walker = None
+        self.driver.apply_pending()
 
     # -- commands -------------------------------------------------------------------------
     def _on_command_bytes(self, leg, data):
@@ -424,21 +431,24 @@ class WalkerSimNode(ManagedController):
         arr.status = [st]
         self.pub_diag.publish(arr)
 
-    # -- the loop -------------------------------------------------------------------------
-    def _spin_until(self, executor, want, deadline):
+    # -- the driver's host -----------------------------------------------------------------
+    def _wait_for_commands(self, want, timeout):
         """Process callbacks until both commands of period ``want`` are in (None: never)
-        or the steady clock passes ``deadline``. One executor call: entering the
-        EventsExecutor costs about 0.1 ms (scripts/micro_costs.py)."""
-        if want is not None and self.commands.have(want):
-            return
+        or ``timeout`` steady seconds pass. One executor call: entering the EventsExecutor
+        costs about 0.1 ms (scripts/micro_costs.py)."""
         self._want = want if want is not None else 1 << 62    # None: never complete
         self._wake = Future()
-        t0 = time.monotonic()
-        executor.spin_until_future_complete(self._wake,
-                                            timeout_sec=max(0.0, deadline - t0))
-        self.wait_seconds += time.monotonic() - t0
+        self._executor.spin_until_future_complete(self._wake, timeout_sec=timeout)
         self._wake = None
 
+    def _stale_command(self, k, message):
+        self.get_logger().error(message)
+        self.diagnose(DiagnosticStatus.WARN, message, period=k)
+
+    def _deadline_miss(self, k, message, misses):
+        self.diagnose(DiagnosticStatus.WARN, message, misses=misses)
+
+    # -- the loop -------------------------------------------------------------------------
     def wait_for_graph(self, executor) -> bool:
         o = self.opts
         t0 = time.monotonic()
@@ -473,103 +483,25 @@ class WalkerSimNode(ManagedController):
         o = self.opts
         self.get_logger().info('graph connected; %s mode, h = %g s, warm start %g s'
                                % (o.mode, self.h, o.warmup))
-        wall0 = time.monotonic()
+        self._executor = executor
         self._cpu0 = time.process_time()        # this process's CPU over the loop
-        if not self.use_cpg:
-            self.watchdog.arm(0.0)          # passive: strides count from the start
-        self._publish_sample()
-        while self.n_end is None or self.walker.k < self.n_end:
-            k = self.walker.k
-            if self.stop_requested:         # lifecycle shutdown: the run ends here
-                self.get_logger().warning('shut down (lifecycle) at period %d' % k)
-                break
-            m_r, m_l = self.acquire(executor, k)
-            verdict = self.advance(m_r, m_l)
-            if verdict is not None:
-                return self._stopped(executor, verdict)
-            if self.realtime:       # publish the next sample at its wall-clock time
-                self._spin_until(executor, None, wall0 + (k + 1) * self.pace)
-                self.timing.wake(k + 1, time.monotonic() - (wall0 + (k + 1) * self.pace))
-            self._publish_sample()
-        return self.finish(executor, time.monotonic() - wall0)
+        end = self.driver.run()
+        if end.verdict is not None:
+            return self._stopped(executor, end.verdict)
+        if end.stopped_at is not None:
+            self.get_logger().warning('shut down (lifecycle) at period %d' % end.stopped_at)
+        return self.finish(executor, end)
 
     def acquire(self, executor, k):
-        """The commands (M_r, M_l) [N m] for period k: both legs' as they arrived, or the
-        held ones (deadline misses); zeros when passive. Closes the loop at its period."""
-        if not self.use_cpg:
-            return 0.0, 0.0
-        if k == self.n_warm and not self.closed:
-            self.closed = True
-            self.walker.set_params(self.walker_params)
-            self.watchdog.arm(self.walker.t)
-            self.guard.arm()
-            self._close = (k, self.commands.misses)     # what counts for validity
-        if not self.active:         # inactive (lifecycle): the safe state, nothing waited
-            if self.realtime:       # for nor applied (not a deadline miss)
-                self._spin_until(executor, None, time.monotonic())
-            else:
-                executor.spin_once(timeout_sec=0.0)
-            self.commands.drop(k)
-            return self.guard.safe_state()
-        if self.realtime:           # what arrived by now counts; later is a deadline miss
-            self._spin_until(executor, k, time.monotonic())
-        elif not self.commands.have(k):
-            self._wait_lockstep(executor, k)
-        right = self.commands.take('right', k)
-        left = self.commands.take('left', k)
-        if self.realtime and not (right.fresh and left.fresh):
-            self._report_miss(k)
-        self.timing.applied(k, right, left)
-        if not self.closed:
-            return right.effort, left.effort
-        return self.guard.apply(right, left)        # watchdog, latches and limits
-
-    def _wait_lockstep(self, executor, k):
-        """Wait for period k's commands, collecting the pipeline up to half its depth on
-        the way (one executor entry per N/2 periods); give up after ``stale_timeout``."""
-        t_wait = time.monotonic()
-        while not self.commands.have(k):
-            self._spin_until(executor, k + max(0, self.commands.lookahead // 2 - 1),
-                             time.monotonic() + 0.05)
-            if time.monotonic() - t_wait > self.opts.stale_timeout:
-                msg = ('stale command: no command for period %d (t = %.3f s) from cpg_%s '
-                       'within %g s; holding the previous one'
-                       % (k, k * self.h, '/cpg_'.join(self.commands.missing(k)),
-                          self.opts.stale_timeout))
-                self.get_logger().error(msg)
-                self.diagnose(DiagnosticStatus.WARN, msg, period=k)
-                self.guard.lockstep_done()
-                return
-            if self.closed:
-                self.guard.lockstep_waiting(self.commands.missing(k),
-                                            time.monotonic() - t_wait)
-        self.guard.lockstep_done()
-
-    def _report_miss(self, k):
-        """At most one report per second (steady clock), with the running count."""
-        if time.monotonic() - self._miss_report <= 1.0:
-            return
-        self._miss_report = time.monotonic()
-        misses = self.commands.misses
-        self.diagnose(DiagnosticStatus.WARN, 'deadline miss at period %d (t = %.3f s): held '
-                      'the previous command; %d misses so far' % (k, k * self.h, misses),
-                      misses=misses)
+        """The commands (M_r, M_l) [N m] for period k (``SimDriver.acquire``), waiting on
+        ``executor``."""
+        self._executor = executor
+        return self.driver.acquire(k)
 
     def advance(self, m_r, m_l):
-        """Integrate the period with the moments held; the watchdog's verdict or None."""
-        self._apply_pending()
-        sign = HIP_MOMENT_SIGN
-        tau = (sign * m_r, sign * m_l) if self.closed else (0.0, 0.0)
-        res = self.walker.step(*tau)
-        for t, d, y in res.crossings:
-            self._publish_crossing(t, d, y)
-            self.watchdog.crossing(t, d, y[wm.X_H])
-        fell = self.guard.fall(self.walker.model, self.walker.integ.s)
-        if fell is not None:
-            return Verdict(Outcome.FALL, self.walker.integ.t, 'fall (safety supervisor): '
-                           '%s' % fell)
-        return self.watchdog.status(res.status, self.walker.integ.t, self.walker.y,
-                                    self.walker.integ.s)
+        """Integrate the period with the moments held (``SimDriver.advance``); the
+        watchdog's verdict or None."""
+        return self.driver.advance(m_r, m_l)
 
     # -- the end --------------------------------------------------------------------------
     def _not_connected(self) -> int:
@@ -592,25 +524,11 @@ class WalkerSimNode(ManagedController):
         self._flush(executor)
         return exit_codes.NO_GAIT
 
-    def validity(self):
-        """(valid, reason): whether the closed-loop periods got their commands in time
-        often enough (``max_miss_fraction``) for the run to be the delayed model's."""
-        periods = self.walker.k - self._close[0] if self.closed else 0
-        # the buffer counts leg-periods (one per hip and period): judge them against as many
-        leg_periods = periods * len(self.commands.legs)
-        misses = self.commands.misses - self._close[1] if self.closed else 0
-        limit = self.opts.max_miss_fraction * leg_periods
-        if misses <= limit:
-            return True, ''
-        return False, ('%d of %d closed-loop leg-periods (%.3g %%) held a late command, more '
-                       'than max_miss_fraction = %g allows: the results are not the delayed '
-                       'model\'s' % (misses, leg_periods, 100.0 * misses / max(leg_periods, 1),
-                                      self.opts.max_miss_fraction))
-
-    def finish(self, executor, loop_wall) -> int:
-        """``duration`` is done: the final report, then wait for the last messages."""
+    def finish(self, executor, end) -> int:
+        """``duration`` is done (or a lifecycle shutdown): the final report, then wait for
+        the last messages."""
         c = self.commands
-        valid, why = self.validity()
+        valid, why, loop_wall = end.valid, end.invalid_reason, end.loop_wall
         self.diagnose(DiagnosticStatus.OK if valid else DiagnosticStatus.WARN,
                       'finished: %.3f s simulated%s' % (self.walker.t,
                                                         '' if valid else '; NOT VALID: ' + why),
@@ -618,13 +536,14 @@ class WalkerSimNode(ManagedController):
                       deadline_misses=c.misses, late_commands=c.late,
                       periods=self.walker.k, loop_wall_seconds='%.6f' % loop_wall,
                       loop_cpu_seconds='%.6f' % (time.process_time() - self._cpu0),
-                      lookahead=c.lookahead, wait_seconds='%.6f' % self.wait_seconds,
+                      lookahead=c.lookahead,
+                      wait_seconds='%.6f' % self.driver.wait_seconds,
                       x_realtime='%.4f' % (self.walker.t / max(loop_wall, 1e-9)),
                       **self.guard.summary())
         self.get_logger().info('finished at t = %.3f s; deadline misses %d%s'
                                % (self.walker.t, c.misses, '' if valid else '; ' + why))
         self._flush(executor)
-        return exit_codes.OK if valid else exit_codes.NOT_VALID
+        return end.exit_code
 
     def _flush(self, executor):
         """Wait until every reliable reader acknowledged the last messages (a recorder
@@ -643,7 +562,8 @@ def main(args=None):
     return run_node(WalkerSimNode, 'walker_sim', run=lambda node, ex: node.run(ex),
                     on_exit=lambda node: timing.save(
                         node.timing, node.timing_opts.timing_file, control_period=node.h,
-                        closed_from=node.n_warm, speed_factor=node.opts.speed_factor),
+                        closed_from=node.schedule.n_warm,
+                        speed_factor=node.opts.speed_factor),
                     args=args, schemas=((SimNodeOptions, None), (WalkerParams, PAPER_RUN),
                                         (timing.LoopTimingOptions, None), (SafetyParams, None)))
 
