@@ -117,7 +117,7 @@ def graph_run(priority, duration, warmup, timing_file, extra=(), on_started=None
 
     ``on_started()`` is called when the first stride arrives on /gait/metrics (the loop
     is closed and running), so that the host's measurement covers the same interval."""
-    from walker_sim.cli.run.domain import free_domain
+    from cpgwalk_common.ros.domain import free_domain
     env = dict(os.environ)
     domain = free_domain()
     env['ROS_DOMAIN_ID'] = str(domain)

@@ -15,9 +15,9 @@ The parts, each usable (and tested) on its own:
 * :mod:`.plan` (no ROS): every argument checked and translated into what the processes
   get (parameter file, ``-p`` arguments per node, environment, domain, log and bag
   folders); a bad one raises ``PlanError`` with its exit code, nothing started. It uses
-  :mod:`.domain` (``$ROS_DOMAIN_ID``, or a free domain), :mod:`.graph_config` (the
-  parameter files and ``--set`` checked against the nodes' schemas) and :mod:`.deploy`
-  (the realtime, respawn and security options);
+  :mod:`.graph_config` (the parameter files and ``--set`` checked against the nodes'
+  schemas) and :mod:`.deploy` (the realtime, respawn and security options), and, without
+  ``$ROS_DOMAIN_ID``, ``cpgwalk_common.ros.domain`` for a free domain;
 * :mod:`.processes` (no ROS): the children (``Child``, ``Graph``): started, watched,
   sampled for CPU time, stopped;
 * :mod:`.watcher`: the rclpy node that collects the strides, the diagnostics and

@@ -13,8 +13,8 @@ from typing import Dict, List, Optional, Tuple
 
 from cpgwalk_common import exit_codes
 from cpgwalk_common.parent_pid import PARENT_PID_ENV
+from cpgwalk_common.ros.domain import free_domain
 from walker_sim.cli.run import deploy, graph_config, lifecycle_manager
-from walker_sim.cli.run.domain import free_domain
 from walker_sim.cli.workspace import root
 
 NODES = (  # (name, package, executable, fixed arguments)
@@ -230,7 +230,7 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
 
     :param environ: the environment to start from (default ``os.environ``).
     :param find_domain: ``() -> int``, a free domain when ``ROS_DOMAIN_ID`` is unset
-        (default :func:`.domain.free_domain`, which probes with rclpy); may raise
+        (default ``cpgwalk_common.ros.domain.free_domain``, which probes with rclpy); may raise
         RuntimeError.
     """
     environ = os.environ if environ is None else environ

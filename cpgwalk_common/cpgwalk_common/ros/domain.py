@@ -1,5 +1,6 @@
-"""A free ROS domain for a run without ``$ROS_DOMAIN_ID``, found by probing (rclpy is
-imported by the probe, not by the plan that calls it)."""
+"""A free ROS domain on this host, found by probing (ROS layer; rclpy is imported by the
+probe itself, so that importing this module needs no ROS): what `cpgwalk run` takes when
+``$ROS_DOMAIN_ID`` is unset, and what the realtime benchmark runs its graphs on."""
 
 import os
 import random
