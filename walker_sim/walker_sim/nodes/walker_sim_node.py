@@ -27,20 +27,21 @@ Start-up: the passive gait with the run's K_h on ``warmup_slope`` and ``warmup``
 of open loop (the CPGs are driven, their moments not applied), then the loop closes on
 ``slope``: the same warm start as ``cpgwalk closed-loop`` (``loop.warm_start``). Exit codes
 (``cpgwalk_common.exit_codes``): OK when ``duration`` (closed-loop seconds, 0 = run
-until stopped) is done, BAD_ARGUMENTS for bad parameters, NO_GAIT when the walker fell or
-stalled (a final ERROR status on /diagnostics carries ``outcome`` and ``reason``),
+until stopped) is done, NOT_VALID when it was done with more deadline misses than
+``max_miss_fraction`` allows, BAD_ARGUMENTS for bad parameters, NO_GAIT when the walker fell
+or stalled (a final ERROR status on /diagnostics carries ``outcome`` and ``reason``),
 NOT_CONNECTED when the graph did not connect.
 
 Lifecycle (``rclpy.lifecycle``, the standard ``~/change_state``, ``~/get_state`` services),
 as a hardware driver: the parameters are declared and checked at construction;
-``configure`` builds the model, the stepper, the safety layer and the topics (and finds
-the warm start's passive gait; a failure leaves the node unconfigured); ``activate``
-starts the loop at the first activation (once the graph is connected) and from then on
-applies the commands; ``deactivate`` is the safe state: zero torque on both hips, the
-commands are dropped unapplied and not waited for (not deadline misses), the walker goes
-on passively and its samples still go out; ``cleanup`` drops the topics and the model
-(refused once the loop runs); ``shutdown`` ends the run at the next period. With
-``autostart`` (default true) it configures and activates itself at start-up.
+``configure`` builds the model, the stepper, the safety layer, the driver and the topics
+(and finds the warm start's passive gait; a failure leaves the node unconfigured);
+``activate`` starts the loop at the first activation (once the graph is connected) and
+from then on applies the commands; ``deactivate`` is the safe state: zero torque on both
+hips, the commands are dropped unapplied and not waited for (not deadline misses), the
+walker goes on passively and its samples still go out; ``cleanup`` drops the topics and
+the model (refused once the loop runs); ``shutdown`` ends the run at the next period.
+With ``autostart`` (default true) it configures and activates itself at start-up.
 """
 
 import dataclasses
