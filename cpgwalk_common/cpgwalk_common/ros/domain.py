@@ -1,8 +1,6 @@
-"""A free ROS domain: one on which no participant is visible from this host (ROS layer).
-
-`cpgwalk run` takes one when ``ROS_DOMAIN_ID`` is unset; a tool that starts a run and
-watches its topics (the realtime benchmark) picks one itself and gives it to the run.
-"""
+"""A free ROS domain on this host, found by probing (ROS layer; rclpy is imported by the
+probe itself, so that importing this module needs no ROS): what `cpgwalk run` takes when
+``$ROS_DOMAIN_ID`` is unset, and what the realtime benchmark runs its graphs on."""
 
 import os
 import random
