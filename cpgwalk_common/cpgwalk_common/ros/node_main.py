@@ -32,7 +32,7 @@ from rclpy.executors import ExternalShutdownException
 from cpgwalk_common.schema import specs
 from cpgwalk_common import exit_codes
 from cpgwalk_common import params_file as overrides
-from cpgwalk_common import realtime
+from cpgwalk_common.ros import realtime
 from cpgwalk_common.parent_pid import PARENT_PID_ENV
 
 PR_SET_PDEATHSIG = 1
