@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import CPGWALK, Probe, Run, env_for, fresh_domain
+from helpers import CPGWALK, Probe, Run, env_for, leased_domain
 from walker_sim.bag.reader import BagReader
 
 N_DELAY = 50
@@ -22,9 +22,10 @@ pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph]
 def recorded(tmp_path_factory):
     """One recorded graph run: 1 s warm start + 3 s closed loop."""
     bag = tmp_path_factory.mktemp('rec') / 'run1'
-    run = Run(fresh_domain(), '--duration', '3', '--set', 'walker_sim.warmup=1.0',
-              '--record', str(bag), '--json')
-    code, out, err = run.wait(timeout=300)
+    with leased_domain() as domain:
+        run = Run(domain, '--duration', '3', '--set', 'walker_sim.warmup=1.0',
+                  '--record', str(bag), '--json')
+        code, out, err = run.wait(timeout=300)
     assert code == 0, err
     return bag, json.loads(out)
 
@@ -136,8 +137,8 @@ def _periods(path):
     return ks
 
 
-def test_killed_recorder_leaves_its_chunks_and_sigint_a_complete_bag(tmp_path, cpgwalk):
-    domain = fresh_domain()
+def test_killed_recorder_leaves_its_chunks_and_sigint_a_complete_bag(tmp_path, cpgwalk,
+                                                                      domain):
     run = Run(domain, '--duration', '100', '--set', 'walker_sim.warmup=1.0')
     probe = Probe(domain)
     recs = {}
@@ -150,14 +151,19 @@ def test_killed_recorder_leaves_its_chunks_and_sigint_a_complete_bag(tmp_path, c
                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                 start_new_session=True)
         # both recorders have written a chunk (they take a few seconds to start on a busy
-        # machine), then a little more
-        t0 = time.monotonic()
-        while not all(list((tmp_path / n).glob('*.mcap')) and
-                      next((tmp_path / n).glob('*.mcap')).stat().st_size > 20_000
-                      for n in recs):
-            assert time.monotonic() - t0 < 60, 'the recorders wrote nothing'
-            time.sleep(0.1)
-        time.sleep(1.5)
+        # machine), then one more each (on the flush timer, at least every second)
+        def written(n):
+            f = next((tmp_path / n).glob('*.mcap'), None)
+            return f.stat().st_size if f else 0
+
+        def wait_written(cond, what):
+            t0 = time.monotonic()
+            while not all(cond(n) for n in recs):
+                assert time.monotonic() - t0 < 60, what
+                time.sleep(0.1)
+        wait_written(lambda n: written(n) > 20_000, 'the recorders wrote nothing')
+        first = {n: written(n) for n in recs}
+        wait_written(lambda n: written(n) > first[n], 'the recorders wrote one chunk only')
         kill_ns = time.time_ns()
         os.killpg(recs['killed'].pid, signal.SIGKILL)
         os.killpg(recs['stopped'].pid, signal.SIGINT)

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import cli
+from helpers import cli
 from walker_sim.bag import cdr
 from walker_sim.bag.bulk import BulkReader, read_summary
 from walker_sim.bag.reader import BagReader, flatten

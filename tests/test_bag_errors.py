@@ -9,7 +9,7 @@ import shutil
 
 import pytest
 
-from conftest import cli
+from helpers import cli
 from walker_sim.bag.reader import BagReader
 from walker_sim.bag.writer import BagWriter, qos_dict
 

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import cli
+from helpers import cli
 
 
 def one_line(err):

@@ -2,7 +2,7 @@
 command publisher, the emergency stop and reset, a fall, and a parameter fuzz.
 
 Every test runs on a ROS domain of its own with discovery on localhost and ends every
-process it started by its PID (conftest).
+process it started by its PID (tests/helpers).
 """
 
 import json
@@ -16,73 +16,11 @@ import time
 
 import pytest
 
-from conftest import ROOT, Probe, Run, env_for, fresh_domain
+from helpers import Probe, Run, SafetyProbe, env_for, installed, pid_of
 from cpg_controller.ros import exit_codes
 
 pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph,
               pytest.mark.slow]
-
-
-def pid_of(domain, node):
-    """The PID of the process running ``node`` on ``domain``."""
-    out = subprocess.run(['pgrep', '-f', '__node:=%s' % node], capture_output=True,
-                         text=True).stdout.split()
-    pids = [int(p) for p in out if os.path.exists('/proc/%s/environ' % p) and
-            ('ROS_DOMAIN_ID=%d' % domain).encode() in
-            open('/proc/%s/environ' % p, 'rb').read().split(b'\0')]
-    assert len(pids) == 1, out
-    return pids[0]
-
-
-class SafetyProbe(Probe):
-    """The probe, plus the safety events of /diagnostics and the applied moments."""
-
-    def __init__(self, domain):
-        super().__init__(domain)
-        from cpg_msgs.msg import WalkerState
-        from diagnostic_msgs.msg import DiagnosticArray
-        from cpg_controller.ros.qos import sample_qos
-        self.events = []
-        self.states = []
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
-        self.node.create_subscription(WalkerState, '/walker/state', self._on_state,
-                                      sample_qos(10000))
-
-    def _on_diag(self, arr):
-        for st in arr.status:
-            if st.name == 'walker_sim/safety':
-                kv = {v.key: v.value for v in st.values}
-                kv['message'] = st.message
-                self.events.append(kv)
-
-    def _on_state(self, m):
-        self.states.append((m.step, m.moment_right, m.moment_left, m.loop_closed))
-
-    def trigger(self, service):
-        from std_srvs.srv import Trigger
-        cli = self.node.create_client(Trigger, service)
-        assert cli.wait_for_service(timeout_sec=10.0), service
-        fut = cli.call_async(Trigger.Request())
-        self.ex.spin_until_future_complete(fut, timeout_sec=10.0)
-        assert fut.done(), 'no answer from %s' % service
-        return fut.result()
-
-    def wait_state(self, k, timeout=60):
-        """Until the probe has taken the walker's state of period k (it may lag)."""
-        self.wait_for(lambda: self.states and self.states[-1][0] >= k, timeout,
-                      'no state of period %d' % k)
-
-    def event(self, kind, leg=None, since=0):
-        """The first event of ``kind`` (for ``leg``) from index ``since`` of the events."""
-        return next((e for e in self.events[since:] if e['event'] == kind
-                     and (leg is None or e['leg'] == leg)), None)
-
-    def wait_for(self, pred, timeout, what):
-        t0 = time.monotonic()
-        while not pred():
-            assert time.monotonic() - t0 < timeout, '%s; safety events: %s' % (
-                what, self.events[-10:])
-            self.ex.spin_once(timeout_sec=0.05)
 
 
 def longest_zero_run(states, col):
@@ -112,7 +50,7 @@ def realtime_silence(domain, silence, resume):
         probe.wait_strides(2, timeout=120)
         pid = pid_of(domain, 'cpg_left')
         silence(probe, pid)
-        time.sleep(0.3)
+        time.sleep(0.3)         # the fault: 0.3 s without commands (not a wait)
         resume(probe, pid)
         probe.spin(0.5)
         k = max(s[0] for s in probe.states)
@@ -151,11 +89,10 @@ def check_silence(probe, first, last):
     return trip[0]
 
 
-def test_a_stopped_cpg_trips_its_hip_to_zero_and_the_walker_goes_on_passively():
+def test_a_stopped_cpg_trips_its_hip_to_zero_and_the_walker_goes_on_passively(domain):
     # realtime: SIGSTOP of cpg_left for 0.3 s. Its hip must go to zero torque once its last
     # fresh command is cmd_timeout old, the walker goes on, and when the CPG continues it
     # catches up with the samples it missed and its commands are accepted again.
-    domain = fresh_domain()
     g, probe, (first, last) = realtime_silence(
         domain, lambda probe, pid: os.kill(pid, signal.SIGSTOP),
         lambda probe, pid: os.kill(pid, signal.SIGCONT))
@@ -167,7 +104,7 @@ def test_a_stopped_cpg_trips_its_hip_to_zero_and_the_walker_goes_on_passively():
     assert int(g['walker_sim']['trips_left']) >= 1
 
 
-def test_a_deactivated_cpg_sends_nothing_and_its_hip_is_safe_until_activated():
+def test_a_deactivated_cpg_sends_nothing_and_its_hip_is_safe_until_activated(domain):
     # managed lifecycle: deactivate cpg_left through its standard lifecycle service; its
     # hip trips to zero torque; activated again, its commands are accepted again
     from lifecycle_msgs.msg import Transition
@@ -191,16 +128,15 @@ def test_a_deactivated_cpg_sends_nothing_and_its_hip_is_safe_until_activated():
                     GetState.Request()).current_state.label == 'active'
         transition(probe, Transition.TRANSITION_DEACTIVATE)
     g, probe, (first, last) = realtime_silence(
-        fresh_domain(), deactivate,
+        domain, deactivate,
         lambda probe, pid: transition(probe, Transition.TRANSITION_ACTIVATE))
     check_silence(probe, first, last)
 
 
-def test_a_rogue_publisher_is_refused_counted_and_the_walker_is_unharmed():
+def test_a_rogue_publisher_is_refused_counted_and_the_walker_is_unharmed(domain):
     from cpg_msgs.msg import HipEffortCommand
     from cpg_controller.ros.qos import latched_qos
     from cpg_controller.ros.stamps import set_stamp
-    domain = fresh_domain()
     run = Run(domain, '--mode', 'realtime', '--duration', '12', '--set',
               'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
     probe = SafetyProbe(domain)
@@ -245,8 +181,7 @@ def test_a_rogue_publisher_is_refused_counted_and_the_walker_is_unharmed():
     assert all(math.isfinite(s[2]) and abs(s[2]) < 1.0 for s in probe.states)
 
 
-def test_emergency_stop_latches_zero_torque_and_reset_releases_it():
-    domain = fresh_domain()
+def test_emergency_stop_latches_zero_torque_and_reset_releases_it(domain):
     run = Run(domain, '--duration', '40', '--set', 'walker_sim.warmup=1.0', '--json')
     probe = SafetyProbe(domain)
     try:
@@ -277,8 +212,7 @@ def test_emergency_stop_latches_zero_torque_and_reset_releases_it():
         probe.close()
 
 
-def test_a_slope_the_gait_cannot_take_latches_the_safe_state_and_exits_1():
-    domain = fresh_domain()
+def test_a_slope_the_gait_cannot_take_latches_the_safe_state_and_exits_1(domain):
     run = Run(domain, '--duration', '30', '--set', 'walker_sim.warmup=1.0', '--set',
               'walker_sim.slope=0.15', '--json')
     code, out, err = run.wait(timeout=300)
@@ -301,12 +235,11 @@ def _start(exe, *args, domain):
                             start_new_session=True)
 
 
-def test_a_parameter_fuzz_is_answered_and_refusals_change_nothing():
+def test_a_parameter_fuzz_is_answered_and_refusals_change_nothing(domain):
     from rclpy.parameter import Parameter, parameter_value_to_python
     from rclpy.parameter_client import AsyncParameterClient
-    domain = fresh_domain()
-    cpg = os.path.join(ROOT, 'install', 'cpg_controller', 'lib', 'cpg_controller', 'cpg')
-    sim = os.path.join(ROOT, 'install', 'walker_sim', 'lib', 'walker_sim', 'walker_sim')
+    cpg = installed('cpg_controller', 'cpg')
+    sim = installed('walker_sim', 'walker_sim')
     procs = {'cpg_left': _start(cpg, '-p', 'leg:=left', '-r', '__node:=cpg_left',
                                 domain=domain),
              'cpg_right': _start(cpg, '-p', 'leg:=right', '-r', '__node:=cpg_right',

@@ -141,7 +141,7 @@ def test_a_failed_chain_point_hands_its_state_on(tmp_path):
 
 @pytest.fixture(scope='module')
 def quick_fig3(tmp_path_factory, request):
-    from conftest import CPGWALK
+    from helpers import CPGWALK
     import subprocess
     out = tmp_path_factory.mktemp('figs')
     r = subprocess.run([CPGWALK, 'figures', '--only', '3', '--quick', '--out', str(out),
@@ -425,7 +425,7 @@ def test_low_kh_multipliers_are_the_perturbation_growth():
 @pytest.fixture(scope='module')
 def quick_cl(tmp_path_factory):
     """`cpgwalk figures --only 6,7,8,9,10 --quick` once for the tests below."""
-    from conftest import CPGWALK
+    from helpers import CPGWALK
     import subprocess
     out = tmp_path_factory.mktemp('figs_cl')
     r = subprocess.run([CPGWALK, 'figures', '--only', '6,7,8,9,10', '--quick', '--out',

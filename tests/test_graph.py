@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from conftest import CPGWALK, ROOT, Probe, Run, env_for, fresh_domain, node_pids
+from helpers import CPGWALK, ROOT, Probe, Run, env_for, installed, node_pids, pid_of
 from cpg_controller.core.cpg_params import CpgParams
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.loop import closed_loop as cl
@@ -28,15 +28,13 @@ def offline(duration, warmup, changes=(), kh=10.0, g_p=19.0):
     return cl.run_sampled(cfg, duration, changes=changes)
 
 
-def test_lockstep_graph_equals_the_offline_sampled_loop(cpgwalk):
+def test_lockstep_graph_equals_the_offline_sampled_loop(offline_closed_loop, domain):
     # the same code and arithmetic on both sides of the transport: identical strides
-    run = Run(fresh_domain(), '--duration', '4', '--set', 'walker_sim.warmup=3.0', '--json')
+    run = Run(domain, '--duration', '4', '--set', 'walker_sim.warmup=3.0', '--json')
     code, out, err = run.wait(timeout=300)
     assert code == 0, err
     g = json.loads(out)
-    r = cpgwalk('closed-loop', '--duration', '4', '--warmup', '3', '--json')
-    assert r.returncode == 0, r.stderr
-    o = json.loads(r.stdout)
+    o = offline_closed_loop('--duration', '4', '--warmup', '3')
     assert len(g['strides']) == len(o['strides']) >= 6
     for a, b in zip(g['strides'], o['strides']):
         assert a['index'] == b['index']
@@ -55,8 +53,7 @@ def applied_from(log_path):
 
 
 def test_live_parameters_follow_the_offline_prediction_and_bad_values_change_nothing(
-        tmp_path):
-    domain = fresh_domain()
+        tmp_path, domain):
     run = Run(domain, '--duration', '30', '--set', 'walker_sim.warmup=3.0', '--json',
               '--log-dir', str(tmp_path))
     probe = Probe(domain)
@@ -103,8 +100,7 @@ def test_live_parameters_follow_the_offline_prediction_and_bad_values_change_not
     assert last_g['T'] == pytest.approx(last_o.T, rel=1e-9)
 
 
-def test_live_hip_stiffness_moves_the_stride_frequency_to_the_new_resonance():
-    domain = fresh_domain()
+def test_live_hip_stiffness_moves_the_stride_frequency_to_the_new_resonance(domain):
     run = Run(domain, '--duration', '25', '--set', 'walker_sim.warmup=3.0', '--json')
     probe = Probe(domain)
     try:
@@ -123,10 +119,10 @@ def test_live_hip_stiffness_moves_the_stride_frequency_to_the_new_resonance():
     assert f_after == pytest.approx(2.794, rel=0.02)
 
 
-def test_realtime_mode_reports_latencies_and_misses():
+def test_realtime_mode_reports_latencies_and_misses(domain):
     # (misses on a busy machine are measured, not judged here: the validity threshold is
     # lifted; test_realtime_misses_beyond_the_threshold_mark_the_run_not_valid judges it)
-    run = Run(fresh_domain(), '--mode', 'realtime', '--duration', '20', '--set',
+    run = Run(domain, '--mode', 'realtime', '--duration', '20', '--set',
               'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
     code, out, err = run.wait(timeout=300)
     assert code == 0, err
@@ -144,9 +140,8 @@ def test_realtime_mode_reports_latencies_and_misses():
     assert g['wall_seconds'] > 20.0
 
 
-def test_executables_run_from_install_with_ros_args():
-    domain = fresh_domain()
-    exe = os.path.join(ROOT, 'install', 'cpg_controller', 'lib', 'cpg_controller', 'cpg')
+def test_executables_run_from_install_with_ros_args(domain):
+    exe = installed('cpg_controller', 'cpg')
     proc = subprocess.Popen([exe, '--ros-args', '-p', 'leg:=right', '-p', 'g_p:=7.5',
                              '-r', '__node:=cpg_x'], env=env_for(domain),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
@@ -166,7 +161,7 @@ def test_executables_run_from_install_with_ros_args():
             ('cpg_controller', 'cpg', 'cpg_right', 'not a whole number of control periods'),
             ('walker_sim', 'walker_sim', 'walker_sim', 'hip_stiffness = -3.0 is out of range'),
             ('walker_sim', 'monitor', 'monitor', 'tau_c = -1.0 is out of range')):
-        path = os.path.join(ROOT, 'install', pkg, 'lib', pkg, exe_name)
+        path = installed(pkg, exe_name)
         r = subprocess.run([path, '--ros-args', '--params-file', bad, '-r',
                             '__node:=%s' % node], env=env_for(domain), capture_output=True,
                            text=True, timeout=60)
@@ -174,11 +169,10 @@ def test_executables_run_from_install_with_ros_args():
         assert why in r.stderr and 'Traceback' not in r.stderr, (node, r.stderr)
 
 
-def test_a_killed_cpg_ends_the_run_with_its_name_and_no_process_left():
-    domain = fresh_domain()
+def test_a_killed_cpg_ends_the_run_with_its_name_and_no_process_left(domain):
     run = Run(domain, '--duration', '200')
     pids = node_pids(run)
-    time.sleep(2.0)
+    run.read_until('stride   0 ')       # walking: the kill comes after the start-up
     os.kill(pids['cpg_left'], signal.SIGKILL)
     code, out, err = run.wait(timeout=60)
     assert code == 3
@@ -188,10 +182,9 @@ def test_a_killed_cpg_ends_the_run_with_its_name_and_no_process_left():
             os.kill(pid, 0)
 
 
-def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on():
+def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on(domain):
     # lockstep must not wait forever for a lost command: after stale_timeout the walker
     # reports it, holds the previous command (a deadline miss) and continues
-    domain = fresh_domain()
     # max_miss_fraction 0: however many periods the stop costs (it depends on the
     # machine), any held command makes the run not the model's
     run = Run(domain, '--duration', '6', '--set', 'walker_sim.warmup=1.0', '--set',
@@ -200,16 +193,10 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on():
     probe = Probe(domain)
     try:
         probe.wait_strides(2, timeout=120)
-        out = subprocess.run(['pgrep', '-f', '__node:=cpg_left'], capture_output=True,
-                             text=True, env=env_for(domain)).stdout.split()
-        pids = [int(p) for p in out
-                if os.path.exists('/proc/%s/environ' % p) and
-                ('ROS_DOMAIN_ID=%d' % domain).encode() in
-                open('/proc/%s/environ' % p, 'rb').read().split(b'\0')]
-        assert len(pids) == 1, out
-        os.kill(pids[0], signal.SIGSTOP)
-        time.sleep(2.0)
-        os.kill(pids[0], signal.SIGCONT)
+        pid = pid_of(domain, 'cpg_left')
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(2.0)         # the fault: stopped for 4 stale_timeouts (not a wait)
+        os.kill(pid, signal.SIGCONT)
     finally:
         probe.close()
         code, out, err = run.wait(timeout=300)
@@ -223,9 +210,8 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on():
         g['diagnostics']
 
 
-def test_param_command_sets_and_refuses_like_ros2_param():
-    domain = fresh_domain()
-    exe = os.path.join(ROOT, 'install', 'cpg_controller', 'lib', 'cpg_controller', 'cpg')
+def test_param_command_sets_and_refuses_like_ros2_param(domain):
+    exe = installed('cpg_controller', 'cpg')
     proc = subprocess.Popen([exe, '--ros-args', '-p', 'leg:=left', '-r', '__node:=cpg_left'],
                             env=env_for(domain), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
@@ -247,11 +233,10 @@ def test_param_command_sets_and_refuses_like_ros2_param():
         proc.wait(timeout=20)
 
 
-def test_a_change_to_both_legs_lands_at_one_period_and_replays_offline():
+def test_a_change_to_both_legs_lands_at_one_period_and_replays_offline(domain):
     """`cpgwalk param set cpg_left,cpg_right u0 3`: both CPGs change from the same sample
     (reported on the run's console), and the offline loop with that one change computes
     the same strides."""
-    domain = fresh_domain()
     run = Run(domain, '--duration', '25', '--set', 'walker_sim.warmup=3.0', '--json')
     probe = Probe(domain)
     try:
@@ -284,9 +269,8 @@ def test_a_change_to_both_legs_lands_at_one_period_and_replays_offline():
     assert g['strides'][n - 1]['T'] == pytest.approx(o.strides[n - 1].T, rel=1e-9)
 
 
-def test_sigint_stops_the_run_and_every_process():
+def test_sigint_stops_the_run_and_every_process(domain):
     # as Ctrl-C would (and also when SIGINT was ignored by whoever started it)
-    domain = fresh_domain()
     run = Run(domain, '--duration', '200')
     pids = node_pids(run)
     os.kill(run.proc.pid, signal.SIGINT)
@@ -297,8 +281,8 @@ def test_sigint_stops_the_run_and_every_process():
             os.kill(pid, 0)
 
 
-def test_passive_parameter_file_walks_without_cpg_moments():
-    run = Run(fresh_domain(), '--params', os.path.join(ROOT, 'config', 'passive.yaml'),
+def test_passive_parameter_file_walks_without_cpg_moments(domain):
+    run = Run(domain, '--params', os.path.join(ROOT, 'config', 'passive.yaml'),
               '--duration', '8', '--json')
     code, out, err = run.wait(timeout=300)
     assert code == 0, err
@@ -310,17 +294,17 @@ def test_passive_parameter_file_walks_without_cpg_moments():
         assert st['W'] == 0.0 and st['E_exp'] == 0.0 and st['eta'] is None
 
 
-def test_realtime_misses_beyond_the_threshold_mark_the_run_not_valid():
+def test_realtime_misses_beyond_the_threshold_mark_the_run_not_valid(domain):
     """A CPG stopped for 0.3 s in realtime: its commands are late, the walker holds the
     last one; more misses than max_miss_fraction: exit NOT_VALID, valid false, the strides
     with misses marked, and a WARN while the slack was negative."""
     from cpg_controller.ros import exit_codes
-    run = Run(fresh_domain(), '--mode', 'realtime', '--duration', '6', '--set',
+    run = Run(domain, '--mode', 'realtime', '--duration', '6', '--set',
               'walker_sim.warmup=1.0')
     pids = node_pids(run)
     run.read_until('stride   1 ')        # walking (a cold start may take many seconds)
     os.kill(pids['cpg_left'], signal.SIGSTOP)
-    time.sleep(0.3)
+    time.sleep(0.3)             # the fault: 0.3 s without commands (not a wait)
     os.kill(pids['cpg_left'], signal.SIGCONT)
     code, out, err = run.wait(timeout=120)
     assert code == exit_codes.NOT_VALID, (out, err)

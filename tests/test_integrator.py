@@ -10,7 +10,7 @@ from walker_sim.core.radau_kernels import EVENTS_SIG, KEY_SIG, RHS_SIG
 from walker_sim.core.walker_model import P_TAU_R, WalkerModel
 from walker_sim.core.walker_params import WalkerParams
 
-from conftest import passive_walk
+from helpers import passive_walk
 
 
 # --- test models -------------------------------------------------------------------------
@@ -260,7 +260,7 @@ def test_extrapolated_newton_start_keeps_the_accuracy():
     assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-7, errs
 
 
-_passive = passive_walk       # conftest: the same run for both test files
+_passive = passive_walk       # helpers.offline: the same run for both test files
 
 
 def test_extrapolated_start_keeps_the_passive_gait_and_the_energy_balance():

@@ -13,17 +13,6 @@ from cpg_controller.ros.qos import latched_qos
 rclpy = pytest.importorskip('rclpy')
 from rclpy.parameter import Parameter  # noqa: E402
 
-from test_nodes import Ros  # noqa: E402
-
-
-@pytest.fixture
-def ros(monkeypatch):
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    import os
-    r = Ros(120 + os.getpid() % 100)
-    yield r
-    r.close()
-
 
 def managed_walker(ros, **extra):
     from walker_sim.nodes.walker_sim_node import WalkerSimNode
@@ -202,10 +191,9 @@ def test_lifecycle_and_respawn_together_are_refused_before_anything_starts():
 @pytest.mark.slow
 @pytest.mark.parametrize('layout', [[], ['--composed']], ids=['separate', 'composed'])
 def test_cpgwalk_run_lifecycle_walks_with_the_walker_active_and_deactivates_at_the_end(
-        cpgwalk, layout):
-    from conftest import Probe, Run, fresh_domain
+        offline_closed_loop, domain, layout):
+    from helpers import Probe, Run
     from walker_sim.cli.lifecycle_manager import GOAL, UP, LifecycleManager
-    domain = fresh_domain()
     run = Run(domain, '--lifecycle', *layout, '--duration', '4', '--set',
               'walker_sim.warmup=3.0', '--json')
     probe = Probe(domain)
@@ -222,9 +210,7 @@ def test_cpgwalk_run_lifecycle_walks_with_the_walker_active_and_deactivates_at_t
     assert code == exit_codes.OK, err
     res = json.loads(out)
     # driven through its lifecycle, the graph still equals the offline loop bit for bit
-    r = cpgwalk('closed-loop', '--duration', '4', '--warmup', '3', '--json')
-    assert r.returncode == 0, r.stderr
-    offline = json.loads(r.stdout)['strides']
+    offline = offline_closed_loop('--duration', '4', '--warmup', '3')['strides']
     assert res['walks'] and res['deadline_misses'] == 0
     assert len(res['strides']) == len(offline) >= 6
     for a, b in zip(res['strides'], offline):
@@ -243,12 +229,12 @@ def test_cpgwalk_run_lifecycle_walks_with_the_walker_active_and_deactivates_at_t
 
 
 @pytest.mark.graph
-def test_a_failed_transition_ends_the_run_with_exit_code_6_and_the_reason():
+def test_a_failed_transition_ends_the_run_with_exit_code_6_and_the_reason(domain):
     # walker_sim told to start by itself (its --set wins over --lifecycle's autostart:=false)
     # is already active when the manager asks it to configure: rclpy refuses that
     # transition, and the run ends there, its nodes deactivated and stopped
-    from conftest import Run, fresh_domain
-    run = Run(fresh_domain(), '--lifecycle', '--set', 'walker_sim.autostart=true', '--json')
+    from helpers import Run
+    run = Run(domain, '--lifecycle', '--set', 'walker_sim.autostart=true', '--json')
     code, out, err = run.wait(timeout=300)
     assert code == exit_codes.TRANSITION_FAILED == 6, err
     assert ('cpgwalk: error: lifecycle transition configure of walker_sim failed: the node '
@@ -262,14 +248,12 @@ def test_a_failed_transition_ends_the_run_with_exit_code_6_and_the_reason():
 
 @pytest.mark.graph
 @pytest.mark.slow
-def test_walker_sim_deactivated_while_walking_applies_no_torque_until_activated():
+def test_walker_sim_deactivated_while_walking_applies_no_torque_until_activated(domain):
     # realtime: walker_sim deactivated for about 0.3 s through its lifecycle service; both
     # hips get exactly zero from the period after its 'inactive' event until 'active',
     # the walker goes on (passively), and the CPGs' moments are applied again after
-    from conftest import Run, fresh_domain
-    from test_faults import SafetyProbe
+    from helpers import Run, SafetyProbe
     from walker_sim.cli.lifecycle_manager import LifecycleManager
-    domain = fresh_domain()
     run = Run(domain, '--mode', 'realtime', '--duration', '12', '--set',
               'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
     probe = SafetyProbe(domain)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import Run, fresh_domain, node_pids
+from helpers import Run, node_pids
 
 HERE = Path(__file__).resolve().parent
 #: the npm packages of the client, exact versions
@@ -36,35 +36,28 @@ def test_ground_transform_places_the_markers_frame_by_the_slope():
 
 @pytest.mark.graph
 def test_tf_static_is_latched_with_world_to_ground_and_the_markers_use_ground(
-        no_leftover_nodes):
+        no_leftover_nodes, domain):
     """A subscriber that joins after the walker published gets /tf_static (transient local,
     as tf2's static broadcaster): world -> ground; the markers are in 'ground'."""
-    import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from tf2_msgs.msg import TFMessage
     from visualization_msgs.msg import MarkerArray
-    domain = fresh_domain()
+    from helpers import Ros
     run = Run(domain, '--duration', '20', '--set', 'walker_sim.warmup=1.0')
     try:
         node_pids(run)
-        os.environ['ROS_DOMAIN_ID'] = str(domain)
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx, domain_id=domain)
-        node = rclpy.create_node('tf_probe', context=ctx)
+        ros = Ros(domain, name='tf_probe')
         got = {'tf': [], 'markers': []}
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        node.create_subscription(TFMessage, '/tf_static', got['tf'].append, latched)
-        node.create_subscription(MarkerArray, '/walker/markers', got['markers'].append, 10)
-        from rclpy.executors import SingleThreadedExecutor
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
+        ros.probe.create_subscription(TFMessage, '/tf_static', got['tf'].append, latched)
+        ros.probe.create_subscription(MarkerArray, '/walker/markers', got['markers'].append,
+                                      10)
         import time
         t0 = time.monotonic()
         while (not got['tf'] or not got['markers']) and time.monotonic() - t0 < 60:
-            ex.spin_once(timeout_sec=0.1)
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
+            ros.ex.spin_once(timeout_sec=0.1)
+        ros.close()
     finally:
         run.kill()
     assert got['tf'], 'no /tf_static received'
@@ -107,10 +100,11 @@ def _free_port():
 
 @pytest.mark.graph
 @pytest.mark.slow
-def test_foxglove_client_receives_and_decodes_the_graph(foxglove_client, no_leftover_nodes):
+def test_foxglove_client_receives_and_decodes_the_graph(foxglove_client, no_leftover_nodes,
+                                                       domain):
     node, script = foxglove_client
     port = _free_port()
-    run = Run(fresh_domain(), '--foxglove', str(port), '--duration', '30',
+    run = Run(domain, '--foxglove', str(port), '--duration', '30',
               '--set', 'walker_sim.warmup=1.0')
     topics = ['/walker/markers', '/tf_static', '/joint_states', '/cpg_left/command',
               '/gait/metrics', '/diagnostics']

@@ -1,4 +1,5 @@
-"""The ROS adapters in-process: each node class in a Context of its own, with injected
+"""The ROS adapters in-process: each node class in a Context of its own (the ``ros``
+fixture of conftest), with injected
 parameters (rclpy's ``parameter_overrides`` seam), a probe node beside it, and its
 callbacks driven over the real rmw transport inside one process. Milliseconds per test
 instead of a graph of processes; the multi-process tests are in test_graph.py."""
@@ -14,55 +15,6 @@ from walker_sim.core.walker_stepper import WalkerStepper
 
 rclpy = pytest.importorskip('rclpy')
 from rclpy.parameter import Parameter  # noqa: E402
-
-
-class Ros:
-    """A Context on a domain of its own, an executor, and a probe node in it."""
-
-    def __init__(self, domain):
-        from rclpy.executors import SingleThreadedExecutor
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
-        self.probe = rclpy.create_node('probe', context=self.ctx)
-        self.ex.add_node(self.probe)
-        self.nodes = [self.probe]
-
-    def add(self, node):
-        self.ex.add_node(node)
-        self.nodes.append(node)
-        return node
-
-    def spin_until(self, cond, timeout=10.0):
-        import time
-        t0 = time.monotonic()
-        while not cond():
-            assert time.monotonic() - t0 < timeout, 'timed out'
-            self.ex.spin_once(timeout_sec=0.02)
-
-    def close(self):
-        self.ex.shutdown()
-        for n in self.nodes:
-            n.destroy_node()
-        rclpy.shutdown(context=self.ctx)
-
-
-_NEXT = [20 + (__import__('os').getpid() % 40)]
-
-
-@pytest.fixture
-def ros_domain():
-    """A ROS domain per test (20..99; the graph tests use 102..232)."""
-    _NEXT[0] += 1
-    return 20 + _NEXT[0] % 80
-
-
-@pytest.fixture
-def ros(monkeypatch, ros_domain):
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    r = Ros(ros_domain)
-    yield r
-    r.close()
 
 
 def _set(node, **values):

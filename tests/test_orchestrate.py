@@ -16,9 +16,9 @@ import types
 
 import pytest
 
-from conftest import node_processes
+from helpers import node_processes
 from cpg_controller.ros import exit_codes
-from conftest import CPGWALK, ROOT, Run, env_for, fresh_domain, node_pids
+from helpers import CPGWALK, ROOT, Run, env_for, installed, node_pids
 from walker_sim.cli import orchestrate as orc
 from walker_sim.cli.main import build_parser
 
@@ -170,20 +170,15 @@ def test_walker_outcome_comes_from_the_key_values_and_the_text_only_as_a_fallbac
 
 
 @pytest.fixture
-def watcher(monkeypatch):
-    """A Watcher node on a context and domain of its own (nothing is spun or started)."""
-    import rclpy
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=fresh_domain())
+def watcher(ros):
+    """A Watcher node in the test's own Context (nothing is spun or started)."""
     lines = []
-    w = orc.Watcher(ctx, say=lines.append)
+    w = orc.Watcher(ros.ctx, say=lines.append)
     w.lines = lines
     try:
         yield w
     finally:
         w.destroy_node()
-        rclpy.shutdown(context=ctx)
 
 
 def metrics(i, S=0.26):
@@ -323,11 +318,11 @@ def parent_of(pid) -> int:
 
 
 @pytest.mark.graph
-def test_bad_run_arguments_give_one_line_and_start_nothing(tmp_path):
-    before = set(node_processes(ROOT))
+def test_bad_run_arguments_give_one_line_and_start_nothing(tmp_path, domain):
+    before = set(node_processes())
     (tmp_path / 'full').mkdir()
     (tmp_path / 'full' / 'x').write_text('')
-    env = env_for(fresh_domain())
+    env = env_for(domain)
     for argv, extra_env, why in (
             (['--set', 'cpg_left.u0'], {}, 'expected node.param=value'),
             (['--params', str(tmp_path / 'nope.yaml')], {}, 'does not exist'),
@@ -340,13 +335,13 @@ def test_bad_run_arguments_give_one_line_and_start_nothing(tmp_path):
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith('cpgwalk: error: ') and why in lines[0]
         assert r.stdout == '', argv
-    assert set(node_processes(ROOT)) == before
+    assert set(node_processes()) == before
 
 
 @pytest.mark.graph
-def test_a_node_whose_parent_is_gone_exits_at_once_and_a_bad_parent_pid_is_refused():
-    env = env_for(fresh_domain())
-    exe = os.path.join(ROOT, 'install', 'walker_sim', 'lib', 'walker_sim', 'monitor')
+def test_a_node_whose_parent_is_gone_exits_at_once_and_a_bad_parent_pid_is_refused(domain):
+    env = env_for(domain)
+    exe = installed('walker_sim', 'monitor')
     # not its parent (ours is its grandparent): as if cpgwalk run had died before the node
     # asked for the signal
     gone = os.getppid()
@@ -364,12 +359,12 @@ def test_a_node_whose_parent_is_gone_exits_at_once_and_a_bad_parent_pid_is_refus
 
 
 @pytest.mark.graph
-def test_recorder_refuses_a_report_file_in_a_missing_folder(tmp_path):
-    exe = os.path.join(ROOT, 'install', 'walker_sim', 'lib', 'walker_sim', 'recorder')
+def test_recorder_refuses_a_report_file_in_a_missing_folder(tmp_path, domain):
+    exe = installed('walker_sim', 'recorder')
     r = subprocess.run([exe, '--ros-args', '-p', 'directory:=%s' % (tmp_path / 'bag'),
                         '-p', 'report_file:=%s' % (tmp_path / 'no' / 'r.json')],
                        capture_output=True, text=True, timeout=60,
-                       env=env_for(fresh_domain()))
+                       env=env_for(domain))
     assert r.returncode == exit_codes.BAD_ARGUMENTS, r.stderr
     assert ('report_file = %r: the folder %s does not exist'
             % (str(tmp_path / 'no' / 'r.json'), tmp_path / 'no')) in r.stderr
@@ -378,10 +373,10 @@ def test_recorder_refuses_a_report_file_in_a_missing_folder(tmp_path):
 
 @pytest.mark.graph
 @pytest.mark.usefixtures('no_leftover_nodes')
-def test_no_node_outlives_cpgwalk_run_killed_with_sigkill():
+def test_no_node_outlives_cpgwalk_run_killed_with_sigkill(domain):
     # the kernel sends each node SIGTERM when its parent dies (PR_SET_PDEATHSIG, set by
     # the node itself because cpgwalk run puts its PID in CPGWALK_PARENT_PID)
-    run = Run(fresh_domain(), '--duration', '600')
+    run = Run(domain, '--duration', '600')
     pids = {}
     try:
         pids = node_pids(run)

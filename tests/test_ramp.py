@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from conftest import CPGWALK, Probe, Run, env_for, fresh_domain
+from helpers import CPGWALK, Probe, Run, env_for
 from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import CpgParams
 from cpg_controller.core.ramp import LiveParams, ramp_samples, sampled_changes, schedule
@@ -61,10 +61,9 @@ def test_schedule_replays_what_the_live_params_give_the_stepper():
 
 @pytest.mark.graph
 @pytest.mark.usefixtures('no_leftover_nodes')
-def test_a_ramped_change_in_the_graph_replays_offline():
+def test_a_ramped_change_in_the_graph_replays_offline(domain):
     from walker_sim.core.walker_params import WalkerParams
     from walker_sim.loop import closed_loop as cl
-    domain = fresh_domain()
     run = Run(domain, '--duration', '20', '--set', 'walker_sim.warmup=3.0', '--set',
               'cpg_left.ramp_time=0.5', '--set', 'cpg_right.ramp_time=0.5', '--json')
     probe = Probe(domain)

@@ -19,7 +19,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import ROOT, Run, cli, env_for, fresh_domain, node_pids
+from helpers import CPGWALK, Probe, Run, cli, env_for, installed, node_pids
 from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import CpgParams
 from cpg_controller.nodes.realtime_options import (RealtimeOptions, cpu_list_text,
@@ -131,15 +131,6 @@ def test_a_stepper_restarted_at_period_k_is_a_stepper_started_there():
         moved.restart_at(-1, sample)
     with pytest.raises(ValueError):
         moved.restart_at(10, (math.nan, 0.0))
-
-
-@pytest.fixture
-def ros(monkeypatch):
-    from test_nodes import Ros
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    r = Ros(20 + (os.getpid() + 37) % 80)
-    yield r
-    r.close()
 
 
 def test_a_cpg_follows_the_walkers_period_counter_after_a_restart_or_lost_samples(ros):
@@ -304,8 +295,7 @@ def _chrt(tid):
 
 
 def _start_cpg(domain, log, *params):
-    cmd = [os.path.join(ROOT, 'install', 'cpg_controller', 'lib', 'cpg_controller', 'cpg'),
-           '--ros-args', '-r', '__node:=cpg_left']
+    cmd = [installed('cpg_controller', 'cpg'), '--ros-args', '-r', '__node:=cpg_left']
     for p in params:
         cmd += ['-p', p]
     fh = open(log, 'wb')
@@ -336,8 +326,8 @@ def _stop(proc, fh):
 
 
 @pytest.mark.graph
-def test_a_node_runs_its_threads_at_the_fifo_priority_and_cpus_it_was_given(tmp_path):
-    domain = fresh_domain()
+def test_a_node_runs_its_threads_at_the_fifo_priority_and_cpus_it_was_given(tmp_path,
+                                                                             domain):
     log = str(tmp_path / 'cpg.log')
     proc, fh = _start_cpg(domain, log, 'rt_priority:=7', 'cpu_affinity:=[0]',
                           'lock_memory:=true')
@@ -358,10 +348,9 @@ def test_a_node_runs_its_threads_at_the_fifo_priority_and_cpus_it_was_given(tmp_
 
 
 @pytest.mark.graph
-def test_a_setting_the_host_refuses_is_logged_and_reported_and_the_node_goes_on(tmp_path):
-    from conftest import Probe
+def test_a_setting_the_host_refuses_is_logged_and_reported_and_the_node_goes_on(tmp_path,
+                                                                                domain):
     from diagnostic_msgs.msg import DiagnosticArray
-    domain = fresh_domain()
     probe = Probe(domain)
     seen = []
     probe.node.create_subscription(DiagnosticArray, '/diagnostics',
@@ -389,12 +378,11 @@ def test_a_setting_the_host_refuses_is_logged_and_reported_and_the_node_goes_on(
 
 @pytest.mark.graph
 @pytest.mark.slow
-def test_a_killed_cpg_is_respawned_the_outage_reported_and_the_walker_uses_it_again():
+def test_a_killed_cpg_is_respawned_the_outage_reported_and_the_walker_uses_it_again(domain):
     """SIGKILL of cpg_left in a realtime run with --respawn: the run restarts it, the new
     process re-synchronises with the walker's period counter, the outage is reported,
     and the walker applies fresh commands again (or, if the gait is lost meanwhile, the
     run says the walker fell: exit 1 with its reason)."""
-    domain = fresh_domain()
     run = Run(domain, '--mode', 'realtime', '--duration', '30', '--respawn',
               '--set', 'walker_sim.warmup=2.0', '--rt-priority', '20')
     try:
@@ -440,7 +428,7 @@ def test_the_wakeup_probe_measures_each_absolute_sleep():
 @pytest.mark.graph
 @pytest.mark.slow
 def test_bench_realtime_prints_the_graph_beside_the_host(tmp_path):
-    r = subprocess.run([os.path.join(ROOT, 'scripts', 'cpgwalk'), 'bench', 'realtime',
+    r = subprocess.run([CPGWALK, 'bench', 'realtime',
                         '--duration', '3', '--warmup', '0.5', '--rt-priority', '10',
                         '--host-tool', 'probe', '--keep', str(tmp_path), '--json'],
                        capture_output=True, text=True, timeout=400)

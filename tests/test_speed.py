@@ -8,8 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import Run, fresh_domain, passive_walk
-from test_nodes import ros, ros_domain  # noqa: F401  (the in-process ROS fixtures)
+from helpers import Run, passive_walk
 from walker_sim.cli import composed
 from walker_sim.core import walker_model as wm
 from walker_sim.core.command_buffer import Latency
@@ -114,7 +113,7 @@ def test_monitor_takes_the_latencies_from_the_crossings(ros):
 
 # -- the integrator: the first step after a switch ------------------------------------------
 
-_walk = passive_walk       # conftest: the same run for both test files
+_walk = passive_walk       # helpers.offline: the same run for both test files
 
 
 def test_adaptive_first_step_after_a_switch_keeps_the_gait_and_the_energy_balance():
@@ -171,16 +170,14 @@ def test_bench_lockstep_refuses_a_bad_duration(cpgwalk):
 
 @pytest.mark.graph
 @pytest.mark.usefixtures('no_leftover_nodes')
-def test_composed_graph_equals_the_offline_sampled_loop(cpgwalk):
-    run = Run(fresh_domain(), '--composed', '--duration', '4', '--set',
+def test_composed_graph_equals_the_offline_sampled_loop(offline_closed_loop, domain):
+    run = Run(domain, '--composed', '--duration', '4', '--set',
               'walker_sim.warmup=3.0', '--json')
     code, out, err = run.wait(timeout=300)
     assert code == 0, err
     g = json.loads(out)
     assert set(g['cpu_seconds']) == {'composed'}         # one process
-    r = cpgwalk('closed-loop', '--duration', '4', '--warmup', '3', '--json')
-    assert r.returncode == 0, r.stderr
-    o = json.loads(r.stdout)
+    o = offline_closed_loop('--duration', '4', '--warmup', '3')
     assert len(g['strides']) == len(o['strides']) >= 6
     for a, b in zip(g['strides'], o['strides']):
         assert a['index'] == b['index']

@@ -5,7 +5,7 @@ import subprocess
 
 import pytest
 
-from conftest import ROOT, env_for, fresh_domain
+from helpers import ROOT, env_for, installed
 from cpg_controller.ros import exit_codes
 from cpg_controller.ros import overrides
 from walker_sim.cli import graph_config
@@ -60,13 +60,14 @@ def test_cpgwalk_run_refuses_to_start_with_a_misconfigured_graph(cpgwalk, tmp_pa
     assert 'bad.yaml: line 4, column 1' in r.stderr and 'not valid YAML' in r.stderr
 
 
-def test_node_executables_print_their_parameters_with_help_and_refuse_bad_yaml(tmp_path):
-    exe = os.path.join(ROOT, 'install', 'cpg_controller', 'lib', 'cpg_controller', 'cpg')
+def test_node_executables_print_their_parameters_with_help_and_refuse_bad_yaml(tmp_path,
+                                                                               domain):
+    exe = installed('cpg_controller', 'cpg')
     r = subprocess.run([exe, '--help'], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert 'g_p (float, default 19.0, live)' in r.stdout and 'tau_c' in r.stdout
     bad = _write(tmp_path, 'cpg:\n  ros__parameters:\n    u0: {1\n')
-    env = env_for(fresh_domain())
+    env = env_for(domain)
     r = subprocess.run([exe, '--ros-args', '--params-file', bad], capture_output=True,
                        text=True, timeout=60, env=env)
     assert r.returncode == exit_codes.BAD_ARGUMENTS

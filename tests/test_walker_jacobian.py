@@ -13,7 +13,7 @@ from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.loop.passive_gait import default_initial_state
 
-from conftest import passive_walk
+from helpers import passive_walk
 
 PARAMS = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
 

@@ -56,9 +56,10 @@ def test_cpg_msgs_round_trip_through_cdr_and_document_their_units():
             assert stem in comment, (path.name, name)
 
 
-def test_rclpy_context_on_a_private_domain(monkeypatch):
+def test_rclpy_context_on_a_private_domain(monkeypatch, domain):
     # A domain of its own, on this host only: parallel runs and other graphs stay apart.
-    domain_id = os.getpid() % 100 + 1
+    # rclpy takes it from ROS_DOMAIN_ID here (the ``ros`` fixture passes it explicitly).
+    domain_id = domain
     monkeypatch.setenv('ROS_DOMAIN_ID', str(domain_id))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 

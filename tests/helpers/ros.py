@@ -1,0 +1,156 @@
+"""A test's own rclpy Context: an executor and a probe node on one domain.
+
+:class:`Ros` is what the ``ros`` fixture hands an in-process node test (test_nodes,
+test_lifecycle, ...): the node under test is made in ``ros.ctx`` and added with
+``ros.add``, the test drives callbacks with ``ros.spin_until``. :class:`Probe` is the same
+on the domain of a running graph (a `cpgwalk run` started by :class:`helpers.graph.Run`),
+with clients for parameters and a subscription to /gait/metrics; :class:`SafetyProbe`
+adds the safety events of /diagnostics and the applied moments of /walker/state.
+
+rclpy is imported when one of these is made, not when this module is: the tests without
+ROS import helpers too.
+"""
+
+import time
+
+
+class Ros:
+    """A Context initialised on ``domain``, a single-threaded executor and a node named
+    ``name`` (``probe``) in it. :meth:`close` destroys every node added and shuts the
+    Context down."""
+
+    def __init__(self, domain, name='probe'):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self._rclpy = rclpy
+        self.domain = domain
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=domain)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.probe = rclpy.create_node(name, context=self.ctx)
+        self.ex.add_node(self.probe)
+        self.nodes = [self.probe]
+
+    def add(self, node):
+        """Spin ``node`` with the probe; destroyed at :meth:`close`."""
+        self.ex.add_node(node)
+        self.nodes.append(node)
+        return node
+
+    def spin_until(self, cond, timeout=10.0):
+        """Spin until ``cond()`` is true; fails the test after ``timeout`` seconds."""
+        t0 = time.monotonic()
+        while not cond():
+            assert time.monotonic() - t0 < timeout, 'timed out'
+            self.ex.spin_once(timeout_sec=0.02)
+
+    def close(self):
+        self.ex.shutdown()
+        for n in self.nodes:
+            n.destroy_node()
+        self.nodes = []
+        self._rclpy.shutdown(context=self.ctx)
+
+
+class Probe(Ros):
+    """A test-side node (``test_probe``) on a running graph's domain: the stride metrics
+    it has received (``metrics``), and parameter clients as `ros2 param` uses them."""
+
+    def __init__(self, domain):
+        from cpg_controller.ros.qos import latched_qos
+        from cpg_msgs.msg import GaitMetrics
+        super().__init__(domain, name='test_probe')
+        self.node = self.probe
+        self.metrics = []
+        self.node.create_subscription(GaitMetrics, '/gait/metrics', self.metrics.append,
+                                      latched_qos())
+
+    def spin(self, seconds):
+        """Spin for ``seconds`` (what arrives meanwhile is taken)."""
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < seconds:
+            self.ex.spin_once(timeout_sec=0.05)
+
+    def wait_strides(self, n, timeout):
+        """Until ``n`` strides' metrics have arrived."""
+        t0 = time.monotonic()
+        while len(self.metrics) < n:
+            assert time.monotonic() - t0 < timeout, 'only %d strides' % len(self.metrics)
+            self.ex.spin_once(timeout_sec=0.05)
+
+    def set(self, node, **values):
+        """Set parameters through the services `ros2 param set` uses; the results."""
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+        cli = AsyncParameterClient(self.node, node)
+        assert cli.wait_for_services(timeout_sec=10.0), node
+        fut = cli.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        self.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+        assert fut.done(), 'no answer from %s' % node
+        return fut.result().results
+
+    def get(self, node, *names):
+        """The values of parameters ``names`` of ``node``, as Python values."""
+        from rclpy.parameter import parameter_value_to_python
+        from rclpy.parameter_client import AsyncParameterClient
+        cli = AsyncParameterClient(self.node, node)
+        assert cli.wait_for_services(timeout_sec=10.0), node
+        fut = cli.get_parameters(list(names))
+        self.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+        return [parameter_value_to_python(v) for v in fut.result().values]
+
+
+class SafetyProbe(Probe):
+    """The probe, plus the safety events of /diagnostics (``events``: dicts of their
+    key-values and ``message``) and the applied moments of /walker/state (``states``:
+    (period, moment right, moment left, loop closed))."""
+
+    def __init__(self, domain):
+        super().__init__(domain)
+        from cpg_msgs.msg import WalkerState
+        from diagnostic_msgs.msg import DiagnosticArray
+        from cpg_controller.ros.qos import sample_qos
+        self.events = []
+        self.states = []
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
+        self.node.create_subscription(WalkerState, '/walker/state', self._on_state,
+                                      sample_qos(10000))
+
+    def _on_diag(self, arr):
+        for st in arr.status:
+            if st.name == 'walker_sim/safety':
+                kv = {v.key: v.value for v in st.values}
+                kv['message'] = st.message
+                self.events.append(kv)
+
+    def _on_state(self, m):
+        self.states.append((m.step, m.moment_right, m.moment_left, m.loop_closed))
+
+    def trigger(self, service):
+        """Call a std_srvs/Trigger service; its response."""
+        from std_srvs.srv import Trigger
+        cli = self.node.create_client(Trigger, service)
+        assert cli.wait_for_service(timeout_sec=10.0), service
+        fut = cli.call_async(Trigger.Request())
+        self.ex.spin_until_future_complete(fut, timeout_sec=10.0)
+        assert fut.done(), 'no answer from %s' % service
+        return fut.result()
+
+    def wait_state(self, k, timeout=60):
+        """Until the probe has taken the walker's state of period k (it may lag)."""
+        self.wait_for(lambda: self.states and self.states[-1][0] >= k, timeout,
+                      'no state of period %d' % k)
+
+    def event(self, kind, leg=None, since=0):
+        """The first event of ``kind`` (for ``leg``) from index ``since`` of the events."""
+        return next((e for e in self.events[since:] if e['event'] == kind
+                     and (leg is None or e['leg'] == leg)), None)
+
+    def wait_for(self, pred, timeout, what):
+        """Spin until ``pred()``; fails with ``what`` and the last events after
+        ``timeout`` seconds."""
+        t0 = time.monotonic()
+        while not pred():
+            assert time.monotonic() - t0 < timeout, '%s; safety events: %s' % (
+                what, self.events[-10:])
+            self.ex.spin_once(timeout_sec=0.05)
