@@ -11,6 +11,18 @@ Fixtures:
 - ``no_leftover_nodes``: fails a test whose node processes outlive it.
 - ``offline_closed_loop``: `cpgwalk closed-loop --json` results, each computed once per
   worker (several graph tests compare with the same offline run).
+
+In parallel (scripts/test: pytest-xdist, --dist loadgroup):
+
+- a module-scoped fixture would be computed once in every worker that runs one of its
+  tests: the tests that use one are put into one xdist group (``module.py::fixture``),
+  so it is computed once;
+- the tests marked ``realtime`` go into the xdist group ``realtime`` (one after another,
+  in one worker), and each holds the host's graph slot alone while the other ``graph``
+  tests share it (helpers.graph.graph_slot): a realtime run's deadlines never compete
+  with another graph run of these tests.
+
+A test with an xdist_group mark of its own keeps that.
 """
 
 import json
@@ -19,7 +31,7 @@ import pytest
 
 from helpers import commands
 from helpers.domains import lease_domain
-from helpers.graph import mark_owner, node_processes, wait_no_new_nodes
+from helpers.graph import graph_slot, mark_owner, node_processes, wait_no_new_nodes
 from helpers.ros import Ros
 
 
@@ -27,6 +39,61 @@ def pytest_configure(config):
     # the processes this pytest process starts carry its PID (no_leftover_nodes, and the
     # graph tests that look for their own nodes, tell them apart from another worker's)
     mark_owner()
+
+
+def _module_fixtures(item):
+    """Names of the module-scoped fixtures ``item`` uses (directly or through another
+    fixture), sorted."""
+    info = getattr(item, '_fixtureinfo', None)
+    if info is None:
+        return []
+    names = []
+    for name in item.fixturenames:
+        defs = info.name2fixturedefs.get(name)
+        if defs and defs[-1].scope == 'module':
+            names.append(name)
+    return sorted(names)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    # (before xdist's own hook, which turns the marks into the groups it schedules)
+    # fixtures one test uses together share a group: union-find over (module, fixture)
+    parent = {}
+
+    def find(k):
+        while parent.setdefault(k, k) != k:
+            k = parent[k]
+        return k
+    uses = {}
+    for item in items:
+        if item.get_closest_marker('realtime') is not None and \
+                item.get_closest_marker('xdist_group') is None:
+            item.add_marker(pytest.mark.xdist_group('realtime'))
+        if item.get_closest_marker('xdist_group') is None:
+            keys = [(item.path.name, name) for name in _module_fixtures(item)]
+            uses[item] = keys
+            for k in keys:
+                find(k)
+            for k in keys[1:]:
+                parent[find(k)] = find(keys[0])
+    members = {}
+    for k in parent:
+        members.setdefault(find(k), []).append(k)
+    for item, keys in uses.items():
+        if keys:
+            module, name = min(members[find(keys[0])])
+            item.add_marker(pytest.mark.xdist_group('%s::%s' % (module, name)))
+
+
+@pytest.fixture(autouse=True)
+def _graph_slot(request):
+    """A ``graph`` test holds the host's graph slot: shared, or alone if ``realtime``."""
+    if request.node.get_closest_marker('graph') is None:
+        yield
+        return
+    with graph_slot(exclusive=request.node.get_closest_marker('realtime') is not None):
+        yield
 
 
 @pytest.fixture

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from helpers import CPGWALK, Probe, Run, env_for, leased_domain
+from helpers.graph import graph_slot
 from walker_sim.bag.reader import BagReader
 
 N_DELAY = 50
@@ -22,7 +23,7 @@ pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph]
 def recorded(tmp_path_factory):
     """One recorded graph run: 1 s warm start + 3 s closed loop."""
     bag = tmp_path_factory.mktemp('rec') / 'run1'
-    with leased_domain() as domain:
+    with leased_domain() as domain, graph_slot(exclusive=False):
         run = Run(domain, '--duration', '3', '--set', 'walker_sim.warmup=1.0',
                   '--record', str(bag), '--json')
         code, out, err = run.wait(timeout=300)

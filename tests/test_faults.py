@@ -89,6 +89,7 @@ def check_silence(probe, first, last):
     return trip[0]
 
 
+@pytest.mark.realtime
 def test_a_stopped_cpg_trips_its_hip_to_zero_and_the_walker_goes_on_passively(domain):
     # realtime: SIGSTOP of cpg_left for 0.3 s. Its hip must go to zero torque once its last
     # fresh command is cmd_timeout old, the walker goes on, and when the CPG continues it
@@ -104,6 +105,7 @@ def test_a_stopped_cpg_trips_its_hip_to_zero_and_the_walker_goes_on_passively(do
     assert int(g['walker_sim']['trips_left']) >= 1
 
 
+@pytest.mark.realtime
 def test_a_deactivated_cpg_sends_nothing_and_its_hip_is_safe_until_activated(domain):
     # managed lifecycle: deactivate cpg_left through its standard lifecycle service; its
     # hip trips to zero torque; activated again, its commands are accepted again
@@ -133,6 +135,7 @@ def test_a_deactivated_cpg_sends_nothing_and_its_hip_is_safe_until_activated(dom
     check_silence(probe, first, last)
 
 
+@pytest.mark.realtime
 def test_a_rogue_publisher_is_refused_counted_and_the_walker_is_unharmed(domain):
     from cpg_msgs.msg import HipEffortCommand
     from cpg_controller.ros.qos import latched_qos

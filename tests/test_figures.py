@@ -314,7 +314,8 @@ def test_continued_fixed_point_is_the_converged_transient(paper_gait):
     state = {'z': r.z, 'A': (r.jacobian * sc[None, :]) / sc[:, None],
              'spacing': smap.layout.spacing, 'cfg': cfg}
     out, st = cls.gait_point(state, hip_stiffness=12.0, g_p=19.0)
-    assert out['stable'] and out['mu_max'] < 1.0
+    # (stable means mu_max < 1: the transient converging to the point below is the check)
+    assert out['stable']
     assert out['newton_strides'] < len(r.z)           # Newton: fewer strides than one Jacobian
     tr = cl.run(dataclasses.replace(cls.loop_config(12.0, 19.0), coupling='continuous'),
                 900.0, until_converged=1e-6)
@@ -333,7 +334,26 @@ def test_speed_match_hits_the_target_speed(paper_gait):
     out, st = cls.speed_matched_point(state, 'default', 12.0, 0.545, rtol_v=1e-6)
     assert abs(out['v'] / 0.545 - 1.0) < 1e-6
     assert out['g_p'] > 19.0                          # faster needs more afferent gain
-    assert out['stable'] == (out['mu_max'] < 1.0)
+    # its largest multiplier (0.975 here, so: stable) is what the map itself does to a
+    # deviation along that mode (not the Jacobian it came from): 1e-5 shrinks by |mu|max
+    # per stride, either sign (measured within 5e-4 of it for 6 strides)
+    from walker_sim.loop import fixed_point as fp
+    m = fp.CoupledStrideMap(st['cfg'])
+    z = np.asarray(st['z'], float)
+    sc = m.layout.scales(z)
+    w, V = np.linalg.eig(st['A'])
+    i = int(np.argmax(np.abs(w)))
+    assert abs(w[i]) == pytest.approx(out['mu_max'], rel=1e-12) and abs(w[i].imag) < 1e-9
+    v = np.real(V[:, i]) * sc
+    v /= np.max(np.abs(v / sc))
+    for sign in (1.0, -1.0):
+        zk, d = z + sign * 1e-5 * v, [1e-5]
+        for _ in range(3):
+            zk = m.stride(zk).z_end
+            d.append(np.max(np.abs(zk - z) / sc))
+        rates = np.array(d[1:]) / np.array(d[:-1])
+        assert np.allclose(rates, out['mu_max'], atol=2e-3), (sign, rates, out['mu_max'])
+    assert out['stable'] and rates[-1] < 1.0
 
 
 class _LinearMap:
@@ -493,18 +513,26 @@ def test_speed_matched_gaits_walk_at_the_passive_speed(quick_cl):
             assert abs(float(x['f_per_s']) / float(x['f_pdw_per_s']) - 1.0) < 0.03, x
 
 
+#: |mu|max of the paper's default gait (K_h = 10, g_p = 19, tau_c = 50 ms) as
+#: loop.fixed_point computes it, with a Jacobian of its own (test_fixed_point's paper_fp;
+#: `cpgwalk closed-loop --fixed-point --json`, its multipliers)
+PAPER_MU_MAX = 0.97111
+
+
 @pytest.mark.slow
-def test_stable_points_have_multipliers_inside_the_unit_circle(quick_cl):
+def test_stable_points_have_the_multipliers_of_an_independent_computation(quick_cl):
     out, r = quick_cl
-    n = 0
-    for name in ('fig7.csv', 'fig9.csv', 'fig10.csv'):
-        for x in _csv(out / name):
-            if x['stable'] == 'True':
-                assert float(x['mu_abs_max']) < 1.0, (name, x)
-                n += 1
-            elif x['stable'] == 'False':
-                assert float(x['mu_abs_max']) >= 1.0, (name, x)
+    # (a row's stable is its mu_abs_max < 1 by definition: that is not checked here)
+    n = sum(x['stable'] == 'True' for name in ('fig7.csv', 'fig9.csv', 'fig10.csv')
+            for x in _csv(out / name))
     assert n > 10
+    # Fig. 9 at tau_c = 50 ms is the paper's gait, reached by the figures' solver from both
+    # sides of the sweep (g_d = 0.08 g_p, and g_d following tau_c: the same g_d there)
+    at50 = [x for x in _csv(out / 'fig9.csv') if float(x['tau_c_s']) == 0.05]
+    assert {x['gd_rule'] for x in at50} == {'default', 'delay'}, at50
+    for x in at50:
+        assert float(x['mu_abs_max']) == pytest.approx(PAPER_MU_MAX, abs=1e-4), x
+        assert x['stable'] == 'True'
     rows = json.loads((out / 'claims.json').read_text())['claims']
     md = rows['max_delay']
     # the largest delay lies between a stable and an unstable (or missing) fixed point

@@ -119,6 +119,7 @@ def test_live_hip_stiffness_moves_the_stride_frequency_to_the_new_resonance(doma
     assert f_after == pytest.approx(2.794, rel=0.02)
 
 
+@pytest.mark.realtime
 def test_realtime_mode_reports_latencies_and_misses(domain):
     # (misses on a busy machine are measured, not judged here: the validity threshold is
     # lifted; test_realtime_misses_beyond_the_threshold_mark_the_run_not_valid judges it)
@@ -294,6 +295,7 @@ def test_passive_parameter_file_walks_without_cpg_moments(domain):
         assert st['W'] == 0.0 and st['E_exp'] == 0.0 and st['eta'] is None
 
 
+@pytest.mark.realtime
 def test_realtime_misses_beyond_the_threshold_mark_the_run_not_valid(domain):
     """A CPG stopped for 0.3 s in realtime: its commands are late, the walker holds the
     last one; more misses than max_miss_fraction: exit NOT_VALID, valid false, the strides

@@ -248,6 +248,7 @@ def test_a_failed_transition_ends_the_run_with_exit_code_6_and_the_reason(domain
 
 @pytest.mark.graph
 @pytest.mark.slow
+@pytest.mark.realtime
 def test_walker_sim_deactivated_while_walking_applies_no_torque_until_activated(domain):
     # realtime: walker_sim deactivated for about 0.3 s through its lifecycle service; both
     # hips get exactly zero from the period after its 'inactive' event until 'active',

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from helpers import Run, node_pids
+from helpers import Ros, Run, leased_domain, node_pids, node_processes
+from helpers.graph import graph_slot, wait_no_new_nodes
 
 HERE = Path(__file__).resolve().parent
 #: the npm packages of the client, exact versions
@@ -34,32 +35,51 @@ def test_ground_transform_places_the_markers_frame_by_the_slope():
     assert math.isclose(rx, math.cos(slope)) and math.isclose(rz, -math.sin(slope))
 
 
+def _free_port():
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope='module')
+def bridged_run():
+    """One lockstep run with the Foxglove bridge, read by the tests below (nothing they do
+    changes it): (run, its domain, the bridge's port, {node: pid}). No node of it may
+    outlive it (as no_leftover_nodes checks for a test's own run)."""
+    before = set(node_processes())
+    port = _free_port()
+    with leased_domain() as domain, graph_slot(exclusive=False):
+        # (120 s simulated: about 240 stride lines, which the pipe holds unread)
+        run = Run(domain, '--foxglove', str(port), '--duration', '120',
+                  '--set', 'walker_sim.warmup=1.0')
+        try:
+            pids = node_pids(run)
+            yield run, domain, port, pids
+        finally:
+            run.kill()
+    wait_no_new_nodes(before)
+
+
 @pytest.mark.graph
-def test_tf_static_is_latched_with_world_to_ground_and_the_markers_use_ground(
-        no_leftover_nodes, domain):
+def test_tf_static_is_latched_with_world_to_ground_and_the_markers_use_ground(bridged_run):
     """A subscriber that joins after the walker published gets /tf_static (transient local,
     as tf2's static broadcaster): world -> ground; the markers are in 'ground'."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from tf2_msgs.msg import TFMessage
     from visualization_msgs.msg import MarkerArray
-    from helpers import Ros
-    run = Run(domain, '--duration', '20', '--set', 'walker_sim.warmup=1.0')
+    _, domain, _, _ = bridged_run
+    ros = Ros(domain, name='tf_probe')
+    got = {'tf': [], 'markers': []}
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    ros.probe.create_subscription(TFMessage, '/tf_static', got['tf'].append, latched)
+    ros.probe.create_subscription(MarkerArray, '/walker/markers', got['markers'].append, 10)
     try:
-        node_pids(run)
-        ros = Ros(domain, name='tf_probe')
-        got = {'tf': [], 'markers': []}
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        ros.probe.create_subscription(TFMessage, '/tf_static', got['tf'].append, latched)
-        ros.probe.create_subscription(MarkerArray, '/walker/markers', got['markers'].append,
-                                      10)
-        import time
-        t0 = time.monotonic()
-        while (not got['tf'] or not got['markers']) and time.monotonic() - t0 < 60:
-            ros.ex.spin_once(timeout_sec=0.1)
-        ros.close()
+        ros.spin_until(lambda: got['tf'] and got['markers'], timeout=60)
+    except AssertionError:
+        pass                    # (what did not come is told below)
     finally:
-        run.kill()
+        ros.close()
     assert got['tf'], 'no /tf_static received'
     frames = [(t.header.frame_id, t.child_frame_id) for t in got['tf'][-1].transforms]
     assert frames == [('world', 'ground')]
@@ -92,33 +112,20 @@ def foxglove_client(tmp_path_factory):
     return node, script
 
 
-def _free_port():
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
-
-
 @pytest.mark.graph
 @pytest.mark.slow
-def test_foxglove_client_receives_and_decodes_the_graph(foxglove_client, no_leftover_nodes,
-                                                       domain):
+def test_foxglove_client_receives_and_decodes_the_graph(foxglove_client, bridged_run):
     node, script = foxglove_client
-    port = _free_port()
-    run = Run(domain, '--foxglove', str(port), '--duration', '30',
-              '--set', 'walker_sim.warmup=1.0')
+    run, _, port, pids = bridged_run
     topics = ['/walker/markers', '/tf_static', '/joint_states', '/cpg_left/command',
               '/gait/metrics', '/diagnostics']
-    try:
-        pids = node_pids(run)
-        assert 'foxglove_bridge' in pids
-        # connect late, as a user opening Foxglove on a running graph: the bridge got the
-        # one /tf_static message long before, and must send it again to this client
-        run.read_until('stride   1 ')
-        r = subprocess.run([node, '--experimental-websocket', str(script),
-                            'ws://127.0.0.1:%d' % port, '90', *topics],
-                           capture_output=True, text=True, timeout=120)
-    finally:
-        run.kill()
+    assert 'foxglove_bridge' in pids
+    # connect late, as a user opening Foxglove on a running graph: the bridge got the
+    # one /tf_static message long before, and must send it again to this client
+    run.read_until('stride   1 ')
+    r = subprocess.run([node, '--experimental-websocket', str(script),
+                        'ws://127.0.0.1:%d' % port, '90', *topics],
+                       capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, (r.stdout[-2000:], r.stderr[-2000:])
     out = json.loads(r.stdout)
     got = out['topics']

@@ -378,6 +378,7 @@ def test_a_setting_the_host_refuses_is_logged_and_reported_and_the_node_goes_on(
 
 @pytest.mark.graph
 @pytest.mark.slow
+@pytest.mark.realtime
 def test_a_killed_cpg_is_respawned_the_outage_reported_and_the_walker_uses_it_again(domain):
     """SIGKILL of cpg_left in a realtime run with --respawn: the run restarts it, the new
     process re-synchronises with the walker's period counter, the outage is reported,
@@ -427,6 +428,7 @@ def test_the_wakeup_probe_measures_each_absolute_sleep():
 
 @pytest.mark.graph
 @pytest.mark.slow
+@pytest.mark.realtime
 def test_bench_realtime_prints_the_graph_beside_the_host(tmp_path):
     r = subprocess.run([CPGWALK, 'bench', 'realtime',
                         '--duration', '3', '--warmup', '0.5', '--rt-priority', '10',

@@ -3,15 +3,17 @@ its nodes, and the processes of this workspace still running.
 
 Every process is started in a process group of its own and ended by its PID (never by
 name: other people's graphs run on this host too), on the domain the test leased
-(:mod:`helpers.domains`).
+(:mod:`helpers.domains`). :func:`graph_slot` keeps realtime runs apart from other graphs.
 """
 
+import contextlib
+import fcntl
 import os
 import signal
 import subprocess
 import time
 
-from .domains import env_for
+from .domains import LOCK_DIR, env_for
 from .paths import CPGWALK, ROOT
 
 
@@ -138,3 +140,25 @@ def wait_no_new_nodes(before, timeout=10.0):
             return
         time.sleep(0.2)
     raise AssertionError('node processes left behind: %s' % sorted(left))
+
+
+@contextlib.contextmanager
+def graph_slot(exclusive, timeout=1200.0):
+    """Hold this host's graph slot for the block: shared among lockstep graph tests, all of
+    it for a realtime one (``exclusive``), so a realtime run's deadlines never compete
+    with another graph of these tests, in this session or another. Waits at most
+    ``timeout`` s, then goes on without it (a stuck holder must not stop the suite)."""
+    os.makedirs(LOCK_DIR, exist_ok=True)
+    fd = os.open(os.path.join(LOCK_DIR, 'graph.lock'), os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        how = (fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH) | fcntl.LOCK_NB
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout:
+            try:
+                fcntl.flock(fd, how)
+                break
+            except BlockingIOError:
+                time.sleep(0.2)
+        yield
+    finally:
+        os.close(fd)
