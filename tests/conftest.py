@@ -58,7 +58,17 @@ def _module_fixtures(item):
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
     # (before xdist's own hook, which turns the marks into the groups it schedules)
-    # fixtures one test uses together share a group: union-find over (module, fixture)
+    for item in items:
+        if item.get_closest_marker('realtime') and not item.get_closest_marker('xdist_group'):
+            item.add_marker(pytest.mark.xdist_group('realtime'))
+    for item, group in _shared_fixture_groups(items).items():
+        item.add_marker(pytest.mark.xdist_group(group))
+
+
+def _shared_fixture_groups(items):
+    """{item: group name} for the items without an xdist group that use a module-scoped
+    fixture. Fixtures one test uses together are one group (union-find over (module,
+    fixture)), named after the first of them in sorted order."""
     parent = {}
 
     def find(k):
@@ -67,23 +77,16 @@ def pytest_collection_modifyitems(config, items):
         return k
     uses = {}
     for item in items:
-        if item.get_closest_marker('realtime') is not None and \
-                item.get_closest_marker('xdist_group') is None:
-            item.add_marker(pytest.mark.xdist_group('realtime'))
-        if item.get_closest_marker('xdist_group') is None:
-            keys = [(item.path.name, name) for name in _module_fixtures(item)]
+        keys = [(item.path.name, name) for name in _module_fixtures(item)]
+        if keys and not item.get_closest_marker('xdist_group'):
             uses[item] = keys
-            for k in keys:
-                find(k)
+            root = find(keys[0])
             for k in keys[1:]:
-                parent[find(k)] = find(keys[0])
+                parent[find(k)] = root
     members = {}
-    for k in parent:
+    for k in list(parent):
         members.setdefault(find(k), []).append(k)
-    for item, keys in uses.items():
-        if keys:
-            module, name = min(members[find(keys[0])])
-            item.add_marker(pytest.mark.xdist_group('%s::%s' % (module, name)))
+    return {item: '%s::%s' % min(members[find(keys[0])]) for item, keys in uses.items()}
 
 
 @pytest.fixture(autouse=True)
