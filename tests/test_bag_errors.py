@@ -212,6 +212,7 @@ def test_metrics_and_plot_of_a_bag_without_strides_exit_1_saying_why(tmp_path, c
     assert code == 1 and 'no complete stride' in err
 
 
+@pytest.mark.slow
 def test_plot_draws_the_chosen_stride_and_refuses_a_missing_one(walk, tmp_path, capsys):
     png = tmp_path / 'walk.png'
     code, out, err = cli(capsys, 'bag', 'plot', walk, '--out', png)

@@ -32,6 +32,7 @@ def test_passive_json_has_the_documented_keys(cpgwalk):
     assert mu == sorted(mu, reverse=True) and mu[0] < 1.0
 
 
+@pytest.mark.slow
 def test_passive_prints_strides_and_writes_a_plot(cpgwalk, tmp_path):
     png = tmp_path / 'gait.png'
     r = cpgwalk('passive', '--hip-stiffness', '5', '--plot', str(png))
@@ -59,6 +60,7 @@ def test_bad_values_give_a_clear_error_and_no_traceback(cpgwalk):
     assert 'Traceback' not in r.stderr
 
 
+@pytest.mark.slow
 def test_passive_walk_walks_prints_and_plots(cpgwalk, tmp_path):
     png = tmp_path / 'walk.png'
     r = cpgwalk('passive-walk', '--strides', '5', '--plot', str(png))

@@ -48,6 +48,7 @@ def _rel(a, b, key):
     return abs(getattr(a, key) / getattr(b, key) - 1.0)
 
 
+@pytest.mark.slow
 def test_resonance_tuning_on_level_ground(kh10_runs):
     # Sect. 3.2: the CPG walks the walker on level ground at its passive stride frequency
     # (K_h = 10: f_PDW = 1.999 1/s), the muscles doing almost only positive work
@@ -72,6 +73,7 @@ def test_the_literal_sign_of_m_makes_the_muscles_brake(kh10):
     assert r.strides[-1].S < 0.5 * r.strides[0].S
 
 
+@pytest.mark.slow
 def test_sampled_and_continuous_agree_and_converge_in_h(kh10_runs):
     ref = kh10_runs['cont_tight']
     n = len(ref.strides)
@@ -94,6 +96,7 @@ def test_sampled_and_continuous_agree_and_converge_in_h(kh10_runs):
         assert 1.6 < e1 / e2 < 2.5 and 1.6 < e2 / e3 < 2.5, (key, e1, e2, e3)
 
 
+@pytest.mark.slow
 def test_compiled_sampled_loop_is_the_per_period_computation(kh10):
     # the compiled loop and the per-period Python path with CpgStepper objects (what the
     # node graph runs) give the same numbers, bit for bit
@@ -107,6 +110,7 @@ def test_compiled_sampled_loop_is_the_per_period_computation(kh10):
         assert np.array_equal(a.trace[key], b.trace[key]), key
 
 
+@pytest.mark.slow
 def test_both_legs_run_the_same_cpg(kh10):
     # the two CPGs start alike while the legs are in antiphase, so the gait starts a little
     # asymmetric; it settles into the symmetric gait: both hips do the same work and the
@@ -125,6 +129,7 @@ def _mean(strides, key):
     return float(np.mean([getattr(s, key) for s in strides]))
 
 
+@pytest.mark.slow
 def test_speed_is_set_by_u0_at_the_resonance_frequency():
     # Sect. 3.3: K_h = 5, g_p = 20: u0 from 0.12 to 8.19 gives v from 0.28 to 0.75 m/s
     # and S from 0.20 to 0.54 m; the stride frequency stays near the passive walker's
@@ -146,6 +151,7 @@ def test_speed_is_set_by_u0_at_the_resonance_frequency():
     assert max(abs(s.S / _mean(tail, 'S') - 1.0) for s in tail) < 0.02
 
 
+@pytest.mark.slow
 def test_without_derivative_and_integral_feedback_eta_drops_at_high_frequency():
     # Fig. 8: at the highest stride frequency (K_h = 61.05, f_PDW = 4.84 1/s) the full
     # feedback keeps eta above 99 %; without g_d and g_i (and with the much larger g_p it
@@ -207,6 +213,7 @@ def test_bad_loop_configurations_are_refused():
                y0=wm.WalkerModel.state(y_h=1.0))
 
 
+@pytest.mark.slow
 def test_closed_loop_command(cpgwalk, tmp_path):
     png = tmp_path / 'loop.png'
     r = cpgwalk('closed-loop', '--hip-stiffness', '10', '--g-p', '19', '--u0', '1',

@@ -32,6 +32,7 @@ def pitchfork():
     return rc.locate_pitchfork(None, slope_start=7e-3, step=5e-4, tol=2e-5, **COARSE)
 
 
+@pytest.mark.slow
 def test_pitchfork_is_a_multiplier_through_plus_one(pitchfork):
     value, state = pitchfork
     lo, hi = value['bracket']
@@ -48,6 +49,7 @@ def test_pitchfork_is_a_multiplier_through_plus_one(pitchfork):
     assert state['k'] == 1 and state['slope'] > value['slope']
 
 
+@pytest.mark.slow
 def test_first_period_doubling_is_a_multiplier_through_minus_one(pitchfork):
     _, state = pitchfork
     value, nxt = rc.locate_period_doubling(state, 1, tol=2e-5, first_step=5e-4,
@@ -86,6 +88,7 @@ def _sweep_items():
             Task(rc.passive_gait_point, {'slope': 0.5, 'hip_stiffness': 0.0})]
 
 
+@pytest.mark.slow
 def test_sweep_on_a_local_cluster_caches_and_records_failures(tmp_path):
     with Sweep(str(tmp_path), workers=2, progress=False) as sweep:
         chain, stall, bad = sweep.run(_sweep_items())
@@ -191,6 +194,7 @@ def test_claims_of_fig3_match_the_paper(quick_fig3):
     assert 0.0 < rows['t_invariant_with_slope']['ours'] < 0.05
 
 
+@pytest.mark.slow
 def test_claim_f_pdw_kh10_alone(cpgwalk, tmp_path):
     r = cpgwalk('figures', '--claim', 'f_pdw_kh10', '--quick', '--out', str(tmp_path),
                 '--workers', '2', '--json')
@@ -289,6 +293,7 @@ def paper_gait():
     return cfg, r, smap
 
 
+@pytest.mark.slow
 def test_arnoldi_multipliers_are_the_full_jacobians(paper_gait):
     from walker_sim.analysis import cl_solver as cs
     cfg, r, smap = paper_gait
@@ -303,6 +308,7 @@ def test_arnoldi_multipliers_are_the_full_jacobians(paper_gait):
     assert np.allclose(Q.T @ Q, np.eye(Q.shape[1]), atol=1e-10)
 
 
+@pytest.mark.slow
 def test_continued_fixed_point_is_the_converged_transient(paper_gait):
     """A point reached by the figures' continuation (K_h 10 -> 12, carried Jacobian) is
     the gait a long transient at K_h = 12 converges to."""
@@ -324,6 +330,7 @@ def test_continued_fixed_point_is_the_converged_transient(paper_gait):
         assert abs(getattr(tr.last, key) / out[key] - 1.0) < 1e-5, key
 
 
+@pytest.mark.slow
 def test_speed_match_hits_the_target_speed(paper_gait):
     from walker_sim.analysis import closed_loop_sweeps as cls
     cfg, r, smap = paper_gait
@@ -405,6 +412,7 @@ def test_newton_steps_are_exact_where_the_carried_jacobian_is_off_on_the_slow_mo
     assert np.max(np.abs(c + M @ (z - c) - z)) > 0.05 * r0
 
 
+@pytest.mark.slow
 def test_low_kh_multipliers_are_the_perturbation_growth():
     """At the speed-matched K_h = 0 gait (g_p 2.085) the multipliers of the figures'
     solver (full forward-difference Jacobian, |mu|max 0.69) are what a small perturbation

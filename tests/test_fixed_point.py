@@ -30,6 +30,7 @@ def smap():
     return fp.CoupledStrideMap(PAPER)
 
 
+@pytest.mark.slow
 def test_fixed_point_is_the_converged_transient_in_fewer_seconds(paper_fp):
     r = paper_fp
     assert r.stable and r.residual < 1e-8, r.summary()
@@ -49,6 +50,7 @@ def test_fixed_point_is_the_converged_transient_in_fewer_seconds(paper_fp):
     assert r.seconds_simulated < 0.7 * tr.t_end
 
 
+@pytest.mark.slow
 def test_largest_multiplier_is_the_growth_of_a_perturbation(paper_fp, smap):
     z = paper_fp.z
     sc = smap.layout.scales(z)
@@ -76,6 +78,7 @@ def test_largest_multiplier_is_the_growth_of_a_perturbation(paper_fp, smap):
     assert err < 2e-2, err
 
 
+@pytest.mark.slow
 def test_the_map_returns_its_fixed_point(paper_fp, smap):
     z = paper_fp.z
     st = smap.stride(z)
@@ -90,6 +93,7 @@ def test_the_map_returns_its_fixed_point(paper_fp, smap):
     assert abs(paper_fp.T1 / paper_fp.T - 0.5) < 1e-3
 
 
+@pytest.mark.slow
 def test_fixed_point_converges_as_the_history_spacing_halves(paper_fp):
     # the limit (continuous history) is within 1e-7 of the cubic 5 ms default; linear
     # history is second order in the spacing, cubic about fourth order
@@ -107,6 +111,7 @@ def test_fixed_point_converges_as_the_history_spacing_halves(paper_fp):
         assert abs(r.abs_multipliers[0] - paper_fp.abs_multipliers[0]) < 2e-3
 
 
+@pytest.mark.slow
 def test_continuation_in_u0_and_tau_c(paper_fp):
     seen = []
     pts = fp.continue_fixed_points(PAPER, 'u0', [1.5, 2.0], start=paper_fp,
@@ -162,6 +167,7 @@ def test_no_gait_is_an_error_with_the_reason():
     assert e.value.seconds_simulated > 20.0
 
 
+@pytest.mark.slow
 def test_fixed_point_command(cpgwalk):
     r = cpgwalk('closed-loop', '--fixed-point', '--json')
     assert r.returncode == 0, r.stderr

@@ -99,6 +99,7 @@ def test_multiplier_is_the_simulated_decay_rate():
     assert 0.55 < mu < 0.62
 
 
+@pytest.mark.slow
 def test_steep_slope_is_reached_by_continuation_not_a_cold_start():
     # from the stored gait of slope 5e-3 a cold start on 1.05e-2 ends in 'chattering'
     # (the walker is thrown up, lands and comes to rest); followed over in slope steps it

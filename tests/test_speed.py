@@ -138,6 +138,7 @@ def test_adaptive_first_step_after_a_switch_keeps_the_gait_and_the_energy_balanc
 
 # -- the benchmark commands -----------------------------------------------------------------
 
+@pytest.mark.slow
 def test_bench_passive_runs(cpgwalk):
     r = cpgwalk('bench', '--passive', '--quick', '--json', timeout=900)
     assert r.returncode == 0, r.stderr
