@@ -522,9 +522,9 @@ def test_speed_matched_gaits_walk_at_the_passive_speed(quick_cl):
 
 
 #: |mu|max of the paper's default gait (K_h = 10, g_p = 19, tau_c = 50 ms) as
-#: loop.fixed_point computes it, with a Jacobian of its own (test_fixed_point's paper_fp;
-#: `cpgwalk closed-loop --fixed-point --json`, its multipliers)
-PAPER_MU_MAX = 0.97111
+#: loop.fixed_point computes it, with a Jacobian of its own (test_fixed_point's paper_fp,
+#: 0.9711146 here; `cpgwalk closed-loop --fixed-point --json`, its multipliers)
+PAPER_MU_MAX = 0.971115
 
 
 @pytest.mark.slow
@@ -539,7 +539,7 @@ def test_stable_points_have_the_multipliers_of_an_independent_computation(quick_
     at50 = [x for x in _csv(out / 'fig9.csv') if float(x['tau_c_s']) == 0.05]
     assert {x['gd_rule'] for x in at50} == {'default', 'delay'}, at50
     for x in at50:
-        assert float(x['mu_abs_max']) == pytest.approx(PAPER_MU_MAX, abs=1e-4), x
+        assert float(x['mu_abs_max']) == pytest.approx(PAPER_MU_MAX, abs=2e-5), x
         assert x['stable'] == 'True'
     rows = json.loads((out / 'claims.json').read_text())['claims']
     md = rows['max_delay']
