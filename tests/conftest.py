@@ -26,6 +26,7 @@ A test with an xdist_group mark of its own keeps that.
 """
 
 import json
+import os
 
 import pytest
 
@@ -55,6 +56,10 @@ def _module_fixtures(item):
     return sorted(names)
 
 
+#: xdist groups measured to take minutes: started first, so they do not end the run late
+START_FIRST = ('test_figures.py::quick_cl',)
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
     # (before xdist's own hook, which turns the marks into the groups it schedules)
@@ -63,6 +68,40 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.xdist_group('realtime'))
     for item, group in _shared_fixture_groups(items).items():
         item.add_marker(pytest.mark.xdist_group(group))
+    if os.environ.get('PYTEST_XDIST_WORKER'):
+        # a worker's collection order is the order xdist hands out the work (scripts/test
+        # turns its own reordering off): the long units first, each group kept together
+        items[:] = _long_first(items)
+
+
+def _group(item):
+    mark = item.get_closest_marker('xdist_group')
+    return mark.args[0] if mark is not None and mark.args else None
+
+
+def _rank(item):
+    """0: a group of START_FIRST, 1: the realtime group (while START_FIRST's niced figure
+    runs leave it the CPU), 2: slow, 3: graph, 4: the rest."""
+    group = _group(item)
+    if group in START_FIRST:
+        return 0
+    if group == 'realtime':
+        return 1
+    if item.get_closest_marker('slow'):
+        return 2
+    return 3 if item.get_closest_marker('graph') else 4
+
+
+def _long_first(items):
+    """``items`` by the rank of their xdist group (or their own), groups kept together,
+    the collection order kept within a rank."""
+    unit = [_group(it) or it.nodeid for it in items]
+    rank, first = {}, {}
+    for i, (it, u) in enumerate(zip(items, unit)):
+        rank[u] = min(rank.get(u, 9), _rank(it))
+        first.setdefault(u, i)
+    order = sorted(range(len(items)), key=lambda i: (rank[unit[i]], first[unit[i]], i))
+    return [items[i] for i in order]
 
 
 def _shared_fixture_groups(items):

@@ -147,9 +147,10 @@ def quick_fig3(tmp_path_factory, request):
     from helpers import CPGWALK
     import subprocess
     out = tmp_path_factory.mktemp('figs')
-    r = subprocess.run([CPGWALK, 'figures', '--only', '3', '--quick', '--out', str(out),
-                        '--workers', '2', '--json'], capture_output=True, text=True,
-                       timeout=600, cwd='/')
+    # (niced: its 2 workers take what CPU the realtime graph tests leave, under xdist)
+    r = subprocess.run(['nice', '-n', '10', CPGWALK, 'figures', '--only', '3', '--quick',
+                        '--out', str(out), '--workers', '2', '--json'],
+                       capture_output=True, text=True, timeout=600, cwd='/')
     return out, r
 
 
@@ -456,9 +457,10 @@ def quick_cl(tmp_path_factory):
     from helpers import CPGWALK
     import subprocess
     out = tmp_path_factory.mktemp('figs_cl')
-    r = subprocess.run([CPGWALK, 'figures', '--only', '6,7,8,9,10', '--quick', '--out',
-                        str(out), '--workers', '2', '--json'], capture_output=True,
-                       text=True, timeout=3000, cwd='/')
+    # (niced: its 2 workers take what CPU the realtime graph tests leave, under xdist)
+    r = subprocess.run(['nice', '-n', '10', CPGWALK, 'figures', '--only', '6,7,8,9,10',
+                        '--quick', '--out', str(out), '--workers', '2', '--json'],
+                       capture_output=True, text=True, timeout=3000, cwd='/')
     return out, r
 
 
