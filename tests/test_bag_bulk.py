@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import cli
+from helpers import cli
 from cpgwalk_common.codec import cdr, msgdef
 from walker_sim.bag import columns
 from walker_sim.bag.bulk import BulkReader

@@ -92,7 +92,7 @@ def test_every_node_of_the_graph_has_its_parameters_documented():
 def test_the_documented_schemas_are_those_cpgwalk_run_checks_files_against():
     """Two readings of what a node declares agree: its main()'s (the docs, --help) and
     the table `cpgwalk run` checks parameter files with (cli/graph_config.py)."""
-    from walker_sim.cli.graph_config import NODE_SCHEMAS
+    from walker_sim.cli.run.graph_config import NODE_SCHEMAS
     for doc in ref.graph_nodes():
         for name, _ in doc.names:
             if name in NODE_SCHEMAS:

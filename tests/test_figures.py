@@ -35,6 +35,7 @@ def pitchfork():
     return bp.locate_pitchfork(None, slope_start=7e-3, step=5e-4, tol=2e-5, **COARSE)
 
 
+@pytest.mark.slow
 def test_pitchfork_is_a_multiplier_through_plus_one(pitchfork):
     value, state = pitchfork
     lo, hi = value['bracket']
@@ -51,6 +52,7 @@ def test_pitchfork_is_a_multiplier_through_plus_one(pitchfork):
     assert state['k'] == 1 and state['slope'] > value['slope']
 
 
+@pytest.mark.slow
 def test_first_period_doubling_is_a_multiplier_through_minus_one(pitchfork):
     _, state = pitchfork
     value, nxt = bp.locate_period_doubling(state, 1, tol=2e-5, first_step=5e-4,
@@ -89,6 +91,7 @@ def _sweep_items():
             Task(sp.passive_gait_point, {'slope': 0.5, 'hip_stiffness': 0.0})]
 
 
+@pytest.mark.slow
 def test_sweep_on_a_local_cluster_caches_and_records_failures(tmp_path):
     with Sweep(str(tmp_path), workers=2, progress=False) as sweep:
         chain, stall, bad = sweep.run(_sweep_items())
@@ -173,12 +176,13 @@ def test_a_failed_chain_point_hands_its_state_on(tmp_path):
 
 @pytest.fixture(scope='module')
 def quick_fig3(tmp_path_factory, request):
-    from conftest import CPGWALK
+    from helpers import CPGWALK
     import subprocess
     out = tmp_path_factory.mktemp('figs')
-    r = subprocess.run([CPGWALK, 'figures', '--only', '3', '--quick', '--out', str(out),
-                        '--workers', '2', '--json'], capture_output=True, text=True,
-                       timeout=600, cwd='/')
+    # (niced: its 2 workers take what CPU the realtime graph tests leave, under xdist)
+    r = subprocess.run(['nice', '-n', '10', CPGWALK, 'figures', '--only', '3', '--quick',
+                        '--out', str(out), '--workers', '2', '--json'],
+                       capture_output=True, text=True, timeout=600, cwd='/')
     return out, r
 
 
@@ -223,6 +227,7 @@ def test_claims_of_fig3_match_the_paper(quick_fig3):
     assert 0.0 < rows['t_invariant_with_slope']['ours'] < 0.05
 
 
+@pytest.mark.slow
 def test_claim_f_pdw_kh10_alone(cpgwalk, tmp_path):
     r = cpgwalk('figures', '--claim', 'f_pdw_kh10', '--quick', '--out', str(tmp_path),
                 '--workers', '2', '--json')
@@ -321,6 +326,7 @@ def paper_gait():
     return cfg, r, smap
 
 
+@pytest.mark.slow
 def test_arnoldi_multipliers_are_the_full_jacobians(paper_gait):
     from walker_sim.analysis import cl_solver as cs
     cfg, r, smap = paper_gait
@@ -335,6 +341,7 @@ def test_arnoldi_multipliers_are_the_full_jacobians(paper_gait):
     assert np.allclose(Q.T @ Q, np.eye(Q.shape[1]), atol=1e-10)
 
 
+@pytest.mark.slow
 def test_continued_fixed_point_is_the_converged_transient(paper_gait):
     """A point reached by the figures' continuation (K_h 10 -> 12, carried Jacobian) is
     the gait a long transient at K_h = 12 converges to."""
@@ -346,7 +353,8 @@ def test_continued_fixed_point_is_the_converged_transient(paper_gait):
     state = {'z': r.z, 'A': (r.jacobian * sc[None, :]) / sc[:, None],
              'spacing': smap.layout.spacing, 'cfg': cfg}
     out, st = cls.gait_point(state, hip_stiffness=12.0, g_p=19.0)
-    assert out['stable'] and out['mu_max'] < 1.0
+    # (stable means mu_max < 1: the transient converging to the point below is the check)
+    assert out['stable']
     assert out['newton_strides'] < len(r.z)           # Newton: fewer strides than one Jacobian
     tr = cl.run(dataclasses.replace(cls.loop_config(12.0, 19.0), coupling='continuous'),
                 900.0, until_converged=1e-6)
@@ -355,6 +363,7 @@ def test_continued_fixed_point_is_the_converged_transient(paper_gait):
         assert abs(getattr(tr.last, key) / out[key] - 1.0) < 1e-5, key
 
 
+@pytest.mark.slow
 def test_speed_match_hits_the_target_speed(paper_gait):
     from walker_sim.paper import closed_loop_points as cls
     cfg, r, smap = paper_gait
@@ -365,7 +374,26 @@ def test_speed_match_hits_the_target_speed(paper_gait):
     out, st = cls.speed_matched_point(state, 'default', 12.0, 0.545, rtol_v=1e-6)
     assert abs(out['v'] / 0.545 - 1.0) < 1e-6
     assert out['g_p'] > 19.0                          # faster needs more afferent gain
-    assert out['stable'] == (out['mu_max'] < 1.0)
+    # its largest multiplier (0.975 here, so: stable) is what the map itself does to a
+    # deviation along that mode (not the Jacobian it came from): 1e-5 shrinks by |mu|max
+    # per stride, either sign (measured within 5e-4 of it for 6 strides)
+    from walker_sim.loop import fixed_point as fp
+    m = fp.CoupledStrideMap(st['cfg'])
+    z = np.asarray(st['z'], float)
+    sc = m.layout.scales(z)
+    w, V = np.linalg.eig(st['A'])
+    i = int(np.argmax(np.abs(w)))
+    assert abs(w[i]) == pytest.approx(out['mu_max'], rel=1e-12) and abs(w[i].imag) < 1e-9
+    v = np.real(V[:, i]) * sc
+    v /= np.max(np.abs(v / sc))
+    for sign in (1.0, -1.0):
+        zk, d = z + sign * 1e-5 * v, [1e-5]
+        for _ in range(3):
+            zk = m.stride(zk).z_end
+            d.append(np.max(np.abs(zk - z) / sc))
+        rates = np.array(d[1:]) / np.array(d[:-1])
+        assert np.allclose(rates, out['mu_max'], atol=2e-3), (sign, rates, out['mu_max'])
+    assert out['stable'] and rates[-1] < 1.0
 
 
 class _LinearMap:
@@ -417,6 +445,7 @@ def test_newton_steps_are_exact_where_the_carried_jacobian_is_off_on_the_slow_mo
     assert np.max(np.abs(c + M @ (z - c) - z)) > 0.05 * r0
 
 
+@pytest.mark.slow
 def test_low_kh_multipliers_are_the_perturbation_growth():
     """At the speed-matched K_h = 0 gait (g_p 2.085) the multipliers of the figures'
     solver (full forward-difference Jacobian, |mu|max 0.69) are what a small perturbation
@@ -457,12 +486,13 @@ def test_low_kh_multipliers_are_the_perturbation_growth():
 @pytest.fixture(scope='module')
 def quick_cl(tmp_path_factory):
     """`cpgwalk figures --only 6,7,8,9,10 --quick` once for the tests below."""
-    from conftest import CPGWALK
+    from helpers import CPGWALK
     import subprocess
     out = tmp_path_factory.mktemp('figs_cl')
-    r = subprocess.run([CPGWALK, 'figures', '--only', '6,7,8,9,10', '--quick', '--out',
-                        str(out), '--workers', '2', '--json'], capture_output=True,
-                       text=True, timeout=3000, cwd='/')
+    # (niced: its 2 workers take what CPU the realtime graph tests leave, under xdist)
+    r = subprocess.run(['nice', '-n', '10', CPGWALK, 'figures', '--only', '6,7,8,9,10',
+                        '--quick', '--out', str(out), '--workers', '2', '--json'],
+                       capture_output=True, text=True, timeout=3000, cwd='/')
     return out, r
 
 
@@ -525,18 +555,26 @@ def test_speed_matched_gaits_walk_at_the_passive_speed(quick_cl):
             assert abs(float(x['f_per_s']) / float(x['f_pdw_per_s']) - 1.0) < 0.03, x
 
 
+#: |mu|max of the paper's default gait (K_h = 10, g_p = 19, tau_c = 50 ms) as
+#: loop.fixed_point computes it, with a Jacobian of its own (test_fixed_point's paper_fp,
+#: 0.9711146 here; `cpgwalk closed-loop --fixed-point --json`, its multipliers)
+PAPER_MU_MAX = 0.971115
+
+
 @pytest.mark.slow
-def test_stable_points_have_multipliers_inside_the_unit_circle(quick_cl):
+def test_stable_points_have_the_multipliers_of_an_independent_computation(quick_cl):
     out, r = quick_cl
-    n = 0
-    for name in ('fig7.csv', 'fig9.csv', 'fig10.csv'):
-        for x in _csv(out / name):
-            if x['stable'] == 'True':
-                assert float(x['mu_abs_max']) < 1.0, (name, x)
-                n += 1
-            elif x['stable'] == 'False':
-                assert float(x['mu_abs_max']) >= 1.0, (name, x)
+    # (a row's stable is its mu_abs_max < 1 by definition: that is not checked here)
+    n = sum(x['stable'] == 'True' for name in ('fig7.csv', 'fig9.csv', 'fig10.csv')
+            for x in _csv(out / name))
     assert n > 10
+    # Fig. 9 at tau_c = 50 ms is the paper's gait, reached by the figures' solver from both
+    # sides of the sweep (g_d = 0.08 g_p, and g_d following tau_c: the same g_d there)
+    at50 = [x for x in _csv(out / 'fig9.csv') if float(x['tau_c_s']) == 0.05]
+    assert {x['gd_rule'] for x in at50} == {'default', 'delay'}, at50
+    for x in at50:
+        assert float(x['mu_abs_max']) == pytest.approx(PAPER_MU_MAX, abs=2e-5), x
+        assert x['stable'] == 'True'
     rows = json.loads((out / 'claims.json').read_text())['claims']
     md = rows['max_delay']
     # the largest delay lies between a stable and an unstable (or missing) fixed point

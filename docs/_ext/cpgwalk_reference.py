@@ -37,13 +37,12 @@ import re
 from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
 
 # ---------------------------------------------------------------------------------------
-# The project's modules this extension reads. They are being moved: repoint these lines
-# (and only these) when they do.
+# The project's modules this extension reads (all of its imports of the project).
 # ---------------------------------------------------------------------------------------
 from walker_sim.cli.main import build_parser                 # cpgwalk's argparse parser
-from cpg_controller.core.parameters import specs             # param() schema -> FieldSpecs
-from cpg_controller.ros import node_main                     # run_node -> help_text(schemas)
-from walker_sim.cli.orchestrate import FOXGLOVE, NODES, RECORDER   # the graph's nodes
+from cpgwalk_common.schema import specs                      # param() schema -> FieldSpecs
+from cpgwalk_common.ros import node_main                     # run_node -> help_text(schemas)
+from walker_sim.cli.run.plan import FOXGLOVE, NODES, RECORDER     # the graph's nodes
 #: the packages whose console scripts are the node executables (their distribution names)
 NODE_PACKAGES = ('walker_sim', 'cpg_controller')
 # ---------------------------------------------------------------------------------------
