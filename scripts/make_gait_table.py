@@ -27,7 +27,7 @@ def main():
     wr = sim.walk(heel_strike_state(base), 60)
     if not wr.walks:
         sys.exit('the base gait does not walk: ' + wr.reason)
-    g0 = stride_map.find_fixed_point(stride_map.StrideMap(base), wr.strides[-1].z_end)
+    g0 = stride_map.find_passive_fixed_point(stride_map.StrideMap(base), wr.strides[-1].z_end)
     rows = []
     prev_kh = (base, g0)
     for kh in KH:

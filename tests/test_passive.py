@@ -88,7 +88,7 @@ def test_multiplier_is_the_simulated_decay_rate():
     params = WalkerParams(slope=6e-3, hip_stiffness=0.0)
     y0, _, _, err = continued_initial_state(params)
     assert err is None
-    g = stride_map.find_fixed_point(stride_map.StrideMap(params), stride_map.reduce_state(y0))
+    g = stride_map.find_passive_fixed_point(stride_map.StrideMap(params), stride_map.reduce_state(y0))
     mu = float(np.max(np.abs(g.multipliers)))
     z = g.z.copy()
     z[1] += 1e-4

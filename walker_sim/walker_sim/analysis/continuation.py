@@ -9,7 +9,8 @@ import dataclasses
 import numpy as np
 
 from walker_sim.core.walker_params import WalkerParams
-from walker_sim.loop.stride_map import GaitError, PeriodicGait, StrideMap, find_fixed_point
+from walker_sim.loop.stride_map import GaitError, PeriodicGait, StrideMap
+from walker_sim.loop.stride_map import find_passive_fixed_point as find_fixed_point
 
 
 def continue_gait(params_from: WalkerParams, params_to: WalkerParams, z0, steps: int = 8,

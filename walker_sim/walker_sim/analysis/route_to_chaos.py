@@ -179,7 +179,7 @@ def attractor(state, slope: float, hip_stiffness: float = 0.0, settle: int = 40,
                 continue
             tried.append(k)
             try:
-                g = stride_map.find_fixed_point(smap, zs[-1], k=k, tol=newton_tol)
+                g = stride_map.find_passive_fixed_point(smap, zs[-1], k=k, tol=newton_tol)
             except GaitError:
                 continue
             if g.stable and _genuine_period(g, 1e3 * newton_tol):
@@ -281,7 +281,7 @@ class Branch:
             return self.solutions[slope]
         params, smap = self.map_for(slope)
         z = self.guess(slope) if z0 is None else z0
-        g = stride_map.find_fixed_point(smap, z, k=self.k, tol=self.newton_tol)
+        g = stride_map.find_passive_fixed_point(smap, z, k=self.k, tol=self.newton_tol)
         if check_period and not _genuine_period(g, 1e3 * self.newton_tol):
             raise GaitError('Newton fell back onto the %d-stride gait' % (self.k // 2))
         summary = orbit_summary(params, g, self.rtol, half=self.half)

@@ -194,44 +194,67 @@ def find_passive_gait(params: WalkerParams, max_strides: int = 100, conv_tol: fl
     ts = None
     if sample_dt is not None:
         ts = np.arange(0.0, max_strides * sim.max_stride_time, sample_dt)
-    strides: List[stride_map.Stride] = []
-    zs = []
-    converged_at = None
-    period = 0
+    tr = _walk_transient(sim, y0, on_section, max_strides, conv_tol, on_stride, ts)
+    samples = np.concatenate(tr.pieces) if tr.pieces else None
+    n_samples = 0 if samples is None else len(samples)
+    sample_times = None if sample_dt is None else np.arange(n_samples) * sample_dt
+    out = dict(strides=tr.strides, initial_state=desc, samples=samples,
+               sample_times=sample_times)
+    if not tr.walks:
+        return PassiveResult(False, 'no periodic gait from the %s: %s' % (desc, tr.reason),
+                             strides_to_converge=None, gait=None, **out)
+    return _polished_gait(params, tr, conv_tol, out)
+
+
+@dataclasses.dataclass
+class _Transient:
+    """What :func:`_walk_transient` saw: the strides (the first, partial one left out),
+    their end states, the dense-output pieces, and where it stopped."""
+
+    strides: List[stride_map.Stride]
+    zs: List[np.ndarray]
+    pieces: List[np.ndarray]
+    walks: bool
+    reason: str
+    period: int                    # 0: no period detected within max_strides
+    converged_at: Optional[int]    # strides until the period was detected
+
+
+def _walk_transient(sim, y0, on_section, max_strides, conv_tol, on_stride, ts) -> _Transient:
+    """Walk from y0 until the strides repeat with a period of 1, 2, 4 or 8 (within
+    ``conv_tol``), the walker falls or stalls, or ``max_strides`` strides are done."""
+    tr = _Transient([], [], [], True, '', 0, None)
     sim.start(y0, on_section=on_section)
     first = not on_section
-    pieces = []
-    reason = ''
-    walks = True
-    while len(strides) < max_strides:
-        st, kind, why, pc = sim.next_stride(len(strides), ts)
+    while len(tr.strides) < max_strides:
+        st, kind, why, pc = sim.next_stride(len(tr.strides), ts)
         for piece in pc:
-            pieces.append(piece)
+            tr.pieces.append(piece)
             ts = ts[len(piece):]
         if st is None or kind != 'walking':
-            walks, reason = False, why
+            tr.walks, tr.reason = False, why
             break
         if first:
             first = False
             continue
-        strides.append(st)
-        zs.append(st.z_end)
+        tr.strides.append(st)
+        tr.zs.append(st.z_end)
         if on_stride is not None:
             on_stride(st)
-        k = stride_map.detect_period(zs, conv_tol)
+        k = stride_map.detect_period(tr.zs, conv_tol)
         if k:
-            period = k
-            converged_at = len(strides)
+            tr.period = k
+            tr.converged_at = len(tr.strides)
             break
-    samples = np.concatenate(pieces) if pieces else None
-    n_samples = 0 if samples is None else len(samples)
-    sample_times = None if sample_dt is None else np.arange(n_samples) * sample_dt
-    out = dict(strides=strides, initial_state=desc, samples=samples,
-               sample_times=sample_times)
-    if not walks:
-        return PassiveResult(False, 'no periodic gait from the %s: %s' % (desc, reason),
-                             strides_to_converge=None, gait=None, **out)
-    candidate = period or stride_map.detect_period(zs, 1e3 * conv_tol)
+    return tr
+
+
+def _polished_gait(params, tr: _Transient, conv_tol, out) -> PassiveResult:
+    """The verdict on a transient that walked: Newton on the k-stride map from its last
+    state (k its period, or a period within 1e3 conv_tol), and whether its multipliers
+    make that gait stable."""
+    period, strides = tr.period, tr.strides
+    candidate = period or stride_map.detect_period(tr.zs, 1e3 * conv_tol)
     aperiodic = ('walks, but aperiodically: no stable periodic gait of 1, 2, 4 or 8 '
                  'strides within %d strides (the chaotic gait of Fig. 4); T, S, v are the '
                  'means of the last %d' % (len(strides),
@@ -240,7 +263,8 @@ def find_passive_gait(params: WalkerParams, max_strides: int = 100, conv_tol: fl
         return PassiveResult(True, aperiodic, strides_to_converge=None, gait=None,
                              aperiodic=True, **out)
     try:
-        g = stride_map.find_fixed_point(stride_map.StrideMap(params), zs[-1], k=candidate)
+        g = stride_map.find_passive_fixed_point(stride_map.StrideMap(params), tr.zs[-1],
+                                                k=candidate)
     except stride_map.GaitError as e:
         if period:
             return PassiveResult(False, 'the walk settled into a period-%d gait but Newton '
@@ -253,8 +277,8 @@ def find_passive_gait(params: WalkerParams, max_strides: int = 100, conv_tol: fl
         unstable = ('the periodic gait found is unstable (largest |multiplier| %.3f)'
                     % float(np.max(np.abs(g.multipliers))))
         if period:
-            return PassiveResult(False, unstable, strides_to_converge=converged_at, gait=g,
-                                 **out)
+            return PassiveResult(False, unstable, strides_to_converge=tr.converged_at,
+                                 gait=g, **out)
         return PassiveResult(True, '%s; %s near which it walks' % (aperiodic, unstable),
                              strides_to_converge=None, gait=None, aperiodic=True, **out)
-    return PassiveResult(True, '', strides_to_converge=converged_at, gait=g, **out)
+    return PassiveResult(True, '', strides_to_converge=tr.converged_at, gait=g, **out)

@@ -27,7 +27,7 @@ integrator). Finite differences in the full z therefore gave multipliers that de
 the step (0.71 to 0.85 at slope 6e-3, where the transient decays by 0.583 per stride).
 Differences taken in s, with the contact offsets held (:func:`lift_slow`), agree with the
 simulated decay to 1e-3 for steps from 1e-4 to 1e-7; the three contact directions have
-multipliers of about zero and are left out. ``find_fixed_point(..., coordinates='full')``
+multipliers of about zero and are left out. ``find_passive_fixed_point(..., coordinates='full')``
 keeps the old six-coordinate Newton.
 
 :class:`HalfStrideMap` is the map from the upward crossing to the downward one with the
@@ -365,7 +365,7 @@ def _newton_step_limit(dz, z):
     return dz * (lim / big) if big > lim else dz
 
 
-def find_fixed_point(smap, z0, k: int = 1, tol: float = 1e-10,
+def find_passive_fixed_point(smap, z0, k: int = 1, tol: float = 1e-10,
                      max_iter: int = 12, coordinates: str = 'slow',
                      multiplier_step: float = 1e-4) -> PeriodicGait:
     """Newton's method on P^k(z) - z = 0 from z0 (``smap`` a :class:`StrideMap` or a
