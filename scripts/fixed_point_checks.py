@@ -28,7 +28,9 @@ import numpy as np
 from cpg_controller.core.cpg_params import CpgParams
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.loop import closed_loop as cl
-from walker_sim.loop import fixed_point as fp
+from walker_sim.loop import coupled_fixed_point as fp
+from walker_sim.loop import coupled_jacobian as cj
+from walker_sim.loop.coupled_stride_map import CoupledStrideMap
 
 PAPER = cl.LoopConfig()          # level ground, K_h = 10, g_p = 19, u0 = 1, tau_c = 50 ms
 KEYS = ('T', 'S', 'eta')
@@ -147,7 +149,7 @@ def section_noise():
     z = ref.z
     rng = np.random.default_rng(1)
     for rtol in (1e-9, 1e-10, 1e-11, 1e-12):
-        smap = fp.CoupledStrideMap(PAPER, rtol=rtol)
+        smap = CoupledStrideMap(PAPER, rtol=rtol)
         sc = smap.layout.scales(z)
         d = rng.standard_normal(len(z)) * sc
         eps = np.arange(-5, 6) * 1e-8
@@ -160,9 +162,9 @@ def section_noise():
         print('rtol %g: map noise (deviation from a smooth curve, block scales) walker '
               '%.1e, CPGs %.1e, delay line %.1e; %.3f s wall per stride' % (
                   rtol, dev[:6].max(), dev[6:16].max(), dev[16:].max(), wall), flush=True)
-    smap = fp.CoupledStrideMap(PAPER)
+    smap = CoupledStrideMap(PAPER)
     for rel_step in (1e-6, 1e-5, 1e-4):
-        _, _, jac = fp.map_jacobian(smap, z, rel_step)
+        jac = cj.map_jacobian(smap, z, smap.stride(z), smap.layout.scales(z), rel_step)
         mu = np.sort(np.abs(np.linalg.eigvals(jac)))[::-1]
         print('forward differences, step %g block scales: |mu| %s' % (
             rel_step, ' '.join('%.5f' % m for m in mu[:4])), flush=True)

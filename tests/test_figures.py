@@ -282,7 +282,7 @@ def paper_gait():
     """The paper's default closed-loop gait (K_h = 10, g_p = 19) from its warm start, with
     the full forward-difference Jacobian."""
     from walker_sim.loop import closed_loop as cl
-    from walker_sim.loop import fixed_point as fp
+    from walker_sim.loop import coupled_fixed_point as fp
     cfg = cl.LoopConfig()
     r = fp.closed_loop_fixed_point(cfg)
     smap = fp.CoupledStrideMap(cfg)
@@ -290,7 +290,7 @@ def paper_gait():
 
 
 def test_arnoldi_multipliers_are_the_full_jacobians(paper_gait):
-    from walker_sim.analysis import cl_solver as cs
+    from walker_sim.loop import coupled_jacobian as cs
     cfg, r, smap = paper_gait
     sc = smap.layout.scales(r.z)
     base = smap.stride(r.z)
@@ -363,7 +363,7 @@ def test_newton_steps_are_exact_where_the_carried_jacobian_is_off_on_the_slow_mo
     A0 off by 0.015 on the slow mode (0.995 taken for 0.98), the preconditioned GMRES
     steps still solve against the true map, so Newton converges in a few steps, while the
     step from A0 alone gains less than a factor 2 per iteration."""
-    from walker_sim.analysis import cl_solver as cs
+    from walker_sim.loop import coupled_newton as cs
     rng = np.random.default_rng(3)
     n = 30
     Q = np.linalg.qr(rng.standard_normal((n, n)))[0]
@@ -391,9 +391,9 @@ def test_low_kh_multipliers_are_the_perturbation_growth():
     does over strides, where Arnoldi's Ritz values were not (a spurious |mu| > 1, see
     cl_solver.floquet): a perturbation of 1e-6 along either sign of the slow eigenvector
     decays by |mu|max per stride."""
-    from walker_sim.analysis import cl_solver as cs
+    from walker_sim.loop import coupled_newton as cs
     from walker_sim.analysis import closed_loop_sweeps as cls
-    from walker_sim.loop import fixed_point as fp
+    from walker_sim.loop import coupled_fixed_point as fp
     cfg = cls.loop_config(0.0, 2.085)
     r = fp.closed_loop_fixed_point(cfg, max_duration=200.0)
     smap = fp.CoupledStrideMap(cfg)

@@ -1,4 +1,4 @@
-"""Fixed points of the closed loop's stride map (continuous coupling, ``loop.fixed_point``):
+"""Fixed points of the closed loop's stride map (continuous coupling, ``loop.coupled_*``):
 the converged transient, the Floquet multipliers against finite perturbations, the map at
 its fixed point, the history spacing, the continuation, refusals and the command."""
 
@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from walker_sim.loop import closed_loop as cl
-from walker_sim.loop import fixed_point as fp
+from walker_sim.loop import coupled_fixed_point as fp
+from walker_sim.loop import coupled_newton as cn
+from walker_sim.loop import coupled_stride_map as csm
 
 PAPER = cl.LoopConfig()          # level ground, K_h = 10, g_p = 19, u0 = 1, tau_c = 50 ms
 
@@ -27,7 +29,7 @@ def paper_fp():
 
 @pytest.fixture(scope='module')
 def smap():
-    return fp.CoupledStrideMap(PAPER)
+    return csm.CoupledStrideMap(PAPER)
 
 
 def test_fixed_point_is_the_converged_transient_in_fewer_seconds(paper_fp):
@@ -69,7 +71,7 @@ def test_largest_multiplier_is_the_growth_of_a_perturbation(paper_fp, smap):
     assert np.all(np.abs(ratios - mu) < 3e-3), ratios
     # and a deviation in any direction goes as the Jacobian says (J^3 d after 3 strides)
     d = np.zeros_like(z)
-    d[2], d[4], d[fp.Z_CPG_R] = 1e-4 * sc[2], -1e-4 * sc[4], 1e-4 * sc[fp.Z_CPG_R]
+    d[2], d[4], d[csm.Z_CPG_R] = 1e-4 * sc[2], -1e-4 * sc[4], 1e-4 * sc[csm.Z_CPG_R]
     z3, _ = smap(z + d, 3)
     pred = np.linalg.matrix_power(paper_fp.jacobian, 3) @ d
     err = np.linalg.norm((z3 - z - pred) / sc) / np.linalg.norm(pred / sc)
@@ -88,6 +90,26 @@ def test_the_map_returns_its_fixed_point(paper_fp, smap):
     assert max(abs(s.metrics.T - paper_fp.T) for s in strides) < 1e-9
     # the half-stride: the symmetric gait's left leg passes half way
     assert abs(paper_fp.T1 / paper_fp.T - 0.5) < 1e-3
+
+
+def test_both_jacobian_strategies_find_the_same_fixed_point(paper_fp, smap):
+    """The figures' Krylov Newton started at the command's fixed point, with its scaled
+    Jacobian carried, has nothing left to do, and its multipliers (eigenvalues of the full
+    scaled Jacobian) are those of the command's (of the unscaled one)."""
+    z = paper_fp.z
+    sc = smap.layout.scales(z)
+    assert paper_fp.method == 'forward' and np.array_equal(paper_fp.scales, sc)
+    assert np.array_equal(paper_fp.A, (paper_fp.jacobian * sc[None, :]) / sc[:, None])
+    r = cn.closed_loop_newton(smap, z, 'krylov', A0=paper_fp.A)
+    assert r.method == 'krylov' and r.newton_iterations == 0 and r.newton_strides == 1
+    assert r.residual == paper_fp.residual and r.jacobians == 1
+    assert r.strides_simulated == len(z) + 1 and r.jacobian is None
+    assert np.allclose(r.multipliers[:6], paper_fp.multipliers[:6], rtol=0, atol=1e-9)
+    assert r.stable is True and r.mu_max == pytest.approx(paper_fp.abs_multipliers[0])
+    with pytest.raises(ValueError, match="allow only 'start'"):
+        cn.closed_loop_newton(smap, z, 'krylov', scales='iterate')
+    with pytest.raises(ValueError, match="allowed: 'forward', 'krylov'"):
+        cn.closed_loop_newton(smap, z, 'broyden')
 
 
 def test_fixed_point_converges_as_the_history_spacing_halves(paper_fp):
@@ -123,21 +145,21 @@ def test_continuation_in_u0_and_tau_c(paper_fp):
     assert p.ok, p.reason
     r = p.result
     assert r.layout.n_delay == 11 and r.config.cpg_left.tau_c == 0.055
-    m = fp.CoupledStrideMap(r.config)
+    m = csm.CoupledStrideMap(r.config)
     assert np.max(np.abs(m.stride(r.z).z_end - r.z) / m.layout.scales(r.z)) < 1e-8
 
 
 def test_bad_inputs_are_refused(smap):
     with pytest.raises(ValueError, match='not a whole number of history spacings'):
-        fp.CoupledStrideMap(PAPER, spacing=0.003)
+        csm.CoupledStrideMap(PAPER, spacing=0.003)
     with pytest.raises(ValueError, match='must be a positive number'):
-        fp.CoupledStrideMap(PAPER, spacing=-1.0)
+        csm.CoupledStrideMap(PAPER, spacing=-1.0)
     with pytest.raises(ValueError, match="allowed: 'cubic', 'linear'"):
-        fp.CoupledStrideMap(PAPER, interpolation='spline')
+        csm.CoupledStrideMap(PAPER, interpolation='spline')
     with pytest.raises(ValueError, match='rtol'):
-        fp.CoupledStrideMap(PAPER, rtol=1.0)
+        csm.CoupledStrideMap(PAPER, rtol=1.0)
     with pytest.raises(TypeError, match='LoopConfig'):
-        fp.CoupledStrideMap(PAPER.walker)
+        csm.CoupledStrideMap(PAPER.walker)
     with pytest.raises(ValueError, match=r'expected \(56,\) for N = 10'):
         smap.stride(np.zeros(16))
     with pytest.raises(ValueError, match='not finite'):
@@ -157,7 +179,7 @@ def test_bad_inputs_are_refused(smap):
 def test_no_gait_is_an_error_with_the_reason():
     # the literal sign of M_j brakes the legs: the walker stalls, there is no gait
     cfg = dataclasses.replace(PAPER, hip_moment_sign=1.0)
-    with pytest.raises(fp.FixedPointError, match='no gait to start from: stall') as e:
+    with pytest.raises(cn.FixedPointError, match='no gait to start from: stall') as e:
         fp.closed_loop_fixed_point(cfg)
     assert e.value.seconds_simulated > 20.0
 

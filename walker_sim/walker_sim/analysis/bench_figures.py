@@ -23,10 +23,10 @@ import time
 
 def fixed_point_vs_transient() -> dict:
     import dataclasses
-    from walker_sim.analysis import cl_solver as cs
     from walker_sim.analysis import closed_loop_sweeps as cls
     from walker_sim.loop import closed_loop as cl
-    from walker_sim.loop import fixed_point as fp
+    from walker_sim.loop import coupled_fixed_point as fp
+    from walker_sim.loop import coupled_jacobian as cs
     cfg = dataclasses.replace(cl.LoopConfig(), coupling='continuous')
     fp.closed_loop_fixed_point(cfg, max_duration=2.0, until_converged=0.5)   # compile
     t0 = time.perf_counter()

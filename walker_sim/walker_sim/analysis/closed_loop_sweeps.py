@@ -31,11 +31,11 @@ import numpy as np
 
 from cpg_controller.core import cpg_core
 from cpg_controller.core.cpg_params import CpgParams
-from walker_sim.analysis import cl_solver as cs
 from walker_sim.analysis.sweep import PointFailure
 from walker_sim.core import walker_model as wm
 from walker_sim.loop import coupled_model as cm
-from walker_sim.loop import fixed_point as fp
+from walker_sim.loop import coupled_fixed_point as fp
+from walker_sim.loop import coupled_newton as cs
 from walker_sim.loop.config import LoopConfig
 from walker_sim.loop.stride_map import GaitError
 

@@ -384,7 +384,7 @@ def cmd_closed_loop(args):
 def _closed_loop_fixed_point(args, cfg):
     """closed-loop --fixed-point: the gait as a fixed point of the continuous coupling's
     stride map (Newton) with its Floquet multipliers, instead of a long transient."""
-    from walker_sim.loop import fixed_point as fp
+    from walker_sim.loop import coupled_fixed_point as fp
     if args.plot:
         _usage_error('--plot is not available with --fixed-point (run closed-loop without '
                      'it for the plot)')

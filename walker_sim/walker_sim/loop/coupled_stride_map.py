@@ -1,10 +1,13 @@
-"""Fixed points of the closed loop's stride map, with their Floquet multipliers (pure).
+"""The closed loop's stride map (pure): the continuous coupling from one upward section
+crossing to the next, on a state z that holds the walker, both CPGs and the delay lines.
 
 The CPG-driven walker converges slowly (its largest multiplier is 0.971 at the paper's
 default, 0.998 at Sect. 3.3's slowest gait), so a transient takes hundreds to thousands of
-seconds to come within 1e-5 of its gait. Here the gait is a fixed point of the stride map
-of the *continuous* coupling (the paper's model, ``coupled_model``), found by Newton's
-method as ``stride_map`` does for the passive walker.
+seconds to come within 1e-5 of its gait. Its gait is instead found as a fixed point of
+this map, the stride map of the *continuous* coupling (the paper's model,
+``coupled_model``): ``coupled_newton`` solves P(z) = z, ``coupled_jacobian`` gives the
+map's forward-difference Jacobian and Floquet multipliers, ``coupled_fixed_point`` starts
+Newton from a configuration and continues the fixed point along a parameter.
 
 The section is the passive walker's: theta_r - theta_l crosses zero upwards (the walker
 model's G_SECTION record event with direction +1). The map's state z (``SectionLayout``):
@@ -47,21 +50,15 @@ tau_c = 50 ms) T, S and eta are within 2e-9, 6e-8 and 3e-9 of the limit
 h = 1 ms. So the default spacing is tau_c / ceil(tau_c / 5 ms) (:func:`default_spacing`),
 not the control period, which the continuous coupling does not have.
 
-Newton (:func:`find_fixed_point`) uses a forward-difference Jacobian with perturbations of
-1e-5 of the scale of each block of z (walker coordinates one by one, CPG neuron states,
-CPG integrals, delayed angles, delayed rates), damped like ``stride_map.find_fixed_point``,
-and Broyden updates between Jacobians. The map's integrator runs at rtol 1e-10: the map is
-then smooth to 5e-10 of the block scales (1e-8 at rtol 1e-9), far below the
-perturbation; the largest multipliers agree to 4e-5 for perturbations of 1e-6 to 1e-4.
-The Floquet multipliers are the eigenvalues of a Jacobian computed at the fixed point;
-stable means all inside the unit circle. :func:`continue_fixed_points` follows a fixed
-point along one parameter.
+The map's integrator runs at rtol 1e-10 (``MAP_RTOL``): the map is then smooth to 5e-10 of
+the block scales (1e-8 at rtol 1e-9), far below the perturbations of its forward-difference
+Jacobian (``coupled_jacobian``). :func:`transient_start` runs the continuous coupling from
+the warm start to a rough start for Newton.
 """
 
 import dataclasses
 import math
-import time
-from typing import List, Optional, Sequence
+from typing import List, Optional
 
 import numpy as np
 
@@ -89,7 +86,7 @@ Z_DELAY = 16
 #: (cubic history: within 5e-8 of the 1 ms spacing in S, see the module docstring)
 MAX_DEFAULT_SPACING = 5e-3
 #: the integrator tolerance of the map (tight: the Jacobian differences must see the map
-#: smooth far below the perturbation, see ``map_noise`` in scripts/fixed_point_checks.py)
+#: smooth far below the perturbation: the ``noise`` section of scripts/fixed_point_checks.py)
 MAP_RTOL = 1e-10
 
 
@@ -441,360 +438,3 @@ def transient_start(smap: CoupledStrideMap, y0=None, until_converged: float = 1e
     finally:
         smap.seconds += integ.t
     return TransientStart(st.z_end, strides, converged(strides, until_converged), integ.t)
-
-
-def map_jacobian(smap: CoupledStrideMap, z, rel_step: float = 1e-5, base=None):
-    """(P(z), its stride, DP(z)) by forward differences: column i perturbed by rel_step
-    times the scale of its block (``SectionLayout.scales``). ``base``: the stride from z,
-    when already known."""
-    z = np.asarray(z, float)
-    if base is None:
-        base = smap.stride(z)
-    f0 = base.z_end
-    dz = rel_step * smap.layout.scales(z)
-    jac = np.empty((len(z), len(z)))
-    for i in range(len(z)):
-        zp = z.copy()
-        zp[i] += dz[i]
-        jac[:, i] = (smap.stride(zp).z_end - f0) / dz[i]
-    return f0, base, jac
-
-
-class FixedPointError(GaitError):
-    """Newton found no fixed point (the reason says why). ``seconds_simulated``: what
-    the attempt simulated (set by :func:`closed_loop_fixed_point`)."""
-
-    seconds_simulated = 0.0
-
-
-@dataclasses.dataclass
-class FixedPoint:
-    """A fixed point of the closed loop's stride map: the periodic gait of the continuous
-    coupling, with its Floquet multipliers."""
-
-    config: LoopConfig
-    layout: SectionLayout
-    z: np.ndarray
-    stride: StrideMetrics        # the stride from z (T, S, W, E_exp, eta, E_m, ...)
-    multipliers: np.ndarray      # eigenvalues of DP(z), complex, largest |mu| first
-    residual: float              # max |P(z) - z| in block scales
-    newton_iterations: int
-    jacobians: int               # forward-difference Jacobians computed
-    seconds_simulated: float     # all of it: start transient, Newton, Jacobians [s]
-    seconds_start: float         # the part spent on the start transient [s]
-    strides_simulated: int       # map evaluations (start transient not counted)
-    rtol: float
-    start: str = ''              # where Newton started
-    wall_seconds: float = 0.0
-    residuals: List[float] = dataclasses.field(default_factory=list)  # per iteration
-    interpolation: str = 'cubic'     # how the map joins the delay-line samples
-    jacobian: Optional[np.ndarray] = None   # DP(z), forward differences (multipliers)
-
-    @property
-    def stable(self) -> bool:
-        return bool(np.max(np.abs(self.multipliers)) < 1.0)
-
-    @property
-    def abs_multipliers(self) -> np.ndarray:
-        return np.abs(self.multipliers)
-
-    @property
-    def error_bound(self) -> float:
-        """About how far z is from the exact fixed point, in block scales: the residual
-        divided by the distance of the largest multiplier from 1 (a slow mode amplifies
-        the residual)."""
-        return self.residual / max(abs(1.0 - self.multipliers[0]), 1e-12)
-
-    def summary(self) -> dict:
-        """The numbers as plain Python values (for JSON)."""
-        d = {k: getattr(self.stride, k) for k in ('T', 'S', 'v', 'f', 'W', 'E_exp', 'eta',
-                                                   'E_m', 'T1', 'S1')}
-        d.update(multipliers=[float(a) for a in self.abs_multipliers],
-                 multipliers_complex=[[float(m.real), float(m.imag)]
-                                      for m in self.multipliers],
-                 stable=self.stable, residual=self.residual, error_bound=self.error_bound,
-                 newton_iterations=self.newton_iterations, jacobians=self.jacobians,
-                 residuals=list(self.residuals),
-                 seconds_simulated=self.seconds_simulated,
-                 seconds_start=self.seconds_start,
-                 strides_simulated=self.strides_simulated,
-                 history_spacing=self.layout.spacing, delay_samples=self.layout.n_delay,
-                 history_interpolation=self.interpolation,
-                 rtol=self.rtol, start=self.start,
-                 fixed_point=dict(zip(self.layout.names(), map(float, self.z))))
-        return d
-
-
-def _stride_value(key):
-    return property(lambda self: getattr(self.stride, key),
-                    doc='%s of the stride at the fixed point (see StrideMetrics)' % key)
-
-
-for _key in ('T', 'S', 'v', 'f', 'W', 'E_exp', 'eta', 'E_m', 'T1', 'S1'):
-    setattr(FixedPoint, _key, _stride_value(_key))
-
-
-def _scaled_residual(smap, z, fz) -> float:
-    return float(np.max(np.abs(fz - z) / smap.layout.scales(z)))
-
-
-def find_fixed_point(smap: CoupledStrideMap, z0, tol: float = 1e-8, max_iter: int = 12,
-                     rel_step: float = 1e-5, max_step: float = 0.2,
-                     seconds_start: float = 0.0, start: str = '') -> FixedPoint:
-    """Newton's method on P(z) - z = 0 from z0, with a forward-difference Jacobian.
-
-    Steps longer than ``max_step`` block scales are cut back to it (as
-    ``stride_map.find_fixed_point`` damps); a step that does not lower the residual (or
-    falls) is halved, at most 5 times. Between Jacobians each accepted step updates the
-    Jacobian by Broyden's rank-one secant rule (no extra strides); a fresh forward-
-    difference Jacobian is computed when the residual falls less than twofold or no step
-    helps. Converged when the residual, max |P(z) - z| in block scales, is below ``tol``;
-    the multipliers are then the eigenvalues of a forward-difference Jacobian computed at
-    that z (never of an updated one). Raises FixedPointError otherwise.
-    """
-    t_wall = time.perf_counter()
-    sec0, str0 = smap.seconds, smap.strides
-    z = np.asarray(z0, float).copy()
-    eye = np.eye(len(z))
-    try:
-        fz, base, jac = map_jacobian(smap, z, rel_step)
-    except GaitError as e:
-        raise FixedPointError('the start of Newton does not walk: %s' % e) from None
-    fresh, jacobians = True, 1
-    res = _scaled_residual(smap, z, fz)
-    history = [res]
-    it = 0
-    while res >= tol:
-        if it >= max_iter:
-            raise FixedPointError('Newton did not converge: residual %.2e after %d '
-                                  'iterations (tolerance %.1e)' % (res, it, tol))
-        it += 1
-        sc = smap.layout.scales(z)
-        try:
-            dz = np.linalg.solve(jac - eye, z - fz)
-        except np.linalg.LinAlgError:
-            raise FixedPointError('DP - I is singular (a multiplier at 1: a fold or the '
-                                  'edge of the gait)') from None
-        big = float(np.max(np.abs(dz) / sc))
-        if big > max_step:
-            dz *= max_step / big
-        res_new, st = math.inf, None
-        for _ in range(6):
-            try:
-                st = smap.stride(z + dz)
-                res_new = _scaled_residual(smap, z + dz, st.z_end)
-            except GaitError:
-                res_new = math.inf
-            if res_new < res:
-                break
-            dz *= 0.5
-        if not res_new < res:
-            if fresh:
-                raise FixedPointError(
-                    'Newton stalled: no step lowers the residual %.2e (iteration %d)%s'
-                    % (res, it, '; that is the map\'s noise floor at rtol %g: loosen tol '
-                       'or tighten rtol' % smap.integ.rtol if res < 1e-7 else ''))
-            fz, base, jac = map_jacobian(smap, z, rel_step, base)
-            fresh, jacobians = True, jacobians + 1
-            continue
-        # Broyden: make the Jacobian map this step onto the change of P it produced
-        u = dz / sc
-        jac += np.outer(st.z_end - fz - jac @ dz, u / sc) / float(u @ u)
-        slow = res_new > 0.5 * res
-        z, fz, base, res = z + dz, st.z_end, st, res_new
-        history.append(res)
-        fresh = False
-        if res >= tol and slow:
-            fz, base, jac = map_jacobian(smap, z, rel_step, base)
-            fresh, jacobians = True, jacobians + 1
-    if not fresh:
-        fz, base, jac = map_jacobian(smap, z, rel_step, base)
-        jacobians += 1
-    mu = np.linalg.eigvals(jac)
-    mu = mu[np.argsort(-np.abs(mu), kind='stable')]
-    return FixedPoint(smap.cfg, smap.layout, z, base.metrics, mu, res, it, jacobians,
-                      seconds_start + smap.seconds - sec0, seconds_start,
-                      smap.strides - str0, smap.integ.rtol, start,
-                      time.perf_counter() - t_wall, history, smap.interpolation, jac)
-
-
-def closed_loop_fixed_point(cfg: LoopConfig, start=None, spacing: Optional[float] = None,
-                            rtol: float = MAP_RTOL, until_converged: float = 1e-2,
-                            interpolation: str = 'cubic', y0=None,
-                            max_duration: float = 30.0, **newton) -> FixedPoint:
-    """The closed loop's periodic gait (continuous coupling) as a fixed point of its
-    stride map, with its Floquet multipliers.
-
-    :param start: where Newton starts: None (the warm start of ``cfg`` and a continuous
-        transient until its strides are within ``until_converged`` of their limit), a
-        :class:`FixedPoint` (e.g. of a nearby configuration; its delay line is resampled
-        when the layout differs) or a state z of this map's layout.
-    :param spacing: the delay line's sample spacing h [s] (default :func:`default_spacing`).
-    :param until_converged, max_duration: when the start transient stops (its strides
-        within this relative distance of their limit, at most this many closed-loop
-        seconds); Newton needs no more than a rough start.
-    :param newton: options of :func:`find_fixed_point` (tol, max_iter, rel_step, ...).
-    Raises FixedPointError (a GaitError) when there is no gait, ValueError for bad input.
-    """
-    t_wall = time.perf_counter()
-    smap = CoupledStrideMap(cfg, spacing, rtol, interpolation=interpolation)
-    try:
-        z0, sec0, desc = _start_state(smap, start, y0, until_converged, max_duration)
-        res = find_fixed_point(smap, z0, seconds_start=sec0, start=desc, **newton)
-    except GaitError as e:
-        err = e if isinstance(e, FixedPointError) else FixedPointError(
-            'no gait to start from: %s' % e)
-        err.seconds_simulated = smap.seconds
-        raise err from None
-    res.wall_seconds = time.perf_counter() - t_wall
-    return res
-
-
-def _start_state(smap, start, y0, until_converged, max_duration):
-    """(z0, seconds simulated for it, description) for :func:`closed_loop_fixed_point`."""
-    if start is None:
-        ts = transient_start(smap, y0, until_converged, max_duration)
-        return ts.z, ts.seconds, (
-            'continuous transient from the warm start, %.1f s (%d closed-loop strides, '
-            '%s to %g)' % (ts.seconds, len(ts.strides),
-                           'converged' if ts.converged else 'not converged',
-                           until_converged))
-    if isinstance(start, FixedPoint):
-        sec0 = smap.seconds
-        z0 = adapt_state(start, smap)
-        return z0, smap.seconds - sec0, 'the fixed point of a nearby configuration'
-    z0 = np.asarray(start, float)
-    if z0.shape != (smap.layout.size,):
-        raise ValueError('start has shape %s, expected (%d,): the state of a map with %d '
-                         'delay samples' % (z0.shape, smap.layout.size, smap.layout.n_delay))
-    return z0, 0.0, 'a given state'
-
-
-def adapt_state(fp: FixedPoint, smap: CoupledStrideMap) -> np.ndarray:
-    """The fixed point ``fp`` as a state of ``smap``'s layout: unchanged when the layouts
-    agree, else the delay line resampled from fp's periodic orbit (a changed tau_c or h).
-    """
-    lay = smap.layout
-    if lay == fp.layout:
-        return fp.z.copy()
-    old = CoupledStrideMap(fp.config, fp.layout.spacing, fp.rtol,
-                           interpolation=fp.interpolation)
-    z = np.empty(lay.size)
-    z[:Z_DELAY] = fp.z[:Z_DELAY]
-    if lay.n_delay:
-        z[Z_DELAY:] = old.orbit_history(fp.z, lay.spacing * np.arange(1, lay.n_delay + 1)
-                                        ).ravel()
-    smap.seconds += old.seconds
-    return z
-
-
-#: the parameters :func:`continue_fixed_points` follows, with their other names
-CONTINUATION_PARAMETERS = {'hip_stiffness': 'walker', 'slope': 'walker', 'g_p': 'cpg',
-                           'tau_c': 'cpg', 'u0': 'cpg'}
-ALIASES = {'K_h': 'hip_stiffness', 'k_h': 'hip_stiffness', 'alpha': 'slope'}
-
-
-def with_parameter(cfg: LoopConfig, name: str, value: float) -> LoopConfig:
-    """``cfg`` with one parameter changed (both CPGs for a CPG parameter). ValueError with
-    the field, the value and what is allowed when the value is out of range."""
-    parameter_value(cfg, name)                  # refuses an unknown name
-    key = ALIASES.get(name, name)
-    if CONTINUATION_PARAMETERS[key] == 'walker':
-        return dataclasses.replace(cfg, walker=dataclasses.replace(cfg.walker,
-                                                                   **{key: float(value)}))
-    return dataclasses.replace(cfg, cpg_right=dataclasses.replace(cfg.cpg_right,
-                                                                  **{key: float(value)}),
-                               cpg_left=dataclasses.replace(cfg.cpg_left,
-                                                            **{key: float(value)}))
-
-
-def parameter_value(cfg: LoopConfig, name: str) -> float:
-    """The value of a continuation parameter in ``cfg`` (the right CPG's for a CPG one)."""
-    key = ALIASES.get(name, name)
-    part = CONTINUATION_PARAMETERS.get(key)
-    if part is None:
-        raise ValueError('parameter %r cannot be followed; allowed: %s' % (
-            name, ', '.join(list(CONTINUATION_PARAMETERS) + list(ALIASES))))
-    return float(getattr(cfg.walker if part == 'walker' else cfg.cpg_right, key))
-
-
-@dataclasses.dataclass
-class ContinuationPoint:
-    """One requested value of a continuation: its fixed point, or why there is none."""
-
-    value: float
-    result: Optional[FixedPoint]
-    reason: str = ''            # why there is no result ('' when there is)
-    halvings: int = 0           # steps halved on the way to this value
-
-    @property
-    def ok(self) -> bool:
-        return self.result is not None
-
-
-def continue_fixed_points(base_cfg: LoopConfig, name: str, values: Sequence[float],
-                          start=None, spacing: Optional[float] = None,
-                          rtol: float = MAP_RTOL, max_halvings: int = 4,
-                          on_point=None, **newton) -> List[ContinuationPoint]:
-    """Follow the closed loop's fixed point along one parameter (``hip_stiffness`` or
-    ``K_h``, ``slope``, ``g_p``, ``tau_c``, ``u0``) through ``values``, in order.
-
-    Each point starts from the previous fixed point (its delay line resampled when tau_c
-    changes the layout); where Newton fails, the step from the last fixed point is halved
-    (at most ``max_halvings`` times, the intermediate fixed points are not reported), and
-    a value still without a fixed point is reported with the reason, the next one starting
-    again from the last fixed point found. Stability is the multipliers' (an unstable
-    fixed point is a result, with ``stable`` False), never a walk's duration.
-
-    :param start: the first point's start: None (its warm start), a :class:`FixedPoint`
-        or a state z (see :func:`closed_loop_fixed_point`).
-    :param spacing: the delay-line spacing (default :func:`default_spacing` of each tau_c).
-    :param on_point: called with each :class:`ContinuationPoint` as it is done.
-    :returns: one :class:`ContinuationPoint` per value.
-    """
-    values = [float(v) for v in values]
-    cfgs = [with_parameter(base_cfg, name, v) for v in values]    # refuse bad values first
-    for c in cfgs:                      # and delay lines that do not fit the spacing
-        delay_line_length(c.cpg_right.tau_c, spacing or default_spacing(c.cpg_right.tau_c))
-    out = []
-    prev = start
-    prev_value = parameter_value(start.config, name) if isinstance(start, FixedPoint) else None
-    for v, cfg in zip(values, cfgs):
-        point = _continue_to(base_cfg, name, prev, prev_value, v, cfg, spacing, rtol,
-                             max_halvings, newton)
-        out.append(point)
-        if point.ok:
-            prev, prev_value = point.result, v
-        if on_point is not None:
-            on_point(point)
-    return out
-
-
-def _continue_to(base_cfg, name, prev, prev_value, value, cfg, spacing, rtol, max_halvings,
-                 newton) -> ContinuationPoint:
-    """The fixed point at ``value`` from ``prev`` (at ``prev_value``), halving the step
-    where Newton fails."""
-    if not isinstance(prev, FixedPoint):             # the first point: no step to halve
-        try:
-            return ContinuationPoint(value, closed_loop_fixed_point(
-                cfg, prev, spacing, rtol, **newton))
-        except GaitError as e:
-            return ContinuationPoint(value, None, str(e))
-    target, halvings, reason = value, 0, ''
-    while True:
-        c = cfg if target == value else with_parameter(base_cfg, name, target)
-        try:
-            res = closed_loop_fixed_point(c, prev, spacing, rtol, **newton)
-        except GaitError as e:
-            reason = str(e)
-            if halvings >= max_halvings:
-                return ContinuationPoint(value, None, '%s (at %s = %g, after halving the '
-                                         'step %d times; the last fixed point: %s = %g)'
-                                         % (reason, name, target, halvings, name,
-                                            prev_value), halvings)
-            halvings += 1
-            target = 0.5 * (prev_value + target)
-            continue
-        if target == value:
-            return ContinuationPoint(value, res, '', halvings)
-        prev, prev_value, target = res, target, value      # an intermediate point
