@@ -16,11 +16,12 @@ The ``jacobian`` option, how each step is found:
   (``coupled_jacobian.map_jacobian``, one stride per coordinate: 56 at the paper's
   tau_c = 50 ms), Broyden-updated between Jacobians; a fresh one is computed when the
   residual fell less than twofold or no step helped. The multipliers are the eigenvalues
-  of a forward-difference DP computed at the fixed point (never of an updated one). From a
-  cold start, with nothing known about the Jacobian, this is the robust choice.
+  of a forward-difference DP computed at the fixed point (never of an updated one). It
+  needs no Jacobian to start from, which is all a first point (the warm start) has.
 * ``'krylov'`` (the figures' chains, ``analysis.closed_loop_sweeps``): along a sweep the
   map changes little from one point to the next, so a point starts from the previous
-  one's z and scaled Jacobian A0, and a full Jacobian per point would be most of the cost.
+  one's z and scaled Jacobian A0; the forward path's Jacobians (one stride per coordinate,
+  at the start and again at the fixed point) would be most of the cost of a point.
   Each step solves (J - I) du = -r by GMRES on directional derivatives of the map (one
   stride each), right-preconditioned by the carried A, (A - I)^-1 (:func:`gmres_step`);
   A is then corrected on the directions GMRES used (multi-secant, A V = J V) as well as by
@@ -34,18 +35,20 @@ The ``jacobian`` option, how each step is found:
   one to three directions per step suffice, and the step is accurate against the true J
   (inner residual ``ETA``) whatever A's error.
 
-Where the two differ in a detail, the detail is an option, each path's default being what
-it has always computed (so its results stay the same to the last bit):
+Where the two differ in a detail, the detail is an option (each path's default being what
+it has always computed, so its results stay the same to the last bit) or, for the wording
+of failures, part of the strategy:
 
 * ``scales``: ``'iterate'`` (the forward default) measures the residual at each point and
-  the step at each iterate in that point's own block scales; the forward path carries
-  nothing from one Jacobian to the next that depends on them. ``'start'`` (the Krylov
-  path's, and the only one it allows) keeps the block scales of z0 throughout: its steps,
-  GMRES directions and carried A are all in that one scaled coordinate system.
+  the step at each iterate in that point's own block scales; the forward path keeps its
+  Jacobian in the units of z, so nothing it carries is tied to one set of scales.
+  ``'start'`` (the Krylov path's, and the only one it allows) keeps the block scales of z0
+  throughout: its steps, GMRES directions and carried A are all in that one scaled
+  coordinate system.
 * ``max_iter``: 12 for the forward path; 14 for the Krylov path, the figures' cap on what a
   point without a gait may cost (each Krylov step takes only a few strides).
-* the messages of a failure, which the two paths word differently (the figures cache
-  them as the reasons of failed points).
+* the messages of a failure, which the two paths word differently (kept: the figures
+  cache them as the reasons of failed points).
 """
 
 import dataclasses
