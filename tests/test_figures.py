@@ -120,18 +120,18 @@ def test_sweep_on_a_local_cluster_caches_and_records_failures(tmp_path):
 def test_the_code_version_covers_what_a_point_uses_transitively():
     """A figure point's cache key hashes the sources it depends on: the model's folders,
     the sweep package (how a point is run), its module and the walker_sim modules that
-    uses, as modules (cl_solver) or by the names of their functions and classes (the
+    uses, as modules (coupled_newton) or by the names of their functions and classes (the
     sweep's PointFailure, the passive orbits), so a change in any of them computes the
     point again instead of serving a stale result."""
     from walker_sim.paper import closed_loop_points as cls
     from walker_sim.sweep import cache
     names = {os.path.basename(f) for f in cache.source_files(cls.speed_matched_point)}
-    assert {'closed_loop_points.py', 'cl_solver.py', 'items.py', 'engine.py'} <= names
+    assert {'closed_loop_points.py', 'coupled_newton.py', 'items.py', 'engine.py'} <= names
     assert {'radau.py', 'walker_kernels.py', 'coupled_model.py', 'cpg_core.py'} <= names
     names = {os.path.basename(f) for f in cache.source_files(bp.cascade_point)}
     assert {'bifurcation_points.py', 'passive_orbits.py', 'items.py', 'worker.py',
             'stride_map.py'} <= names
-    assert 'cl_solver.py' not in names      # what the passive points do not use
+    assert 'coupled_newton.py' not in names      # what the passive points do not use
     a = cache.code_version(bp.cascade_point)
     assert a == cache.code_version(bp.cascade_point)
     assert a != cache.code_version(cls.speed_matched_point)
@@ -319,7 +319,7 @@ def paper_gait():
     """The paper's default closed-loop gait (K_h = 10, g_p = 19) from its warm start, with
     the full forward-difference Jacobian."""
     from walker_sim.loop import closed_loop as cl
-    from walker_sim.loop import fixed_point as fp
+    from walker_sim.loop import coupled_fixed_point as fp
     cfg = cl.LoopConfig()
     r = fp.closed_loop_fixed_point(cfg)
     smap = fp.CoupledStrideMap(cfg)
@@ -328,7 +328,7 @@ def paper_gait():
 
 @pytest.mark.slow
 def test_arnoldi_multipliers_are_the_full_jacobians(paper_gait):
-    from walker_sim.analysis import cl_solver as cs
+    from walker_sim.loop import coupled_jacobian as cs
     cfg, r, smap = paper_gait
     sc = smap.layout.scales(r.z)
     base = smap.stride(r.z)
@@ -377,7 +377,7 @@ def test_speed_match_hits_the_target_speed(paper_gait):
     # its largest multiplier (0.975 here, so: stable) is what the map itself does to a
     # deviation along that mode (not the Jacobian it came from): 1e-5 shrinks by |mu|max
     # per stride, either sign (measured within 5e-4 of it for 6 strides)
-    from walker_sim.loop import fixed_point as fp
+    from walker_sim.loop import coupled_fixed_point as fp
     m = fp.CoupledStrideMap(st['cfg'])
     z = np.asarray(st['z'], float)
     sc = m.layout.scales(z)
@@ -423,7 +423,7 @@ def test_newton_steps_are_exact_where_the_carried_jacobian_is_off_on_the_slow_mo
     A0 off by 0.015 on the slow mode (0.995 taken for 0.98), the preconditioned GMRES
     steps still solve against the true map, so Newton converges in a few steps, while the
     step from A0 alone gains less than a factor 2 per iteration."""
-    from walker_sim.analysis import cl_solver as cs
+    from walker_sim.loop import coupled_newton as cs
     rng = np.random.default_rng(3)
     n = 30
     Q = np.linalg.qr(rng.standard_normal((n, n)))[0]
@@ -433,8 +433,8 @@ def test_newton_steps_are_exact_where_the_carried_jacobian_is_off_on_the_slow_mo
     A0 = Q @ np.diag(np.concatenate([[0.98], lam[1:]])) @ Q.T
     z0 = c + 0.05 * Q[:, 0] + 0.01 * Q[:, 1]
     smap = _LinearMap(M, c)
-    sol = cs.solve(smap, z0, A0, tol=1e-10, multipliers=True)
-    assert sol.iterations <= 3 and np.max(np.abs(sol.z - c)) < 1e-9
+    sol = cs.closed_loop_newton(smap, z0, 'krylov', A0=A0, tol=1e-10, multipliers=True)
+    assert sol.newton_iterations <= 3 and np.max(np.abs(sol.z - c)) < 1e-9
     assert abs(abs(sol.multipliers[0]) - 0.995) < 1e-6       # the full Jacobian's
     # the plain step with A0 shrinks the slow error only by 0.015 / 0.02 per iteration
     z = z0.copy()
@@ -450,15 +450,15 @@ def test_low_kh_multipliers_are_the_perturbation_growth():
     """At the speed-matched K_h = 0 gait (g_p 2.085) the multipliers of the figures'
     solver (full forward-difference Jacobian, |mu|max 0.69) are what a small perturbation
     does over strides, where Arnoldi's Ritz values were not (a spurious |mu| > 1, see
-    cl_solver.floquet): a perturbation of 1e-6 along either sign of the slow eigenvector
+    coupled_jacobian.floquet): a perturbation of 1e-6 along either sign of the slow eigenvector
     decays by |mu|max per stride."""
-    from walker_sim.analysis import cl_solver as cs
+    from walker_sim.loop import coupled_newton as cs
     from walker_sim.paper import closed_loop_points as cls
-    from walker_sim.loop import fixed_point as fp
+    from walker_sim.loop import coupled_fixed_point as fp
     cfg = cls.loop_config(0.0, 2.085)
     r = fp.closed_loop_fixed_point(cfg, max_duration=200.0)
     smap = fp.CoupledStrideMap(cfg)
-    sol = cs.solve(smap, r.z, None)
+    sol = cs.closed_loop_newton(smap, r.z, 'krylov')
     mu = sol.multipliers
     assert sol.stable and sol.mu_max < 0.9, np.abs(mu[:4])
     w, V = np.linalg.eig(sol.A)

@@ -3,9 +3,10 @@
 1. A closed-loop fixed point against the transient it replaces, at the paper's default
    (K_h = 10, g_p = 19, continuous coupling): the transient from the warm start until its
    strides are within 1e-5 of their limit (``--until-converged 1e-5``), the fixed point
-   from the same warm start (``loop.fixed_point.closed_loop_fixed_point``), and a fixed
-   point continued from a neighbouring one (K_h 10 -> 10.5, as the figures' chains do,
-   ``analysis.cl_solver``): wall and simulated seconds, and the ratios.
+   from the same warm start (``loop.coupled_fixed_point.closed_loop_fixed_point``), and a
+   fixed point continued from a neighbouring one (K_h 10 -> 10.5, as the figures' chains
+   do, ``loop.coupled_newton`` with Krylov steps): wall and simulated seconds, and the
+   ratios.
 2. The whole figure set (``cpgwalk figures``, all figures, a fresh cache) on 1 worker and
    on 2 workers: wall times and the speed-up. ``--quick`` uses the coarse grids; without
    it the default resolution, which is what the README
@@ -26,10 +27,10 @@ from walker_sim.bench.table import print_table as print_rows
 
 def fixed_point_vs_transient() -> dict:
     import dataclasses
-    from walker_sim.analysis import cl_solver as cs
     from walker_sim.paper import closed_loop_points as cls
     from walker_sim.loop import closed_loop as cl
-    from walker_sim.loop import fixed_point as fp
+    from walker_sim.loop import coupled_fixed_point as fp
+    from walker_sim.loop import coupled_jacobian as cs
     cfg = dataclasses.replace(cl.LoopConfig(), coupling='continuous')
     fp.closed_loop_fixed_point(cfg, max_duration=2.0, until_converged=0.5)   # compile
     t0 = time.perf_counter()

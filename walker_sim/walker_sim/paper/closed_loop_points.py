@@ -2,10 +2,10 @@
 point functions for :mod:`walker_sim.sweep`, on the closed loop's fixed points.
 
 Every gait is a fixed point of the stride map of the continuous coupling
-(``loop.fixed_point.CoupledStrideMap``, level ground unless said), found by
-:func:`walker_sim.analysis.cl_solver.solve` from the previous point of its chain (its
-state z and the Jacobian carried on); a chain's first point starts from the warm start by
-``loop.fixed_point.closed_loop_fixed_point``. Stability is the Floquet multipliers'
+(``loop.coupled_stride_map.CoupledStrideMap``, level ground unless said), found by
+``loop.coupled_newton.closed_loop_newton`` (``jacobian='krylov'``) from the previous point
+of its chain (its state z and the Jacobian carried on); a chain's first point starts from the warm start by
+``loop.coupled_fixed_point.closed_loop_fixed_point``. Stability is the Floquet multipliers'
 (largest |mu| < 1), never how long a walk lasted.
 
 * :func:`base_point` (task): the paper's default gait from its warm start, the seed of
@@ -34,10 +34,11 @@ import numpy as np
 
 from cpg_controller.core import cpg_core
 from cpg_controller.core.cpg_params import CpgParams
-from walker_sim.analysis import cl_solver as cs
 from walker_sim.core import walker_model as wm
+from walker_sim.loop import coupled_fixed_point as fp
+from walker_sim.loop import coupled_jacobian as cj
 from walker_sim.loop import coupled_model as cm
-from walker_sim.loop import fixed_point as fp
+from walker_sim.loop import coupled_newton as cs
 from walker_sim.loop import stride_map
 from walker_sim.loop.config import LoopConfig
 from walker_sim.loop.stride_map import GaitError
@@ -71,7 +72,7 @@ def loop_config(hip_stiffness: float, g_p: float, u0: float = 1.0, tau_c: float 
 
 def _start(state, cfg: LoopConfig):
     """(map, z0, A0) for cfg from a chain state (None: the warm start and the full
-    fixed-point search of ``loop.fixed_point``)."""
+    fixed-point search of ``loop.coupled_fixed_point``)."""
     smap = fp.CoupledStrideMap(cfg)
     if state is None:
         try:
@@ -119,7 +120,7 @@ def remap_jacobian(A, n_old_size, h_old, lay):
     return An
 
 
-def _state(sol: cs.Solution, smap, cfg, **extra) -> dict:
+def _state(sol: cs.FixedPoint, smap, cfg, **extra) -> dict:
     d = {'z': sol.z, 'A': sol.A, 'spacing': smap.layout.spacing, 'cfg': cfg}
     d.update(extra)
     return d
@@ -128,14 +129,14 @@ def _state(sol: cs.Solution, smap, cfg, **extra) -> dict:
 def _solve(state, cfg, multipliers=True):
     smap, z0, A0 = _start(state, cfg)
     try:
-        sol = cs.solve(smap, z0, A0, multipliers=multipliers)
+        sol = cs.closed_loop_newton(smap, z0, 'krylov', A0=A0, multipliers=multipliers)
     except GaitError as e:
         raise PointFailure(str(e)) from None
     return sol, smap
 
 
-def summary(sol: cs.Solution, cfg: LoopConfig) -> dict:
-    m = sol.stride.metrics
+def summary(sol: cs.FixedPoint, cfg: LoopConfig) -> dict:
+    m = sol.stride
     mass = cfg.walker.total_mass
     c = cfg.cpg_right
     d = {k: float(getattr(m, k)) for k in ('T', 'S', 'v', 'f', 'W', 'E_exp', 'eta', 'E_m',
@@ -143,8 +144,8 @@ def summary(sol: cs.Solution, cfg: LoopConfig) -> dict:
     d['W_m'] = d['W'] / (mass * d['S'])          # J/(kg m), as E_m (Eq. 3)
     d.update(hip_stiffness=cfg.walker.hip_stiffness, slope=cfg.walker.slope, g_p=c.g_p,
              g_d=c.g_d_effective, g_i=c.g_i_effective, tau_c=c.tau_c, u0=c.u0,
-             residual=sol.residual, newton_iterations=sol.iterations,
-             strides_simulated=sol.strides, newton_strides=sol.newton_strides)
+             residual=sol.residual, newton_iterations=sol.newton_iterations,
+             strides_simulated=sol.strides_simulated, newton_strides=sol.newton_strides)
     if sol.multipliers is not None:
         mu = sol.multipliers
         d.update(multipliers=[float(a) for a in np.abs(mu)[:8]],
@@ -192,7 +193,7 @@ def match_speed(state, make_cfg, g0: float, v_target: float, rtol_v: float = 1e-
                                    % (math.exp(x), e.reason)) from None
             x = 0.5 * (x + last_good[0])
             continue
-        v = sol.stride.metrics.v
+        v = sol.stride.v
         err = math.log(v / v_target)
         evals.append((x, err))
         if last_good is not None and cur is not None:
@@ -221,7 +222,7 @@ def match_speed(state, make_cfg, g0: float, v_target: float, rtol_v: float = 1e-
         raise PointFailure('speed match did not converge in %d fixed points (v off by '
                            '%.2e relative)' % (MAX_EVALS, math.expm1(evals[-1][1])))
     if multipliers:
-        cs.floquet(smap, sol)
+        cj.floquet(smap, sol)
     return sol, cfg, smap, len(evals), slope
 
 

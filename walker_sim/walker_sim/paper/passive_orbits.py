@@ -163,7 +163,7 @@ class Branch:
             return self.solutions[slope]
         params, smap = self.map_for(slope)
         z = self.guess(slope) if z0 is None else z0
-        g = stride_map.find_fixed_point(smap, z, k=self.k, tol=self.newton_tol)
+        g = stride_map.find_passive_fixed_point(smap, z, k=self.k, tol=self.newton_tol)
         if check_period and not genuine_period(g, 1e3 * self.newton_tol):
             raise GaitError('Newton fell back onto the %d-stride gait' % (self.k // 2))
         summary = orbit_summary(params, g, self.rtol, half=self.half)

@@ -57,7 +57,7 @@ def attractor(state, slope: float, hip_stiffness: float = 0.0, settle: int = 40,
                 continue
             tried.append(k)
             try:
-                g = stride_map.find_fixed_point(smap, zs[-1], k=k, tol=newton_tol)
+                g = stride_map.find_passive_fixed_point(smap, zs[-1], k=k, tol=newton_tol)
             except GaitError:
                 continue
             if g.stable and genuine_period(g, 1e3 * newton_tol):

@@ -11,7 +11,8 @@ import dataclasses
 import numpy as np
 
 from walker_sim.core.walker_params import WalkerParams
-from walker_sim.loop.stride_map import GaitError, PeriodicGait, StrideMap, find_fixed_point
+from walker_sim.loop.stride_map import GaitError, PeriodicGait, StrideMap
+from walker_sim.loop.stride_map import find_passive_fixed_point
 
 
 def continue_gait(params_from: WalkerParams, params_to: WalkerParams, z0, steps: int = 8,
@@ -30,7 +31,7 @@ def continue_gait(params_from: WalkerParams, params_to: WalkerParams, z0, steps:
         vals = a + trial * (b - a)
         pr = dataclasses.replace(params_to, **dict(zip(names, map(float, vals))))
         try:
-            gait = find_fixed_point(StrideMap(pr, rtol=rtol), z)
+            gait = find_passive_fixed_point(StrideMap(pr, rtol=rtol), z)
         except GaitError:
             dlam *= 0.5
             if dlam < min_fraction:
