@@ -131,7 +131,7 @@ def test_the_code_version_covers_what_a_point_uses_transitively():
     names = {os.path.basename(f) for f in cache.source_files(bp.cascade_point)}
     assert {'bifurcation_points.py', 'passive_orbits.py', 'items.py', 'worker.py',
             'stride_map.py'} <= names
-    assert 'coupled_newton.py' not in names      # what the passive points do not use
+    assert 'closed_loop_points.py' not in names      # what the passive points do not use
     a = cache.code_version(bp.cascade_point)
     assert a == cache.code_version(bp.cascade_point)
     assert a != cache.code_version(cls.speed_matched_point)
