@@ -11,7 +11,7 @@ import dataclasses
 from cpg_controller.core.cpg_params import CpgParams
 from cpgwalk_common.schema import param, validate
 from walker_sim.bag import writer as bw
-from walker_sim.core.walker_params import WalkerParams
+from walker_sim.core.walker_params import DEFAULT_SLOPE, WalkerParams
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,7 +30,7 @@ class SimNodeOptions:
                          choices=('cpg', 'none'))
     warmup: float = param(20.0, 's', 'Open-loop warm start before the loop closes.', 0.0,
                           1e4)
-    warmup_slope: float = param(2.6e-3, 'rad', 'Slope of the passive gait during the warm '
+    warmup_slope: float = param(DEFAULT_SLOPE, 'rad', 'Slope of the passive gait during the warm '
                                 'start.', -0.2, 0.2)
     duration: float = param(0.0, 's', 'Closed-loop sim time after the warm start; 0 runs '
                             'until stopped.', 0.0, 1e7)

@@ -21,7 +21,7 @@ from walker_sim.bench.table import print_table as print_rows
 from walker_sim.core import walker_model as wm
 from walker_sim.core.radau import Radau
 from walker_sim.core.walker_model import WalkerModel
-from walker_sim.core.walker_params import WalkerParams
+from walker_sim.core.walker_params import DEFAULT_SLOPE, WalkerParams
 from walker_sim.loop import stride_map
 from walker_sim.loop.passive_gait import default_initial_state
 
@@ -134,7 +134,7 @@ def _rel(a, b):
 
 
 def bench_case(kh, duration, our_tols, scipy_tols):
-    params = WalkerParams(slope=2.6e-3, hip_stiffness=kh)
+    params = WalkerParams(slope=DEFAULT_SLOPE, hip_stiffness=kh)
     y0 = start_state(params)
     ref = run_ours(params, y0, duration, 1e-12, repeats=1)
     rows = []

@@ -40,7 +40,7 @@ from walker_sim.bench.table import print_table as print_rows
 from walker_sim.core import walker_model as wm
 from walker_sim.core.radau import Radau
 from walker_sim.core.walker_model import WalkerModel
-from walker_sim.core.walker_params import WalkerParams
+from walker_sim.core.walker_params import DEFAULT_SLOPE, WalkerParams
 from walker_sim.json_util import json_safe
 
 #: (label, Radau options): each setting at a tolerance and at half of it, 'after' halved
@@ -75,7 +75,7 @@ def run_one(params, y0, duration, repeats, **opts):
 def _case(quick):
     """(duration, repeats, params, y0, reference run): the gait every row integrates."""
     duration = 6.0 if quick else 30.0
-    params = WalkerParams(slope=2.6e-3, hip_stiffness=10.0)
+    params = WalkerParams(slope=DEFAULT_SLOPE, hip_stiffness=10.0)
     y0 = start_state(params)
     return duration, 2 if quick else 5, params, y0, run_one(params, y0, duration, 1,
                                                            rtol=1e-12)

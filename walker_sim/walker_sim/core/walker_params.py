@@ -12,6 +12,10 @@ import numpy as np
 from cpgwalk_common.schema import param, validate
 
 
+#: Appendix B's default ground slope alpha [rad] (Sect. 3.1, Fig. 5; the warm start's)
+DEFAULT_SLOPE = 2.6e-3
+
+
 @dataclasses.dataclass(frozen=True)
 class WalkerParams:
     """Physical parameters of the walker and its ground contact (Appendices A, B)."""
@@ -32,7 +36,7 @@ class WalkerParams:
     omega_ground: float = param(0.1, 'rad/s', 'Stance threshold omega_G: a foot below the '
                                 'ground touches it only while its leg turns slower than this '
                                 '(Appendix A).', -10.0, 10.0)
-    slope: float = param(2.6e-3, 'rad', 'Ground slope alpha, positive downhill '
+    slope: float = param(DEFAULT_SLOPE, 'rad', 'Ground slope alpha, positive downhill '
                          '(Appendix B).', -0.2, 0.2, live=True)
     hip_stiffness: float = param(0.0, 'N m/rad', 'Rotational hip spring K_h pulling each leg '
                                  'towards the torso perpendicular (Eq. B.4).', 0.0, 1e3,

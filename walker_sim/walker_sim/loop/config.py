@@ -16,7 +16,7 @@ from cpg_controller.core.cpg_params import CpgParams
 from walker_sim.core.gait_metrics import StrideMetrics
 from walker_sim.core.gait_watchdog import DEFAULT_MAX_STRIDE_TIME
 from walker_sim.core import walker_params
-from walker_sim.core.walker_params import WalkerParams
+from walker_sim.core.walker_params import DEFAULT_SLOPE, WalkerParams
 
 COUPLINGS = ('sampled', 'continuous')
 
@@ -35,7 +35,7 @@ class LoopConfig:
     coupling: str = 'sampled'
     control_period: float = 1e-3        # h [s] (sampled coupling; trace spacing otherwise)
     warmup: float = 20.0                # open-loop warm start [s]; 0 = cold start
-    warmup_slope: float = 2.6e-3        # slope of the passive gait during the warm start
+    warmup_slope: float = DEFAULT_SLOPE        # slope of the passive gait during the warm start
     hip_moment_sign: float = HIP_MOMENT_SIGN   # generalized force on theta_j per unit M_j
     history: tuple = (0.0, 0.0)         # (theta, omega) of both legs before t = 0
     rtol: float = 1e-8                  # integrator tolerance

@@ -37,7 +37,7 @@ import numpy as np
 from walker_sim.core import walker_model as wm
 from walker_sim.loop import stride_map
 from walker_sim.core.walker_model import WalkerModel
-from walker_sim.core.walker_params import WalkerParams
+from walker_sim.core.walker_params import DEFAULT_SLOPE, WalkerParams
 
 
 def heel_strike_state(params: WalkerParams, theta0: float = 0.13,
@@ -70,7 +70,7 @@ def nearest_stored_gait(params: WalkerParams):
 
     def dist(row):
         return (abs(row[0] - params.hip_stiffness) / 10.0
-                + abs(row[1] - params.slope) / 2.6e-3)
+                + abs(row[1] - params.slope) / DEFAULT_SLOPE)
     return min(TABLE, key=dist)
 
 

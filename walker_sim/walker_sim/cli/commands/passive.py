@@ -7,12 +7,13 @@ import time
 from cpgwalk_common import exit_codes
 from walker_sim.cli.commands.common import print_stride, write_plot
 from walker_sim.cli.validators import finite_float, int_at_least, walker_params, writable_file
+from walker_sim.core.walker_params import DEFAULT_SLOPE
 from walker_sim.json_util import json_default
 
 
 def add_parser(sub):
     p = sub.add_parser('passive', help='find the stable passive gait')
-    p.add_argument('--slope', type=finite_float('--slope'), default=2.6e-3,
+    p.add_argument('--slope', type=finite_float('--slope'), default=DEFAULT_SLOPE,
                    help='ground slope alpha [rad], positive downhill (default 2.6e-3)')
     p.add_argument('--hip-stiffness', type=finite_float('--hip-stiffness'), default=0.0,
                    help='hip spring K_h [N m/rad] (default 0)')
