@@ -4,6 +4,7 @@
 onto a timer (:class:`GcTimer`), and refusals logged and reported on ``/diagnostics``."""
 
 import gc
+import sys
 import time
 from typing import List
 
