@@ -15,7 +15,8 @@ from cpg_controller.core.cpg_core import (P_BETA as BETA, P_G_D as G_D, P_G_I as
                                           U_F, V_E, V_F)
 from walker_sim.loop.coupled_layout import (CPG_L, CPG_R, P_CLOSED, P_CPG_L, P_CPG_R, P_HIST,
                                             P_NSEG, P_SEG, P_SIGN, P_TAU_C, Q0, SEG_LEN)
-from walker_sim.core.radau_kernels import EVENTS_T, F8A, KEY_T, RHS_SIG, RHS_T, integrate
+from walker_sim.core.radau_kernels import (EVENTS_T, F8A, KEY_T, M_H, O_HMIN, RHS_SIG, RHS_T,
+                                           integrate)
 from walker_sim.core.radau_status import ST_DONE, ST_LOGFULL
 from walker_sim.core.walker_kernels import walker_rhs_core
 from walker_sim.core.walker_layout import OM_L, OM_R, TH_L, TH_R
@@ -148,6 +149,13 @@ def run_chunks(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_stop
             trim_segments(p, t - tau_c)
         while True:
             io[2] = 0
+            if mem[M_H] < opt[O_HMIN]:
+                # the chunk ends are sums t + chunk: one can fall a few ulps short of
+                # t_stop (ten 0.2 s chunks end at 1.9999999999999998), and the integrator
+                # takes the rest as one step and carries 4 times its size over as the next
+                # call's first step; below hmin that call would stop at once (ST_HMIN):
+                # it starts from h_init instead, as a fresh integrator does
+                mem[M_H] = 0.0
             status = integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir,
                                t_next, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io)
             if tau_c > 0.0 and io[2] > 0:
