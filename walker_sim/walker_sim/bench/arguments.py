@@ -1,44 +1,7 @@
-"""The options of `cpgwalk bench`, and the argparse types that check them.
+"""The options of `cpgwalk bench`, checked where they are typed (``walker_sim.arg_types``:
+the same one-line errors as every `cpgwalk` option)."""
 
-The types raise ``argparse.ArgumentTypeError`` with a message that opens with the option's
-name and says what is allowed ("--duration = 'x' is not a number; allowed: a finite
-number"), the form of the `cpgwalk` parser's one-line errors (exit code 2).
-"""
-
-import argparse
-import math
-
-
-def finite_float(name: str):
-    """argparse type: a finite float, for the option ``name``."""
-    allowed = 'a finite number'
-
-    def conv(text):
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError('%s = %r is not a number; allowed: %s'
-                                             % (name, text, allowed))
-        if not math.isfinite(v):
-            raise argparse.ArgumentTypeError('%s = %s is not finite; allowed: %s'
-                                             % (name, text, allowed))
-        return v
-    return conv
-
-
-def int_at_least(name: str, low: int):
-    """argparse type: an integer >= ``low``, for the option ``name``."""
-    def conv(text):
-        try:
-            n = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError('%s = %r is not an integer; allowed: an integer '
-                                             '>= %d' % (name, text, low))
-        if n < low:
-            raise argparse.ArgumentTypeError('%s = %d is out of range; allowed: an integer '
-                                             '>= %d' % (name, n, low))
-        return n
-    return conv
+from walker_sim.arg_types import finite_float, int_at_least
 
 
 def _add_realtime(p) -> None:

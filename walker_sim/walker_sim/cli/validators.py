@@ -8,7 +8,6 @@ the arguments are parsed, so nothing is computed before a bad one is refused.
 """
 
 import argparse
-import math
 import os
 import re
 import sys
@@ -39,51 +38,6 @@ def usage_error(message):
     """Exit BAD_ARGUMENTS (2) with one line on stderr, as argparse does."""
     print('cpgwalk: error: %s' % message, file=sys.stderr)
     raise SystemExit(exit_codes.BAD_ARGUMENTS)
-
-
-def float_in(name, allowed='a finite number', ok=None):
-    """argparse type: a finite float for which ok(v) holds; the message says what is
-    allowed, e.g. float_in('--rtol', '0 < rtol < 1e-2', lambda v: 0 < v < 1e-2)."""
-    def conv(text):
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError('%s = %r is not a number; allowed: %s'
-                                             % (name, text, allowed))
-        if not math.isfinite(v):
-            raise argparse.ArgumentTypeError('%s = %s is not finite; allowed: %s'
-                                             % (name, text, allowed))
-        if ok is not None and not ok(v):
-            raise argparse.ArgumentTypeError('%s = %s is out of range; allowed: %s'
-                                             % (name, text, allowed))
-        return v
-    return conv
-
-
-def finite_float(name):
-    """argparse type: any finite float."""
-    return float_in(name)
-
-
-def positive(name, unit=''):
-    """argparse type: a finite float > 0; ``unit`` (e.g. ' s') follows the bound."""
-    return float_in(name, '%s > 0%s' % (name.lstrip('-').replace('-', '_'), unit),
-                    lambda v: v > 0.0)
-
-
-def int_at_least(name, low):
-    """argparse type: an integer >= ``low``."""
-    def conv(text):
-        try:
-            n = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError('%s = %r is not an integer; allowed: an integer '
-                                             '>= %d' % (name, text, low))
-        if n < low:
-            raise argparse.ArgumentTypeError('%s = %d is out of range; allowed: an integer '
-                                             '>= %d' % (name, n, low))
-        return n
-    return conv
 
 
 def port(text):

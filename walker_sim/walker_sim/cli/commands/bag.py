@@ -4,7 +4,8 @@ needed; the work is ``walker_sim.bag.tools``)."""
 import sys
 
 from cpgwalk_common import exit_codes
-from walker_sim.cli.validators import int_at_least, positive, writable_file
+from walker_sim.arg_types import int_at_least, positive
+from walker_sim.cli.validators import writable_file
 from walker_sim.core.walker_params import WalkerParams
 
 DEFAULT_TOTAL_MASS = WalkerParams().total_mass      # 2 m_f + m_h [kg]

@@ -12,8 +12,8 @@ import time
 from cpg_controller.core.cpg_params import CpgParams
 from cpgwalk_common import exit_codes
 from walker_sim.cli.commands.common import write_plot
-from walker_sim.cli.validators import (finite_float, float_in, positive, usage_error,
-                                       walker_params, writable_file)
+from walker_sim.arg_types import finite_float, float_in, positive
+from walker_sim.cli.validators import usage_error, walker_params, writable_file
 from walker_sim.json_util import json_default, json_safe
 
 _CPG = CpgParams()                                  # Appendix C defaults

@@ -3,7 +3,8 @@
 import json
 
 from cpgwalk_common import exit_codes
-from walker_sim.cli.validators import finite_float, usage_error
+from walker_sim.arg_types import finite_float
+from walker_sim.cli.validators import usage_error
 
 
 def add_parser(sub):

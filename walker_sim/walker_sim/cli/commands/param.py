@@ -21,7 +21,7 @@ import sys
 import time
 
 from cpgwalk_common import exit_codes
-from walker_sim.cli.validators import finite_float
+from walker_sim.arg_types import finite_float
 
 #: parameters rclpy declares on every node
 BUILTIN = ('use_sim_time', 'start_type_description_service')

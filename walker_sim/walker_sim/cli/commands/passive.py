@@ -6,7 +6,8 @@ import time
 
 from cpgwalk_common import exit_codes
 from walker_sim.cli.commands.common import print_stride, write_plot
-from walker_sim.cli.validators import finite_float, int_at_least, walker_params, writable_file
+from walker_sim.arg_types import finite_float, int_at_least
+from walker_sim.cli.validators import walker_params, writable_file
 from walker_sim.core.walker_params import DEFAULT_SLOPE
 from walker_sim.json_util import json_default
 

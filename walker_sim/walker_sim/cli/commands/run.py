@@ -5,7 +5,8 @@ import json
 import sys
 
 from walker_sim.cli.run import deploy
-from walker_sim.cli.validators import finite_float, port
+from walker_sim.arg_types import finite_float
+from walker_sim.cli.validators import port
 
 
 def add_parser(sub):
