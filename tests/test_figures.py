@@ -485,15 +485,31 @@ def test_low_kh_multipliers_are_the_perturbation_growth():
 #: (CPGWALK_FIGURE_TESTS=closed-loop); that variable is no longer needed.
 @pytest.fixture(scope='module')
 def quick_cl(tmp_path_factory):
-    """`cpgwalk figures --only 6,7,8,9,10 --quick` once for the tests below."""
+    """`cpgwalk figures --only 6,7,8,9,10 --quick` once for the tests below: once per test
+    session, also when xdist hands the tests to more than one worker (the workers share
+    the session's base folder; the first computes under a lock, the others read)."""
     from helpers import CPGWALK
+    import fcntl
     import subprocess
-    out = tmp_path_factory.mktemp('figs_cl')
-    # (niced: its 2 workers take what CPU the realtime graph tests leave, under xdist)
-    r = subprocess.run(['nice', '-n', '10', CPGWALK, 'figures', '--only', '6,7,8,9,10',
-                        '--quick', '--out', str(out), '--workers', '2', '--json'],
-                       capture_output=True, text=True, timeout=3000, cwd='/')
-    return out, r
+    import types
+    shared = tmp_path_factory.getbasetemp()
+    if os.environ.get('PYTEST_XDIST_WORKER'):
+        shared = shared.parent            # the folder every worker's base folder is in
+    out = shared / 'figs_cl_shared'
+    with open(shared / 'figs_cl.lock', 'w') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        done = out / 'result.json'
+        if not done.exists():
+            out.mkdir(exist_ok=True)
+            # (niced: its 2 workers take what CPU the realtime graph tests leave)
+            r = subprocess.run(['nice', '-n', '10', CPGWALK, 'figures', '--only',
+                                '6,7,8,9,10', '--quick', '--out', str(out), '--workers', '2',
+                                '--json'], capture_output=True, text=True, timeout=3000,
+                               cwd='/')
+            done.write_text(json.dumps({'returncode': r.returncode, 'stdout': r.stdout,
+                                        'stderr': r.stderr}))
+    saved = json.loads(done.read_text())
+    return out, types.SimpleNamespace(**saved)
 
 
 def _csv(path):
