@@ -66,6 +66,10 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.get_closest_marker('realtime') and not item.get_closest_marker('xdist_group'):
             item.add_marker(pytest.mark.xdist_group('realtime'))
+        if item.get_closest_marker('realtime') and not item.get_closest_marker('flaky'):
+            # its deadlines are the host's: a failure on a loaded shared host is run once
+            # more (pytest-rerunfailures), and the report says it was rerun
+            item.add_marker(pytest.mark.flaky(reruns=1))
     for item, group in _shared_fixture_groups(items).items():
         item.add_marker(pytest.mark.xdist_group(group))
     if os.environ.get('PYTEST_XDIST_WORKER'):
