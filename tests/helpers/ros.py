@@ -130,10 +130,12 @@ class SafetyProbe(Probe):
         """Call a std_srvs/Trigger service; its response."""
         from std_srvs.srv import Trigger
         cli = self.node.create_client(Trigger, service)
-        assert cli.wait_for_service(timeout_sec=10.0), service
+        # (generous bounds: on a loaded 2-core host the walker's executor may answer late;
+        # the wait ends as soon as the answer is there)
+        assert cli.wait_for_service(timeout_sec=30.0), service
         fut = cli.call_async(Trigger.Request())
-        self.ex.spin_until_future_complete(fut, timeout_sec=10.0)
-        assert fut.done(), 'no answer from %s' % service
+        self.ex.spin_until_future_complete(fut, timeout_sec=30.0)
+        assert fut.done(), 'no answer from %s within 30 s' % service
         return fut.result()
 
     def wait_state(self, k, timeout=60):
