@@ -263,6 +263,38 @@ def test_speed_control_claims_alone_match_the_paper(cpgwalk, tmp_path):
     assert rows['speed_s_max']['ours'] > 2 * rows['speed_s_min']['ours']
 
 
+def test_speed_edge_bisects_to_its_tolerance_and_keeps_the_last_stable_gait(monkeypatch):
+    """speed_edge (the K_h edges at full resolution; --quick leaves them out) on a stand-in
+    for the speed match: stable above K_h = 1.3, unstable down to 0.5, no gait below. The
+    edge is bracketed to the tolerance, the state handed on is the last stable one's, and
+    the reason is the bad side's."""
+    from walker_sim.paper import closed_loop_points as clp
+    from walker_sim.sweep.items import PointFailure
+    calls = []
+
+    def match(state, curve, kh, v_target):
+        calls.append((state, kh, v_target))
+        if kh < 0.5:
+            raise PointFailure('Newton stalled')
+        mu = 1.0 + 0.1 * (1.3 - kh)
+        return {'hip_stiffness': kh, 'stable': mu < 1.0, 'mu_max': mu}, 'state at %g' % kh
+    monkeypatch.setattr(clp, 'speed_matched_point', match)
+    v = {0.0: 0.2, 5.0: 0.3}
+    e = clp.speed_edge('start', 'no_delay', 5.0, 0.0, v, tol=0.01)
+    lo, hi = e['bracket']
+    assert hi < 1.3 <= lo and lo - hi <= 0.01 and e['edge'] == 0.5 * (lo + hi)
+    assert e['ok_point']['hip_stiffness'] == lo and e['ok_point']['stable']
+    assert e['mu_at_ok'] == e['ok_point']['mu_max'] < 1.0
+    assert e['bad_reason'].startswith('unstable')
+    # each midpoint starts from the last stable state and targets the interpolated speed
+    for state, kh, vt in calls:
+        assert vt == pytest.approx(0.2 + 0.02 * kh)
+        assert state == 'start' or float(state.split()[-1]) > kh
+    # a coarse tolerance stops as soon as the bracket is within it: 2.5 stable, 1.25 not
+    e = clp.speed_edge('start', 'no_delay', 5.0, 0.0, v, tol=2.0)
+    assert e['bracket'] == [2.5, 1.25] and e['ok_point']['hip_stiffness'] == 2.5
+
+
 def test_fig10_gp2_curve_comes_from_its_own_chain():
     """g_p = 2 (product gp2_kh: K_h up from the speed-matched gait at K_h = 0) joins Fig.
     10's curves and its claim reads its range and where the chain ended."""
@@ -529,9 +561,12 @@ def test_figures_6_to_10_quick_write_files_and_finite_claims(quick_cl):
             assert str(f) in d['files'] and f.stat().st_size > 0
         assert (out / ('fig%d.png' % n)).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     rows = json.loads((out / 'claims.json').read_text())['claims']
-    for key in ('fig10_kh_range_gp2', 'fig10_kh_range_gp60'):     # not in --quick
+    not_quick = {'fig10_kh_range_gp2', 'fig10_kh_range_gp60', 'kh_min_no_di',
+                 'kh_min_no_delay'}
+    for key in not_quick:                                   # not in --quick
         assert rows[key]['ours'] is None and '--quick' in rows[key]['note'], rows[key]
-    for key in set(CLOSED_LOOP_KEYS) - {'fig10_kh_range_gp2', 'fig10_kh_range_gp60'}:
+        assert rows[key]['command'] in rows[key]['note'], rows[key]
+    for key in set(CLOSED_LOOP_KEYS) - not_quick:
         v = rows[key]['ours']
         assert v is not None, (key, rows[key]['note'])
         vals = v if isinstance(v, list) else [v]

@@ -12,7 +12,7 @@ Products (point functions: :mod:`walker_sim.paper.closed_loop_points`):
 * ``speed_matched``: each curve as two chains (up and down in K_h) from its start; also
   the chain states the Fig. 6 and Fig. 10 products start from.
 * ``speed_edges``: the smallest K_h with a stable speed-matched gait, per curve whose
-  stable range ends above K_h = 0 (bisection).
+  stable range ends above K_h = 0 (bisection; not under --quick, whose rows say so).
 
 Claims: ``f_cpg``, ``f_tracks_pdw``, ``eta_min_speed_matched``, ``eta_kh61``,
 ``kh_min_no_di``, ``eta_min_no_di``, ``eta_top_no_di``, ``eta_top_no_delay``,
@@ -120,6 +120,11 @@ def _sm_finish(ctx, inputs, results):
 
 
 def _edge_items(ctx, inputs):
+    if ctx.quick:
+        # located only at full resolution: near the edge |mu|max is close to 1, so each
+        # bisection point is a slow speed match; under --quick the two bisections took
+        # more than half of the closed-loop set's time
+        return []
     sm = inputs['speed_matched']
     v = passive_v(inputs)
     items = []
@@ -366,7 +371,7 @@ def _eta_at(curve, where):
     return get
 
 
-def _kh_min(curve):
+def _kh_min(curve, key):
     def get(ctx):
         pts = _curve(ctx, curve)
         if not pts:
@@ -376,6 +381,9 @@ def _kh_min(curve):
             if pts[0]['hip_stiffness'] == 0.0:
                 return 0.0, ('a stable speed-matched gait exists down to K_h = 0, the end '
                              'of the range (|mu|max %.4f there)' % pts[0]['mu_max'])
+            if ctx.quick:
+                return None, ('not located with --quick (the bisection of the K_h edge): '
+                              'run `%s`' % claim_command(key))
             return None, 'no edge located'
         if e.get('edge') is None:
             return None, 'edge not located: %s' % e.get('bad_reason')
@@ -427,7 +435,7 @@ CLAIMS = (
                  % (N.ETA_KH61.printed, N.KH_FIG6B.printed), _SM, _eta61),
     stated_claim('kh_min_no_di', N.KH_MIN_NO_DI,
                  'without g_d, g_i: minimal K_h for stable gait %s N m/rad'
-                 % N.KH_MIN_NO_DI.printed, _SME, _kh_min('no_di')),
+                 % N.KH_MIN_NO_DI.printed, _SME, _kh_min('no_di', 'kh_min_no_di')),
     stated_claim('eta_min_no_di', N.ETA_MIN_NO_DI,
                  'without g_d, g_i: eta down to %s %% at the lowest stride length'
                  % N.ETA_MIN_NO_DI.printed, _SME, _eta_min('no_di')),
@@ -442,5 +450,5 @@ CLAIMS = (
                  % N.ETA_BOTTOM_NO_DELAY.printed, _SME, _eta_at('no_delay', 'bottom')),
     stated_claim('kh_min_no_delay', N.KH_MIN_NO_DELAY,
                  'without g_d, g_i, tau_c: minimal K_h %s N m/rad' % N.KH_MIN_NO_DELAY.printed,
-                 _SME, _kh_min('no_delay')),
+                 _SME, _kh_min('no_delay', 'kh_min_no_delay')),
 )
