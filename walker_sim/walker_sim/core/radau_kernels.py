@@ -95,6 +95,7 @@ GO_ON = 100          # not a status: what the step helpers return while the loop
 EV_SWITCH = 0        # a mode change: located, the step ends there
 EV_RECORD = 1        # located and logged when crossing in its ev_dir
 EV_TERMINAL = 2      # located and logged, and the call stops there
+EV_SWITCH_LOG = 3    # a mode change like EV_SWITCH, also logged (never stops the call)
 
 TOL_T = 1e-12        # time tolerance of a located switch [s]
 
@@ -629,7 +630,7 @@ def first_stop(mode_key, s, ncross, ev_kind, ev_dir, w):
     for c in range(ncross):
         i = w.order[c]
         newsign = -s_trial[i]
-        if ev_kind[i] == EV_SWITCH:
+        if ev_kind[i] == EV_SWITCH or ev_kind[i] == EV_SWITCH_LOG:
             s_trial[i] = newsign
             key1 = mode_key(s_trial)
             if key1 != key0:
@@ -772,6 +773,22 @@ def record_event(t, y, s, i_stop, ev_kind, maxrec, ev_t, ev_i, ev_d, ev_y, io):
 
 
 @njit(cache=True, inline='always')
+def log_switch(t, y, s, i_stop, ev_t, ev_i, ev_d, ev_y, io):
+    """Log the mode switch i_stop (kind EV_SWITCH_LOG, its new sign s[i_stop]) at (t, y)
+    as entry io[0], like :func:`record_event` but with no status: the call goes on (a
+    driver that stops at its max_records-th record counts these entries too, so it stops
+    at the first record after them)."""
+    k = io[0]
+    if k < ev_t.shape[0]:
+        ev_t[k] = t
+        ev_i[k] = i_stop
+        ev_d[k] = int(s[i_stop])
+        for i in range(y.shape[0]):
+            ev_y[k, i] = y[i]
+    io[0] = k + 1
+
+
+@njit(cache=True, inline='always')
 def take_switch(rhs, events, t, y, h, h_new, i_stop, th_stop, p, s, ev_kind, opt, fnewt,
                 eta, eta_new, zeno_k, ts, ys, hl, io, ev_t, ev_i, ev_d, ev_y, w, cnt):
     """The crossing i_stop at th_stop stops the trial step [t, t + h]: unless the Zeno
@@ -782,7 +799,7 @@ def take_switch(rhs, events, t, y, h, h_new, i_stop, th_stop, p, s, ev_kind, opt
     (the redone step is not finite; either way t, y, s are unchanged), that of
     :func:`record_event`, or GO_ON."""
     cnt[C_EVENTS] += 1
-    switch = ev_kind[i_stop] == EV_SWITCH
+    switch = ev_kind[i_stop] == EV_SWITCH or ev_kind[i_stop] == EV_SWITCH_LOG
     if switch:
         # Zeno guard: zeno_n located switches within zeno_dt means chattering contact
         ok, zeno_k = zeno_guard(t + th_stop * h, w.zeno_ring, zeno_k, opt[O_ZENO_DT])
@@ -800,6 +817,8 @@ def take_switch(rhs, events, t, y, h, h_new, i_stop, th_stop, p, s, ev_kind, opt
     rhs(t, y, p, s, w.f0)
     cnt[C_FEV] += 1
     if switch:
+        if ev_kind[i_stop] == EV_SWITCH_LOG:
+            log_switch(t, y, s, i_stop, ev_t, ev_i, ev_d, ev_y, io)
         h_event = opt[O_HEVENT]
         h = min(h_new, h_event) if (h_event > 0.0 and opt[O_FIXED] <= 0.0) else h_new
         return GO_ON, t, h, eta, zeno_k
@@ -898,7 +917,7 @@ def step_loop(rhs, jacobian, analytic, events, mode_key, t, h, eta, last_rej, y,
             return status, t, h, eta, last_rej
         last_rej = False
         h_prev = 0.0
-        if ev_kind[i_stop] == EV_SWITCH:
+        if ev_kind[i_stop] == EV_SWITCH or ev_kind[i_stop] == EV_SWITCH_LOG:
             need_jac = True
             if adapt:
                 if mem[N_MEM + i_stop] > 0.0:
@@ -955,7 +974,8 @@ def integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_end, 
 
     :param ev_kind: per switching function: EV_SWITCH (0) mode change located, EV_RECORD
         (1) located and logged when crossing in ev_dir, EV_TERMINAL (2) located, logged,
-        stops.
+        stops, EV_SWITCH_LOG (3) a mode change that is also logged (it neither stops the
+        step at a record nor ends the call: :func:`log_switch`).
     :param ev_dir: +1, -1 or 0 (both): crossing direction that records or terminates.
     :param ev_t, ev_i, ev_d, ev_y: log of recorded events (time, index, direction, state);
         io[0] is the number already in the log and is advanced.

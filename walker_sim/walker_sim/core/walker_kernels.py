@@ -10,6 +10,14 @@ Coordinates (Eq. B.1): q = [x_h, y_h, theta_r, theta_l]; x along the ground, pos
 downhill (walking direction), y perpendicular to it; theta_j is leg j's angle to the ground
 perpendicular, positive with the foot ahead of the hip (Eq. B.2:
 x_fj = x_h + l sin theta_j, y_fj = y_h - l cos theta_j).
+
+Disturbances (``core.disturbance``) enter through three entries of p: foot j's contact is
+measured from its own floor level h_j (p[P_FLOOR_R + j]): the penetration in Eq. A.1 and
+the switching function of Eq. A.2 are y_fj - h_j instead of y_fj; the fall threshold is
+p[P_FALL] above the lower of the two levels; and a horizontal force F_x (p[P_PUSH]) acts
+on the hip, added last to the x row of B.6. With h_j = F_x = 0 the arithmetic is the
+undisturbed model's to the bit (x - 0.0 and x + 0.0 are exact, the order of the other
+operations is kept).
 """
 
 import numpy as np
@@ -19,8 +27,9 @@ from walker_sim.core import radau_kernels
 from walker_sim.core.radau_kernels import EVENTS_SIG, JAC_SIG, KEY_SIG, RHS_SIG, integrate
 
 from walker_sim.core.walker_layout import (
-    OM_R, P_ALPHA, P_BX, P_BY, P_FALL, P_G, P_KH, P_KY, P_L, P_MF, P_MH, P_OMG, P_TAU_L,
-    P_TAU_R, TH_L, TH_R, VX_H, VY_H, W_GROUND, X_H, Y_H, OM_L, G_SECTION, G_FALL)
+    OM_R, P_ALPHA, P_BX, P_BY, P_FALL, P_FLOOR_L, P_FLOOR_R, P_G, P_KH, P_KY, P_L, P_MF, P_MH,
+    P_OMG, P_PUSH, P_TAU_L, P_TAU_R, TH_L, TH_R, VX_H, VY_H, W_GROUND, X_H, Y_H, OM_L,
+    G_SECTION, G_FALL)
 
 
 @njit(cache=True, inline='always')
@@ -49,7 +58,7 @@ def foot_force(y, p, s, leg, c, sn):
     vxf = y[VX_H] + l * c * om
     vyf = y[VY_H] + l * sn * om
     fx = -p[P_BX] * vxf
-    fy = -p[P_KY] * (y[Y_H] - l * c)
+    fy = -p[P_KY] * (y[Y_H] - l * c - p[P_FLOOR_R + leg])
     if s[3 * leg + 2] < 0.0:
         fy -= p[P_BY] * vyf
     return fx, fy, fx * vxf + fy * vyf
@@ -106,8 +115,9 @@ def walker_rhs_core(y, p, s, tau_r, tau_l, out, q0):
     om_r = y[OM_R]
     om_l = y[OM_L]
     # hip rows: generalized forces - dV/dq + velocity terms moved to the right-hand side
+    # the push F_x on the hip is added last (+ 0.0 when there is none: the same bits)
     r1 = (fxr + fxl + mt * g * np.sin(p[P_ALPHA])
-          + mf * l * (s_r * om_r * om_r + s_l * om_l * om_l))
+          + mf * l * (s_r * om_r * om_r + s_l * om_l * om_l)) + p[P_PUSH]
     r2 = (fyr + fyl - mt * g * np.cos(p[P_ALPHA])
           - mf * l * (c_r * om_r * om_r + c_l * om_l * om_l))
     rr = leg_rhs(y, p, 0, fxr, fyr, tau_r, c_r, s_r)
@@ -191,7 +201,7 @@ def walker_jac_core(y, p, s, tau_r, tau_l, jac, q0):
     rr = leg_rhs(y, p, 0, fxr, fyr, tau_r, c_r, s_r)
     rl = leg_rhs(y, p, 1, fxl, fyl, tau_l, c_l, s_l)
     r1 = (fxr + fxl + mt * g * np.sin(p[P_ALPHA])
-          + mf * l * (s_r * om_r * om_r + s_l * om_l * om_l))
+          + mf * l * (s_r * om_r * om_r + s_l * om_l * om_l)) + p[P_PUSH]
     r2 = (fyr + fyl - mt * g * np.cos(p[P_ALPHA])
           - mf * l * (c_r * om_r * om_r + c_l * om_l * om_l))
     m11, m22, m12, b1, b2, det, ax, ay = hip_accelerations(mt, mf, l, c_r, s_r, c_l, s_l,
@@ -262,18 +272,19 @@ def walker_jacobian(t, y, p, s, jac):
 
 @njit(EVENTS_SIG, cache=True)
 def walker_events(t, y, p, g):
-    """Switching functions: foot height, omega - omega_G and foot vertical speed per leg
-    (the three conditions of Eq. A.1 and A.2), the Poincare section theta_r - theta_l, and
-    the hip height above the fall threshold."""
+    """Switching functions: foot height above its floor level, omega - omega_G and foot
+    vertical speed per leg (the three conditions of Eq. A.1 and A.2), the Poincare section
+    theta_r - theta_l, and the hip height above the fall threshold (p[P_FALL] above the
+    lower floor level)."""
     l = p[P_L]
     for leg in range(2):
         th = y[TH_R + leg]
         om = y[OM_R + leg]
-        g[3 * leg] = y[Y_H] - l * np.cos(th)
+        g[3 * leg] = y[Y_H] - l * np.cos(th) - p[P_FLOOR_R + leg]
         g[3 * leg + 1] = om - p[P_OMG]
         g[3 * leg + 2] = y[VY_H] + l * np.sin(th) * om
     g[G_SECTION] = y[TH_R] - y[TH_L]
-    g[G_FALL] = y[Y_H] - p[P_FALL]
+    g[G_FALL] = y[Y_H] - p[P_FALL] - min(p[P_FLOOR_R], p[P_FLOOR_L])
 
 
 @njit(KEY_SIG, cache=True)

@@ -19,7 +19,8 @@ from walker_sim.core.walker_layout import (  # noqa: F401  (the model's public l
     X_H, Y_H, TH_R, TH_L, VX_H, VY_H, OM_R, OM_L, W_GROUND, W_HIP_R, W_HIP_L, E_ABS_R, E_ABS_L,
     N_DYN, N_STATE, G_YF_R, G_OM_R, G_VY_R, G_YF_L, G_OM_L, G_VY_L, G_SECTION, G_FALL,
     N_EVENTS, PARAM_FIELDS, PARAM_NAMES, N_PARAM, P_MH, P_MF, P_L, P_G, P_KY, P_BY, P_BX,
-    P_OMG, P_ALPHA, P_KH, P_TAU_R, P_TAU_L, P_FALL, EVENT_NAMES)
+    P_OMG, P_ALPHA, P_KH, P_TAU_R, P_TAU_L, P_FALL, P_FLOOR_R, P_FLOOR_L, P_PUSH, EVENT_NAMES,
+    EV_SWITCH_LOG)
 from walker_sim.core.walker_params import WalkerParams
 
 
@@ -51,7 +52,12 @@ class WalkerModel:
         use: only ``Radau(analytic_jac=True, bound=True)`` asks for it)."""
         return _kernels().walker_integrate_jac
 
-    def __init__(self, params: WalkerParams = WalkerParams(), fall_height: float = None):
+    def __init__(self, params: WalkerParams = WalkerParams(), fall_height: float = None,
+                 log_contacts: bool = False):
+        """:param log_contacts: give the feet's contact functions (foot height above its
+            floor, omega - omega_G) the integrator's EV_SWITCH_LOG kind: the same switches,
+            also written to the event log, so that heel strikes can be read off it
+            (``core.steps``). The integration is the same to the bit."""
         if not isinstance(params, WalkerParams):
             raise TypeError('params must be a WalkerParams, got %r' % (type(params),))
         k = _kernels()
@@ -63,12 +69,20 @@ class WalkerModel:
         self._energy = k.walker_energy
         self.params = params
         self.fall_height = 0.5 * params.leg_length if fall_height is None else fall_height
+        if log_contacts:
+            kind = WalkerModel.event_kind.copy()
+            kind[[G_YF_R, G_OM_R, G_YF_L, G_OM_L]] = EV_SWITCH_LOG
+            self.event_kind = kind
 
-    def param_vector(self, tau_r: float = 0.0, tau_l: float = 0.0) -> np.ndarray:
-        """The kernel's parameter vector p, with the hip inputs tau_r, tau_l [N m]."""
+    def param_vector(self, tau_r: float = 0.0, tau_l: float = 0.0, floor_r: float = 0.0,
+                     floor_l: float = 0.0, push_x: float = 0.0) -> np.ndarray:
+        """The kernel's parameter vector p, with the hip inputs tau_r, tau_l [N m], the
+        feet's floor levels floor_r, floor_l [m] and the push on the hip push_x [N]
+        (``core.disturbance``; all 0 on undisturbed ground)."""
         pr = self.params
         return np.array([getattr(pr, name) for name in PARAM_FIELDS]
-                        + [float(tau_r), float(tau_l), self.fall_height])
+                        + [float(tau_r), float(tau_l), self.fall_height, float(floor_r),
+                           float(floor_l), float(push_x)])
 
     @staticmethod
     def state(x_h=0.0, y_h=1.0, theta_r=0.0, theta_l=0.0, vx_h=0.0, vy_h=0.0, omega_r=0.0,
