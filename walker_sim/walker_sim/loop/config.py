@@ -83,6 +83,8 @@ class LoopResult:
     trace: Optional[dict] = None   # arrays t, theta_r/l, omega_r/l, M_r/l at period spacing
     stats: Optional[dict] = None
     outcome: str = 'walking'    # the watchdog's named outcome (core.gait_watchdog.Outcome)
+    steps: Optional[list] = None   # core.steps.Step per step, when asked for
+    floor_differences: Optional[list] = None   # floor-height difference per footfall [m]
 
     @property
     def last(self) -> Optional[StrideMetrics]:

@@ -19,7 +19,9 @@ import numpy as np
 
 from cpg_controller.core.cpg_core import CpgStepper, param_tuple
 from walker_sim.core import walker_model as wm
+from walker_sim.core.disturbance import Disturbance, Schedule, resync_signs
 from walker_sim.core.radau import Radau
+from walker_sim.core.steps import HeelStrikeDetector
 from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_stepper import WalkerStepper
 from walker_sim.loop.config import LoopConfig, LoopResult
@@ -29,7 +31,8 @@ from walker_sim.loop.warm_start import initial_walker_state
 
 def run_sampled(cfg: LoopConfig, duration: float, y0=None, on_stride: Callable = None,
                 trace: bool = False, reference: bool = False, batch: int = 2000,
-                until_converged: Optional[float] = None, changes=()) -> LoopResult:
+                until_converged: Optional[float] = None, changes=(),
+                disturbance: Optional[Disturbance] = None, steps: bool = False) -> LoopResult:
     """The sampled coupling for ``duration`` seconds after the warm start.
 
     :param until_converged: stop as soon as the strides agree to this relative tolerance
@@ -41,6 +44,14 @@ def run_sampled(cfg: LoopConfig, duration: float, y0=None, on_stride: Callable =
     :param reference: run period by period in Python, with :class:`CpgStepper` objects and
         one ``Radau.advance`` per period: literally the node graph's computation. The
         default runs the same arithmetic in one compiled loop (``sampled_kernels``).
+    :param disturbance: floor steps, a push or rough ground (``core.disturbance``),
+        counted in strides from the first after the loop closes. A floor level assigned at
+        a section crossing and a push starting or ending at t apply from the first control
+        period at or after that time (the period boundaries are where walker_sim can change
+        its parameters); the push lasts round(duration / h) periods.
+    :param steps: also report the steps (heel strike to heel strike, ``core.steps``) in
+        ``LoopResult.steps`` (always with a disturbance). Neither changes the strides of
+        an undisturbed run: the contact switches are logged, not moved.
     """
     h = cfg.control_period
     if y0 is None:
@@ -50,19 +61,78 @@ def run_sampled(cfg: LoopConfig, duration: float, y0=None, on_stride: Callable =
     steppers = (CpgStepper(cfg.cpg_right, h, history=cfg.history),
                 CpgStepper(cfg.cpg_left, h, history=cfg.history))
     run = LoopRun(cfg, on_stride, trace, wm.W_GROUND, until_converged)
+    dist = None
+    if disturbance is not None or steps:
+        dist = _Disturber(cfg, disturbance or Disturbance())
     if reference:
-        if changes:
-            raise ValueError('changes are supported by the compiled loop only')
+        if changes or dist is not None:
+            raise ValueError('changes and disturbances are supported by the compiled loop '
+                             'only')
         walker = WalkerStepper(cfg.start_walker, h, y0, rtol=cfg.rtol)
         _periods_python(cfg, walker, steppers, run, n_warm, n_total)
         integ = walker.integ
     else:
-        integ = Radau(WalkerModel(cfg.start_walker), rtol=cfg.rtol)
+        integ = Radau(WalkerModel(cfg.start_walker, log_contacts=dist is not None),
+                      rtol=cfg.rtol)
         integ.reset(0.0, y0, WalkerModel(cfg.start_walker).param_vector())
         todo = sorted(((int(math.ceil(t / h - 1e-9)), r, lf, w) for t, r, lf, w in changes),
                       key=lambda c: c[0])
-        _periods_compiled(cfg, integ, steppers, run, n_warm, n_total, batch, todo)
-    return run.result(integ.t, integ.stats())
+        _periods_compiled(cfg, integ, steppers, run, n_warm, n_total, batch, todo, dist)
+    result = run.result(integ.t, integ.stats())
+    if dist is not None:
+        result.steps = dist.hs.steps(since=result.t_closed)
+        result.floor_differences = list(dist.sched.differences)
+    return result
+
+
+class _Disturber:
+    """A disturbance along the sampled loop: its schedule, the heel strikes, and what
+    is due at the next period boundary."""
+
+    def __init__(self, cfg, dist):
+        self.h = cfg.control_period
+        self.sched = Schedule(dist)
+        self.hs = HeelStrikeDetector(cfg.walker.leg_length, cfg.walker.omega_ground)
+        self.floor_due = False
+
+    def events(self, run, integ, count, p) -> None:
+        """The logged events of a batch: crossings to the run, the schedule and the
+        heel-strike detector, contact switches to the detector."""
+        for te, ie, de, ye in integ.recorded_events(count):
+            if ie == wm.G_SECTION:
+                run.crossing(te, de, ye)
+                self.hs.crossing(de)
+                if self.sched.crossing(te, de, armed=run.closed):
+                    self.floor_due = True
+            else:
+                self.hs.contact(te, ie, de, ye, p)
+
+    def push_periods(self):
+        """(k_on, k_off): the push acts over periods k_on <= k < k_off, k_on the first at
+        or after t_on, k_off - k_on = round(duration / h) (at least 1); None before the
+        push is placed."""
+        w = self.sched.push_window
+        if w is None:
+            return None
+        k_on = int(math.ceil(w[0] / self.h - 1e-9))
+        return k_on, k_on + max(1, int(round(self.sched.dist.push_duration / self.h)))
+
+    def period(self, k: int) -> int:
+        """The first period after k at which the push switches (a batch ends there)."""
+        kk = self.push_periods()
+        for edge in (kk or ()):
+            if edge > k:
+                return edge
+        return 2 ** 62
+
+    def apply(self, integ, p, k: int) -> None:
+        """Write the floor levels and the push due at period k into p."""
+        kk = self.push_periods()
+        on = kk is not None and kk[0] <= k < kk[1]
+        self.sched.write(p, self.sched.dist.push if on else 0.0)
+        if self.floor_due:
+            resync_signs(integ.model.events, integ.t, integ.y, p, integ.s)
+            self.floor_due = False
 
 
 def _periods_python(cfg, walker, steppers, run, n_warm, n_total):
@@ -127,9 +197,11 @@ def _apply_changes(cfg, run, cpgs, changes, kk, walker):
     return walker, p
 
 
-def _periods_compiled(cfg, integ, steppers, run, n_warm, n_total, batch, changes=()):
+def _periods_compiled(cfg, integ, steppers, run, n_warm, n_total, batch, changes=(),
+                      dist=None):
     """The same periods in ``sampled_kernels.run_periods``, ``batch`` periods per call;
-    back in Python only for crossings, scheduled changes, closing and the trace."""
+    back in Python only for crossings, scheduled changes, closing, the trace and (with a
+    disturbance, ``dist``) after each period holding a section crossing."""
     from walker_sim.loop import sampled_kernels as sk
     h = cfg.control_period
     cpgs = _CompiledCpgs(steppers)
@@ -153,19 +225,25 @@ def _periods_compiled(cfg, integ, steppers, run, n_warm, n_total, batch, changes
         k1 = min(kk + batch, n_total if closed else n_warm)
         if changes:
             k1 = min(k1, max(changes[0][0], kk + 1))
+        if dist is not None:
+            dist.apply(integ, p, kk)
+            k1 = min(k1, max(dist.period(kk), kk + 1))
         if run.trace is not None:
             tr = np.full((k1 - kk, 7), np.nan)
         io[0] = 0
         tv, y, p, s, atol, ev_kind, ev_dir = integ.kernel_args(p)
         sk.run_periods(model.rhs, model.events, model.mode_key, tv, y, p, s, atol, ev_kind,
                        ev_dir, *integ.log_args(), io, *cpgs.args(), kk, k1, h, closed,
-                       cfg.hip_moment_sign, tr, kk, out)
+                       cfg.hip_moment_sign, tr, kk, out, -1 if dist is None else wm.G_SECTION)
         n_done = int(out[0]) - kk
         kk = int(out[0])
         if run.trace is not None:
             for row in tr[:n_done]:
                 run.record(*row)
-        for te, _, de, ye in integ.recorded_events(int(io[0]), wm.G_SECTION):
-            run.crossing(te, de, ye)
+        if dist is not None:
+            dist.events(run, integ, int(io[0]), p)
+        else:
+            for te, _, de, ye in integ.recorded_events(int(io[0]), wm.G_SECTION):
+                run.crossing(te, de, ye)
         if not run.status(int(out[1]), integ.t, integ.y, integ.s):
             break

@@ -44,6 +44,15 @@ def cpg_emit(cx, cprev, cfirst, cprm, leg, th, om, h):
     return moment(cx[leg, U_F], cx[leg, U_E], cprm[leg, K_EE], cprm[leg, K_EF])
 
 
+@njit(cache=True)
+def _logged(ev_i, n0, n1, index):
+    """True when entries n0 .. n1-1 of the event log hold switching function index."""
+    for j in range(n0, min(n1, ev_i.shape[0])):
+        if ev_i[j] == index:
+            return True
+    return False
+
+
 I8A = types.int64[::1]
 F8M = types.float64[:, ::1]
 
@@ -53,13 +62,15 @@ F8M = types.float64[:, ::1]
 @njit(types.void(RHS_T, EVENTS_T, KEY_T, F8A, F8A, F8A, F8A, F8A, I8A, I8A, F8A, F8A, I8A,
                  F8A, I8A, I8A, F8M, I8A, F8M, F8M, I8A, F8M, F8M, types.int64, types.int64,
                  types.int64, types.float64, types.boolean, types.float64, F8M, types.int64,
-                 I8A), cache=True)
+                 I8A, types.int64), cache=True)
 def run_periods(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, opt, mem, cnt,
                 ev_t, ev_i, ev_d, ev_y, io, cx, cprev, cfirst, cprm, ring, n_delay, k0, k1,
-                h, closed, sign, tr, tr_k0, out):
+                h, closed, sign, tr, tr_k0, out, stop_index):
     """Periods k0 .. k1-1: CPG samples, commands (ring[leg, j % (N+1)] holds period j's),
-    walker integration over [k h, (k+1) h). Stops early on a non-zero integrator status or
-    when the event log is nearly full; out = [next k, status]."""
+    walker integration over [k h, (k+1) h). Stops early on a non-zero integrator status,
+    when the event log is nearly full, or (stop_index >= 0) after a period in which switching
+    function stop_index was logged (a disturbance changes p at the next period);
+    out = [next k, status]."""
     ts = np.zeros(0)
     ys = np.zeros((0, y.shape[0]))
     hl = np.zeros((0, 1))
@@ -85,10 +96,13 @@ def run_periods(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, opt, 
         if closed:
             p[P_TAU_R] = sign * m_r
             p[P_TAU_L] = sign * m_l
+        n0 = io[0]
         status = integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir,
                            (k + 1) * h, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io)
         k += 1
         if status != ST_DONE or io[0] > ev_t.shape[0] - 64:
+            break
+        if stop_index >= 0 and _logged(ev_i, n0, io[0], stop_index):
             break
     out[0] = k
     out[1] = status

@@ -11,6 +11,7 @@ import time
 
 from cpg_controller.core.cpg_params import CpgParams
 from cpgwalk_common import exit_codes
+from walker_sim.cli import disturbance_options
 from walker_sim.cli.commands.common import write_plot
 from walker_sim.arg_types import finite_float, float_in, positive
 from walker_sim.cli.validators import usage_error, walker_params, writable_file
@@ -53,7 +54,11 @@ def add_parser(sub):
                    help='open-loop warm start on the passive slope [s], >= 0, a whole '
                         'number of control periods (default 20; 0: cold start)')
     _add_solver_arguments(p)
-    p.add_argument('--json', action='store_true', help='print one JSON object')
+    disturbance_options.add_arguments(p, 'the first after the loop closes; sampled '
+                                      'coupling: a level or a push applies from the first '
+                                      'control period at or after its time')
+    p.add_argument('--json', action='store_true', help='print one JSON object (with '
+                   '`steps`, heel strike to heel strike, for the sampled coupling)')
     p.set_defaults(func=run)
 
 
@@ -93,6 +98,11 @@ def _add_solver_arguments(p):
 def run(args):
     """The CPG-driven walker offline: warm start, then the closed loop for --duration."""
     walker, cpg, cfg = _config(args)
+    dist = disturbance_options.disturbance(args, walker.leg_length)
+    if dist.active and (args.fixed_point or cfg.coupling != 'sampled'):
+        usage_error('the disturbance options (--step, --push, --rough) need the sampled '
+                    'coupling without --fixed-point (for now)')
+    args.disturbance = dist
     if args.fixed_point:
         return _fixed_point(args, cfg)
     for flag, given in (('--history-spacing', args.history_spacing is not None),
@@ -148,11 +158,19 @@ def _transient(args, walker, cpg, cfg):
               'u0 %g, tau_c %g s; warm start: %g s open loop from the %s'
               % (cfg.coupling, cfg.control_period, walker.slope, walker.hip_stiffness,
                  cpg.g_p, cpg.u0, cpg.tau_c, cfg.warmup, desc), flush=True)
+    extra = {}
+    if cfg.coupling == 'sampled' and (args.json or args.disturbance.active):
+        extra = {'steps': True, 'disturbance': args.disturbance}
     res = cl.run(cfg, args.duration, y0=y0, trace=bool(args.plot),
                  on_stride=None if args.json else _print_loop_stride,
-                 until_converged=args.until_converged)
+                 until_converged=args.until_converged, **extra)
     wall = time.perf_counter() - t0
     d = transient_result(cfg, walker, cpg, res, wall)
+    if res.steps is not None:
+        d['steps'] = [s.as_dict() for s in res.steps]
+    if args.disturbance.active:
+        d['disturbance'] = args.disturbance.as_dict()
+        d['floor_differences'] = res.floor_differences
     if args.plot:
         d['plot'] = args.plot   # the file it is written to next
     # the results first: a plot that fails to write must not lose them

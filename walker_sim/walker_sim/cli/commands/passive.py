@@ -5,6 +5,7 @@ import sys
 import time
 
 from cpgwalk_common import exit_codes
+from walker_sim.cli import disturbance_options
 from walker_sim.cli.commands.common import print_stride, write_plot
 from walker_sim.arg_types import finite_float, int_at_least
 from walker_sim.cli.validators import walker_params, writable_file
@@ -26,20 +27,30 @@ def add_parser(sub):
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--transient', action='store_true',
                    help='with --json: include the per-stride transient list')
+    disturbance_options.add_arguments(p, 'the first stride on the gait found; with a '
+                                      'disturbance, --strides strides are walked from the '
+                                      'gait with it')
     p.set_defaults(func=run)
 
 
 def run(args):
     from walker_sim.loop import passive_gait
     params = walker_params(args)
+    dist = disturbance_options.disturbance(args, params.leg_length)
     t0 = time.perf_counter()
     res = passive_gait.find_passive_gait(params, max_strides=args.strides,
                                          on_stride=None if args.json else print_stride,
                                          sample_dt=0.002 if args.plot else None)
+    dw = _disturbed_walk(res, params, dist, args.strides)
     wall = time.perf_counter() - t0
     d = res.as_dict()
     d.update({'slope': params.slope, 'hip_stiffness': params.hip_stiffness,
               'pendulum_frequency': params.pendulum_frequency(), 'wall_seconds': wall})
+    if dw is not None:
+        d['steps'] = [s.as_dict() for s in dw.steps]
+        if dist.active:
+            d['disturbance'] = dist.as_dict()
+            d['disturbed'] = dw.as_dict()
     plot = args.plot if args.plot and res.samples is not None else None
     if plot:
         d['plot'] = plot        # the file it is written to next
@@ -50,7 +61,11 @@ def run(args):
         print(json.dumps(d, default=json_default), flush=True)
     else:
         _print_result(res, d, params)
+        if dist.active and dw is not None:
+            _print_disturbed(dw)
     code = exit_codes.OK if res.walks else exit_codes.NO_GAIT
+    if dist.active and (dw is None or not dw.walks):
+        code = exit_codes.NO_GAIT
     if plot:
         failed = _plot(plot, res, params)
         if failed:
@@ -58,6 +73,25 @@ def run(args):
         if not args.json:
             print('plot written to %s' % plot)
     return code
+
+
+def _disturbed_walk(res, params, dist, strides):
+    """The walk from the gait found under the disturbance (``strides`` strides), or two
+    strides of the gait itself for its steps; None without a gait."""
+    from walker_sim.loop import disturbed, stride_map
+    g = res.gait
+    if g is None:
+        return None
+    n = strides if dist.active else 2
+    return disturbed.walk(params, stride_map.full_state(g.z), n, dist, period_hint=g.T)
+
+
+def _print_disturbed(dw):
+    print('disturbed walk from the gait: %d strides, %s'
+          % (len(dw.strides), 'walks' if dw.walks else dw.reason))
+    for st in dw.strides[:12]:
+        print('  stride %3d  T = %.5f s  S = %.5f m' % (st.index, st.T, st.S))
+    sys.stdout.flush()
 
 
 def _print_result(res, d, params):

@@ -1,0 +1,63 @@
+"""The disturbance options `cpgwalk passive` and `cpgwalk closed-loop` share: a floor step,
+a push, rough ground (``core.disturbance``), checked where they are typed."""
+
+from walker_sim.arg_types import float_in, int_at_least
+from walker_sim.core import disturbance as dm
+from walker_sim.cli.validators import usage_error
+
+#: default stride of a step or a push: two undisturbed strides first
+DEFAULT_AT_STRIDE = 2
+
+
+def add_arguments(p, what: str) -> None:
+    """--step, --step-at-stride, --push, --push-duration, --push-at-stride, --push-phase,
+    --rough, --seed; ``what`` says where stride 0 is ('the first stride on the gait')."""
+    g = p.add_argument_group('disturbances (strides counted from %s)' % what)
+    g.add_argument('--step', type=float_in('--step', '|D| <= %g m (one leg length)'
+                                           % dm.MAX_STEP, lambda v: abs(v) <= dm.MAX_STEP),
+                   default=0.0, metavar='D',
+                   help='a step in the floor of D [m] perpendicular to the slope, negative '
+                        'down: the footfall assigned at the --step-at-stride stride\'s '
+                        'section crossing (the swing foot, mid-swing) and all after it are '
+                        'D above the level before (default 0: none)')
+    g.add_argument('--step-at-stride', type=int_at_least('--step-at-stride', 0),
+                   default=DEFAULT_AT_STRIDE, metavar='N',
+                   help='the stride of the step (default %d)' % DEFAULT_AT_STRIDE)
+    g.add_argument('--push', type=float_in('--push', '|F| <= %g N' % dm.MAX_PUSH,
+                                           lambda v: abs(v) <= dm.MAX_PUSH),
+                   default=0.0, metavar='F',
+                   help='a horizontal force F [N] on the hip, along the walking direction '
+                        '(negative: backwards) (default 0: none)')
+    g.add_argument('--push-duration', type=float_in('--push-duration', '0 < S <= 10 s',
+                                                    lambda v: 0.0 < v <= 10.0),
+                   default=0.1, metavar='S', help='how long the push lasts [s] (default 0.1)')
+    g.add_argument('--push-at-stride', type=int_at_least('--push-at-stride', 0),
+                   default=DEFAULT_AT_STRIDE, metavar='N',
+                   help='the stride in which the push starts (default %d)' % DEFAULT_AT_STRIDE)
+    g.add_argument('--push-phase', type=float_in('--push-phase', '0 <= P < 1',
+                                                 lambda v: 0.0 <= v < 1.0),
+                   default=0.0, metavar='P',
+                   help='when the push starts: P times the previous stride\'s period after '
+                        'the stride\'s section crossing, 0 <= P < 1 (default 0)')
+    g.add_argument('--rough', type=float_in('--rough', '0 <= SIGMA <= %g m' % dm.MAX_ROUGH,
+                                            lambda v: 0.0 <= v <= dm.MAX_ROUGH),
+                   default=0.0, metavar='SIGMA',
+                   help='rough ground: each footfall SIGMA [m] (standard deviation, i.i.d. '
+                        'normal) above or below the previous one (default 0: level)')
+    g.add_argument('--seed', type=int_at_least('--seed', 0), default=0, metavar='N',
+                   help='seed of the rough ground (default 0)')
+
+
+def disturbance(args, leg_length: float) -> dm.Disturbance:
+    """The Disturbance of the arguments; a step beyond the leg length is a usage error."""
+    if abs(args.step) > leg_length:
+        usage_error('--step = %g is out of range; allowed: |D| <= %g m (the leg length)'
+                    % (args.step, leg_length))
+    try:
+        return dm.Disturbance(step=args.step, step_at_stride=args.step_at_stride,
+                              push=args.push, push_duration=args.push_duration,
+                              push_at_stride=args.push_at_stride, push_phase=args.push_phase,
+                              rough=args.rough, seed=args.seed)
+    except ValueError as e:       # not reachable through the typed options; kept one line
+        usage_error(e)
+
