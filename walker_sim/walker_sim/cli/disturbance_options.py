@@ -48,6 +48,17 @@ def add_arguments(p, what: str) -> None:
                    help='seed of the rough ground (default 0)')
 
 
+def add_metric_arguments(p, gait: str) -> None:
+    """--gsn; ``gait`` says which gait it is computed at."""
+    g = p.add_argument_group('robustness metrics')
+    g.add_argument('--gsn', action='store_true',
+                   help='the Gait Sensitivity Norm of %s: the standard deviation of the '
+                        'step time, the stride length and the speed per metre of '
+                        'floor-height difference per footfall (i.i.d. rough ground, '
+                        'sigma -> 0), from the linearised stride map and a discrete '
+                        'Lyapunov equation; --json adds `gsn`' % gait)
+
+
 def disturbance(args, leg_length: float) -> dm.Disturbance:
     """The Disturbance of the arguments; a step beyond the leg length is a usage error."""
     if abs(args.step) > leg_length:

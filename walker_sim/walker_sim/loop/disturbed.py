@@ -12,7 +12,7 @@ autonomous): at the start (upward crossing) the stance (left) foot is on level 0
 right foot's next footfall is assigned level e_1; at the downward crossing the left foot's
 is assigned e_1 + e_2; at the end the state's y_h is measured from that level again. It
 returns the stride's end state and its events (heel strikes, crossings), which the Gait
-Sensitivity Norm differentiates (``loop.robustness``).
+Sensitivity Norm differentiates (``loop.gait_sensitivity``).
 """
 
 import dataclasses
@@ -144,14 +144,15 @@ def _stride(index, t0, y0, t1, y1, half) -> Stride:
 @dataclasses.dataclass
 class MapStride:
     """One stride of :class:`DisturbedStrideMap`: the end state (relative to the stance
-    level), the section crossings' times, and the heel strikes (t, x_foot) of the right
-    and the left foot."""
+    level), the section crossings' times, the heel strikes (t, x_foot) of the right and
+    the left foot, and the hip's advance S (x_h at the end; it starts at 0)."""
 
     z_end: np.ndarray
     T: float
     T1: float
     strike_r: tuple
     strike_l: tuple
+    S: float = float('nan')
 
 
 class DisturbedStrideMap:
@@ -190,5 +191,5 @@ class DisturbedStrideMap:
             raise stride_map.GaitError('the disturbed stride has no two heel strikes')
         z1 = stride_map.reduce_state(ye)
         z1[0] -= e1 + e2
-        return MapStride(z1, t, t_half, strikes[0], strikes[1])
+        return MapStride(z1, t, t_half, strikes[0], strikes[1], float(ye[wm.X_H]))
 

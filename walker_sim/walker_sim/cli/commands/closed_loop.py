@@ -13,6 +13,7 @@ from cpg_controller.core.cpg_params import CpgParams
 from cpgwalk_common import exit_codes
 from walker_sim.cli import disturbance_options
 from walker_sim.cli.commands.common import write_plot
+from walker_sim.cli.commands.passive import print_gsn
 from walker_sim.arg_types import finite_float, float_in, positive
 from walker_sim.cli.validators import usage_error, walker_params, writable_file
 from walker_sim.json_util import json_default, json_safe
@@ -57,6 +58,9 @@ def add_parser(sub):
     disturbance_options.add_arguments(p, 'the first after the loop closes; sampled '
                                       'coupling: a level or a push applies from the first '
                                       'control period at or after its time')
+    disturbance_options.add_metric_arguments(
+        p, 'the gait as a fixed point of the continuous coupling\'s stride map (found as '
+        '--fixed-point does, also without it)')
     p.add_argument('--json', action='store_true', help='print one JSON object (with '
                    '`steps`, heel strike to heel strike, for the sampled coupling)')
     p.set_defaults(func=run)
@@ -171,6 +175,8 @@ def _transient(args, walker, cpg, cfg):
     if args.disturbance.active:
         d['disturbance'] = args.disturbance.as_dict()
         d['floor_differences'] = res.floor_differences
+    if args.gsn:
+        d['gsn'] = _gsn(cfg)
     if args.plot:
         d['plot'] = args.plot   # the file it is written to next
     # the results first: a plot that fails to write must not lose them
@@ -178,6 +184,8 @@ def _transient(args, walker, cpg, cfg):
         print(json.dumps(json_safe(d), default=json_default), flush=True)
     else:
         _print_transient(res, wall)
+        if args.gsn:
+            print_gsn(d['gsn'])
     code = exit_codes.OK if res.walks else exit_codes.NO_GAIT
     if args.plot:
         failed = _plot(args.plot, cfg, walker, cpg, res)
@@ -263,15 +271,19 @@ def _fixed_point(args, cfg):
     walks = res is not None and res.stable
     if res is not None and not res.stable:
         reason = 'the fixed point is unstable (largest |mu| = %.4f)' % res.abs_multipliers[0]
+    d = fixed_point_result(cfg, res, walks, reason, seconds, wall)
+    if args.gsn:
+        d['gsn'] = _gsn(cfg, res, args.history_spacing, rtol)
     if args.json:
-        print(json.dumps(json_safe(fixed_point_result(cfg, res, walks, reason, seconds,
-                                                      wall)), default=json_default))
+        print(json.dumps(json_safe(d), default=json_default))
     else:
         _print_fixed_point(res, wall)
         if not walks:
             print('no gait: %s' % reason)
             if res is None:
                 print('%.1f s simulated in %.2f s wall' % (seconds, wall))
+        if args.gsn:
+            print_gsn(d['gsn'])
     return exit_codes.OK if walks else exit_codes.NO_GAIT
 
 
@@ -308,3 +320,22 @@ def _print_fixed_point(res, wall):
                          res.newton_iterations, res.jacobians))
     print('%.1f s simulated (%.1f s of them the start transient) in %.2f s wall'
           % (res.seconds_simulated, res.seconds_start, wall))
+
+
+def _gsn(cfg, res=None, spacing=None, rtol=None) -> dict:
+    """The GSN of the continuous coupling's fixed point ``res`` (found here when None), or
+    why there is none."""
+    from walker_sim.loop import coupled_fixed_point as fp
+    from walker_sim.loop import gait_sensitivity
+    if res is None:
+        try:
+            res = fp.closed_loop_fixed_point(cfg)
+        except fp.GaitError as e:
+            return {'reason': 'no fixed point: %s' % e}
+    if not res.stable:
+        return {'reason': 'the fixed point is unstable'}
+    try:
+        return gait_sensitivity.coupled_gsn(cfg, res.z, spacing, rtol,
+                                            res.interpolation).as_dict()
+    except fp.GaitError as e:
+        return {'reason': 'the stride map failed near the fixed point: %s' % e}

@@ -30,6 +30,7 @@ def add_parser(sub):
     disturbance_options.add_arguments(p, 'the first stride on the gait found; with a '
                                       'disturbance, --strides strides are walked from the '
                                       'gait with it')
+    disturbance_options.add_metric_arguments(p, 'the gait found (period 1 only)')
     p.set_defaults(func=run)
 
 
@@ -51,6 +52,8 @@ def run(args):
         if dist.active:
             d['disturbance'] = dist.as_dict()
             d['disturbed'] = dw.as_dict()
+    if args.gsn:
+        d['gsn'] = _gsn(res, params)
     plot = args.plot if args.plot and res.samples is not None else None
     if plot:
         d['plot'] = plot        # the file it is written to next
@@ -63,6 +66,8 @@ def run(args):
         _print_result(res, d, params)
         if dist.active and dw is not None:
             _print_disturbed(dw)
+        if args.gsn:
+            print_gsn(d['gsn'])
     code = exit_codes.OK if res.walks else exit_codes.NO_GAIT
     if dist.active and (dw is None or not dw.walks):
         code = exit_codes.NO_GAIT
@@ -84,6 +89,26 @@ def _disturbed_walk(res, params, dist, strides):
         return None
     n = strides if dist.active else 2
     return disturbed.walk(params, stride_map.full_state(g.z), n, dist, period_hint=g.T)
+
+
+def _gsn(res, params) -> dict:
+    """The GSN of the gait found (``loop.gait_sensitivity``), or why there is none."""
+    from walker_sim.loop import gait_sensitivity
+    g = res.gait
+    if g is None or g.period != 1:
+        return {'reason': 'no gait' if g is None else
+                'the GSN needs a period-1 gait (period %d)' % g.period}
+    return gait_sensitivity.passive_gsn(params, g.z).as_dict()
+
+
+def print_gsn(d) -> None:
+    """The text form of a `gsn` object."""
+    if d.get('step_time') is None:
+        print('Gait Sensitivity Norm: none (%s)' % d.get('reason', 'the gait is not stable'))
+        return
+    print('Gait Sensitivity Norm (per metre of floor-height difference per footfall): '
+          'step time %.4g s/m, stride length %.4g m/m, speed %.4g (m/s)/m'
+          % (d['step_time'], d['stride_length'], d['speed']), flush=True)
 
 
 def _print_disturbed(dw):
