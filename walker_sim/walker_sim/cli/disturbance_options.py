@@ -3,6 +3,7 @@ a push, rough ground (``core.disturbance``), checked where they are typed."""
 
 from walker_sim.arg_types import float_in, int_at_least
 from walker_sim.core import disturbance as dm
+from walker_sim.loop import limits
 from walker_sim.cli.validators import usage_error
 
 #: default stride of a step or a push: two undisturbed strides first
@@ -48,8 +49,9 @@ def add_arguments(p, what: str) -> None:
                    help='seed of the rough ground (default 0)')
 
 
-def add_metric_arguments(p, gait: str) -> None:
-    """--gsn; ``gait`` says which gait it is computed at."""
+def add_metric_arguments(p, gait: str, extra: str = '') -> None:
+    """--gsn, --limit, --limit-strides; ``gait`` says which gait the GSN is computed at,
+    ``extra`` what else survival needs."""
     g = p.add_argument_group('robustness metrics')
     g.add_argument('--gsn', action='store_true',
                    help='the Gait Sensitivity Norm of %s: the standard deviation of the '
@@ -57,6 +59,30 @@ def add_metric_arguments(p, gait: str) -> None:
                         'floor-height difference per footfall (i.i.d. rough ground, '
                         'sigma -> 0), from the linearised stride map and a discrete '
                         'Lyapunov equation; --json adds `gsn`' % gait)
+    g.add_argument('--limit', choices=limits.KINDS, default=None,
+                   help='bisect the largest step down or up [m] (to 0.1 mm) or push '
+                        'forward or backward [N] (to 1 %%%%) that the gait survives, placed '
+                        'as --step-at-stride, --push-at-stride, --push-phase and '
+                        '--push-duration place it: sizes 1 mm (1 N), doubled until one is '
+                        'not survived, then bisection of that bracket (the edge of the '
+                        'survived sizes connected to zero: survival is not monotone); '
+                        'survived = no fall or stall within --limit-strides strides after '
+                        'the disturbance\'s stride%s; --json adds `limit` and '
+                        '`limit_bracket`' % extra)
+    g.add_argument('--limit-strides', type=int_at_least('--limit-strides', 1),
+                   default=limits.STRIDES_AFTER, metavar='K',
+                   help='strides after the disturbance\'s stride that --limit\'s walks '
+                        'must survive (default %d)' % limits.STRIDES_AFTER)
+
+
+def limit_placement(args, dist: dm.Disturbance) -> dm.Disturbance:
+    """The placement of --limit's disturbance; a magnitude given with it is a usage
+    error."""
+    if dist.active:
+        usage_error('--limit %s bisects the size itself: leave --step, --push and --rough '
+                    'at 0 (given: step %g, push %g, rough %g)'
+                    % (args.limit, dist.step, dist.push, dist.rough))
+    return dist
 
 
 def disturbance(args, leg_length: float) -> dm.Disturbance:

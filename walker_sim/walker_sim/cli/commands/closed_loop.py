@@ -13,7 +13,7 @@ from cpg_controller.core.cpg_params import CpgParams
 from cpgwalk_common import exit_codes
 from walker_sim.cli import disturbance_options
 from walker_sim.cli.commands.common import write_plot
-from walker_sim.cli.commands.passive import print_gsn
+from walker_sim.cli.commands.passive import add_limit, print_gsn, print_limit
 from walker_sim.arg_types import finite_float, float_in, positive
 from walker_sim.cli.validators import usage_error, walker_params, writable_file
 from walker_sim.json_util import json_default, json_safe
@@ -60,7 +60,8 @@ def add_parser(sub):
                                       'control period at or after its time')
     disturbance_options.add_metric_arguments(
         p, 'the gait as a fixed point of the continuous coupling\'s stride map (found as '
-        '--fixed-point does, also without it)')
+        '--fixed-point does, also without it)', ' and walks for the whole --duration '
+        '(sampled coupling, from the warm start; --duration must cover them)')
     p.add_argument('--json', action='store_true', help='print one JSON object (with '
                    '`steps`, heel strike to heel strike, for the sampled coupling)')
     p.set_defaults(func=run)
@@ -107,6 +108,10 @@ def run(args):
         usage_error('the disturbance options (--step, --push, --rough) need the sampled '
                     'coupling without --fixed-point (for now)')
     args.disturbance = dist
+    if args.limit:
+        disturbance_options.limit_placement(args, dist)
+        if args.fixed_point or cfg.coupling != 'sampled':
+            usage_error('--limit needs the sampled coupling without --fixed-point (for now)')
     if args.fixed_point:
         return _fixed_point(args, cfg)
     for flag, given in (('--history-spacing', args.history_spacing is not None),
@@ -177,6 +182,8 @@ def _transient(args, walker, cpg, cfg):
         d['floor_differences'] = res.floor_differences
     if args.gsn:
         d['gsn'] = _gsn(cfg)
+    if args.limit:
+        _limit(args, cfg, res, d)
     if args.plot:
         d['plot'] = args.plot   # the file it is written to next
     # the results first: a plot that fails to write must not lose them
@@ -186,6 +193,8 @@ def _transient(args, walker, cpg, cfg):
         _print_transient(res, wall)
         if args.gsn:
             print_gsn(d['gsn'])
+        if 'limit' in d:
+            print_limit(d)
     code = exit_codes.OK if res.walks else exit_codes.NO_GAIT
     if args.plot:
         failed = _plot(args.plot, cfg, walker, cpg, res)
@@ -339,3 +348,18 @@ def _gsn(cfg, res=None, spacing=None, rtol=None) -> dict:
                                             res.interpolation).as_dict()
     except fp.GaitError as e:
         return {'reason': 'the stride map failed near the fixed point: %s' % e}
+
+
+def _limit(args, cfg, res, d) -> None:
+    """--limit on the sampled loop: the run ``res`` (undisturbed) is the reference."""
+    from walker_sim.loop import limits
+    if not res.walks:
+        d['limit'] = None
+        d['limit_reason'] = 'the undisturbed run does not walk: %s' % res.reason
+        return
+    try:
+        trial = limits.sampled_trial(cfg, args.duration, res, args.limit, args.disturbance,
+                                     args.limit_strides)
+    except ValueError as e:
+        usage_error(e)
+    add_limit(d, limits.bisect_limit(args.limit, trial))

@@ -30,7 +30,8 @@ def add_parser(sub):
     disturbance_options.add_arguments(p, 'the first stride on the gait found; with a '
                                       'disturbance, --strides strides are walked from the '
                                       'gait with it')
-    disturbance_options.add_metric_arguments(p, 'the gait found (period 1 only)')
+    disturbance_options.add_metric_arguments(
+        p, 'the gait found (period 1 only)', ' (walked from the gait found)')
     p.set_defaults(func=run)
 
 
@@ -38,6 +39,8 @@ def run(args):
     from walker_sim.loop import passive_gait
     params = walker_params(args)
     dist = disturbance_options.disturbance(args, params.leg_length)
+    if args.limit:
+        disturbance_options.limit_placement(args, dist)
     t0 = time.perf_counter()
     res = passive_gait.find_passive_gait(params, max_strides=args.strides,
                                          on_stride=None if args.json else print_stride,
@@ -54,6 +57,11 @@ def run(args):
             d['disturbed'] = dw.as_dict()
     if args.gsn:
         d['gsn'] = _gsn(res, params)
+    if args.limit and res.gait is not None:
+        from walker_sim.loop import limits
+        lim = limits.bisect_limit(args.limit, limits.passive_trial(
+            params, res.gait, args.limit, dist, args.limit_strides))
+        add_limit(d, lim)
     plot = args.plot if args.plot and res.samples is not None else None
     if plot:
         d['plot'] = plot        # the file it is written to next
@@ -68,6 +76,8 @@ def run(args):
             _print_disturbed(dw)
         if args.gsn:
             print_gsn(d['gsn'])
+        if 'limit' in d:
+            print_limit(d)
     code = exit_codes.OK if res.walks else exit_codes.NO_GAIT
     if dist.active and (dw is None or not dw.walks):
         code = exit_codes.NO_GAIT
@@ -99,6 +109,23 @@ def _gsn(res, params) -> dict:
         return {'reason': 'no gait' if g is None else
                 'the GSN needs a period-1 gait (period %d)' % g.period}
     return gait_sensitivity.passive_gsn(params, g.z).as_dict()
+
+
+def add_limit(d, lim) -> None:
+    """--limit's keys of --json: `limit` [m or N], `limit_bracket`, `limit_trials`."""
+    d['limit'] = lim.limit
+    d['limit_kind'] = lim.kind
+    d['limit_unit'] = lim.unit
+    d['limit_bracket'] = list(lim.bracket)
+    d['limit_trials'] = lim.as_dict()['trials']
+
+
+def print_limit(d) -> None:
+    lo, hi = d['limit_bracket']
+    print('limit %s: %.6g %s survived; %s (%d walks)'
+          % (d['limit_kind'], d['limit'], d['limit_unit'],
+             'no failure up to the largest allowed size' if hi is None else
+             '%.6g %s not' % (hi, d['limit_unit']), len(d['limit_trials'])), flush=True)
 
 
 def print_gsn(d) -> None:
