@@ -156,7 +156,9 @@ def test_a_deep_step_down_is_a_fall_relative_to_the_new_floor():
     (['closed-loop', '--push', 'inf'], '--push = inf is not finite'),
     (['closed-loop', '--step-at-stride', '-1'], '--step-at-stride = -1 is out of range'),
     (['closed-loop', '--seed', 'x'], "--seed = 'x' is not an integer"),
-    (['closed-loop', '--step', '0.01', '--fixed-point'], 'need the sampled coupling'),
+    (['closed-loop', '--step', '0.01', '--fixed-point'], 'do not combine with --fixed-point'),
+    (['closed-loop', '--step', '0.01', '--coupling', 'continuous', '--plot', 'x.png'],
+     '--plot with a disturbance needs the sampled coupling'),
 ])
 def test_bad_disturbances_exit_2_with_one_line(capsys, args, message):
     code, out, err = cli(capsys, *args)
@@ -177,3 +179,28 @@ def test_the_sampled_loop_logs_steps_without_moving_a_stride_and_takes_a_step():
     assert down.walks and down.floor_differences[:4] == [0.0, 0.0, -0.002, 0.0]
     assert [s.as_dict() for s in down.strides[:1]] == [s.as_dict() for s in plain.strides[:1]]
     assert down.strides[2].T != plain.strides[2].T
+
+
+def test_the_continuous_coupling_takes_a_step_and_a_push_as_the_sampled_loop_does():
+    """The continuous coupling under a disturbance (loop.continuous_disturbed): without
+    one it is the plain continuous run to 1e-6 s per stride (rtol 1e-8; it stops at every
+    crossing); a -3 mm step and a 1 N push move the strides as in the sampled loop, to
+    2 % (the sampled loop applies them at the next control period, its gait is O(h) off)."""
+    import dataclasses
+    from walker_sim.loop import closed_loop as cl
+    cfg = cl.LoopConfig(warmup=4.0)
+    cc = dataclasses.replace(cfg, coupling='continuous')
+    plain = cl.run(cc, 3.0)
+    zero = cl.run(cc, 3.0, disturbance=Disturbance())
+    assert max(abs(a.T - b.T) for a, b in zip(plain.strides, zero.strides)) < 1e-6
+    assert len(zero.steps) >= 2 * len(zero.strides) - 1
+    sampled = cl.run(cfg, 3.0)
+    for d in (Disturbance(step=-0.003, step_at_stride=2),
+              Disturbance(push=1.0, push_phase=0.5, push_at_stride=2)):
+        c = cl.run(cc, 3.0, disturbance=d)
+        s = cl.run(cfg, 3.0, disturbance=d)
+        assert c.walks and s.walks
+        for k in (2, 3):
+            dc = c.strides[k].T - plain.strides[k].T
+            ds = s.strides[k].T - sampled.strides[k].T
+            assert abs(dc) > 5e-3 and dc == pytest.approx(ds, rel=0.02), (d, k, dc, ds)

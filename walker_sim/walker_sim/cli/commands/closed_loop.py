@@ -104,9 +104,11 @@ def run(args):
     """The CPG-driven walker offline: warm start, then the closed loop for --duration."""
     walker, cpg, cfg = _config(args)
     dist = disturbance_options.disturbance(args, walker.leg_length)
-    if dist.active and (args.fixed_point or cfg.coupling != 'sampled'):
-        usage_error('the disturbance options (--step, --push, --rough) need the sampled '
-                    'coupling without --fixed-point (for now)')
+    if dist.active and args.fixed_point:
+        usage_error('the disturbance options (--step, --push, --rough) do not combine '
+                    'with --fixed-point (for now)')
+    if dist.active and args.plot and cfg.coupling != 'sampled':
+        usage_error('--plot with a disturbance needs the sampled coupling')
     args.disturbance = dist
     if args.limit:
         disturbance_options.limit_placement(args, dist)
@@ -168,7 +170,7 @@ def _transient(args, walker, cpg, cfg):
               % (cfg.coupling, cfg.control_period, walker.slope, walker.hip_stiffness,
                  cpg.g_p, cpg.u0, cpg.tau_c, cfg.warmup, desc), flush=True)
     extra = {}
-    if cfg.coupling == 'sampled' and (args.json or args.disturbance.active):
+    if (cfg.coupling == 'sampled' and args.json) or args.disturbance.active:
         extra = {'steps': True, 'disturbance': args.disturbance}
     res = cl.run(cfg, args.duration, y0=y0, trace=bool(args.plot),
                  on_stride=None if args.json else _print_loop_stride,
