@@ -156,7 +156,6 @@ def test_a_deep_step_down_is_a_fall_relative_to_the_new_floor():
     (['closed-loop', '--push', 'inf'], '--push = inf is not finite'),
     (['closed-loop', '--step-at-stride', '-1'], '--step-at-stride = -1 is out of range'),
     (['closed-loop', '--seed', 'x'], "--seed = 'x' is not an integer"),
-    (['closed-loop', '--step', '0.01', '--fixed-point'], 'do not combine with --fixed-point'),
     (['closed-loop', '--step', '0.01', '--coupling', 'continuous', '--plot', 'x.png'],
      '--plot with a disturbance needs the sampled coupling'),
 ])
@@ -204,3 +203,27 @@ def test_the_continuous_coupling_takes_a_step_and_a_push_as_the_sampled_loop_doe
             dc = c.strides[k].T - plain.strides[k].T
             ds = s.strides[k].T - sampled.strides[k].T
             assert abs(dc) > 5e-3 and dc == pytest.approx(ds, rel=0.02), (d, k, dc, ds)
+
+
+@pytest.mark.slow
+def test_a_walk_from_the_closed_loop_fixed_point_is_its_stride_map():
+    """closed-loop --fixed-point with a disturbance walks the continuous coupling from the
+    fixed point (loop.continuous_disturbed.run_from_fixed_point): without one its strides
+    are the gait's, and with a step they are the disturbed stride map's iterates (to the
+    integrator: 1e-8 s)."""
+    from walker_sim.loop import closed_loop as cl
+    from walker_sim.loop import coupled_fixed_point as fpm
+    from walker_sim.loop.continuous_disturbed import run_from_fixed_point
+    from walker_sim.loop.disturbed_coupled import DisturbedCoupledStrideMap
+    cfg = cl.LoopConfig()
+    fp = fpm.closed_loop_fixed_point(cfg)
+    r0 = run_from_fixed_point(fp, 2.6, Disturbance())
+    assert len(r0.strides) == 5 and all(abs(s.T - fp.stride.T) < 1e-8 for s in r0.strides)
+    r1 = run_from_fixed_point(fp, 3.6, Disturbance(step=-0.003, step_at_stride=2))
+    m = DisturbedCoupledStrideMap(cfg)
+    z = fp.z.copy()
+    for k, st in enumerate(r1.strides):
+        ms = m.disturbed_stride(z, -0.003 if k == 2 else 0.0)
+        assert st.T == pytest.approx(ms.T, abs=1e-8)
+        z = ms.z_end
+    assert abs(r1.strides[2].T - fp.stride.T) > 1e-2

@@ -65,7 +65,8 @@ def test_the_passive_step_down_limit_is_survived_and_just_beyond_it_is_not():
 @pytest.mark.parametrize('args, message', [
     (['passive', '--limit', 'step_down', '--step', '-0.01'], 'leave --step, --push and --rough'),
     (['passive', '--limit', 'sideways'], 'invalid choice'),
-    (['closed-loop', '--limit', 'push_forward', '--fixed-point'], 'needs the sampled coupling'),
+    (['closed-loop', '--limit', 'push_forward', '--coupling', 'continuous'],
+     'needs the sampled coupling or --fixed-point'),
     (['closed-loop', '--limit', 'step_up', '--limit-strides', '0'], '--limit-strides = 0'),
 ])
 def test_bad_limit_options_exit_2_with_one_line(capsys, args, message):

@@ -7,7 +7,9 @@ floor level assigned at a crossing applies from that instant (the level-dependen
 switching signs set afresh, ``resync_signs``), the push force from t_on to t_off. Strides
 are counted from the first upward crossing after the loop closes, as in the sampled loop.
 The contact functions are logged (``EV_SWITCH_LOG``, the same integration), so the steps
-(heel strike to heel strike) are exact. No trace (``--plot``) here.
+(heel strike to heel strike) are exact. No trace (``--plot``) here. A delay history
+that overflows (thousands of integrator steps within tau_c: a chattering contact, as
+``coupled_stride_map`` says) is the watchdog's stall, as the integrator's Zeno guard.
 """
 
 from typing import Callable, Optional
@@ -30,21 +32,29 @@ from walker_sim.loop.warm_start import initial_walker_state
 class _Run:
     """The integrator, its parameter vector and the disturbance of one run."""
 
-    def __init__(self, cfg: LoopConfig, dist: Disturbance, y0, history_capacity: int):
+    def __init__(self, cfg: LoopConfig, dist: Disturbance, y0, history_capacity: int,
+                 smap=None, period_hint=None):
+        """From the warm start at y0, or (``smap``, a DisturbedCoupledStrideMap already
+        loaded with a state on the section) from there, closed."""
         self.cfg = cfg
-        self.model = CoupledModel(cfg.start_walker)
-        hist = (tuple(cfg.history), tuple(cfg.history))
-        self.closed = cfg.warmup <= 0.0
-        head = self.model.param_vector(cfg.cpg_right, cfg.cpg_left, self.closed,
-                                       cfg.hip_moment_sign, hist)
-        self.cap = int(history_capacity)
-        self.p = np.ascontiguousarray(np.concatenate([head, np.zeros(self.cap * cm.SEG_LEN)]))
-        self.integ = Radau(self.model, rtol=cfg.rtol, step_log=512)
-        self.integ.ev_kind = np.ascontiguousarray(
-            WalkerModel(cfg.walker, log_contacts=True).event_kind, dtype=np.int64)
-        self.integ.reset(0.0, CoupledModel.state(y0), self.p)
+        if smap is None:
+            self.model = CoupledModel(cfg.start_walker)
+            hist = (tuple(cfg.history), tuple(cfg.history))
+            self.closed = cfg.warmup <= 0.0
+            head = self.model.param_vector(cfg.cpg_right, cfg.cpg_left, self.closed,
+                                           cfg.hip_moment_sign, hist)
+            self.cap = int(history_capacity)
+            self.p = np.ascontiguousarray(np.concatenate([head,
+                                                          np.zeros(self.cap * cm.SEG_LEN)]))
+            self.integ = Radau(self.model, rtol=cfg.rtol, step_log=512)
+            self.integ.ev_kind = np.ascontiguousarray(
+                WalkerModel(cfg.walker, log_contacts=True).event_kind, dtype=np.int64)
+            self.integ.reset(0.0, CoupledModel.state(y0), self.p)
+        else:
+            self.model, self.p, self.integ, self.cap = smap.model, smap.p, smap.integ, smap.cap
+            self.closed = True
         self.integ.set_max_records(1)
-        self.sched = Schedule(dist)
+        self.sched = Schedule(dist, period_hint)
         self.hs = HeelStrikeDetector(cfg.walker.leg_length, cfg.walker.omega_ground)
         self.cols = np.array(cm.HIST_COLUMNS, dtype=np.int64)
         self.io = np.zeros(3, dtype=np.int64)
@@ -62,8 +72,9 @@ class _Run:
                                np.zeros(0), np.zeros((0, cm.N_STATE)), integ.step_log,
                                self.io, self.cols, self.cap)
         if status == ck.HISTORY_FULL:
-            raise RuntimeError('the delay history needs more than %d integrator steps per '
-                               'tau_c; raise history_capacity' % self.cap)
+            # thousands of steps within tau_c: a chattering contact, as the stride map
+            # (coupled_stride_map) says; the watchdog's stall, not an error
+            return rs.ST_EVENTS
         return int(status)
 
     def events(self, run: LoopRun) -> None:
@@ -111,5 +122,39 @@ def run_continuous_disturbed(cfg: LoopConfig, duration: float, disturbance: Dist
             break
     result = run.result(integ.t, integ.stats())
     result.steps = r.hs.steps(since=result.t_closed)
+    result.floor_differences = list(r.sched.differences)
+    return result
+
+
+def run_from_fixed_point(fp, duration: float, disturbance: Disturbance,
+                         on_stride: Callable = None) -> LoopResult:
+    """The continuous coupling for ``duration`` seconds from the fixed point ``fp``
+    (``coupled_fixed_point``: its map's spacing, rtol and interpolation), closed from the
+    start, under ``disturbance``: stride 0 starts at the fixed point's section crossing
+    (t = 0), T_{-1} for a push at stride 0 is the gait's period."""
+    from walker_sim.loop.disturbed_coupled import DisturbedCoupledStrideMap
+    cfg = fp.config
+    smap = DisturbedCoupledStrideMap(cfg, fp.layout.spacing, fp.rtol,
+                                     interpolation=fp.interpolation)
+    smap.load(fp.z)
+    r = _Run(cfg, disturbance, None, 0, smap, fp.stride.T)
+    integ = r.integ
+    run = LoopRun(cfg, on_stride, False, cm.Q0, None)
+    run.close(0.0)
+    y0 = integ.y.copy()
+    run.crossing(0.0, +1, y0)
+    r.hs.crossing(+1)
+    if r.sched.crossing(0.0, +1):
+        r.sched.write(r.p, r.sched.push_at(0.0))
+        resync_signs(r.model.events, 0.0, y0, r.p, integ.s)
+    while integ.t < duration - 1e-12:
+        status = r.advance(duration)
+        r.events(run)
+        if status == rs.ST_RECORDS:
+            status = rs.ST_DONE
+        if not run.status(status, integ.t, integ.y, integ.s):
+            break
+    result = run.result(integ.t, integ.stats())
+    result.steps = r.hs.steps()
     result.floor_differences = list(r.sched.differences)
     return result

@@ -137,3 +137,20 @@ def sampled_trial(cfg, duration: float, reference, kind: str, placement: Disturb
 
 def _back(st, T, S) -> bool:
     return abs(st.T - T) <= RECOVERY_TOL * T and abs(st.S - S) <= RECOVERY_TOL * S
+
+
+def fixed_point_trial(fp, kind: str, placement: Disturbance,
+                      strides_after: int = STRIDES_AFTER) -> Callable[[float], Trial]:
+    """One walk of the continuous coupling from its fixed point ``fp``
+    (``continuous_disturbed.run_from_fixed_point``) over the disturbance's stride + 1 +
+    strides_after strides (their time on the gait, and a quarter stride)."""
+    from walker_sim.loop.continuous_disturbed import run_from_fixed_point
+    n = disturbance_stride(kind, placement) + 1 + strides_after
+    T = fp.stride.T
+    duration = (n + 0.25) * T
+
+    def trial(size: float) -> Trial:
+        res = run_from_fixed_point(fp, duration, disturbance_of(kind, size, placement))
+        ok = res.walks and len(res.strides) >= n
+        return Trial(size, ok, res.reason, ok and _back(res.strides[-1], T, fp.stride.S))
+    return trial

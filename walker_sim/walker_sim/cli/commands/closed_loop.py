@@ -90,7 +90,10 @@ def _add_solver_arguments(p):
                    help='the gait as a fixed point of the stride map of the continuous '
                         'coupling (Newton, Floquet multipliers) instead of a transient; '
                         '--until-converged is then the start transient\'s tolerance '
-                        '(default 1e-2) and --duration its longest closed-loop time')
+                        '(default 1e-2) and --duration its longest closed-loop time; with '
+                        'a disturbance the continuous coupling then walks --duration '
+                        'seconds from the fixed point under it (stride 0 starts there), '
+                        'and --limit walks from it')
     p.add_argument('--history-spacing', type=positive('--history-spacing', ' s'),
                    default=None, metavar='H',
                    help='with --fixed-point: spacing of the delay-line samples [s] '
@@ -104,16 +107,13 @@ def run(args):
     """The CPG-driven walker offline: warm start, then the closed loop for --duration."""
     walker, cpg, cfg = _config(args)
     dist = disturbance_options.disturbance(args, walker.leg_length)
-    if dist.active and args.fixed_point:
-        usage_error('the disturbance options (--step, --push, --rough) do not combine '
-                    'with --fixed-point (for now)')
     if dist.active and args.plot and cfg.coupling != 'sampled':
         usage_error('--plot with a disturbance needs the sampled coupling')
     args.disturbance = dist
     if args.limit:
         disturbance_options.limit_placement(args, dist)
-        if args.fixed_point or cfg.coupling != 'sampled':
-            usage_error('--limit needs the sampled coupling without --fixed-point (for now)')
+        if not args.fixed_point and cfg.coupling != 'sampled':
+            usage_error('--limit needs the sampled coupling or --fixed-point (for now)')
     if args.fixed_point:
         return _fixed_point(args, cfg)
     for flag, given in (('--history-spacing', args.history_spacing is not None),
@@ -285,6 +285,13 @@ def _fixed_point(args, cfg):
     d = fixed_point_result(cfg, res, walks, reason, seconds, wall)
     if args.gsn:
         d['gsn'] = _gsn(cfg, res, args.history_spacing, rtol)
+    code = exit_codes.OK if walks else exit_codes.NO_GAIT
+    if walks and args.disturbance.active:
+        code = _disturbed_from_fixed_point(args, res, d)
+    if walks and args.limit:
+        from walker_sim.loop import limits
+        add_limit(d, limits.bisect_limit(args.limit, limits.fixed_point_trial(
+            res, args.limit, args.disturbance, args.limit_strides)))
     if args.json:
         print(json.dumps(json_safe(d), default=json_default))
     else:
@@ -295,7 +302,13 @@ def _fixed_point(args, cfg):
                 print('%.1f s simulated in %.2f s wall' % (seconds, wall))
         if args.gsn:
             print_gsn(d['gsn'])
-    return exit_codes.OK if walks else exit_codes.NO_GAIT
+        if 'disturbed' in d:
+            print('disturbed walk from the fixed point: %d strides, %s'
+                  % (len(d['disturbed']['strides']), 'walks' if d['disturbed']['walks']
+                     else d['disturbed']['reason']))
+        if 'limit' in d:
+            print_limit(d)
+    return code
 
 
 def fixed_point_result(cfg, res, walks, reason, seconds, wall):
@@ -365,3 +378,16 @@ def _limit(args, cfg, res, d) -> None:
     except ValueError as e:
         usage_error(e)
     add_limit(d, limits.bisect_limit(args.limit, trial))
+
+
+def _disturbed_from_fixed_point(args, res, d) -> int:
+    """--fixed-point with a disturbance: the continuous coupling walked --duration seconds
+    from the fixed point under it; its exit code."""
+    from walker_sim.loop.continuous_disturbed import run_from_fixed_point
+    dr = run_from_fixed_point(res, args.duration, args.disturbance)
+    d['disturbance'] = args.disturbance.as_dict()
+    d['disturbed'] = {'walks': dr.walks, 'reason': dr.reason, 'kind': dr.kind,
+                      't_end': dr.t_end, 'strides': [st.as_dict() for st in dr.strides],
+                      'steps': [st.as_dict() for st in dr.steps],
+                      'floor_differences': dr.floor_differences}
+    return exit_codes.OK if dr.walks else exit_codes.NO_GAIT
