@@ -11,7 +11,9 @@ import time
 
 from cpg_controller.core.cpg_params import CpgParams
 from cpgwalk_common import exit_codes
+from walker_sim.cli import disturbance_options
 from walker_sim.cli.commands.common import write_plot
+from walker_sim.cli.commands.passive import add_limit, print_gsn, print_limit
 from walker_sim.arg_types import finite_float, float_in, positive
 from walker_sim.cli.validators import usage_error, walker_params, writable_file
 from walker_sim.json_util import json_default, json_safe
@@ -53,7 +55,15 @@ def add_parser(sub):
                    help='open-loop warm start on the passive slope [s], >= 0, a whole '
                         'number of control periods (default 20; 0: cold start)')
     _add_solver_arguments(p)
-    p.add_argument('--json', action='store_true', help='print one JSON object')
+    disturbance_options.add_arguments(p, 'the first after the loop closes; sampled '
+                                      'coupling: a level or a push applies from the first '
+                                      'control period at or after its time')
+    disturbance_options.add_metric_arguments(
+        p, 'the gait as a fixed point of the continuous coupling\'s stride map (found as '
+        '--fixed-point does, also without it)', ' and walks for the whole --duration '
+        '(sampled coupling, from the warm start; --duration must cover them)')
+    p.add_argument('--json', action='store_true', help='print one JSON object (with '
+                   '`steps`, heel strike to heel strike, for the sampled coupling)')
     p.set_defaults(func=run)
 
 
@@ -80,7 +90,10 @@ def _add_solver_arguments(p):
                    help='the gait as a fixed point of the stride map of the continuous '
                         'coupling (Newton, Floquet multipliers) instead of a transient; '
                         '--until-converged is then the start transient\'s tolerance '
-                        '(default 1e-2) and --duration its longest closed-loop time')
+                        '(default 1e-2) and --duration its longest closed-loop time; with '
+                        'a disturbance the continuous coupling then walks --duration '
+                        'seconds from the fixed point under it (stride 0 starts there), '
+                        'and --limit walks from it')
     p.add_argument('--history-spacing', type=positive('--history-spacing', ' s'),
                    default=None, metavar='H',
                    help='with --fixed-point: spacing of the delay-line samples [s] '
@@ -93,6 +106,14 @@ def _add_solver_arguments(p):
 def run(args):
     """The CPG-driven walker offline: warm start, then the closed loop for --duration."""
     walker, cpg, cfg = _config(args)
+    dist = disturbance_options.disturbance(args, walker.leg_length)
+    if dist.active and args.plot and cfg.coupling != 'sampled':
+        usage_error('--plot with a disturbance needs the sampled coupling')
+    args.disturbance = dist
+    if args.limit:
+        disturbance_options.limit_placement(args, dist)
+        if not args.fixed_point and cfg.coupling != 'sampled':
+            usage_error('--limit needs the sampled coupling or --fixed-point (for now)')
     if args.fixed_point:
         return _fixed_point(args, cfg)
     for flag, given in (('--history-spacing', args.history_spacing is not None),
@@ -148,11 +169,23 @@ def _transient(args, walker, cpg, cfg):
               'u0 %g, tau_c %g s; warm start: %g s open loop from the %s'
               % (cfg.coupling, cfg.control_period, walker.slope, walker.hip_stiffness,
                  cpg.g_p, cpg.u0, cpg.tau_c, cfg.warmup, desc), flush=True)
+    extra = {}
+    if (cfg.coupling == 'sampled' and args.json) or args.disturbance.active:
+        extra = {'steps': True, 'disturbance': args.disturbance}
     res = cl.run(cfg, args.duration, y0=y0, trace=bool(args.plot),
                  on_stride=None if args.json else _print_loop_stride,
-                 until_converged=args.until_converged)
+                 until_converged=args.until_converged, **extra)
     wall = time.perf_counter() - t0
     d = transient_result(cfg, walker, cpg, res, wall)
+    if res.steps is not None:
+        d['steps'] = [s.as_dict() for s in res.steps]
+    if args.disturbance.active:
+        d['disturbance'] = args.disturbance.as_dict()
+        d['floor_differences'] = res.floor_differences
+    if args.gsn:
+        d['gsn'] = _gsn(cfg)
+    if args.limit:
+        _limit(args, cfg, res, d)
     if args.plot:
         d['plot'] = args.plot   # the file it is written to next
     # the results first: a plot that fails to write must not lose them
@@ -160,6 +193,10 @@ def _transient(args, walker, cpg, cfg):
         print(json.dumps(json_safe(d), default=json_default), flush=True)
     else:
         _print_transient(res, wall)
+        if args.gsn:
+            print_gsn(d['gsn'])
+        if 'limit' in d:
+            print_limit(d)
     code = exit_codes.OK if res.walks else exit_codes.NO_GAIT
     if args.plot:
         failed = _plot(args.plot, cfg, walker, cpg, res)
@@ -245,16 +282,33 @@ def _fixed_point(args, cfg):
     walks = res is not None and res.stable
     if res is not None and not res.stable:
         reason = 'the fixed point is unstable (largest |mu| = %.4f)' % res.abs_multipliers[0]
+    d = fixed_point_result(cfg, res, walks, reason, seconds, wall)
+    if args.gsn:
+        d['gsn'] = _gsn(cfg, res, args.history_spacing, rtol)
+    code = exit_codes.OK if walks else exit_codes.NO_GAIT
+    if walks and args.disturbance.active:
+        code = _disturbed_from_fixed_point(args, res, d)
+    if walks and args.limit:
+        from walker_sim.loop import limits
+        add_limit(d, limits.bisect_limit(args.limit, limits.fixed_point_trial(
+            res, args.limit, args.disturbance, args.limit_strides)))
     if args.json:
-        print(json.dumps(json_safe(fixed_point_result(cfg, res, walks, reason, seconds,
-                                                      wall)), default=json_default))
+        print(json.dumps(json_safe(d), default=json_default))
     else:
         _print_fixed_point(res, wall)
         if not walks:
             print('no gait: %s' % reason)
             if res is None:
                 print('%.1f s simulated in %.2f s wall' % (seconds, wall))
-    return exit_codes.OK if walks else exit_codes.NO_GAIT
+        if args.gsn:
+            print_gsn(d['gsn'])
+        if 'disturbed' in d:
+            print('disturbed walk from the fixed point: %d strides, %s'
+                  % (len(d['disturbed']['strides']), 'walks' if d['disturbed']['walks']
+                     else d['disturbed']['reason']))
+        if 'limit' in d:
+            print_limit(d)
+    return code
 
 
 def fixed_point_result(cfg, res, walks, reason, seconds, wall):
@@ -290,3 +344,50 @@ def _print_fixed_point(res, wall):
                          res.newton_iterations, res.jacobians))
     print('%.1f s simulated (%.1f s of them the start transient) in %.2f s wall'
           % (res.seconds_simulated, res.seconds_start, wall))
+
+
+def _gsn(cfg, res=None, spacing=None, rtol=None) -> dict:
+    """The GSN of the continuous coupling's fixed point ``res`` (found here when None), or
+    why there is none."""
+    from walker_sim.loop import coupled_fixed_point as fp
+    from walker_sim.loop import gait_sensitivity
+    if res is None:
+        try:
+            res = fp.closed_loop_fixed_point(cfg)
+        except fp.GaitError as e:
+            return {'reason': 'no fixed point: %s' % e}
+    if not res.stable:
+        return {'reason': 'the fixed point is unstable'}
+    try:
+        return gait_sensitivity.coupled_gsn(cfg, res.z, spacing, rtol,
+                                            res.interpolation).as_dict()
+    except fp.GaitError as e:
+        return {'reason': 'the stride map failed near the fixed point: %s' % e}
+
+
+def _limit(args, cfg, res, d) -> None:
+    """--limit on the sampled loop: the run ``res`` (undisturbed) is the reference."""
+    from walker_sim.loop import limits
+    if not res.walks:
+        d['limit'] = None
+        d['limit_reason'] = 'the undisturbed run does not walk: %s' % res.reason
+        return
+    try:
+        trial = limits.sampled_trial(cfg, args.duration, res, args.limit, args.disturbance,
+                                     args.limit_strides)
+    except ValueError as e:
+        usage_error(e)
+    add_limit(d, limits.bisect_limit(args.limit, trial))
+
+
+def _disturbed_from_fixed_point(args, res, d) -> int:
+    """--fixed-point with a disturbance: the continuous coupling walked --duration seconds
+    from the fixed point under it; its exit code."""
+    from walker_sim.loop.continuous_disturbed import run_from_fixed_point
+    dr = run_from_fixed_point(res, args.duration, args.disturbance)
+    d['disturbance'] = args.disturbance.as_dict()
+    d['disturbed'] = {'walks': dr.walks, 'reason': dr.reason, 'kind': dr.kind,
+                      't_end': dr.t_end, 'strides': [st.as_dict() for st in dr.strides],
+                      'steps': [st.as_dict() for st in dr.steps],
+                      'floor_differences': dr.floor_differences}
+    return exit_codes.OK if dr.walks else exit_codes.NO_GAIT
