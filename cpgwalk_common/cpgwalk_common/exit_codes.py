@@ -8,7 +8,8 @@ OK = 0              # done: the run finished (walked), the command succeeded
 NO_GAIT = 1         # a result, not a failure: the walker fell or stalled, no gait found
 BAD_ARGUMENTS = 2   # a bad argument or parameter: nothing was run (or the node refused it)
 NODE_DIED = 3       # `cpgwalk run`: a node of the graph exited unexpectedly
-NOT_CONNECTED = 4   # the graph did not connect (or no free ROS domain was found)
+NOT_CONNECTED = 4   # the graph did not connect (or no free ROS domain was found), or
+                    # no Dask scheduler answered at `figures --scheduler ADDRESS`
 NOT_VALID = 5       # the run finished but missed more deadlines than max_miss_fraction
                     # allows: its numbers are not the delayed model's (realtime mode)
 TRANSITION_FAILED = 6  # `cpgwalk run --lifecycle`: a lifecycle transition of a node failed

@@ -52,6 +52,12 @@ def load_params_file(path: str) -> dict:
         raise ParamFileError('parameter file %s is not a text file (byte %d is not UTF-8); '
                              'allowed: a YAML file of node_name: ros__parameters: ...'
                              % (path, e.start))
+    except yaml.reader.ReaderError as e:      # a control character: binary, not text
+        raise ParamFileError('parameter file %s is not a text file (character %d is #x%04x, '
+                             'which YAML does not allow); allowed: a YAML file of node_name: '
+                             'ros__parameters: ...' % (path, e.position, e.character
+                                                       if isinstance(e.character, int)
+                                                       else ord(e.character)))
     except yaml.YAMLError as e:
         mark = getattr(e, 'problem_mark', None)
         where = ('line %d, column %d' % (mark.line + 1, mark.column + 1)) if mark else '?'

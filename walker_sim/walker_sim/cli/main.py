@@ -40,5 +40,6 @@ def build_parser():
 def main(argv=None):
     """`cpgwalk ARGS`: parse, run the command; its exit code."""
     argv = param.value_is_positional(list(sys.argv[1:] if argv is None else argv))
+    argv = python.script_is_positional(argv)
     args = build_parser().parse_args(argv)
     return args.func(args)

@@ -53,11 +53,20 @@ def port(text):
 
 
 def scheduler(text):
-    """argparse type of ``--scheduler``: 'local', 'inline' or a Dask scheduler address."""
-    if text in ('local', 'inline') or '://' in text or ':' in text:
+    """argparse type of ``--scheduler``: 'local', 'inline' or a Dask scheduler address
+    (``[tcp://|tls://]HOST:PORT`` with a port from 1 to 65535; other protocols as given)."""
+    if text in ('local', 'inline'):
         return text
-    raise argparse.ArgumentTypeError("--scheduler must be 'local', 'inline' or a scheduler "
-                                     "address such as tcp://HOST:8786, got %r" % text)
+    scheme, sep, rest = text.rpartition('://')
+    if sep and scheme not in ('tcp', 'tls'):
+        if scheme:
+            return text             # ucx://, inproc://, ...: distributed judges them
+    elif ':' in rest:
+        host, _, port_text = rest.rpartition(':')
+        if host and port_text.isdigit() and 1 <= int(port_text) <= 65535:
+            return text
+    raise argparse.ArgumentTypeError("--scheduler = %r; allowed: local, inline or a scheduler "
+                                     "address such as tcp://HOST:8786" % text)
 
 
 def _plot_extension(name, text, path):

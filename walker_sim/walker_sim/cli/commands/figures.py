@@ -7,8 +7,13 @@ import sys
 import time
 
 from cpgwalk_common import exit_codes
+from walker_sim.arg_types import int_at_least
 from walker_sim.cli.validators import scheduler, usage_error
 from walker_sim.json_util import json_default, json_safe
+
+#: seconds to wait for the scheduler of ``--scheduler ADDRESS`` to answer (distributed's
+#: default is 30; a scheduler that is up answers a connect within milliseconds)
+CONNECT_TIMEOUT = 5.0
 
 
 def add_parser(sub):
@@ -25,8 +30,9 @@ def add_parser(sub):
     p.add_argument('--quick', action='store_true', help='coarse grids (CI): about a minute')
     p.add_argument('--scheduler', type=scheduler, default='local',
                    help="'local' (a LocalCluster, default), 'inline' (no Dask) or a "
-                        "scheduler address tcp://HOST:8786")
-    p.add_argument('--workers', type=int, default=None,
+                        "scheduler address tcp://HOST:8786 (one that does not answer "
+                        "within %g s is exit code 4)" % CONNECT_TIMEOUT)
+    p.add_argument('--workers', type=int_at_least('--workers', 1), default=None,
                    help='LocalCluster worker processes, one thread each (default: cores)')
     p.add_argument('--cached-only', action='store_true',
                    help='compute nothing: draw from the points in the cache (the rest are '
@@ -47,6 +53,20 @@ def _interruptible():
     signal.signal(signal.SIGTERM, stop)
 
 
+def _scheduler_unreachable(address):
+    """'' when a Dask scheduler answers at ``address`` within CONNECT_TIMEOUT, else why
+    not. Asked before anything starts: the sweep's own client would wait distributed's
+    30 s and end in a traceback."""
+    from distributed import Client
+    try:
+        Client(address, timeout=CONNECT_TIMEOUT).close()
+    except (OSError, ValueError, TypeError) as e:   # timed out, refused, a bad address
+        why = str(e).splitlines()[0] if str(e) else type(e).__name__
+        return 'no Dask scheduler within %g s%s' % (
+            CONNECT_TIMEOUT, '' if why.startswith('Timed out') else ': %s' % why)
+    return ''
+
+
 def _log(msg):
     print('[figures] %s' % msg, file=sys.stderr, flush=True)
 
@@ -63,6 +83,13 @@ def run(args):
         usage_error(e)
     if args.workers is not None and args.workers < 1:
         usage_error('--workers must be at least 1, got %d' % args.workers)
+    if args.scheduler not in ('local', 'inline') and not args.cached_only:
+        why = _scheduler_unreachable(args.scheduler)
+        if why:
+            print('cpgwalk: error: --scheduler %s: nothing answers there (%s); allowed: the '
+                  'address of a running Dask scheduler (`dask scheduler` prints it), local '
+                  'or inline' % (args.scheduler, why), file=sys.stderr)
+            return exit_codes.NOT_CONNECTED
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
     t0 = time.perf_counter()

@@ -1,0 +1,85 @@
+"""Bad input as a newcomer types it (issue 19): each is one line on stderr naming what was
+typed and what is allowed, no traceback, and an exit code that means what the README's
+table says (2 bad input, 4 nothing to connect to; never 1, which says the walker fell)."""
+
+import time
+
+import pytest
+
+from cpgwalk_common import exit_codes
+from helpers import cli
+
+
+def one_line(err):
+    """The single stderr line of a refused input (no usage text, no traceback)."""
+    lines = err.splitlines()
+    assert len(lines) == 1 and 'Traceback' not in err, err
+    return lines[0]
+
+
+# -- cpgwalk python ---------------------------------------------------------------------
+
+def test_python_refuses_a_script_that_is_not_there_or_not_python(capsys, tmp_path):
+    binary = tmp_path / 'bin.py'
+    binary.write_bytes(bytes(range(256)))
+    broken = tmp_path / 'broken.py'
+    broken.write_text('x = (\n')
+    cases = [([str(tmp_path / 'nosuch.py')], 'nosuch.py: no such file; allowed: a Python '
+                                             'file'),
+             ([str(tmp_path)], 'is a folder without __main__.py'),
+             ([str(binary)], 'bin.py is not a Python script'),
+             ([str(broken)], 'broken.py is not a Python script: line 1'),
+             (['-m', 'no_such_module_19'], "-m no_such_module_19: no module named "
+                                           "'no_such_module_19'"),
+             (['-m'], 'python -m needs a MODULE'),
+             (['-c', 'print(1)'], 'python -c is not supported')]
+    for args, message in cases:
+        code, out, err = cli(capsys, 'python', *args)
+        line = one_line(err)
+        assert code == exit_codes.BAD_ARGUMENTS and message in line, (args, line)
+        assert out == ''
+
+
+def test_python_runs_a_script_and_a_module_with_their_own_options(capsys, tmp_path,
+                                                                  monkeypatch):
+    script = tmp_path / 'echo_args.py'
+    script.write_text('import sys\nprint(" ".join(sys.argv[1:]))\n')
+    code, out, err = cli(capsys, 'python', str(script), '-x', '--y', 'z')
+    assert code == 0 and out == '-x --y z\n', err
+    monkeypatch.syspath_prepend(str(tmp_path))
+    code, out, err = cli(capsys, 'python', '-m', 'echo_args', '-m', 'k')
+    assert code == 0 and out == '-m k\n', err
+
+
+# -- cpgwalk figures --scheduler --------------------------------------------------------
+
+@pytest.mark.parametrize('address', ['tcp://:', 'tcp://host:port', 'tls://h:99999'])
+def test_a_malformed_scheduler_address_is_refused_where_it_is_typed(capsys, address):
+    code, out, err = cli(capsys, 'figures', '--scheduler', address)
+    line = one_line(err)
+    assert code == exit_codes.BAD_ARGUMENTS and line.startswith(
+        "cpgwalk figures: error: --scheduler = %r; allowed: local, inline or" % address), line
+
+
+def test_a_scheduler_nothing_answers_at_is_one_line_exit_4_in_seconds(cpgwalk, tmp_path):
+    from walker_sim.cli.commands.figures import CONNECT_TIMEOUT
+    t0 = time.monotonic()
+    r = cpgwalk('figures', '--scheduler', 'tcp://127.0.0.1:1', '--only', '3', '--quick',
+                '--out', str(tmp_path / 'figs'))
+    wall = time.monotonic() - t0
+    line = one_line(r.stderr)
+    assert r.returncode == exit_codes.NOT_CONNECTED == 4, r.stderr
+    assert line.startswith('cpgwalk: error: --scheduler tcp://127.0.0.1:1: nothing answers '
+                           'there (no Dask scheduler within %g s)' % CONNECT_TIMEOUT), line
+    assert r.stdout == ''
+    assert CONNECT_TIMEOUT <= 10.0 and wall < CONNECT_TIMEOUT + 20.0, wall
+
+
+def test_run_refuses_a_params_file_of_random_bytes_in_one_line(capsys, tmp_path):
+    import random
+    junk = tmp_path / 'bin.yaml'
+    junk.write_bytes(bytes(random.Random(19).randrange(256) for _ in range(300)))
+    code, out, err = cli(capsys, 'run', '--params', str(junk))
+    line = one_line(err)
+    assert code == exit_codes.BAD_ARGUMENTS and 'is not a text file' in line, line
+    assert 'allowed: a YAML file' in line
