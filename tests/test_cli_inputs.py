@@ -83,3 +83,56 @@ def test_run_refuses_a_params_file_of_random_bytes_in_one_line(capsys, tmp_path)
     line = one_line(err)
     assert code == exit_codes.BAD_ARGUMENTS and 'is not a text file' in line, line
     assert 'allowed: a YAML file' in line
+
+
+# -- cpgwalk param: what is checked before any node is asked; the domain of the run -----
+
+def test_param_set_refuses_what_the_schema_does_not_allow_in_the_users_words():
+    from walker_sim.cli.commands.param import _Failed, _check_schema
+    for value, why in ((-1, 'cpg_left.g_p = -1.0 is out of range'),
+                       (float('inf'), 'cpg_left.g_p = inf is not finite'),
+                       (1e308, 'cpg_left.g_p = 1e+308 is out of range'),
+                       ('strong', "cpg_left.g_p = 'strong' is not a number")):
+        with pytest.raises(_Failed) as e:
+            _check_schema('/cpg_left', 'g_p', value)
+        assert e.value.code == exit_codes.BAD_ARGUMENTS and why in str(e.value)
+        assert 'CpgParams' not in str(e.value)
+    _check_schema('/cpg_left', 'g_p', 20)         # allowed: left to the node
+    _check_schema('/cpg_left', 'nosuch', -1)      # not declared: the node names the nearest
+    _check_schema('/elsewhere', 'g_p', -1)        # not a node of our graph: its own schema
+
+
+def test_the_domain_comes_from_ros_domain_id_else_from_the_one_running_run(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from walker_sim.cli.run import run_state
+    env = {run_state.STATE_DIR_ENV: str(tmp_path)}
+    assert run_state.domain_to_use(env) == (0, 'ROS_DOMAIN_ID unset and no cpgwalk run of '
+                                               'yours is running')
+    path = run_state.write(17, '/logs', env)
+    assert os.path.basename(path) == 'run-%d.json' % os.getpid()
+    assert run_state.domain_to_use(env) == (17, 'that of the cpgwalk run of pid %d'
+                                            % os.getpid())
+    assert run_state.domain_to_use(dict(env, ROS_DOMAIN_ID=' 5 ')) == (5, 'from ROS_DOMAIN_ID')
+    with pytest.raises(run_state.DomainError):
+        run_state.domain_to_use(dict(env, ROS_DOMAIN_ID='five'))
+    # a run that has ended (its pid gone) is not one: its file goes
+    done = subprocess.run([sys.executable, '-c', 'import os; print(os.getpid())'],
+                          capture_output=True, text=True)
+    dead = run_state.write(23, '/logs', env, pid=int(done.stdout))
+    assert run_state.domain_to_use(env)[0] == 17 and not os.path.exists(dead)
+    # two alive: the user must choose
+    sleeper = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(30)'])
+    try:
+        run_state.write(29, '/logs', env, pid=sleeper.pid)
+        with pytest.raises(run_state.DomainError) as e:
+            run_state.domain_to_use(env)
+        assert 'several cpgwalk runs are on: domain 17' in str(e.value)
+        assert 'domain 29' in str(e.value) and 'ROS_DOMAIN_ID=N' in str(e.value)
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    assert run_state.domain_to_use(env)[0] == 17
+    run_state.remove(path)
+    assert run_state.running(env) == []

@@ -14,6 +14,7 @@ import time
 import pytest
 
 from helpers import CPGWALK, ROOT, Probe, Run, env_for, installed, node_pids, pid_of
+from cpgwalk_common import exit_codes
 from cpg_controller.core.cpg_params import CpgParams
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.loop import closed_loop as cl
@@ -212,22 +213,51 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on(domain):
 
 
 def test_param_command_sets_and_refuses_like_ros2_param(domain):
+    def param(*args):
+        return subprocess.run([CPGWALK, 'param', *args], capture_output=True, text=True,
+                              env=env_for(domain), timeout=60)
+
+    def refused(r, code=exit_codes.BAD_ARGUMENTS):
+        lines = r.stderr.splitlines()
+        assert r.returncode == code and len(lines) == 1 and 'Traceback' not in r.stderr, \
+            (r.returncode, r.stderr)
+        return lines[0]
+    # nothing on the domain yet: exit 4 (not connected), naming the domain and its source
+    line = refused(param('get', 'cpg_left', 'u0', '--timeout', '1'), exit_codes.NOT_CONNECTED)
+    assert 'no node /cpg_left answered on ROS domain %d (from ROS_DOMAIN_ID)' % domain in line
     exe = installed('cpg_controller', 'cpg')
     proc = subprocess.Popen([exe, '--ros-args', '-p', 'leg:=left', '-r', '__node:=cpg_left'],
                             env=env_for(domain), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     try:
-        def param(*args):
-            return subprocess.run([CPGWALK, 'param', *args], capture_output=True, text=True,
-                                  env=env_for(domain), timeout=60)
         r = param('set', 'cpg_left', 'u0', '2')
         assert r.returncode == 0 and 'successful' in r.stdout, r.stderr
         assert param('get', 'cpg_left', 'u0').stdout.strip() == '2.0'
-        r = param('set', 'cpg_left', 'u0', '-4.0')
-        assert r.returncode == 1 and 'out of range' in r.stderr
-        r = param('set', 'cpg_left', 'u0', 'nan')
-        assert r.returncode == 1 and 'out of range' in r.stderr and 'nan' in r.stderr
+        # a value the schema refuses is a bad argument (2), never 1 (the walker fell),
+        # in the user's words (cpg_left.g_p, not CpgParams.g_p)
+        for value, why in (('-1', '= -1.0 is out of range'), ('inf', '= inf is not finite'),
+                           ('1e308', '= 1e+308 is out of range'),
+                           ('nan', '= nan is not finite')):
+            for name in ('g_p', 'u0'):
+                line = refused(param('set', 'cpg_left', name, value))
+                assert 'cpg_left.%s %s; allowed: a finite float, 0 <= %s <= ' % (
+                    name, why, name) in line, line
+        # what only the node judges (read-only while running) is a bad argument too
+        line = refused(param('set', 'cpg_left', 'tau_c', '0.1'))
+        assert 'read-only' in line
         assert param('get', 'cpg_left', 'u0').stdout.strip() == '2.0'
+        # misspelled parameters and nodes: 2, with the nearest names (not all of them)
+        for action in (['get'], ['set'], ['describe']):
+            line = refused(param(*action, 'cpg_left', 'nosuchparam', *(
+                ['1'] if action == ['set'] else [])))
+            assert "/cpg_left has no parameter 'nosuchparam'; nearest: " in line
+            assert len(line.split('nearest: ')[1].split(' (all ')[0].split(', ')) == 3
+        line = refused(param('get', 'cpg_left', 'uo'))
+        assert "no parameter 'uo'; nearest: u0 (all " in line
+        for action in (['get', 'cpg_lefty', 'u0'], ['set', 'cpg_lefty', 'u0', '1']):
+            line = refused(param(*action))
+            assert line.endswith('no node /cpg_lefty on ROS domain %d (from ROS_DOMAIN_ID); '
+                                 'nearest: cpg_left' % domain), line
         assert 'g_p' in param('list', 'cpg_left').stdout.split()
     finally:
         os.killpg(proc.pid, signal.SIGINT)
@@ -254,7 +284,7 @@ def test_a_change_to_both_legs_lands_at_one_period_and_replays_offline(domain):
         assert 'Floating point range: 0 .. 100' in r.stdout and 'Read only: False' in r.stdout
         r = subprocess.run([CPGWALK, 'param', 'get', 'cpg_left', 'uo'],
                            capture_output=True, text=True, env=env_for(domain), timeout=60)
-        assert r.returncode == 1 and "no parameter 'uo'; nearest: u0" in r.stderr
+        assert r.returncode == 2 and "no parameter 'uo'; nearest: u0" in r.stderr
     finally:
         probe.close()
         code, out, err = run.wait(timeout=300)

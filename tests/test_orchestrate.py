@@ -122,7 +122,8 @@ def test_the_plan_translates_the_arguments(tmp_path):
     assert plan.sets['monitor'] == ['-p', 'mode:=realtime']     # its slack WARN follows it
     assert nodes[2][3] == ['-p', 'leg:=left', '-p', 'u0:=2.0']
     assert plan.expected == ('monitor', 'cpg_left', 'cpg_right', 'walker_sim', 'recorder')
-    assert plan.banner().startswith('cpgwalk run: domain 42 (ROS_DOMAIN_ID=42 to attach), '
+    assert plan.banner().startswith('cpgwalk run: domain 42 (ROS_DOMAIN_ID=42 to attach; '
+                                    'cpgwalk param and record find it by themselves), '
                                     'localhost discovery, realtime mode, params ')
 
 

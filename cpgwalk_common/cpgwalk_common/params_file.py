@@ -131,9 +131,10 @@ def parse_value(text: str):
     return t
 
 
-def nearest(name: str, names: Iterable[str], n: int = 3) -> List[str]:
-    """The declared names closest to a misspelled one."""
-    return difflib.get_close_matches(name, sorted(names), n=n, cutoff=0.5)
+def nearest(name: str, names: Iterable[str], n: int = 3, cutoff: float = 0.5) -> List[str]:
+    """The declared names closest to a misspelled one (difflib's ratio at least
+    ``cutoff``; 0: the ``n`` closest, however far)."""
+    return difflib.get_close_matches(name, sorted(names), n=n, cutoff=cutoff)
 
 
 def undeclared(argv: Iterable[str], node_name: str, declared: Iterable[str]) -> List[str]:

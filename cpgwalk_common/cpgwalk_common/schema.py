@@ -95,56 +95,69 @@ def spec_map(cls_or_obj) -> Dict[str, FieldSpec]:
     return {s.name: s for s in specs(cls_or_obj)}
 
 
+class ParamValueError(ValueError):
+    """A value a field does not allow: ``WHERE = VALUE PROBLEM; allowed: ALLOWED``.
+
+    ``where`` is the schema's own name for it (``CpgParams.tau_c``); a command line that
+    knows how the user spelled it (``--tau-c``, ``cpg_left.tau_c``) says it with
+    :meth:`named`."""
+
+    def __init__(self, spec: 'FieldSpec', where: str, value: Any, problem: str):
+        self.spec, self.where, self.value, self.problem = spec, where, value, problem
+        self.name = spec.name
+        super().__init__(self.named(where))
+
+    def named(self, label: str) -> str:
+        """The message with ``label`` where the schema's name was."""
+        return '%s = %r %s; allowed: %s' % (label, self.value, self.problem,
+                                            self.spec.allowed())
+
+
 def check_value(spec: FieldSpec, value: Any, owner: str = '') -> Any:
-    """Return ``value`` converted to the field's type, or raise ValueError saying why.
+    """Return ``value`` converted to the field's type, or raise :class:`ParamValueError`
+    (a ValueError) saying why.
 
     An int is accepted for a float field when it converts exactly; a bool is never taken
     for a number; NaN and infinities are rejected.
     """
     where = '%s.%s' % (owner, spec.name) if owner else spec.name
+
+    def bad(problem):
+        return ParamValueError(spec, where, value, problem)
     if spec.convert is not None:
         value = spec.convert(value)
     if spec.type is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError('%s = %r is not a number; allowed: %s'
-                             % (where, value, spec.allowed()))
+            raise bad('is not a number')
         if isinstance(value, int) and float(value) != value:
-            raise ValueError('%s = %r cannot be represented exactly as a float; allowed: %s'
-                             % (where, value, spec.allowed()))
+            raise bad('cannot be represented exactly as a float')
         value = float(value)
         if spec.nan_ok and math.isnan(value):
             return value
         if not math.isfinite(value):
-            raise ValueError('%s = %r is not finite; allowed: %s'
-                             % (where, value, spec.allowed()))
+            raise bad('is not finite')
     elif spec.type is int:
         if isinstance(value, bool) or not isinstance(value, int):
             if isinstance(value, float) and value.is_integer():
                 value = int(value)
             else:
-                raise ValueError('%s = %r is not an integer; allowed: %s'
-                                 % (where, value, spec.allowed()))
+                raise bad('is not an integer')
     elif spec.type is bool:
         if not isinstance(value, bool):
-            raise ValueError('%s = %r is not a bool; allowed: %s'
-                             % (where, value, spec.allowed()))
+            raise bad('is not a bool')
         return value
     elif spec.type is str:
         if not isinstance(value, str):
-            raise ValueError('%s = %r is not a string; allowed: %s'
-                             % (where, value, spec.allowed()))
+            raise bad('is not a string')
         if spec.choices and value not in spec.choices:
-            raise ValueError('%s = %r is not allowed; allowed: %s'
-                             % (where, value, spec.allowed()))
+            raise bad('is not allowed')
         return value
     if spec.low is not None:
         if value < spec.low or (spec.low_open and value == spec.low):
-            raise ValueError('%s = %r is out of range; allowed: %s'
-                             % (where, value, spec.allowed()))
+            raise bad('is out of range')
     if spec.high is not None:
         if value > spec.high or (spec.high_open and value == spec.high):
-            raise ValueError('%s = %r is out of range; allowed: %s'
-                             % (where, value, spec.allowed()))
+            raise bad('is out of range')
     return value
 
 

@@ -62,6 +62,7 @@ def declare(node, cls, prefix: str = '', skip=(), defaults=None) -> object:
     """
     values = {}
     floats = []
+    owner = node.get_name() + ('.' + prefix.rstrip('.') if prefix else '')
     for spec in specs(cls):
         if spec.name in skip:
             continue
@@ -72,7 +73,8 @@ def declare(node, cls, prefix: str = '', skip=(), defaults=None) -> object:
         # then fixed to its type and range (and read-only if not live)
         p = node.declare_parameter(name, default, descriptor(spec, read_only=False,
                                                              dynamic=True, ranges=False))
-        values[spec.name] = check_value(spec, p.value, cls.__name__)
+        # named as the user gave it (-p g_p:=..., a file's cpg_left: g_p:), not CpgParams.g_p
+        values[spec.name] = check_value(spec, p.value, owner)
         node.set_descriptor(name, descriptor(spec), alternative_value=Parameter(
             name, value=values[spec.name]).get_parameter_value())
         if spec.type is float:
@@ -117,7 +119,7 @@ def check_changes(obj, params, prefix: str = '') -> Tuple[object, str]:
             continue
         spec = names[name]
         try:
-            value = check_value(spec, prm.value, type(obj).__name__)
+            value = check_value(spec, prm.value, prefix.rstrip('.'))   # as it was set
         except ValueError as e:
             return None, str(e)
         changes[name] = value

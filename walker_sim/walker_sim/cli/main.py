@@ -21,6 +21,7 @@ import sys
 
 from walker_sim.cli.commands import (bag, bench, closed_loop, cpg_frequency, figures,
                                      param, passive, passive_walk, python, record, run)
+from walker_sim.cli import validators
 from walker_sim.cli.validators import Parser
 
 #: the subcommands' modules, in the order ``cpgwalk --help`` lists them
@@ -34,6 +35,7 @@ def build_parser():
     sub = ap.add_subparsers(dest='command', required=True)
     for command in COMMANDS:
         command.add_parser(sub)
+    ap.commands = sub.choices       # name -> its parser
     return ap
 
 
@@ -41,5 +43,7 @@ def main(argv=None):
     """`cpgwalk ARGS`: parse, run the command; its exit code."""
     argv = param.value_is_positional(list(sys.argv[1:] if argv is None else argv))
     argv = python.script_is_positional(argv)
-    args = build_parser().parse_args(argv)
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    validators.OPTIONS.update(ap.commands[args.command]._option_string_actions)
     return args.func(args)

@@ -14,6 +14,7 @@ import sys
 import tempfile
 
 from cpgwalk_common import exit_codes
+from cpgwalk_common.schema import ParamValueError
 
 
 class Parser(argparse.ArgumentParser):
@@ -34,9 +35,26 @@ class Parser(argparse.ArgumentParser):
         raise SystemExit(exit_codes.BAD_ARGUMENTS)
 
 
+#: the option strings of the command being run (``main`` fills it once the arguments are
+#: parsed): a schema's error about a field names the option that sets it
+OPTIONS = set()
+
+
+def as_typed(error) -> str:
+    """The text of an error, a schema's :class:`ParamValueError` in the spelling the user
+    typed: ``--tau-c = 0.3 ...`` where the command has the option ``--tau-c`` for the
+    field ``tau_c``, else the field's bare name (never the schema's class, which nobody
+    typed)."""
+    if isinstance(error, ParamValueError):
+        option = '--' + error.name.replace('_', '-')
+        return error.named(option if option in OPTIONS else error.name)
+    return str(error)
+
+
 def usage_error(message):
-    """Exit BAD_ARGUMENTS (2) with one line on stderr, as argparse does."""
-    print('cpgwalk: error: %s' % message, file=sys.stderr)
+    """Exit BAD_ARGUMENTS (2) with one line on stderr, as argparse does; ``message`` may
+    be an exception (see :func:`as_typed`)."""
+    print('cpgwalk: error: %s' % as_typed(message), file=sys.stderr)
     raise SystemExit(exit_codes.BAD_ARGUMENTS)
 
 

@@ -4,8 +4,12 @@ For machines without ros2cli (it is not on PyPI): the same parameter services th
 ``ros2 param`` calls, through rclpy's parameter client, on ``$ROS_DOMAIN_ID``.
 
 * VALUE is read as rcl reads ``-p name:=value``: 3 an integer, 3.0, 1e-1, inf, -inf, nan
-  doubles, true/false bools, anything else a string; so a node can refuse a bad one with
-  its reason (exit 1 with the reason printed).
+  doubles, true/false bools, anything else a string. A value the parameter's schema does
+  not allow (for the graph's nodes, checked here first) or that the node refuses is one
+  line with the reason and exit 2, as a misspelled parameter or node is (with the nearest
+  names); a node that does not answer is exit 4.
+* The domain is ``$ROS_DOMAIN_ID``; when it is unset, that of the `cpgwalk run` running
+  (``cli.run.run_state``), so a second shell finds the graph the run put on a free domain.
 * ``set`` on several nodes at once (``cpg_left,cpg_right``) applies the change at one
   control period on all of them: it reads the walker's sim time from ``/clock``, picks a
   sample k far enough ahead for every node to receive the request (from the measured rate
@@ -16,7 +20,6 @@ For machines without ros2cli (it is not on PyPI): the same parameter services th
 * A parameter the node does not declare is named, with the nearest declared names.
 """
 
-import os
 import sys
 import time
 
@@ -55,37 +58,68 @@ def value_is_positional(argv):
 
 
 class _Failed(Exception):
-    def __init__(self, message, code=1):
+    """One line and the exit code: BAD_ARGUMENTS for what the user typed (a node, a name or
+    a value that is not allowed), NOT_CONNECTED for a node that did not answer."""
+
+    def __init__(self, message, code=exit_codes.BAD_ARGUMENTS):
         super().__init__(message)
         self.code = code
+
+
+#: how long the domain's graph may take to show the other nodes before a node that is not
+#: among them counts as misspelled rather than not (yet) there [s]
+DISCOVERY_WAIT = 2.0
 
 
 class _Session:
     """One rclpy context with a node and parameter clients to the targets."""
 
-    def __init__(self, timeout):
+    def __init__(self, timeout, domain, domain_source):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         self.rclpy = rclpy
         self.timeout = timeout
+        self.domain, self.domain_source = domain, domain_source
         self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx)
+        rclpy.init(context=self.ctx, domain_id=domain)
         self.node = rclpy.create_node('cpgwalk_param', context=self.ctx)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.clients = {}
 
+    def where(self):
+        """'ROS domain N (where N came from)', for the messages."""
+        return 'ROS domain %d (%s)' % (self.domain, self.domain_source)
+
+    def others(self):
+        """The names of the other nodes visible on the domain."""
+        return sorted({n for n, _ in self.node.get_node_names_and_namespaces()}
+                      - {self.node.get_name()})
+
     def client(self, target):
         """A parameter client whose services answer (polled every 10 ms, so a running
-        graph is found in about the discovery time rather than in whole seconds)."""
+        graph is found in about the discovery time rather than in whole seconds). A node
+        that is not there while others are (after DISCOVERY_WAIT) is a misspelled name."""
         from rclpy.parameter_client import AsyncParameterClient
+        from cpgwalk_common.params_file import nearest
         if target not in self.clients:
             cli = AsyncParameterClient(self.node, target)
             t0 = time.monotonic()
+            name = target.lstrip('/')
             while not cli.services_are_ready():
-                if time.monotonic() - t0 > self.timeout:
-                    raise _Failed('no node %s on ROS domain %s (its parameter services did '
-                                  'not answer within %g s)' % (target, _domain(), self.timeout))
+                waited = time.monotonic() - t0
+                others = self.others()
+                if waited > min(DISCOVERY_WAIT, self.timeout) and others \
+                        and name not in others:
+                    near = nearest(name, others) or others[:3]
+                    raise _Failed('no node %s on %s; nearest: %s%s' % (
+                        target, self.where(), ', '.join(near),
+                        '' if len(others) <= 3 else ' (of %d nodes)' % len(others)))
+                if waited > self.timeout:
+                    raise _Failed(
+                        'no node %s answered on %s within %g s (its parameter services); '
+                        'for a graph on another domain: ROS_DOMAIN_ID=N cpgwalk param ...'
+                        % (target, self.where(), self.timeout), exit_codes.NOT_CONNECTED)
                 self.ex.spin_once(timeout_sec=0.01)
             self.clients[target] = cli
         return self.clients[target]
@@ -94,7 +128,7 @@ class _Session:
         self.ex.spin_until_future_complete(fut, timeout_sec=self.timeout)
         if not fut.done() or fut.result() is None:
             raise _Failed('%s did not answer the %s request within %g s'
-                          % (target, what, self.timeout))
+                          % (target, what, self.timeout), exit_codes.NOT_CONNECTED)
         return fut.result()
 
     def names(self, target):
@@ -105,18 +139,14 @@ class _Session:
         from cpgwalk_common.params_file import nearest
         names = self.names(target)
         if name not in names:
-            near = nearest(name, names)
-            raise _Failed('%s has no parameter %r%s' % (
-                target, name, '; nearest: %s' % ', '.join(near) if near else
-                '; it has: %s' % ', '.join(sorted(names))))
+            near = nearest(name, names) or nearest(name, names, cutoff=0.0)
+            raise _Failed("%s has no parameter %r; nearest: %s (all %d: cpgwalk param list "
+                          "%s)" % (target, name, ', '.join(near), len(names),
+                                   target.lstrip('/')))
 
     def close(self):
         self.node.destroy_node()
         self.rclpy.shutdown(context=self.ctx)
-
-
-def _domain():
-    return os.environ.get('ROS_DOMAIN_ID', '0 (unset)')
 
 
 def _targets(text):
@@ -141,7 +171,13 @@ def run(args) -> int:
     if len(targets) > 1 and args.action not in ('set', 'dump', 'get'):
         print('cpgwalk: error: param %s takes one node' % args.action, file=sys.stderr)
         return exit_codes.BAD_ARGUMENTS
-    s = _Session(args.timeout)
+    from walker_sim.cli.run.run_state import DomainError, domain_to_use
+    try:
+        domain, source = domain_to_use()
+    except DomainError as e:
+        print('cpgwalk: error: %s' % e, file=sys.stderr)
+        return exit_codes.BAD_ARGUMENTS
+    s = _Session(args.timeout, domain, source)
     try:
         return ACTIONS[args.action](s, targets, args)
     except _Failed as e:
@@ -201,10 +237,24 @@ def _dump(s, targets, args):
     return exit_codes.OK
 
 
+def _check_schema(target, name, value):
+    """A value the schema of a graph node's parameter does not allow is refused here, in
+    the user's words (``cpg_left.g_p = -1 is out of range; allowed: ...``); the node
+    judges the rest (cross-field rules, read-only, a node of another graph)."""
+    from walker_sim.cli.run import graph_config
+    node = target.lstrip('/')
+    if node in graph_config.NODE_SCHEMAS and name in graph_config.declared(node):
+        problem = graph_config.check_one(node, name, value, 'param set')
+        if problem:
+            raise _Failed(problem)
+
+
 def _set(s, targets, args):
     from rclpy.parameter import Parameter
     from cpgwalk_common.params_file import parse_value
     value = parse_value(args.value)
+    for target in targets:
+        _check_schema(target, args.name, value)
     for target in targets:
         s.check_declared(target, args.name)
     if len(targets) == 1:
@@ -229,8 +279,9 @@ def _clock_samples(s, n=2, gap=0.1):
     try:
         while len(out) < n:
             if time.monotonic() - t0 > s.timeout:
-                raise _Failed('no /clock on ROS domain %s within %g s: a change at one '
-                              'period needs the running walker' % (_domain(), s.timeout))
+                raise _Failed('no /clock on %s within %g s: a change at one period needs '
+                              'the running walker' % (s.where(), s.timeout),
+                              exit_codes.NOT_CONNECTED)
             s.ex.spin_once(timeout_sec=0.005)
             if got and (not out or got[-1][1] - out[-1][1] >= gap):
                 out.append(got[-1])
@@ -268,7 +319,8 @@ def _set_together(s, targets, name, value):
             raise _Failed('setting %s failed: %s' % (name, '; '.join(
                 '%s: %s' % (t, why) for t, why in refused)))
         margin *= 3.0          # too late for one of them: all again, further ahead
-    raise _Failed('the nodes ran ahead of every scheduled sample; try again')
+    raise _Failed('the nodes ran ahead of every scheduled sample; try again',
+                  exit_codes.NOT_CONNECTED)
 
 
 ACTIONS = {'get': _get, 'set': _set, 'list': _list, 'describe': _describe, 'dump': _dump}

@@ -30,7 +30,13 @@ def run(args):
         argv += ['-p', 'topics:=%s' % ','.join(args.topics)]
     if args.sim_time:
         argv += ['-p', 'use_sim_time:=true']
-    print('recording %s on ROS domain %s into %s (Ctrl-C to stop)' % (
-        ', '.join(args.topics) if args.topics else 'every topic',
-        os.environ.get('ROS_DOMAIN_ID', '0'), target), file=sys.stderr, flush=True)
+    from walker_sim.cli.run.run_state import DomainError, domain_to_use
+    try:
+        domain, source = domain_to_use()        # ROS_DOMAIN_ID, else the running run's
+    except DomainError as e:
+        usage_error(e)
+    os.environ['ROS_DOMAIN_ID'] = str(domain)   # the recorder's, through exec
+    print('recording %s on ROS domain %d (%s) into %s (Ctrl-C to stop)' % (
+        ', '.join(args.topics) if args.topics else 'every topic', domain, source, target),
+        file=sys.stderr, flush=True)
     os.execv(path, argv)

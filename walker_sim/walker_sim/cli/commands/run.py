@@ -7,6 +7,12 @@ import sys
 from walker_sim.cli.run import deploy
 from walker_sim.arg_types import finite_float
 from walker_sim.cli.validators import port
+from walker_sim.node_options import SimNodeOptions
+from cpgwalk_common.schema import spec_map
+
+
+#: the longest --duration: walker_sim's own bound on its parameter ``duration``
+_LONGEST = spec_map(SimNodeOptions)['duration'].high
 
 
 def add_parser(sub):
@@ -16,7 +22,8 @@ def add_parser(sub):
                         'config/paper_default.yaml)')
     p.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep')
     p.add_argument('--duration', type=finite_float('--duration'), default=30.0,
-                   help='closed-loop sim seconds after the warm start (default 30)')
+                   help='closed-loop sim seconds after the warm start, > 0 and at most '
+                        'walker_sim\'s bound %g (default 30)' % _LONGEST)
     p.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                    help='override one parameter of one node (repeatable)')
     p.add_argument('--discovery', choices=('localhost', 'subnet'), default='localhost',
@@ -58,6 +65,16 @@ def run(args) -> int:
         print('cpgwalk: error: %s' % e, file=sys.stderr)
         return e.code
     say(plan.banner())
+    from walker_sim.cli.run import run_state
+    state = run_state.write(plan.domain, plan.log_dir)   # for cpgwalk param in another shell
+    try:
+        return _run_graph(plan, say, out)
+    finally:
+        run_state.remove(state)
+
+
+def _run_graph(plan, say, out) -> int:
+    """The graph of a checked plan, under the supervisor; the report; the exit code."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from walker_sim.cli.run import report

@@ -61,9 +61,9 @@ def check_one(node: str, name: str, value, where: str) -> str:
         return '%s: node %s declares no parameter %r%s' % (
             where, node, name, '; nearest: %s' % ', '.join(near) if near else
             '; it declares: %s' % ', '.join(sorted(names)))
-    cls_name, spec = names[name]
+    _, spec = names[name]
     try:
-        check_value(spec, value, cls_name)
+        check_value(spec, value, node)      # cpg_left.g_p, as a user names it
     except ValueError as e:
         return '%s: %s' % (where, e)
     return ''

@@ -80,9 +80,10 @@ class Plan:
         return out
 
     def banner(self) -> str:
-        return ('cpgwalk run: domain %d (ROS_DOMAIN_ID=%d to attach), %s discovery, %s mode, '
-                'params %s, logs in %s' % (self.domain, self.domain, self.discovery,
-                                           self.mode, self.params_file, self.log_dir))
+        return ('cpgwalk run: domain %d (ROS_DOMAIN_ID=%d to attach; cpgwalk param and '
+                'record find it by themselves), %s discovery, %s mode, params %s, logs in %s'
+                % (self.domain, self.domain, self.discovery, self.mode, self.params_file,
+                   self.log_dir))
 
 
 def composed_entry(params_file, nodes):
@@ -156,9 +157,11 @@ def _walker_args(args, record: Optional[str]) -> List[str]:
 
 def _connect_timeout(args) -> float:
     """--connect-timeout, after --duration is checked; PlanError if one is out of range."""
-    if args.duration is not None and not args.duration > 0.0:
+    longest = graph_config.declared('walker_sim')['duration'][1].high   # its schema's bound
+    if args.duration is not None and not 0.0 < args.duration <= longest:
         raise PlanError('--duration = %g is out of range; allowed: a positive number of '
-                        'seconds of closed-loop sim time' % args.duration)
+                        'seconds of closed-loop sim time, at most %g' % (args.duration,
+                                                                          longest))
     timeout = getattr(args, 'connect_timeout', 60.0)
     if not timeout > 0.0:
         raise PlanError('--connect-timeout = %g is out of range; allowed: a positive number '
