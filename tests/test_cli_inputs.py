@@ -136,3 +136,39 @@ def test_the_domain_comes_from_ros_domain_id_else_from_the_one_running_run(tmp_p
     assert run_state.domain_to_use(env)[0] == 17
     run_state.remove(path)
     assert run_state.running(env) == []
+
+
+# -- cpgwalk run: bounds from the nodes' schemas, in the options' names -----------------
+
+@pytest.mark.parametrize('args, message', [
+    (['run', '--duration', '1e9'], '--duration = 1e+09 is out of range; allowed: a positive '
+                                   'number of seconds of closed-loop sim time, at most 1e+07'),
+    (['run', '--set', 'walker_sim.duration=1e9'],
+     '--set walker_sim.duration=1e9: walker_sim.duration = 1000000000.0 is out of range'),
+    (['run', '--set', 'cpg_left.tau_c=0.1'],
+     'tau_c differs between the nodes: cpg_left.tau_c = 0.1 (--set cpg_left.tau_c=0.1), '
+     'cpg_right.tau_c = 0.05 ('),
+    (['run', '--set', 'cpg_right.control_period=0.002', '--set',
+      'cpg_left.control_period=0.002'], 'control_period differs between the nodes: '
+                                        'walker_sim.control_period = 0.001 ('),
+    (['closed-loop', '--g-p', '-1'], '--g-p = -1.0 is out of range; allowed: a finite float, '
+                                     '0 <= g_p <= '),
+    (['closed-loop', '--u0', '1e308'], '--u0 = 1e+308 is out of range'),
+    (['passive', '--slope', '0.5'], '--slope = 0.5 is out of range'),
+    (['passive', '--hip-stiffness', '-1'], '--hip-stiffness = -1.0 is out of range'),
+])
+def test_values_out_of_the_schemas_bounds_are_refused_in_the_options_names(capsys, args,
+                                                                          message):
+    code, out, err = cli(capsys, *args)
+    line = one_line(err)
+    assert code == exit_codes.BAD_ARGUMENTS and message in line, line
+    for internal in ('Params.', 'Options.', 'Config.'):
+        assert internal not in line
+    assert out == ''
+
+
+def test_the_run_duration_bound_is_walker_sims_own():
+    from cpgwalk_common.schema import spec_map
+    from walker_sim.cli.commands import run
+    from walker_sim.node_options import SimNodeOptions
+    assert run._LONGEST == spec_map(SimNodeOptions)['duration'].high == 1e7

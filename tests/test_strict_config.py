@@ -87,7 +87,10 @@ def test_undeclared_overrides_on_a_command_line_are_found(tmp_path):
 @pytest.mark.graph
 def test_a_bad_value_only_a_node_can_judge_is_a_bad_argument_too(cpgwalk):
     # tau_c must be a whole number of control periods: the CPG node's own check
-    r = cpgwalk('run', '--set', 'cpg_right.tau_c=0.0505', '--duration', '1', timeout=180)
+    # (on every node that shares it: a tau_c on one CPG alone is refused before that)
+    r = cpgwalk('run', *['--set=%s.tau_c=0.0505' % n for n in ('cpg_left', 'cpg_right',
+                                                                 'monitor')],
+                '--duration', '1', timeout=180)
     assert r.returncode == exit_codes.BAD_ARGUMENTS, r.stderr
-    assert 'node cpg_right refused its parameters' in r.stderr
+    assert 'refused its parameters' in r.stderr
     assert 'not a whole number of control periods' in r.stderr

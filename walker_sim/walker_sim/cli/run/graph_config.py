@@ -117,6 +117,53 @@ def check_params_file(path: str, nodes=tuple(NODE_SCHEMAS)) -> List[str]:
     return problems
 
 
+#: parameters that must be the same on several nodes: the walker keeps one delay line and
+#: one control period for both legs (a CPG with another tau_c sends commands stamped for
+#: other samples, refused forever as wrong_stamp), and the monitor's tau_c is the budget
+#: the slack is measured against
+SHARED = (('tau_c', ('cpg_left', 'cpg_right', 'monitor')),
+          ('control_period', ('walker_sim', 'cpg_left', 'cpg_right')))
+
+
+def effective(node: str, name: str, path: str, items: List[str]):
+    """(value, where it came from) of ``node``'s parameter ``name`` as the graph will
+    start: the schema's default, then the parameter file (a ``/**`` section, then the
+    node's own), then the ``--set`` items in order (the last wins, as rcl reads ``-p``)."""
+    _, spec = declared(node)[name]
+    value, source = spec.default, 'default'
+    try:
+        data = load_params_file(path)
+    except ParamFileError:
+        data = {}
+    for key, section in sorted(data.items(), key=lambda kv: str(kv[0]).strip('/') != '**'):
+        if node in _node_of(str(key), NODE_SCHEMAS) and isinstance(section, dict):
+            params = flatten(section.get('ros__parameters') or {})
+            if name in params:
+                value, source = params[name], path
+    for it in items or []:
+        key, _, text = it.partition('=')
+        if key == '%s.%s' % (node, name):
+            value, source = parse_value(text), '--set %s' % it
+    if isinstance(value, str):
+        value = parse_value(value)
+    return value, source
+
+
+def check_shared(path: str, items: List[str]) -> List[str]:
+    """A problem for each parameter of :data:`SHARED` whose nodes would start with
+    different values; [] when they agree."""
+    problems = []
+    for name, nodes in SHARED:
+        got = [(n,) + effective(n, name, path, items) for n in nodes]
+        if len({v for _, v, _ in got}) > 1:
+            problems.append('%s differs between the nodes: %s; allowed: the same value on %s '
+                            '(e.g. %s)' % (name, ', '.join(
+                                '%s.%s = %r (%s)' % (n, name, v, src) for n, v, src in got),
+                                ', '.join(nodes), ' '.join(
+                                    '--set %s.%s=%r' % (n, name, got[0][1]) for n in nodes)))
+    return problems
+
+
 def check_sets(items: List[str], nodes=tuple(NODE_SCHEMAS)) -> List[str]:
     """Every problem of ``--set node.param=value`` items; [] when they are fine."""
     problems = []

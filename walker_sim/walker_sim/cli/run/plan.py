@@ -182,6 +182,8 @@ def _user_sets(args) -> Tuple[Dict[str, List[str]], str]:
                         'file (default config/paper_default.yaml)' % params_file)
     problems = (graph_config.check_params_file(params_file)
                 + graph_config.check_sets(args.set))
+    if not problems:        # each value allowed on its own: do the nodes agree?
+        problems = graph_config.check_shared(params_file, args.set)
     if problems:
         raise PlanError('\ncpgwalk: error: '.join(problems))
     return sets, params_file
