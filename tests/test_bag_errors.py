@@ -231,3 +231,33 @@ def test_plot_draws_the_chosen_stride_and_refuses_a_missing_one(walk, tmp_path, 
     code, _, err = cli(capsys, 'bag', 'plot', no_js, '--out', png)
     line = one_error_line(err)
     assert code == 2 and 'has no topic /joint_states' in line and '/gait/crossings' in line
+
+
+def test_export_refuses_an_existing_file_unless_forced(walk, tmp_path, capsys):
+    for option in ('--csv', '--out'):
+        mine = tmp_path / ('mine%s.csv' % option.strip('-'))
+        mine.write_text('what I had\n')
+        code, out, err = cli(capsys, 'bag', 'export', walk, '--topic', '/joint_states',
+                             option, mine)
+        assert code == 2 and one_error_line(err) == (
+            'cpgwalk: error: %s %s exists; allowed: a new file, or --force to overwrite it'
+            % (option, mine))
+        assert mine.read_text() == 'what I had\n' and out == ''
+        code, _, err = cli(capsys, 'bag', 'export', walk, '--topic', '/joint_states', option,
+                           mine, '--force')
+        assert code == 0, err
+        assert mine.read_text().startswith('log_time_ns,publish_time_ns,')
+
+
+def test_export_into_a_reader_that_stops_early_ends_quietly(walk):
+    import subprocess
+    from helpers import CPGWALK
+    # more than a pipe's 64 KiB of CSV, of which the reader takes one line and leaves
+    proc = subprocess.Popen([CPGWALK, 'bag', 'export', str(walk), '--topic', '/joint_states'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd='/')
+    first = proc.stdout.readline()
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    code = proc.wait(timeout=120)
+    assert first.startswith(b'log_time_ns,')
+    assert code == 141 and err == '', (code, err)

@@ -14,6 +14,8 @@ NOT_VALID = 5       # the run finished but missed more deadlines than max_miss_f
                     # allows: its numbers are not the delayed model's (realtime mode)
 TRANSITION_FAILED = 6  # `cpgwalk run --lifecycle`: a lifecycle transition of a node failed
 INTERRUPTED = 130   # Ctrl-C / SIGTERM: stopped on request (128 + SIGINT)
+PIPE_CLOSED = 141   # `cpgwalk`: the reader of stdout left (`| head`): the output was cut
+                    # short, quietly (128 + SIGPIPE, as a Unix tool stopped by SIGPIPE)
 
 MEANING = {
     OK: 'ok',
@@ -24,4 +26,5 @@ MEANING = {
     NOT_VALID: 'too many deadline misses: the results are not the model\'s',
     TRANSITION_FAILED: 'a lifecycle transition failed',
     INTERRUPTED: 'interrupted',
+    PIPE_CLOSED: 'the reader of the output left',
 }

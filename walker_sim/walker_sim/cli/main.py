@@ -19,6 +19,7 @@ Subcommands (one module each in :mod:`walker_sim.cli.commands`):
 
 import sys
 
+from cpgwalk_common import exit_codes
 from walker_sim.cli.commands import (bag, bench, closed_loop, cpg_frequency, figures,
                                      param, passive, passive_walk, python, record, run)
 from walker_sim.cli import validators
@@ -46,4 +47,24 @@ def main(argv=None):
     ap = build_parser()
     args = ap.parse_args(argv)
     validators.OPTIONS.update(ap.commands[args.command]._option_string_actions)
-    return args.func(args)
+    try:
+        code = args.func(args)
+        sys.stdout.flush()          # a reader gone is seen here, not at the exit's flush
+        return code
+    except BrokenPipeError:
+        return _reader_left()
+    except KeyboardInterrupt:      # a command without its own handler: no traceback
+        print('cpgwalk: interrupted', file=sys.stderr)
+        return exit_codes.INTERRUPTED
+
+
+def _reader_left() -> int:
+    """The reader of stdout closed it (``cpgwalk bag export ... | head``): end quietly,
+    as a Unix tool that SIGPIPE stops does (exit 128 + SIGPIPE). stdout goes to
+    /dev/null first, so that the interpreter's last flush at exit finds nothing to
+    complain about."""
+    import os
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+    return exit_codes.PIPE_CLOSED

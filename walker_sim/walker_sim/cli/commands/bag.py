@@ -1,11 +1,12 @@
 """`cpgwalk bag`: ``info``, ``export``, ``plot``, ``metrics`` of a recorded bag (no ROS
 needed; the work is ``walker_sim.bag.tools``)."""
 
+import os
 import sys
 
 from cpgwalk_common import exit_codes
 from walker_sim.arg_types import int_at_least, positive
-from walker_sim.cli.validators import writable_file
+from walker_sim.cli.validators import usage_error, writable_file
 from walker_sim.core.walker_params import WalkerParams
 
 DEFAULT_TOTAL_MASS = WalkerParams().total_mass      # 2 m_f + m_h [kg]
@@ -27,9 +28,14 @@ def add_parser(sub):
     q.add_argument('--format', choices=('csv', 'parquet'), default='csv',
                    help='csv (default) or parquet (needs --out)')
     q.add_argument('--out', metavar='FILE', type=writable_file('--out'),
-                   help='output file (default for csv: stdout)')
+                   help='output file, a new one unless --force (default for csv: stdout; a '
+                        'reader that stops early, as `| head` does, ends the export quietly '
+                        'with exit code 141)')
     q.add_argument('--csv', metavar='FILE', type=writable_file('--csv'),
                    help='the same as --format csv --out FILE')
+    q.add_argument('--force', action='store_true',
+                   help='overwrite an existing --out/--csv file (without it, one is refused: '
+                        'exit 2, nothing written)')
     q.add_argument('--per-message', action='store_true',
                    help='decode message by message (the older, slower path; same table)')
     _add_plot_and_metrics(bsub)
@@ -60,6 +66,15 @@ def _add_plot_and_metrics(bsub):
                    help='decode message by message (the older, slower path; same numbers)')
 
 
+def _check_new_file(args) -> None:
+    """An export's output file must be new, as --record's bag folder must be, unless
+    --force: nothing the user had is overwritten by a mistyped name."""
+    for option, path in (('--out', args.out), ('--csv', args.csv)):
+        if path and os.path.exists(path) and not args.force:
+            usage_error('%s %s exists; allowed: a new file, or --force to overwrite it'
+                        % (option, path))
+
+
 def run(args):
     """Exit codes: 0 done; 1 the bag holds no gait to report (no stride); 2 a bad bag, a
     bag without what the command needs, or an output that could not be written."""
@@ -69,6 +84,7 @@ def run(args):
         if args.bag_command == 'info':
             return tools.info(args.path, args.json, args.scan)
         if args.bag_command == 'export':
+            _check_new_file(args)
             return tools.export(args.path, args.topic, args.out or args.csv, args.format,
                                 args.per_message)
         if args.bag_command == 'plot':
@@ -77,6 +93,8 @@ def run(args):
     except tools.NoStride as e:
         print('cpgwalk: %s' % e, file=sys.stderr)
         return exit_codes.NO_GAIT
+    except BrokenPipeError:
+        raise           # the reader of stdout left (| head): cli.main ends quietly
     except (BagError, OSError) as e:
         print('cpgwalk: error: %s' % e, file=sys.stderr)
         return exit_codes.BAD_ARGUMENTS
