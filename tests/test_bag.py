@@ -82,6 +82,29 @@ def test_recorded_run_reads_back_completely_with_three_readers(recorded):
     assert m == nonzero
 
 
+def test_every_lifecycle_transition_is_in_the_bag_and_in_the_drop_count(recorded):
+    # recorded, the run drives the managed nodes' lifecycle once the recorder listens to
+    # their (volatile) transition events: every event of every transition is in the bag
+    # (walker_sim exits by itself at the end; the CPGs are deactivated before the
+    # recorder stops), and the completeness check counts them
+    bag, g = recorded
+    rec = g['recording']
+    events = {}
+    for topic, _, _, m in BagReader(str(bag)).messages(
+            ['/%s/transition_event' % n for n in ('walker_sim', 'cpg_left', 'cpg_right')]):
+        events.setdefault(topic.split('/')[1], []).append(
+            (m.start_state.label, m.goal_state.label))
+    up = [('unconfigured', 'configuring'), ('configuring', 'inactive'),
+          ('inactive', 'activating'), ('activating', 'active')]
+    down = [('active', 'deactivating'), ('deactivating', 'inactive')]
+    assert events == {'walker_sim': up, 'cpg_left': up + down, 'cpg_right': up + down}
+    for node, got in events.items():
+        assert rec['expected']['/%s/transition_event' % node] == len(got), rec['expected']
+    assert rec['expected']['/gait/metrics'] == len(g['strides'])
+    assert rec['dropped'] == 0
+    assert 'lifecycle' not in g       # the steps are --json's with --lifecycle only
+
+
 def test_recomputed_metrics_equal_the_live_ones(recorded, cpgwalk):
     bag, g = recorded
     r = cpgwalk('bag', 'metrics', str(bag), '--json')

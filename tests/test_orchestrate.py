@@ -109,9 +109,11 @@ def test_the_plan_translates_the_arguments(tmp_path):
     assert plan.mode == 'realtime' and plan.as_json and plan.record == str(tmp_path / 'bag')
     # ours first, the user's --set after them (the last -p wins in rcl)
     w = plan.sets['walker_sim']
-    assert w[:4] == ['-p', 'mode:=realtime', '-p', 'duration:=7.0']
+    assert w[:6] == ['-p', 'autostart:=false', '-p', 'mode:=realtime', '-p', 'duration:=7.0']
     assert w[-2:] == ['-p', 'duration:=9'] and 'min_subscribers:=3' in w
-    assert plan.sets['cpg_left'] == ['-p', 'u0:=2.0']
+    # recorded: the run drives the lifecycle, so the recorder hears every transition
+    assert plan.managed and not plan.lifecycle
+    assert plan.sets['cpg_left'] == ['-p', 'autostart:=false', '-p', 'u0:=2.0']
     report = str(tmp_path / 'logs' / 'recorder.json')
     assert plan.recorder_report == report
     nodes = plan.nodes()
@@ -120,7 +122,7 @@ def test_the_plan_translates_the_arguments(tmp_path):
     assert nodes[0][3] == ['-p', 'use_sim_time:=true', '-p',
                            'directory:=%s' % (tmp_path / 'bag'), '-p', 'report_file:=%s' % report]
     assert plan.sets['monitor'] == ['-p', 'mode:=realtime']     # its slack WARN follows it
-    assert nodes[2][3] == ['-p', 'leg:=left', '-p', 'u0:=2.0']
+    assert nodes[2][3] == ['-p', 'leg:=left', '-p', 'autostart:=false', '-p', 'u0:=2.0']
     assert plan.expected == ('monitor', 'cpg_left', 'cpg_right', 'walker_sim', 'recorder')
     assert plan.banner().startswith('cpgwalk run: domain 42 (ROS_DOMAIN_ID=42 to attach; '
                                     'cpgwalk param and record find it by themselves), '
@@ -264,23 +266,31 @@ def test_watcher_and_report_of_a_finished_run(watcher):
     plan = Plan('p.yaml', {}, {}, 5, '/tmp/logs', '/tmp/bag')
     kids = [types.SimpleNamespace(name=n, cpu=c) for n, c in (('walker_sim', 9.0),
                                                              ('monitor', 2.0))]
+    # the transitions the run made (with --record it drives them): two events each
+    steps = [{'node': 'cpg_left', 'transition': t, 'ok': ok}
+             for t, ok in (('configure', True), ('activate', True), ('deactivate', False))]
     out = Outcome(cpu_mark={'walker_sim': 1.0, 'monitor': 1.0}, cpu_mark_time=10.0,
-                      cpu_end_time=14.0, wall_seconds=20.0)
+                  cpu_end_time=14.0, wall_seconds=20.0, lifecycle=steps)
     counts = {'/joint_states': 23001, '/walker/state': 23001, '/clock': 23000,
-              '/cpg_left/command': 23051, '/cpg_right/command': 23051}
+              '/cpg_left/command': 23051, '/cpg_right/command': 23051,
+              '/cpg_left/transition_event': 3, '/gait/metrics': 1}
     res = build_result(plan, out, watcher, kids, {'bag': '/tmp/bag',
-                                                      'message_counts': counts})
+                                                  'message_counts': counts})
     assert res['walks'] is True and res['reason'] == ''
     assert res['deadline_misses'] == 4          # the walker's own count
     assert res['walker_sim'] is watcher.sim_report
-    assert res['recording'] == {'bag': '/tmp/bag', 'message_counts': counts, 'dropped': 1,
+    # one /clock and one transition event short: both count
+    assert res['recording'] == {'bag': '/tmp/bag', 'message_counts': counts, 'dropped': 2,
                                 'expected': {'/joint_states': 23001, '/walker/state': 23001,
                                              '/clock': 23001, '/cpg_left/command': 23051,
-                                             '/cpg_right/command': 23051}}
+                                             '/cpg_right/command': 23051,
+                                             '/cpg_left/transition_event': 4,
+                                             '/gait/metrics': 1}}
+    assert 'lifecycle' not in res               # the steps are in --json with --lifecycle
     assert res['cpu_seconds'] == {'walker_sim': 9.0, 'monitor': 2.0}
     assert res['cpu_share'] == {'walker_sim': 2.0, 'monitor': 0.25}
     lines = summary_lines(res, out, plan.record)
-    assert lines[0] == 'recorded 115104 messages on 5 topics into /tmp/bag; dropped: 1'
+    assert lines[0] == 'recorded 115108 messages on 7 topics into /tmp/bag; dropped: 2'
     assert 'the walker stopped' not in ' '.join(lines)
     # no report file from the recorder: the drops are unknown, not everything
     rec = recording_report(read_recorder_report('/nonexistent/recorder.json'),

@@ -58,6 +58,15 @@ class Plan:
     lifecycle: bool = False        # --lifecycle: we drive the transitions (lifecycle_manager)
 
     @property
+    def managed(self) -> bool:
+        """`cpgwalk run` drives the managed nodes' lifecycle: with --lifecycle, and with
+        --record (but not --respawn, which restarts a CPG that then starts itself), so
+        that the recorder listens to every /NODE/transition_event before the first
+        transition (a node that starts itself transitions before anyone can have
+        subscribed, and those topics are volatile)."""
+        return self.lifecycle or (self.record is not None and not self.respawn)
+
+    @property
     def expected(self) -> Tuple[str, ...]:
         """The nodes that must be in the graph before the run counts as connected."""
         return NODE_NAMES + (('recorder',) if self.record else ()) + \
@@ -204,10 +213,10 @@ def _our_sets(args, sets, record, environ) -> Dict[str, str]:
         extra = {n: deploy.enclave_sets(everyone)[n] + extra.get(n, []) for n in everyone}
     for n, a in extra.items():
         sets[n] = a + sets.get(n, [])
-    if getattr(args, 'lifecycle', False):
-        if getattr(args, 'respawn', False):
-            raise PlanError('--lifecycle and --respawn together are not supported: a '
-                            'respawned CPG would wait, unconfigured, for a manager')
+    if getattr(args, 'lifecycle', False) and getattr(args, 'respawn', False):
+        raise PlanError('--lifecycle and --respawn together are not supported: a '
+                        'respawned CPG would wait, unconfigured, for a manager')
+    if getattr(args, 'lifecycle', False) or (record and not getattr(args, 'respawn', False)):
         for n in lifecycle_manager.MANAGED:     # they wait for us (a --set may override)
             sets[n] = ['-p', 'autostart:=false'] + sets.get(n, [])
     return security

@@ -78,9 +78,13 @@ def read_recorder_report(path: str) -> dict:
     return rep if isinstance(rep, dict) else {}
 
 
-def recording_report(report: dict, record: str, sim_report: dict) -> dict:
-    """The recorder's per-topic counts (its result file) against what the nodes published;
-    ``dropped`` is None when either is unknown."""
+def recording_report(report: dict, record: str, sim_report: dict, lifecycle=(),
+                     strides: Optional[int] = None) -> dict:
+    """The recorder's per-topic counts (its result file) against what the graph is known
+    to have published: the samples and commands (walker_sim's final report), the
+    lifecycle transition events (two per transition ``cpgwalk run`` made: the node passes
+    through the transition's own state), the strides the run saw on ``/gait/metrics``.
+    ``dropped`` is None when the counts are unknown."""
     counts = report.get('message_counts') or {}
     expected = {}
     if 'periods' in sim_report:
@@ -90,6 +94,12 @@ def recording_report(report: dict, record: str, sim_report: dict) -> dict:
         if 'lookahead' in sim_report:     # N pre-commands, then one per sample
             for leg in ('left', 'right'):
                 expected['/cpg_%s/command' % leg] = samples + int(sim_report['lookahead'])
+    for step in lifecycle or ():
+        if step.get('ok'):
+            topic = '/%s/transition_event' % step['node']
+            expected[topic] = expected.get(topic, 0) + 2
+    if strides:
+        expected['/gait/metrics'] = int(strides)
     dropped = (sum(max(0, n - counts.get(t, 0)) for t, n in expected.items())
                if expected and 'message_counts' in report else None)
     return {'bag': record, 'message_counts': counts, 'expected': expected,
@@ -128,7 +138,8 @@ def build_result(plan: Plan, outcome, watcher, children=(),
     result['valid'] = sim_report.get('valid', 'true') != 'false'
     result['invalid_reason'] = sim_report.get('invalid_reason', '')
     if plan.record:
-        result['recording'] = recording_report(recorder or {}, plan.record, sim_report)
+        result['recording'] = recording_report(recorder or {}, plan.record, sim_report,
+                                               outcome.lifecycle, len(strides))
     result.update(cpu_report(outcome, list(children)))
     if plan.respawn:
         result['outages'] = outcome.outages

@@ -80,7 +80,7 @@ class Supervisor:
             self.check_domain_is_ours()
             self.graph.start()
             self.wait_connected()
-            if self.plan.lifecycle:
+            if self.plan.managed:
                 self.bring_up()
             out.walks, out.reason = self.follow()
             if not out.walks:
@@ -116,24 +116,54 @@ class Supervisor:
             raise NodeDied(dead)
 
     def bring_up(self) -> None:
-        """Configure and activate the managed nodes (lifecycle_manager.UP)."""
+        """Configure and activate the managed nodes (lifecycle_manager.UP); with a
+        recorder, once it listens to their transition events. The transitions are on the
+        console with --lifecycle (with --record alone they are the run's own business)."""
+        if self.plan.record:
+            self.wait_recorder_listens(['/%s/transition_event' % n
+                                        for n in lifecycle_manager.MANAGED])
         self.manager = lifecycle_manager.LifecycleManager(
             self.watcher, self._spin_checked, self.plan.connect_timeout)
         try:
-            self.manager.up(self.say)
+            self.manager.up(self.say if self.plan.lifecycle else None)
         finally:
             self.outcome.lifecycle = [s.as_dict() for s in self.manager.steps]
+
+    MATCH_SETTLE = 0.5      # s after the recorder's subscriptions are seen in the graph
+
+    def wait_recorder_listens(self, topics: List[str]) -> None:
+        """Until the recorder subscribes to every one of ``topics`` (it finds topics as
+        they appear), then MATCH_SETTLE more: the graph shows a subscription when its
+        announcement has reached this process; the publishers' processes match it from
+        the same announcement, at about the same time."""
+        t0 = time.monotonic()
+        while True:
+            missing = [t for t in topics if not any(
+                i.node_name == 'recorder'
+                for i in self.watcher.get_subscriptions_info_by_topic(t))]
+            if not missing:
+                break
+            if time.monotonic() - t0 > self.plan.connect_timeout:
+                raise RuntimeError('the recorder did not subscribe to %s within %g s'
+                                   % (', '.join(missing), self.plan.connect_timeout))
+            self._spin_checked(0.05)
+        t1 = time.monotonic()
+        while time.monotonic() - t1 < self.MATCH_SETTLE:
+            self._spin_checked(0.05)
 
     def _alive(self, name: str) -> bool:
         c = self.graph.get(name) or self.graph.get(COMPOSED)
         return c is not None and c.proc.poll() is None
 
     def bring_down(self) -> None:
-        """Deactivate what is still active (lifecycle_manager.DOWN); a failure is an
-        error line, and the exit code when the run had none."""
-        m = self.manager
+        """Deactivate what is still active (lifecycle_manager.DOWN), once; a failure is
+        an error line, and the exit code when the run had none."""
+        m, self.manager = self.manager, None
+        if m is None:
+            return
         m.spin = lambda t: self.executor.spin_once(timeout_sec=t)     # signals or not
-        failures = m.down(self._alive, min(5.0, self.plan.connect_timeout), self.say)
+        failures = m.down(self._alive, min(5.0, self.plan.connect_timeout),
+                          self.say if self.plan.lifecycle else None)
         self.outcome.lifecycle = [s.as_dict() for s in m.steps]
         for f in failures:
             print('cpgwalk: error: %s' % f, file=sys.stderr)
@@ -255,6 +285,11 @@ class Supervisor:
             if len(self.watcher.strides) != n:
                 n, t0 = len(self.watcher.strides), time.monotonic()
         if self.plan.record:
+            if self.manager is not None:    # the deactivations go into the bag too
+                self.bring_down()
+                t1 = time.monotonic()
+                while time.monotonic() - t1 < self.MATCH_SETTLE:
+                    self.spin(0.05)
             rc = self.graph.stop_one('recorder')
             if rc != exit_codes.OK:
                 raise NodeDied(self.graph.get('recorder'))
