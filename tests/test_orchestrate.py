@@ -238,7 +238,7 @@ def test_watcher_and_report_of_a_fall_take_outcome_and_reason_from_key_values(wa
     assert len(watcher.strides) == 3 and watcher.strides[2]['index'] == 2
     assert watcher.sim_report == {}
     assert 'diagnostics: walker_sim: stale command: cpg_left' in watcher.lines
-    assert watcher.lines[0].startswith('stride   0  t=   0.500 s  T=0.50000 s')
+    assert watcher.lines[0].startswith('stride   0 t=   0.500 s T=0.50000 S=0.26000')
     assert watcher.diagnostics[0] == 'walker_sim: stale command: cpg_left'
 
     plan = Plan('p.yaml', {}, {}, 5, '/tmp/logs', None)
@@ -296,6 +296,51 @@ def test_watcher_and_report_of_a_finished_run(watcher):
     rec = recording_report(read_recorder_report('/nonexistent/recorder.json'),
                                '/tmp/bag', watcher.sim_report)
     assert rec['dropped'] is None and rec['message_counts'] == {}
+
+
+def test_the_console_cannot_be_read_as_a_violated_delay_and_says_that_it_walked(tmp_path):
+    # lockstep: the walker runs ahead of wall time, so the transport figures are queueing
+    # (65 ms 'CPG->walker' with tau_c = 50 ms, a negative 'slack') while the model's delay
+    # is exact: they are labelled so and the slack is left out; realtime keeps them
+    from walker_sim.cli.run import report
+    strides = [dict(index=i, t_start=20.0 + 0.5 * i, t_end=20.5 + 0.5 * i, T=0.5, S=0.26,
+                    v=0.52, f=2.0, W=5e-3, E_exp=6e-3, eta=91.2, E_m=0.0209,
+                    latency_state_p50=1e-3, latency_state_p99=2e-3,
+                    latency_command_p50=40e-3, latency_command_p99=65e-3,
+                    round_trip_p50=45e-3, round_trip_p99=70e-3, slack_min=-26.94e-3,
+                    deadline_misses=0, converged=False) for i in range(120)]
+    w = types.SimpleNamespace(strides=strides, diagnostics=[], sim_report={})
+    out = Outcome(wall_seconds=55.0)
+    for mode in ('lockstep', 'realtime'):
+        plan = Plan('p.yaml', {}, {}, 5, str(tmp_path), None, mode=mode, foxglove=8765)
+        res = build_result(plan, out, w)
+        # --json keeps its keys (and the slack), and says what the latencies are
+        assert res['latency_ms']['command_p99'] == pytest.approx(65.0)
+        assert res['slack_min_ms'] == pytest.approx(-26.94)
+        assert res['latency_meaning'] == report.LATENCY_MEANING[mode]
+        text = summary_lines(res, out)
+        lines = [report.stride_line(d, mode) for d in strides] + text + \
+            report.start_lines(plan, 20.0)
+        assert max(len(ln) for ln in lines) < 100, max(lines, key=len)
+        assert text[-1] == 'walked 120 strides, to t = 80.000 s of sim time, in 55.0 s wall'
+        start = ' '.join(report.start_lines(plan, 20.0))
+        assert 'after the warm start (20 s of sim time' in start
+        assert 'open ws://127.0.0.1:8765 in Foxglove' in start
+        joined = '\n'.join(text)
+        if mode == 'lockstep':
+            assert 'slack' not in joined and 'CPG->walker' not in report.stride_line(
+                strides[0], mode)
+            assert 'wall-clock queueing, not a delay (lockstep keeps tau_c exact' in joined
+            assert 'queueing' in res['latency_meaning']
+        else:
+            assert 'smallest slack (tau_c - round trip) -26.94 ms' in joined
+            assert report.stride_line(strides[0], mode).endswith(' trip 70.00 misses 0')
+    # the warm start the run announces is the one walker_sim will start with
+    plan = build_plan(run_args('--set', 'walker_sim.warmup=3.0'), environ={'ROS_DOMAIN_ID': '9'},
+                      find_domain=no_probe)
+    assert plan.warmup == 3.0
+    assert build_plan(run_args(), environ={'ROS_DOMAIN_ID': '9'},
+                      find_domain=no_probe).warmup == 20.0
 
 
 class _Watcher:

@@ -84,7 +84,7 @@ def _run_graph(plan, say, out) -> int:
     from walker_sim.json_util import json_safe
     ctx = rclpy.Context()
     rclpy.init(args=deploy.watcher_args(plan), context=ctx, domain_id=plan.domain)
-    watcher = Watcher(ctx, say=None if plan.as_json else say)
+    watcher = Watcher(ctx, say=None if plan.as_json else say, mode=plan.mode)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(watcher)
     graph = Graph(plan)

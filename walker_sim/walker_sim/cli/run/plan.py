@@ -56,6 +56,7 @@ class Plan:
     composed: bool = False         # --composed: the four nodes in one process
     respawn: bool = False          # --respawn: a dead CPG is restarted (run.deploy)
     lifecycle: bool = False        # --lifecycle: we drive the transitions (lifecycle_manager)
+    warmup: Optional[float] = None  # walker_sim's warm start [s sim] as it will start
 
     @property
     def managed(self) -> bool:
@@ -267,7 +268,8 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
     if foxglove is not None:
         # the live view on sim time, as the bag: log times from /clock
         sets['foxglove_bridge'] = ['-p', 'use_sim_time:=true', '-p', 'port:=%d' % foxglove]
+    warmup, _ = graph_config.effective('walker_sim', 'warmup', params_file, args.set)
     return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
                 timeout, bool(args.json), foxglove, bool(getattr(args, 'composed', False)),
                 bool(getattr(args, 'respawn', False)),
-                bool(getattr(args, 'lifecycle', False)))
+                bool(getattr(args, 'lifecycle', False)), float(warmup))

@@ -32,18 +32,54 @@ def metrics_dict(m) -> dict:
             'converged': m.converged}
 
 
-def stride_line(d: dict) -> str:
-    """The line printed for each stride."""
-    def fin(x, scale=1.0):
-        return scale * x if math.isfinite(x) else float('nan')
+#: what the latency figures of a run are, in each mode (``--json``: ``latency_meaning``)
+LATENCY_MEANING = {
+    'lockstep': 'wall-clock queueing: the walker runs ahead of wall time and the messages '
+                'wait in the readers\' queues; not the model\'s delay, which lockstep keeps '
+                'exact in sim time (tau_c samples)',
+    'realtime': 'transport latency on the wall clock, against the deadline: a round trip '
+                'longer than tau_c (negative slack) is a deadline miss',
+}
+
+
+def stride_line(d: dict, mode: str = 'lockstep') -> str:
+    """The line printed for each stride (under 100 columns; the units are in
+    :func:`start_lines`). In realtime it ends with the stride's round trip p99 and its
+    deadline misses; in lockstep the transport figures are queueing (LATENCY_MEANING),
+    so only held commands are shown, when there were any."""
+    def fin(x):
+        return x if math.isfinite(x) else float('nan')
+
     def ms(x):
         return 'n/a' if not math.isfinite(x) else '%.2f' % (1e3 * x)
-    return ('stride %3d  t=%8.3f s  T=%.5f s  S=%.5f m  v=%.5f m/s  eta=%7.3f %%  '
-            'E_m=%.5f J/(kg m)  p99 sample->CPG %s ms, CPG->walker %s ms  misses %d%s'
-            % (d['index'], d['t_end'], d['T'], d['S'], d['v'], fin(d['eta']), d['E_m'],
-               ms(d['latency_state_p99']), ms(d['latency_command_p99']),
-               d['deadline_misses'], '  (NOT the model: commands held)'
-               if d['deadline_misses'] else ''))
+    line = ('stride %3d t=%8.3f s T=%.5f S=%.5f v=%.5f eta=%6.2f E_m=%.5f'
+            % (d['index'], d['t_end'], d['T'], d['S'], d['v'], fin(d['eta']), d['E_m']))
+    if mode == 'realtime':
+        line += ' trip %s misses %d' % (ms(d['round_trip_p99']), d['deadline_misses'])
+    elif d['deadline_misses']:
+        line += ' held %d NOT the model' % d['deadline_misses']
+    return line
+
+
+def start_lines(plan: Plan, warmup: Optional[float]) -> List[str]:
+    """What the run says once the graph is connected: where the strides begin, what the
+    stride lines hold, and with --foxglove the address to open."""
+    warm = '%g s of sim time, open loop' % warmup if warmup else 'open loop'
+    lines = ['walking: the strides come one stride after the warm start (%s),' % warm,
+             '  a line each: end time t, T [s], S [m], v [m/s], eta [%], E_m [J/(kg m)]']
+    if plan.mode == 'realtime':
+        lines.append('  then trip [ms], the round trip sample->CPG->walker (p99 of the '
+                     'stride), and its misses')
+    else:
+        lines.append('  (lockstep computes the delayed model exactly; "held N": commands '
+                     'held, NOT the model)')
+    if plan.foxglove is not None:
+        from walker_sim.node_options import FoxgloveOptions
+        lines += ['live view: open ws://%s:%d in Foxglove (the app, or app.foxglove.dev in a'
+                  % (FoxgloveOptions().host, plan.foxglove),
+                  '  browser: Open connection, Foxglove WebSocket); layout: '
+                  'config/foxglove_layout.json']
+    return lines
 
 
 def summarize(strides: List[dict], last_n: int = 5) -> dict:
@@ -131,6 +167,7 @@ def build_result(plan: Plan, outcome, watcher, children=(),
               'params': plan.params_file, 'wall_seconds': outcome.wall_seconds,
               'strides': strides, 'diagnostics': watcher.diagnostics[-50:]}
     result.update(summarize(strides))
+    result['latency_meaning'] = LATENCY_MEANING.get(plan.mode, '')
     sim_report = watcher.sim_report
     if 'deadline_misses' in sim_report:       # the walker's own count, warm start included
         result['deadline_misses'] = int(sim_report['deadline_misses'])
@@ -158,7 +195,7 @@ def summary_lines(result: dict, outcome, record: Optional[str] = None) -> List[s
                         record, rec['dropped'] if rec['dropped'] is not None else 'unknown'))
     strides = result['strides']
     if strides:
-        lines += _stride_summary(strides)
+        lines += _stride_summary(strides, result.get('mode', 'lockstep'))
     for o in result.get('outages', []):
         lines.append(deploy.Outage(o['node'], o['died_s'], o['returncode'], o['respawned_s'],
                                    o['back_s'], o['resync_period']).line())
@@ -166,23 +203,35 @@ def summary_lines(result: dict, outcome, record: Optional[str] = None) -> List[s
         lines.append('the walker stopped: %s' % outcome.reason)
     if not result.get('valid', True):
         lines.append('NOT VALID: %s' % result['invalid_reason'])
-    lines.append('%d strides in %.1f s wall' % (len(strides), outcome.wall_seconds))
+    if result.get('walks') and strides:
+        lines.append('walked %d strides, to t = %.3f s of sim time, in %.1f s wall'
+                     % (len(strides), strides[-1]['t_end'], outcome.wall_seconds))
+    else:
+        lines.append('%d strides in %.1f s wall' % (len(strides), outcome.wall_seconds))
     return lines
 
 
-def _stride_summary(strides: List[dict]) -> List[str]:
+def _stride_summary(strides: List[dict], mode: str = 'lockstep') -> List[str]:
     """The gait over the last strides and the latencies (deadline misses: of the strides,
-    as they came)."""
+    as they came). In lockstep the latencies are queueing (LATENCY_MEANING) and said so;
+    the slack, tau_c less the round trip, means nothing there and is left out."""
     s = summarize(strides)
     lat = s['latency_ms']
 
     def num(x, fmt='%.2f'):
         return 'n/a' if x is None else fmt % x
-    return ['summary over the last %d strides: T = %s s, S = %s m, v = %s m/s, '
-            'eta = %s %%, E_m = %s J/(kg m)'
-            % (min(5, len(strides)), num(s['T'], '%.5f'), num(s['S'], '%.5f'),
-               num(s['v'], '%.5f'), num(s['eta'], '%.3f'), num(s['E_m'], '%.5f')),
-            'latency sample->CPG p50/p99 %s/%s ms, CPG->walker p50/p99 %s/%s ms, '
-            'smallest slack %s ms, deadline misses %d'
-            % (num(lat['state_p50']), num(lat['state_p99']), num(lat['command_p50']),
-               num(lat['command_p99']), num(s['slack_min_ms']), s['deadline_misses'])]
+    lines = ['summary over the last %d strides: T = %s s, S = %s m, v = %s m/s,'
+             % (min(5, len(strides)), num(s['T'], '%.5f'), num(s['S'], '%.5f'),
+                num(s['v'], '%.5f')),
+             '  eta = %s %%, E_m = %s J/(kg m)' % (num(s['eta'], '%.3f'),
+                                                   num(s['E_m'], '%.5f'))]
+    transport = ('sample->CPG p50/p99 %s/%s ms, CPG->walker p50/p99 %s/%s ms'
+                 % (num(lat['state_p50']), num(lat['state_p99']), num(lat['command_p50']),
+                    num(lat['command_p99'])))
+    if mode == 'realtime':
+        return lines + ['latency %s' % transport,
+                        'smallest slack (tau_c - round trip) %s ms, deadline misses %d'
+                        % (num(s['slack_min_ms']), s['deadline_misses'])]
+    return lines + ['wall-clock queueing, not a delay (lockstep keeps tau_c exact in sim '
+                    'time):', '  %s' % transport,
+                    'commands held (deadline misses) %d' % s['deadline_misses']]

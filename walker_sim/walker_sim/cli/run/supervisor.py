@@ -15,7 +15,7 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 from cpgwalk_common import exit_codes
-from walker_sim.cli.run import deploy, lifecycle_manager
+from walker_sim.cli.run import deploy, lifecycle_manager, report
 from walker_sim.cli.run.plan import COMPOSED, NODE_NAMES, Plan
 from walker_sim.cli.run.processes import Child, Graph
 
@@ -82,6 +82,8 @@ class Supervisor:
             self.wait_connected()
             if self.plan.managed:
                 self.bring_up()
+            for line in report.start_lines(self.plan, self.plan.warmup):
+                self.say(line)
             out.walks, out.reason = self.follow()
             if not out.walks:
                 out.code = exit_codes.NO_GAIT

@@ -50,9 +50,10 @@ class Watcher(Node):
     """The orchestrator's own node: the strides from /gait/metrics, the diagnostics, and
     walker_sim's final report ('finished' key-values) or how its walk ended."""
 
-    def __init__(self, context, say=None):
+    def __init__(self, context, say=None, mode='lockstep'):
         super().__init__('cpgwalk_run', context=context)
         self.say = say                  # prints progress (None: quiet, as with --json)
+        self.mode = mode                # the stride line's latency part follows it
         self.strides: List[dict] = []
         self.diagnostics: List[str] = []
         self.sim_report: Dict[str, str] = {}
@@ -69,7 +70,7 @@ class Watcher(Node):
         d = metrics_dict(msg)
         self.strides.append(d)
         if self.say:
-            self.say(stride_line(d))
+            self.say(stride_line(d, self.mode))
 
     def on_diagnostics(self, arr) -> None:
         for st in arr.status:
