@@ -172,3 +172,51 @@ def test_the_run_duration_bound_is_walker_sims_own():
     from walker_sim.cli.commands import run
     from walker_sim.node_options import SimNodeOptions
     assert run._LONGEST == spec_map(SimNodeOptions)['duration'].high == 1e7
+
+
+# -- cpgwalk figures: --only deduplicated, the failed points explained ------------------
+
+def _no_gait(x):
+    from walker_sim.sweep.items import PointFailure
+    if x > 1:
+        raise PointFailure('fall: the walker fell at x = %g' % x)
+    if x < 0:
+        raise ValueError('a bug')
+    return x
+
+
+def _chain_step(state, x):
+    return _no_gait(x), state
+
+
+def test_the_failed_points_are_told_apart_by_kind(tmp_path):
+    from walker_sim.cli.commands import figures as cmd
+    from walker_sim.sweep.engine import Sweep
+    from walker_sim.sweep.items import Chain
+    with cmd._tallied(Sweep)(str(tmp_path), scheduler='inline', progress=False) as sweep:
+        sweep.map(_no_gait, [{'x': 0.5}, {'x': 2.0}, {'x': -1.0}], label='grid')
+        sweep.run([Chain(_chain_step, [{'x': 3.0}, {'x': 4.0}, {'x': 0.1}], label='chain',
+                         stop_after=2)])
+    kinds = {k: len(v) for k, v in sweep.failures.items()}
+    assert kinds == {'no_gait': 3, 'skipped': 1, 'not_cached': 0, 'error': 1}
+    assert sweep.totals['failed'] == sum(kinds.values())      # the bar's 'failed N'
+    text = '\n'.join(cmd._failure_lines(sweep.failures))
+    assert '3 failed: no stable gait there' in text and 'expected past the ends' in text
+    assert 'e.g. grid at x = 2.0: fall: the walker fell at x = 2' in text
+    assert '1 failed: skipped' in text and '1 failed: errors' in text
+    assert 'error: ValueError: a bug' in text
+    assert max(len(ln) for ln in text.splitlines()) < 100
+
+
+def test_figures_only_3_3_makes_fig3_once(capsys, tmp_path, monkeypatch):
+    from walker_sim.cli.commands import figures as cmd
+    from walker_sim.paper import claims, figures
+    made = []
+    monkeypatch.setattr(cmd, '_interruptible', lambda: None)    # pytest keeps its signals
+    monkeypatch.setattr(figures, 'make_figures', lambda ctx, keys: made.append(keys) or [])
+    monkeypatch.setattr(claims, 'claims_needs', lambda keys, quick: [])
+    code, out, err = cli(capsys, 'figures', '--only', '3,3,4,3', '--scheduler', 'inline',
+                         '--out', tmp_path, '--claim', 'f_cpg', '--claim', 'f_cpg')
+    assert code == 0, err
+    assert made == [['3', '4']]
+    assert out.count('f_cpg') == 1

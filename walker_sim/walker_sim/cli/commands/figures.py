@@ -4,6 +4,7 @@ the sweep engine (Dask)."""
 import json
 import os
 import sys
+import textwrap
 import time
 
 from cpgwalk_common import exit_codes
@@ -17,7 +18,14 @@ CONNECT_TIMEOUT = 5.0
 
 
 def add_parser(sub):
-    p = sub.add_parser('figures', help="the paper's figures and the claims table, on Dask")
+    p = sub.add_parser('figures', help="the paper's figures and the claims table, on Dask",
+                       description="The paper's figures (figN.png, figN.csv) and the claims "
+                                   "table. The progress bar's 'failed N' counts every point "
+                                   "without a result: mostly points where the model has no "
+                                   "stable gait (expected where a curve ends: a chain finds "
+                                   "its edge so; drawn as a gap), and the points of a chain "
+                                   "skipped after it stopped; the summary at the end says "
+                                   "how many of each, and names any error.")
     p.add_argument('--only', metavar='3,4,5', help='comma-separated figures (default: all '
                                                    'registered)')
     p.add_argument('--claim', action='append', metavar='KEY',
@@ -27,7 +35,11 @@ def add_parser(sub):
                    help='output folder for figN.png, figN.csv, claims.md, claims.json '
                         '(default ./figures)')
     p.add_argument('--cache', metavar='DIR', help='point cache (default DIR/cache)')
-    p.add_argument('--quick', action='store_true', help='coarse grids (CI): about a minute')
+    p.add_argument('--quick', action='store_true',
+                   help='coarse grids (CI): all figures in about 10 to 16 minutes on 2 '
+                        'workers from a fresh cache (570 s and about 960 s measured on a '
+                        '2-core host, the second at a load of 5), 15 to 21 on one; --only 3 '
+                        'about a minute; a rerun from the cache seconds')
     p.add_argument('--scheduler', type=scheduler, default='local',
                    help="'local' (a LocalCluster, default), 'inline' (no Dask) or a "
                         "scheduler address tcp://HOST:8786 (one that does not answer "
@@ -67,6 +79,66 @@ def _scheduler_unreachable(address):
     return ''
 
 
+#: the kinds of failed points ("failed N" in the progress bar counts them all), in the
+#: order the summary names them, with what each means
+FAILURE_KINDS = (
+    ('no_gait', 'no stable gait there (the walker fell or stalled, or no stable fixed '
+                'point): expected past the ends of a range, where a chain finds its edge; '
+                'drawn as gaps'),
+    ('skipped', 'skipped: their chain had stopped after failures in a row'),
+    ('not_cached', 'not computed: not in the cache (--cached-only)'),
+    ('error', 'errors: an exception in the code, not a result (not cached: a rerun tries '
+              'again)'),
+)
+
+
+def failure_kind(result) -> str:
+    """Which of FAILURE_KINDS a failed point is (``sweep.items.PointResult``)."""
+    if result.reason.startswith('skipped'):
+        return 'skipped'
+    if result.reason.startswith('not computed: not in the cache'):
+        return 'not_cached'
+    return 'error' if not result.deterministic else 'no_gait'
+
+
+def _tallied(base):
+    """The sweep class, which also keeps the failed points of every run by kind (the
+    engine counts them in one number); defined here, not in the engine, whose source is
+    part of every cached point's code version."""
+    class Tallied(base):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.failures = {kind: [] for kind, _ in FAILURE_KINDS}
+
+        def run(self, items, label=''):
+            out = super().run(items, label=label)
+            for res in out:
+                for pt in res if isinstance(res, list) else [res]:
+                    if not pt.ok:
+                        self.failures[failure_kind(pt)].append(pt)
+            return out
+    return Tallied
+
+
+def _failure_lines(failures):
+    """What the failed points were: a line per kind there is, and up to two examples of
+    each (the chain or product, the point's first parameter, the reason)."""
+    lines = []
+    for kind, meaning in FAILURE_KINDS:
+        got = failures.get(kind) or []
+        if not got:
+            continue
+        lines += textwrap.wrap('%d failed: %s' % (len(got), meaning), 88,
+                               initial_indent='  ', subsequent_indent='    ')
+        for res in got[:2]:
+            first = next(iter(res.params.items()), None)
+            where = ' at %s = %r' % first if first else ''
+            why = res.reason.splitlines()[0]
+            lines.append('    e.g. %s%s: %s' % (res.label or 'a point', where,
+                                                why if len(why) < 50 else why[:47] + '...'))
+    return lines
+
+
 def _log(msg):
     print('[figures] %s' % msg, file=sys.stderr, flush=True)
 
@@ -77,7 +149,8 @@ def run(args):
     from walker_sim.sweep.engine import Sweep
     try:
         keys = [] if (args.claim and not args.only) else figures.parse_only(args.only)
-        claim_keys = list(args.claim or [])
+        keys = list(dict.fromkeys(keys))             # --only 3,3: fig3 once
+        claim_keys = list(dict.fromkeys(args.claim or []))
         needs = claims.claims_needs(claim_keys, quick=args.quick)
     except ValueError as e:
         usage_error(e)
@@ -93,7 +166,8 @@ def run(args):
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
     t0 = time.perf_counter()
-    sweep = Sweep(out, cache_dir=args.cache, scheduler=args.scheduler, workers=args.workers)
+    sweep = _tallied(Sweep)(out, cache_dir=args.cache, scheduler=args.scheduler,
+                            workers=args.workers)
     sweep.cached_only = bool(getattr(args, 'cached_only', False))
     ctx = figures.Context(sweep, out, quick=args.quick, log=_log)
     files = []
@@ -122,6 +196,8 @@ def run(args):
     _log('wall time %.1f s (%s points computed, %s from the cache, %s failed) on %d worker%s'
          % (wall, sweep.totals['computed'], sweep.totals['cached'], sweep.totals['failed'],
             sweep.workers, 's' if sweep.workers > 1 else ''))
+    for line in _failure_lines(sweep.failures):
+        _log(line)
     _print_result(args, rows, claim_keys, files, meta)
     return exit_codes.OK
 
