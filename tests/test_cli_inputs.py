@@ -220,3 +220,53 @@ def test_figures_only_3_3_makes_fig3_once(capsys, tmp_path, monkeypatch):
     assert code == 0, err
     assert made == [['3', '4']]
     assert out.count('f_cpg') == 1
+
+
+# -- more of the same: folders that cannot be written, CPUs that are not there ----------
+
+def test_output_folders_are_checked_before_anything_starts(capsys, tmp_path):
+    import os
+    a_file = tmp_path / 'plain.txt'
+    a_file.write_text('x')
+    below = a_file / 'sub'
+    cases = [(['figures', '--only', '3', '--out', a_file], '--out %s is a file' % a_file),
+             (['figures', '--only', '3', '--out', tmp_path, '--cache', below],
+              '--cache %s: %s is a file, so no folder can be made below it' % (below, a_file)),
+             (['run', '--log-dir', below], '--log-dir %s: %s is a file' % (below, a_file)),
+             (['run', '--record', below], '--record %s: %s is a file' % (below, a_file)),
+             (['run', '--params', tmp_path], 'parameter file %s is not a regular file'
+              % tmp_path),
+             (['record', below], 'record %s: %s is a file' % (below, a_file))]
+    if os.geteuid() != 0:
+        locked = tmp_path / 'locked'
+        locked.mkdir(mode=0o500)
+        cases.append((['run', '--log-dir', locked / 'logs'], 'cannot write into %s' % locked))
+    for args, message in cases:
+        code, out, err = cli(capsys, *args)
+        line = one_line(err)
+        assert code == exit_codes.BAD_ARGUMENTS and message in line, (args, line)
+        assert a_file.read_text() == 'x'
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ['plain.txt'] + (['locked'] if os.geteuid() != 0 else []))
+
+
+def test_cpu_affinity_names_the_cpus_that_are_not_there(capsys):
+    import os
+    usable = sorted(os.sched_getaffinity(0))
+    absent = max(usable) + 1
+    code, out, err = cli(capsys, 'run', '--mode', 'realtime', '--cpu-affinity',
+                         '%d' % absent)
+    line = one_line(err)
+    assert code == exit_codes.BAD_ARGUMENTS and line.endswith(
+        '--cpu-affinity %d: CPU %d is not available here; allowed: CPUs of %s'
+        % (absent, absent, ','.join(map(str, usable)))), line
+
+
+@pytest.mark.skipif(not __import__('os').path.exists('/dev/full'), reason='no /dev/full')
+def test_an_export_that_cannot_be_written_names_the_file(capsys, tmp_path):
+    from test_bag_errors import write_walk
+    walk = write_walk(tmp_path / 'walk', seconds=0.2)
+    code, out, err = cli(capsys, 'bag', 'export', walk, '--topic', '/joint_states',
+                         '--out', '/dev/full', '--force')
+    assert code == exit_codes.BAD_ARGUMENTS
+    assert one_line(err) == 'cpgwalk: error: /dev/full: No space left on device'

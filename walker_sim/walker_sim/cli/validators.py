@@ -139,6 +139,32 @@ def writable_file(name, plot=False):
     return conv
 
 
+def folder_problem(option, path):
+    """Why ``path`` cannot be (or become) a folder this process writes into, naming
+    ``option``; None when it can. The folder may not exist yet: then the nearest folder
+    above it that exists must take a new entry (a real write, as in :func:`writable_file`)."""
+    full = os.path.abspath(os.path.expanduser(path))
+    if os.path.exists(full) and not os.path.isdir(full):
+        return '%s %s is a file; allowed: a folder (new or existing)' % (option, path)
+    probe_in = full
+    while not os.path.isdir(probe_in):
+        parent = os.path.dirname(probe_in)
+        if parent == probe_in:
+            break
+        if os.path.exists(parent) and not os.path.isdir(parent):
+            return ('%s %s: %s is a file, so no folder can be made below it; allowed: a '
+                    'folder in a writable place' % (option, path, parent))
+        probe_in = parent
+    try:
+        fd, probe = tempfile.mkstemp(dir=probe_in, prefix='.cpgwalk-write-test-')
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        return ('%s %s: cannot write into %s (%s); allowed: a folder in a writable place'
+                % (option, path, probe_in, e.strerror or e))
+    return None
+
+
 def walker_params(args):
     """The WalkerParams of ``--slope`` and ``--hip-stiffness``; a value the schema does not
     allow is a usage error."""

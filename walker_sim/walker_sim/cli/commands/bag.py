@@ -95,6 +95,11 @@ def run(args):
         return exit_codes.NO_GAIT
     except BrokenPipeError:
         raise           # the reader of stdout left (| head): cli.main ends quietly
-    except (BagError, OSError) as e:
+    except BagError as e:
         print('cpgwalk: error: %s' % e, file=sys.stderr)
+        return exit_codes.BAD_ARGUMENTS
+    except OSError as e:        # the bag unreadable, or an output that cannot be written
+        where = e.filename or (getattr(args, 'out', None) or getattr(args, 'csv', None))
+        print('cpgwalk: error: %s%s' % ('%s: ' % where if where else '',
+                                        e.strerror or e), file=sys.stderr)
         return exit_codes.BAD_ARGUMENTS

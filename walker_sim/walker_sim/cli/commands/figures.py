@@ -9,7 +9,7 @@ import time
 
 from cpgwalk_common import exit_codes
 from walker_sim.arg_types import int_at_least
-from walker_sim.cli.validators import scheduler, usage_error
+from walker_sim.cli.validators import folder_problem, scheduler, usage_error
 from walker_sim.json_util import json_default, json_safe
 
 #: seconds to wait for the scheduler of ``--scheduler ADDRESS`` to answer (distributed's
@@ -163,6 +163,10 @@ def run(args):
                   'address of a running Dask scheduler (`dask scheduler` prints it), local '
                   'or inline' % (args.scheduler, why), file=sys.stderr)
             return exit_codes.NOT_CONNECTED
+    for option, folder in (('--out', args.out), ('--cache', args.cache)):
+        bad = folder and folder_problem(option, folder)
+        if bad:
+            usage_error(bad)
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
     t0 = time.perf_counter()

@@ -4,7 +4,7 @@ installed ``recorder`` node, which this process becomes)."""
 import os
 import sys
 
-from walker_sim.cli.validators import usage_error
+from walker_sim.cli.validators import folder_problem, usage_error
 from walker_sim.cli.workspace import executable
 
 
@@ -24,6 +24,9 @@ def run(args):
     if os.path.exists(target) and (not os.path.isdir(target) or os.listdir(target)):
         usage_error('%s exists and is not an empty directory; a bag needs a new one'
                     % target)
+    bad = folder_problem('record', args.directory)
+    if bad:
+        usage_error(bad)
     argv = [path, '--ros-args', '-p', 'directory:=%s' % target, '-p',
             'compression:=%s' % args.compression]
     if args.topics:

@@ -78,11 +78,23 @@ def _priority(text):
 
 
 def _cpus(text):
+    """--cpu-affinity: a CPU list (as taskset writes it) of CPUs this process may run on:
+    the nodes would only warn that the host refused the others, and run anywhere."""
     import argparse
     try:
-        parse_cpu_list(text)
+        cpus = parse_cpu_list(text)
     except ValueError as e:
         raise argparse.ArgumentTypeError('--cpu-affinity: %s' % e)
+    try:
+        usable = os.sched_getaffinity(0)
+    except AttributeError:          # no sched_getaffinity: the nodes judge
+        usable = None
+    missing = sorted(set(cpus) - usable) if usable and cpus else []
+    if missing:
+        raise argparse.ArgumentTypeError(
+            '--cpu-affinity %s: CPU %s %s not available here; allowed: CPUs of %s'
+            % (text, ', '.join(map(str, missing)), 'is' if len(missing) == 1 else 'are',
+               ','.join(map(str, sorted(usable)))))
     return text.strip()
 
 

@@ -15,6 +15,7 @@ from cpgwalk_common import exit_codes
 from cpgwalk_common.parent_pid import PARENT_PID_ENV
 from cpgwalk_common.ros.domain import free_domain
 from walker_sim.cli.run import deploy, graph_config, lifecycle_manager
+from walker_sim.cli.validators import folder_problem
 from walker_sim.cli.workspace import root
 
 NODES = (  # (name, package, executable, fixed arguments)
@@ -145,11 +146,15 @@ def domain_from_env(environ) -> Optional[int]:
 
 
 def check_new_bag_dir(path: str) -> str:
-    """The absolute bag folder; PlanError unless it is new or empty."""
+    """The absolute bag folder; PlanError unless it is new or empty, in a place this
+    process can write (the recorder would die at start-up)."""
     path = os.path.abspath(path)
     if os.path.exists(path) and (not os.path.isdir(path) or os.listdir(path)):
         raise PlanError('--record %s exists and is not an empty directory; a bag needs a '
                         'new (or empty) folder' % path)
+    bad = folder_problem('--record', path)
+    if bad:
+        raise PlanError(bad)
     return path
 
 
@@ -188,8 +193,10 @@ def _user_sets(args) -> Tuple[Dict[str, List[str]], str]:
         raise PlanError(str(e))
     params_file = args.params or os.path.join(root(), 'config', 'paper_default.yaml')
     if not os.path.isfile(params_file):
-        raise PlanError('parameter file %s does not exist; --params takes a ROS 2 parameter '
-                        'file (default config/paper_default.yaml)' % params_file)
+        raise PlanError('parameter file %s %s; --params takes a ROS 2 parameter file '
+                        '(default config/paper_default.yaml)' % (
+                            params_file, 'is not a regular file' if os.path.exists(
+                                params_file) else 'does not exist'))
     problems = (graph_config.check_params_file(params_file)
                 + graph_config.check_sets(args.set))
     if not problems:        # each value allowed on its own: do the nodes agree?
@@ -257,6 +264,9 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
     env, domain = _environment(args, environ, security, find_domain)
     log_dir = args.log_dir or os.path.join(root(), 'log', 'cpgwalk-run-%s-%d' % (
         time.strftime('%Y%m%d-%H%M%S'), os.getpid()))
+    bad = folder_problem('--log-dir' if args.log_dir else 'the log folder', log_dir)
+    if bad:
+        raise PlanError(bad)
     if record:
         # recorded on sim time: log times from /clock, the time base of the stamps
         sets['recorder'] = sets.get('recorder', []) + [

@@ -204,8 +204,9 @@ def summary_lines(result: dict, outcome, record: Optional[str] = None) -> List[s
     if not result.get('valid', True):
         lines.append('NOT VALID: %s' % result['invalid_reason'])
     if result.get('walks') and strides:
-        lines.append('walked %d strides, to t = %.3f s of sim time, in %.1f s wall'
-                     % (len(strides), strides[-1]['t_end'], outcome.wall_seconds))
+        lines.append('walked %d stride%s, to t = %.3f s of sim time, in %.1f s wall'
+                     % (len(strides), 's' if len(strides) > 1 else '', strides[-1]['t_end'],
+                        outcome.wall_seconds))
     else:
         lines.append('%d strides in %.1f s wall' % (len(strides), outcome.wall_seconds))
     return lines
