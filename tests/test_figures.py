@@ -170,7 +170,7 @@ def test_a_failed_chain_point_hands_its_state_on(tmp_path):
     with Sweep(str(tmp_path), scheduler='inline', progress=False) as sweep:
         (res,) = sweep.run([Chain(sp.attractor, pts)])
     assert [r.ok for r in res] == [True, False, True]
-    assert res[1].reason.startswith('error: ValueError')
+    assert res[1].reason.startswith('error: ') and 'ValueError: ' in res[1].reason
     np.testing.assert_array_equal(res[1].state, res[0].state)
 
 
