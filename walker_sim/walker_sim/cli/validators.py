@@ -14,6 +14,7 @@ import sys
 import tempfile
 
 from cpgwalk_common import exit_codes
+from cpgwalk_common.schema import ParamValueError
 
 
 class Parser(argparse.ArgumentParser):
@@ -34,9 +35,26 @@ class Parser(argparse.ArgumentParser):
         raise SystemExit(exit_codes.BAD_ARGUMENTS)
 
 
+#: the option strings of the command being run (``main`` fills it once the arguments are
+#: parsed): a schema's error about a field names the option that sets it
+OPTIONS = set()
+
+
+def as_typed(error) -> str:
+    """The text of an error, a schema's :class:`ParamValueError` in the spelling the user
+    typed: ``--tau-c = 0.3 ...`` where the command has the option ``--tau-c`` for the
+    field ``tau_c``, else the field's bare name (never the schema's class, which nobody
+    typed)."""
+    if isinstance(error, ParamValueError):
+        option = '--' + error.name.replace('_', '-')
+        return error.named(option if option in OPTIONS else error.name)
+    return str(error)
+
+
 def usage_error(message):
-    """Exit BAD_ARGUMENTS (2) with one line on stderr, as argparse does."""
-    print('cpgwalk: error: %s' % message, file=sys.stderr)
+    """Exit BAD_ARGUMENTS (2) with one line on stderr, as argparse does; ``message`` may
+    be an exception (see :func:`as_typed`)."""
+    print('cpgwalk: error: %s' % as_typed(message), file=sys.stderr)
     raise SystemExit(exit_codes.BAD_ARGUMENTS)
 
 
@@ -53,11 +71,20 @@ def port(text):
 
 
 def scheduler(text):
-    """argparse type of ``--scheduler``: 'local', 'inline' or a Dask scheduler address."""
-    if text in ('local', 'inline') or '://' in text or ':' in text:
+    """argparse type of ``--scheduler``: 'local', 'inline' or a Dask scheduler address
+    (``[tcp://|tls://]HOST:PORT`` with a port from 1 to 65535; other protocols as given)."""
+    if text in ('local', 'inline'):
         return text
-    raise argparse.ArgumentTypeError("--scheduler must be 'local', 'inline' or a scheduler "
-                                     "address such as tcp://HOST:8786, got %r" % text)
+    scheme, sep, rest = text.rpartition('://')
+    if sep and scheme not in ('tcp', 'tls'):
+        if scheme:
+            return text             # ucx://, inproc://, ...: distributed judges them
+    elif ':' in rest:
+        host, _, port_text = rest.rpartition(':')
+        if host and port_text.isdigit() and 1 <= int(port_text) <= 65535:
+            return text
+    raise argparse.ArgumentTypeError("--scheduler = %r; allowed: local, inline or a scheduler "
+                                     "address such as tcp://HOST:8786" % text)
 
 
 def _plot_extension(name, text, path):
@@ -110,6 +137,32 @@ def writable_file(name, plot=False):
                                              % (name, text))
         return text
     return conv
+
+
+def folder_problem(option, path):
+    """Why ``path`` cannot be (or become) a folder this process writes into, naming
+    ``option``; None when it can. The folder may not exist yet: then the nearest folder
+    above it that exists must take a new entry (a real write, as in :func:`writable_file`)."""
+    full = os.path.abspath(os.path.expanduser(path))
+    if os.path.exists(full) and not os.path.isdir(full):
+        return '%s %s is a file; allowed: a folder (new or existing)' % (option, path)
+    probe_in = full
+    while not os.path.isdir(probe_in):
+        parent = os.path.dirname(probe_in)
+        if parent == probe_in:
+            break
+        if os.path.exists(parent) and not os.path.isdir(parent):
+            return ('%s %s: %s is a file, so no folder can be made below it; allowed: a '
+                    'folder in a writable place' % (option, path, parent))
+        probe_in = parent
+    try:
+        fd, probe = tempfile.mkstemp(dir=probe_in, prefix='.cpgwalk-write-test-')
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        return ('%s %s: cannot write into %s (%s); allowed: a folder in a writable place'
+                % (option, path, probe_in, e.strerror or e))
+    return None
 
 
 def walker_params(args):

@@ -4,7 +4,7 @@ installed ``recorder`` node, which this process becomes)."""
 import os
 import sys
 
-from walker_sim.cli.validators import usage_error
+from walker_sim.cli.validators import folder_problem, usage_error
 from walker_sim.cli.workspace import executable
 
 
@@ -24,13 +24,22 @@ def run(args):
     if os.path.exists(target) and (not os.path.isdir(target) or os.listdir(target)):
         usage_error('%s exists and is not an empty directory; a bag needs a new one'
                     % target)
+    bad = folder_problem('record', args.directory)
+    if bad:
+        usage_error(bad)
     argv = [path, '--ros-args', '-p', 'directory:=%s' % target, '-p',
             'compression:=%s' % args.compression]
     if args.topics:
         argv += ['-p', 'topics:=%s' % ','.join(args.topics)]
     if args.sim_time:
         argv += ['-p', 'use_sim_time:=true']
-    print('recording %s on ROS domain %s into %s (Ctrl-C to stop)' % (
-        ', '.join(args.topics) if args.topics else 'every topic',
-        os.environ.get('ROS_DOMAIN_ID', '0'), target), file=sys.stderr, flush=True)
+    from walker_sim.cli.run.run_state import DomainError, domain_to_use
+    try:
+        domain, source = domain_to_use()        # ROS_DOMAIN_ID, else the running run's
+    except DomainError as e:
+        usage_error(e)
+    os.environ['ROS_DOMAIN_ID'] = str(domain)   # the recorder's, through exec
+    print('recording %s on ROS domain %d (%s) into %s (Ctrl-C to stop)' % (
+        ', '.join(args.topics) if args.topics else 'every topic', domain, source, target),
+        file=sys.stderr, flush=True)
     os.execv(path, argv)

@@ -15,6 +15,7 @@ from cpgwalk_common import exit_codes
 from cpgwalk_common.parent_pid import PARENT_PID_ENV
 from cpgwalk_common.ros.domain import free_domain
 from walker_sim.cli.run import deploy, graph_config, lifecycle_manager
+from walker_sim.cli.validators import folder_problem
 from walker_sim.cli.workspace import root
 
 NODES = (  # (name, package, executable, fixed arguments)
@@ -56,6 +57,16 @@ class Plan:
     composed: bool = False         # --composed: the four nodes in one process
     respawn: bool = False          # --respawn: a dead CPG is restarted (run.deploy)
     lifecycle: bool = False        # --lifecycle: we drive the transitions (lifecycle_manager)
+    warmup: Optional[float] = None  # walker_sim's warm start [s sim] as it will start
+
+    @property
+    def managed(self) -> bool:
+        """`cpgwalk run` drives the managed nodes' lifecycle: with --lifecycle, and with
+        --record (but not --respawn, which restarts a CPG that then starts itself), so
+        that the recorder listens to every /NODE/transition_event before the first
+        transition (a node that starts itself transitions before anyone can have
+        subscribed, and those topics are volatile)."""
+        return self.lifecycle or (self.record is not None and not self.respawn)
 
     @property
     def expected(self) -> Tuple[str, ...]:
@@ -80,9 +91,10 @@ class Plan:
         return out
 
     def banner(self) -> str:
-        return ('cpgwalk run: domain %d (ROS_DOMAIN_ID=%d to attach), %s discovery, %s mode, '
-                'params %s, logs in %s' % (self.domain, self.domain, self.discovery,
-                                           self.mode, self.params_file, self.log_dir))
+        return ('cpgwalk run: domain %d (ROS_DOMAIN_ID=%d to attach; cpgwalk param and '
+                'record find it by themselves), %s discovery, %s mode, params %s, logs in %s'
+                % (self.domain, self.domain, self.discovery, self.mode, self.params_file,
+                   self.log_dir))
 
 
 def composed_entry(params_file, nodes):
@@ -134,11 +146,15 @@ def domain_from_env(environ) -> Optional[int]:
 
 
 def check_new_bag_dir(path: str) -> str:
-    """The absolute bag folder; PlanError unless it is new or empty."""
+    """The absolute bag folder; PlanError unless it is new or empty, in a place this
+    process can write (the recorder would die at start-up)."""
     path = os.path.abspath(path)
     if os.path.exists(path) and (not os.path.isdir(path) or os.listdir(path)):
         raise PlanError('--record %s exists and is not an empty directory; a bag needs a '
                         'new (or empty) folder' % path)
+    bad = folder_problem('--record', path)
+    if bad:
+        raise PlanError(bad)
     return path
 
 
@@ -156,9 +172,11 @@ def _walker_args(args, record: Optional[str]) -> List[str]:
 
 def _connect_timeout(args) -> float:
     """--connect-timeout, after --duration is checked; PlanError if one is out of range."""
-    if args.duration is not None and not args.duration > 0.0:
+    longest = graph_config.declared('walker_sim')['duration'][1].high   # its schema's bound
+    if args.duration is not None and not 0.0 < args.duration <= longest:
         raise PlanError('--duration = %g is out of range; allowed: a positive number of '
-                        'seconds of closed-loop sim time' % args.duration)
+                        'seconds of closed-loop sim time, at most %g' % (args.duration,
+                                                                          longest))
     timeout = getattr(args, 'connect_timeout', 60.0)
     if not timeout > 0.0:
         raise PlanError('--connect-timeout = %g is out of range; allowed: a positive number '
@@ -175,10 +193,14 @@ def _user_sets(args) -> Tuple[Dict[str, List[str]], str]:
         raise PlanError(str(e))
     params_file = args.params or os.path.join(root(), 'config', 'paper_default.yaml')
     if not os.path.isfile(params_file):
-        raise PlanError('parameter file %s does not exist; --params takes a ROS 2 parameter '
-                        'file (default config/paper_default.yaml)' % params_file)
+        raise PlanError('parameter file %s %s; --params takes a ROS 2 parameter file '
+                        '(default config/paper_default.yaml)' % (
+                            params_file, 'is not a regular file' if os.path.exists(
+                                params_file) else 'does not exist'))
     problems = (graph_config.check_params_file(params_file)
                 + graph_config.check_sets(args.set))
+    if not problems:        # each value allowed on its own: do the nodes agree?
+        problems = graph_config.check_shared(params_file, args.set)
     if problems:
         raise PlanError('\ncpgwalk: error: '.join(problems))
     return sets, params_file
@@ -199,10 +221,10 @@ def _our_sets(args, sets, record, environ) -> Dict[str, str]:
         extra = {n: deploy.enclave_sets(everyone)[n] + extra.get(n, []) for n in everyone}
     for n, a in extra.items():
         sets[n] = a + sets.get(n, [])
-    if getattr(args, 'lifecycle', False):
-        if getattr(args, 'respawn', False):
-            raise PlanError('--lifecycle and --respawn together are not supported: a '
-                            'respawned CPG would wait, unconfigured, for a manager')
+    if getattr(args, 'lifecycle', False) and getattr(args, 'respawn', False):
+        raise PlanError('--lifecycle and --respawn together are not supported: a '
+                        'respawned CPG would wait, unconfigured, for a manager')
+    if getattr(args, 'lifecycle', False) or (record and not getattr(args, 'respawn', False)):
         for n in lifecycle_manager.MANAGED:     # they wait for us (a --set may override)
             sets[n] = ['-p', 'autostart:=false'] + sets.get(n, [])
     return security
@@ -242,6 +264,9 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
     env, domain = _environment(args, environ, security, find_domain)
     log_dir = args.log_dir or os.path.join(root(), 'log', 'cpgwalk-run-%s-%d' % (
         time.strftime('%Y%m%d-%H%M%S'), os.getpid()))
+    bad = folder_problem('--log-dir' if args.log_dir else 'the log folder', log_dir)
+    if bad:
+        raise PlanError(bad)
     if record:
         # recorded on sim time: log times from /clock, the time base of the stamps
         sets['recorder'] = sets.get('recorder', []) + [
@@ -253,7 +278,8 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
     if foxglove is not None:
         # the live view on sim time, as the bag: log times from /clock
         sets['foxglove_bridge'] = ['-p', 'use_sim_time:=true', '-p', 'port:=%d' % foxglove]
+    warmup, _ = graph_config.effective('walker_sim', 'warmup', params_file, args.set)
     return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
                 timeout, bool(args.json), foxglove, bool(getattr(args, 'composed', False)),
                 bool(getattr(args, 'respawn', False)),
-                bool(getattr(args, 'lifecycle', False)))
+                bool(getattr(args, 'lifecycle', False)), float(warmup))
