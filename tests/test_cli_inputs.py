@@ -270,3 +270,20 @@ def test_an_export_that_cannot_be_written_names_the_file(capsys, tmp_path):
                          '--out', '/dev/full', '--force')
     assert code == exit_codes.BAD_ARGUMENTS
     assert one_line(err) == 'cpgwalk: error: /dev/full: No space left on device'
+
+
+# -- cpgwalk closed-loop ----------------------------------------------------------------
+
+def test_closed_loop_refuses_an_endless_duration_and_names_its_period_options(capsys):
+    """--duration has walker_sim's own bound (1e300 ran for ever); a warm start that is not
+    a whole number of control periods names the two options typed, not a field."""
+    for text in ('1e300', '0', '-1', 'nan'):
+        code, out, err = cli(capsys, 'closed-loop', '--duration', text)
+        line = one_line(err)
+        assert code == exit_codes.BAD_ARGUMENTS and '--duration' in line, (text, line)
+        assert '0 < duration <= 1e+07 s' in line or 'not finite' in line, line
+    code, out, err = cli(capsys, 'closed-loop', '--control-period', '0.003')
+    line = one_line(err)
+    assert code == exit_codes.BAD_ARGUMENTS, line
+    assert '--warmup 20 s' in line and '--control-period 0.003 s' in line, line
+    assert 'warmup =' not in line

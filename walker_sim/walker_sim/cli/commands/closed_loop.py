@@ -11,14 +11,19 @@ import time
 
 from cpg_controller.core.cpg_params import CpgParams
 from cpgwalk_common import exit_codes
+from cpgwalk_common.schema import spec_map
 from walker_sim.cli import disturbance_options
 from walker_sim.cli.commands.common import write_plot
 from walker_sim.cli.commands.passive import add_limit, print_gsn, print_limit
 from walker_sim.arg_types import finite_float, float_in, positive
 from walker_sim.cli.validators import usage_error, walker_params, writable_file
 from walker_sim.json_util import json_default, json_safe
+from walker_sim.node_options import SimNodeOptions
 
 _CPG = CpgParams()                                  # Appendix C defaults
+#: the longest --duration: walker_sim's bound on its parameter ``duration`` (the graph's
+#: run takes the same), so that an offline run cannot be asked to go on for ever
+LONGEST_DURATION = spec_map(SimNodeOptions)['duration'].high
 #: the per-stride keys of a run's result, the last stride's (or the fixed point's)
 STRIDE_KEYS = ('T', 'S', 'v', 'f', 'W', 'E_exp', 'eta', 'E_m')
 
@@ -48,8 +53,11 @@ def add_parser(sub):
                    default=1e-3, metavar='H',
                    help='control period h [s] of the sampled coupling, > 0, with tau_c a '
                         'whole number of periods (default 1e-3)')
-    p.add_argument('--duration', type=positive('--duration', ' s'), default=30.0,
-                   help='closed-loop time after the warm start [s], > 0 (default 30)')
+    p.add_argument('--duration', default=30.0,
+                   type=float_in('--duration', '0 < duration <= %g s' % LONGEST_DURATION,
+                                 lambda v: 0.0 < v <= LONGEST_DURATION),
+                   help='closed-loop time after the warm start [s], > 0 and at most %g, '
+                        'walker_sim\'s own bound (default 30)' % LONGEST_DURATION)
     p.add_argument('--warmup', type=float_in('--warmup', 'warmup >= 0 s',
                                              lambda v: v >= 0.0), default=20.0,
                    help='open-loop warm start on the passive slope [s], >= 0, a whole '
@@ -142,6 +150,10 @@ def _config(args):
         if cfg.coupling == 'sampled' and not args.fixed_point:
             delay_samples(cpg.tau_c, cfg.control_period)
     except ValueError as e:
+        if 'whole number of control periods' in str(e):
+            usage_error('--warmup %g s is not a whole number of --control-period %g s '
+                        '(the loop closes at the end of a period)'
+                        % (args.warmup, args.control_period))
         usage_error(e)
     return walker, cpg, cfg
 
