@@ -14,18 +14,20 @@ Subcommands (one module each in :mod:`walker_sim.cli.commands`):
 * ``bag``: ``info``, ``export``, ``plot``, ``metrics`` of a recorded bag (no ROS needed).
 * ``bench``: integrator speed and accuracy against scipy's Radau.
 * ``figures``: the paper's figures (Figs. 3 to 10) and the claims table, on Dask.
+* ``robustness``: the robustness studies of Sect. 4.2 and their claims table, on Dask.
 * ``python``: run a Python script or module with the workspace environment.
 """
 
 import sys
 
 from walker_sim.cli.commands import (bag, bench, closed_loop, cpg_frequency, figures,
-                                     param, passive, passive_walk, python, record, run)
+                                     param, passive, passive_walk, python, record,
+                                     robustness, run)
 from walker_sim.cli.validators import Parser
 
 #: the subcommands' modules, in the order ``cpgwalk --help`` lists them
 COMMANDS = (passive, passive_walk, cpg_frequency, closed_loop, run, param, record, bag,
-            bench, figures, python)
+            bench, figures, robustness, python)
 
 
 def build_parser():

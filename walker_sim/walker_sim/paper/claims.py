@@ -19,9 +19,10 @@ from walker_sim.paper.entries import claim_command
 from walker_sim.paper.registry import CLAIMS
 
 
-def claims_needs(keys: Sequence[str], quick: bool = False) -> List[str]:
-    """The products the claims of ``keys`` need (under ``quick``); unknown keys raise."""
-    by_key = {c.key: c for c in CLAIMS}
+def claims_needs(keys: Sequence[str], quick: bool = False, table=None) -> List[str]:
+    """The products the claims of ``keys`` need (under ``quick``); unknown keys raise.
+    ``table``: the claims (default the paper's, ``registry.CLAIMS``)."""
+    by_key = {c.key: c for c in (CLAIMS if table is None else table)}
     bad = [k for k in keys if k not in by_key]
     if bad:
         raise ValueError('no claim %s; known: %s' % (', '.join(bad), ', '.join(by_key)))
@@ -32,10 +33,10 @@ def _number(x):
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
-def evaluate(ctx, keys: Optional[Sequence[str]] = None) -> Dict[str, dict]:
+def evaluate(ctx, keys: Optional[Sequence[str]] = None, table=None) -> Dict[str, dict]:
     """The claims table: key -> row (paper, ours, difference, agrees, note, command)."""
     rows = {}
-    for c in CLAIMS:
+    for c in (CLAIMS if table is None else table):
         if keys is not None and c.key not in keys:
             continue
         row = {'key': c.key, 'where': c.where, 'claim': c.text, 'unit': c.unit,
@@ -49,7 +50,7 @@ def evaluate(ctx, keys: Optional[Sequence[str]] = None) -> Dict[str, dict]:
         elif not all(p in ctx.data for p in c.needs_for(ctx.quick)):
             missing = [p for p in c.needs_for(ctx.quick) if p not in ctx.data]
             row['note'] = ('not computed in this run (needs %s): run `%s`'
-                           % (', '.join(missing), claim_command(c.key)))
+                           % (', '.join(missing), c.command or claim_command(c.key)))
         else:
             try:
                 ours, note = c.ours(ctx)
@@ -96,10 +97,12 @@ def to_markdown(rows: Dict[str, dict]) -> str:
     return '\n'.join(out) + '\n'
 
 
-def write(rows: Dict[str, dict], md_path: str, json_path: str, meta: dict) -> None:
+def write(rows: Dict[str, dict], md_path: str, json_path: str, meta: dict,
+          title: str = 'Claims of Sect. 3: the paper against this model',
+          command: str = 'cpgwalk figures') -> None:
     with open(md_path, 'w') as f:
-        f.write('# Claims of Sect. 3: the paper against this model\n\n')
-        f.write('Produced by `cpgwalk figures` (%s). `difference` = ours - paper; `agrees` '
+        f.write('# %s\n\n' % title)
+        f.write('Produced by `' + command + '` (%s). `difference` = ours - paper; `agrees` '
                 'compares to half a unit of the paper\'s last stated digit.\n\n'
                 % ', '.join('%s %s' % kv for kv in meta.items() if kv[0] in
                             ('quick', 'workers', 'wall_seconds')))
