@@ -53,6 +53,7 @@ def metric_items(ctx, tagged: List[tuple]) -> List[Task]:
     s = settings(ctx)
     items = []
     for tag, gait in tagged:
+        tag = ' '.join(map(str, tag))
         for m in ('gsn',) + KINDS:
             items.append(Task(rp.metric_point, {'gait': gait, 'metric': m,
                                                 'strides_after': s['strides_after']},
