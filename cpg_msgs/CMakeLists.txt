@@ -9,14 +9,20 @@ find_package(std_msgs REQUIRED)
 
 set(msg_files
   msg/CpgState.msg
+  msg/Disturbance.msg
   msg/GaitMetrics.msg
   msg/HipEffortCommand.msg
   msg/SectionCrossing.msg
   msg/WalkerState.msg
 )
 
+set(srv_files
+  srv/Disturb.srv
+)
+
 rosidl_generate_interfaces(${PROJECT_NAME}
   ${msg_files}
+  ${srv_files}
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

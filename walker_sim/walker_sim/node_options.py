@@ -11,6 +11,7 @@ import dataclasses
 from cpg_controller.core.cpg_params import CpgParams
 from cpgwalk_common.schema import param, validate
 from walker_sim.bag import writer as bw
+from walker_sim.core import disturbance as dm
 from walker_sim.core.walker_params import DEFAULT_SLOPE, WalkerParams
 
 
@@ -82,6 +83,39 @@ class SimNodeOptions:
 
 
 @dataclasses.dataclass(frozen=True)
+class SimDisturbanceOptions:
+    """walker_sim's disturbances set at start (``core.disturbance``; strides counted from
+    the first after the loop closes, passive: from the start). Read-only: a step or a push
+    while it runs goes through the ``~/disturb`` service."""
+
+    step: float = param(0.0, 'm', 'Floor step D perpendicular to the slope, negative down, '
+                        'at stride step_at_stride (0: none).', -dm.MAX_STEP, dm.MAX_STEP)
+    step_at_stride: int = param(2, '-', 'Stride whose section crossing assigns the first '
+                                'footfall on the stepped level.', 0, 10 ** 9)
+    push: float = param(0.0, 'N', 'Horizontal force on the hip along the walking '
+                        'direction, negative backwards (0: none).', -dm.MAX_PUSH, dm.MAX_PUSH)
+    push_duration: float = param(0.1, 's', 'How long the push lasts (rounded to whole '
+                                 'control periods, at least one).', 0.0, 10.0, low_open=True)
+    push_at_stride: int = param(2, '-', 'Stride in which the push starts.', 0, 10 ** 9)
+    push_phase: float = param(0.0, '-', 'Start of the push, as a fraction of the previous '
+                              'stride\'s period after the stride\'s section crossing.', 0.0,
+                              1.0, high_open=True)
+    rough_sigma: float = param(0.0, 'm', 'Rough ground: standard deviation of the '
+                               'floor-height difference per footfall (i.i.d. normal; 0: '
+                               'level).', 0.0, dm.MAX_ROUGH)
+    rough_seed: int = param(0, '-', 'Seed of the rough ground.', 0, 2 ** 63 - 1)
+
+    def __post_init__(self):
+        validate(self)
+
+    def disturbance(self) -> dm.Disturbance:
+        return dm.Disturbance(step=self.step, step_at_stride=self.step_at_stride,
+                              push=self.push, push_duration=self.push_duration,
+                              push_at_stride=self.push_at_stride, push_phase=self.push_phase,
+                              rough=self.rough_sigma, seed=self.rough_seed)
+
+
+@dataclasses.dataclass(frozen=True)
 class MonitorOptions:
     """Parameters of the monitor node."""
 
@@ -132,7 +166,8 @@ class RecorderOptions:
 #: states, the commands, the metrics and the diagnostics
 FOXGLOVE_TOPICS = ('/walker/markers,/tf_static,/joint_states,/walker/state,'
                    '/cpg_left/command,/cpg_right/command,/cpg_left/state,/cpg_right/state,'
-                   '/gait/metrics,/gait/crossings,/diagnostics,/clock')
+                   '/gait/metrics,/gait/crossings,/diagnostics,/clock,'
+                   '/walker_sim/disturbance')
 
 
 @dataclasses.dataclass(frozen=True)

@@ -88,6 +88,8 @@ class Host:
     :param publish_crossing: ``(t, direction, state)``: a Poincare-section crossing.
     :param stale_command: ``(k, message)``: lockstep gave up waiting for period k.
     :param deadline_miss: ``(k, message, misses)``: realtime held a late command.
+    :param publish_disturbance: ``(note)``: a disturbance took effect
+        (``core.period_disturber.Note``).
     """
 
     wait: Callable[[Optional[int], float], None]
@@ -98,6 +100,7 @@ class Host:
     publish_crossing: Callable[[float, int, object], None]
     stale_command: Callable[[int, str], None]
     deadline_miss: Callable[[int, str, int], None]
+    publish_disturbance: Callable[[object], None] = lambda note: None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,17 +138,20 @@ class SimDriver:
     :param hip_moment_sign: tau_j = sign M_j (README: the sign of M_j).
     :param clock: the steady clock [s] (default ``time.monotonic``).
     :param timing: the per-period timing record (``core.loop_timing``), or none.
+    :param disturber: the run's disturbances (``core.period_disturber.PeriodDisturber``,
+        as the offline sampled loop applies them), or none.
     """
 
     def __init__(self, schedule: Schedule, walker, watchdog, commands, guard, host: Host,
                  params, hip_moment_sign: float, clock: Callable[[], float] = time.monotonic,
-                 timing=None):
+                 timing=None, disturber=None):
         self.schedule = schedule
         self.walker, self.watchdog, self.commands = walker, watchdog, commands
         self.guard, self.host, self.clock = guard, host, clock
         self.params = params
         self.hip_moment_sign = hip_moment_sign
         self.timing = NoTiming() if timing is None else timing
+        self.disturber = disturber
         self.h = schedule.control_period
         self.realtime = schedule.realtime
         self.closed = False         # the loop is closed (the moments are applied)
@@ -239,10 +245,17 @@ class SimDriver:
         self.apply_pending()
         sign = self.hip_moment_sign
         tau = (sign * m_r, sign * m_l) if self.closed else (0.0, 0.0)
+        dist = self.disturber
+        if dist is not None:        # what is due at this period boundary
+            for note in dist.apply(self.walker.integ, self.walker.p, self.walker.k):
+                self.host.publish_disturbance(note)
         res = self.walker.step(*tau)
+        armed = self.closed or not self.schedule.use_cpg   # passive: strides from t = 0
         for t, d, y in res.crossings:
             self.host.publish_crossing(t, d, y)
             self.watchdog.crossing(t, d, y[wm.X_H])
+            if dist is not None:
+                dist.crossing(t, d, armed=armed)
         fell = self.guard.fall(self.walker.model, self.walker.integ.s)
         if fell is not None:
             return Verdict(Outcome.FALL, self.walker.integ.t, 'fall (safety supervisor): '

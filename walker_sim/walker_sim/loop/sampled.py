@@ -19,9 +19,9 @@ import numpy as np
 
 from cpg_controller.core.cpg_core import CpgStepper, param_tuple
 from walker_sim.core import walker_model as wm
-from walker_sim.core.disturbance import Disturbance, Schedule, resync_signs
+from walker_sim.core.disturbance import Disturbance
+from walker_sim.core.period_disturber import PeriodDisturber
 from walker_sim.core.radau import Radau
-from walker_sim.core.steps import HeelStrikeDetector
 from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_stepper import WalkerStepper
 from walker_sim.loop.config import LoopConfig, LoopResult
@@ -65,11 +65,12 @@ def run_sampled(cfg: LoopConfig, duration: float, y0=None, on_stride: Callable =
     if disturbance is not None or steps:
         dist = _Disturber(cfg, disturbance or Disturbance())
     if reference:
-        if changes or dist is not None:
-            raise ValueError('changes and disturbances are supported by the compiled loop '
-                             'only')
+        if changes:
+            raise ValueError('changes are supported by the compiled loop only')
         walker = WalkerStepper(cfg.start_walker, h, y0, rtol=cfg.rtol)
-        _periods_python(cfg, walker, steppers, run, n_warm, n_total)
+        if dist is not None:        # as walker_sim: no contact log, so no steps
+            dist = PeriodDisturber(h, dist.sched.dist)
+        _periods_python(cfg, walker, steppers, run, n_warm, n_total, dist)
         integ = walker.integ
     else:
         integ = Radau(WalkerModel(cfg.start_walker, log_contacts=dist is not None),
@@ -80,20 +81,18 @@ def run_sampled(cfg: LoopConfig, duration: float, y0=None, on_stride: Callable =
         _periods_compiled(cfg, integ, steppers, run, n_warm, n_total, batch, todo, dist)
     result = run.result(integ.t, integ.stats())
     if dist is not None:
-        result.steps = dist.hs.steps(since=result.t_closed)
+        if dist.hs is not None:
+            result.steps = dist.hs.steps(since=result.t_closed)
         result.floor_differences = list(dist.sched.differences)
     return result
 
 
-class _Disturber:
-    """A disturbance along the sampled loop: its schedule, the heel strikes, and what
-    is due at the next period boundary."""
+class _Disturber(PeriodDisturber):
+    """The disturbance along the sampled loop (``core.period_disturber``, which walker_sim
+    runs too), fed from the compiled loop's event log."""
 
     def __init__(self, cfg, dist):
-        self.h = cfg.control_period
-        self.sched = Schedule(dist)
-        self.hs = HeelStrikeDetector(cfg.walker.leg_length, cfg.walker.omega_ground)
-        self.floor_due = False
+        super().__init__(cfg.control_period, dist, cfg.walker, heel_strikes=True)
 
     def events(self, run, integ, count, p) -> None:
         """The logged events of a batch: crossings to the run, the schedule and the
@@ -101,42 +100,14 @@ class _Disturber:
         for te, ie, de, ye in integ.recorded_events(count):
             if ie == wm.G_SECTION:
                 run.crossing(te, de, ye)
-                self.hs.crossing(de)
-                if self.sched.crossing(te, de, armed=run.closed):
-                    self.floor_due = True
+                self.crossing(te, de, armed=run.closed)
             else:
-                self.hs.contact(te, ie, de, ye, p)
-
-    def push_periods(self):
-        """(k_on, k_off): the push acts over periods k_on <= k < k_off, k_on the first at
-        or after t_on, k_off - k_on = round(duration / h) (at least 1); None before the
-        push is placed."""
-        w = self.sched.push_window
-        if w is None:
-            return None
-        k_on = int(math.ceil(w[0] / self.h - 1e-9))
-        return k_on, k_on + max(1, int(round(self.sched.dist.push_duration / self.h)))
-
-    def period(self, k: int) -> int:
-        """The first period after k at which the push switches (a batch ends there)."""
-        kk = self.push_periods()
-        for edge in (kk or ()):
-            if edge > k:
-                return edge
-        return 2 ** 62
-
-    def apply(self, integ, p, k: int) -> None:
-        """Write the floor levels and the push due at period k into p."""
-        kk = self.push_periods()
-        on = kk is not None and kk[0] <= k < kk[1]
-        self.sched.write(p, self.sched.dist.push if on else 0.0)
-        if self.floor_due:
-            resync_signs(integ.model.events, integ.t, integ.y, p, integ.s)
-            self.floor_due = False
+                self.contact(te, ie, de, ye, p)
 
 
-def _periods_python(cfg, walker, steppers, run, n_warm, n_total):
-    """Period by period with WalkerStepper and CpgStepper: the node graph's computation."""
+def _periods_python(cfg, walker, steppers, run, n_warm, n_total, dist=None):
+    """Period by period with WalkerStepper and CpgStepper: the node graph's computation
+    (with ``dist``, a ``PeriodDisturber``, as ``core.sim_driver`` applies it)."""
     h = cfg.control_period
     sign = cfg.hip_moment_sign
     queues = [collections.deque(m for _, m in s.pre_commands) for s in steppers]
@@ -153,9 +124,13 @@ def _periods_python(cfg, walker, steppers, run, n_warm, n_total):
         if run.trace is not None:
             run.record(k * h, th_r, th_l, om_r, om_l, m_r, m_l)
         tau = (sign * m_r, sign * m_l) if run.closed else (0.0, 0.0)
+        if dist is not None:
+            dist.apply(walker.integ, walker.p, k)
         res = walker.step(*tau)
         for te, de, ye in res.crossings:
             run.crossing(te, de, ye)
+            if dist is not None:
+                dist.crossing(te, de, armed=run.closed)
         if not run.status(res.status, walker.integ.t, walker.y, walker.integ.s):
             break
 

@@ -70,6 +70,7 @@ from walker_sim.core import walker_model as wm
 from walker_sim.core.command_buffer import CommandBuffer, LEGS
 from walker_sim.core.gait_watchdog import GaitWatchdog
 from walker_sim.core.latency_log import LatencyLog
+from walker_sim.core.period_disturber import PeriodDisturber
 from walker_sim.core.safety import SafetyParams
 from walker_sim.core.sim_driver import Host, Schedule, SimDriver
 from walker_sim.core.walker_params import PAPER_RUN, WalkerParams
@@ -78,7 +79,8 @@ from walker_sim.loop.config import LoopConfig
 from walker_sim.loop.warm_start import initial_walker_state, stored_walker_state
 from walker_sim.nodes.markers import ground_transform, stick_figure
 from walker_sim.core import loop_timing as timing
-from walker_sim.node_options import SimNodeOptions
+from walker_sim.node_options import SimDisturbanceOptions, SimNodeOptions
+from walker_sim.nodes.disturb_service import DisturbService
 from walker_sim.nodes.safety_guard import SafetyGuard
 
 #: /joint_states' names, in the order of its arrays
@@ -105,6 +107,8 @@ class WalkerSimNode(ManagedController):
         self.walker_params = ros_params.declare(self, WalkerParams, defaults=PAPER_RUN)
         self.timing_opts = ros_params.declare(self, timing.LoopTimingOptions)
         self.safety_params = ros_params.declare(self, SafetyParams)
+        self.dist_opts = ros_params.declare(self, SimDisturbanceOptions)
+        self.disturb = DisturbService(self)     # ~/disturb, /walker_sim/disturbance
         o = self.opts
         self.schedule = Schedule.from_options(o)     # ValueError: a bad warmup
         self.h = o.control_period
@@ -200,7 +204,9 @@ class WalkerSimNode(ManagedController):
                                  HIP_MOMENT_SIGN, self.safety_params)
         self.driver = SimDriver(self.schedule, self.walker, self.watchdog, self.commands,
                                 self.guard, self._host(), self.walker_params,
-                                HIP_MOMENT_SIGN, timing=self.timing)
+                                HIP_MOMENT_SIGN, timing=self.timing,
+                                disturber=PeriodDisturber(self.h,
+                                                          self.dist_opts.disturbance()))
         # compile the bound integrator now (about 1.5 s), not inside the paced loop
         WalkerStepper(start, self.h, y0, rtol=o.rtol).step(0.0, 0.0)
 
@@ -212,7 +218,8 @@ class WalkerSimNode(ManagedController):
                     active=lambda: self.active, stop_requested=lambda: self.stop_requested,
                     publish_sample=self._publish_sample,
                     publish_crossing=self._publish_crossing,
-                    stale_command=self._stale_command, deadline_miss=self._deadline_miss)
+                    stale_command=self._stale_command, deadline_miss=self._deadline_miss,
+                    publish_disturbance=self.disturb.publish)
 
     @property
     def closed(self) -> bool:
@@ -223,6 +230,7 @@ class WalkerSimNode(ManagedController):
         """Destroy what _build made (whatever of it exists)."""
         if self.guard is not None:
             self.guard.close()
+        self.disturb.close()
         for name in ('pub_js', 'pub_ws', 'pub_clock', 'pub_cross', 'pub_diag', 'pub_markers',
                      'pub_tf_static'):
             pub = getattr(self, name, None)
@@ -247,6 +255,7 @@ class WalkerSimNode(ManagedController):
         self.pub_cross = self.create_publisher(SectionCrossing, '/gait/crossings',
                                                latched_qos(1000))
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.disturb.open()
         self.marker_every = (int(round(o.marker_period / self.h)) if o.marker_period > 0
                              else 0)
         self.pub_markers = None
@@ -552,8 +561,9 @@ class WalkerSimNode(ManagedController):
         may be seconds behind), for at most ACK_TIMEOUT in all."""
         t0 = time.monotonic()
         pubs = [self.pub_cross, self.pub_js, self.pub_ws, self.pub_clock, self.pub_diag]
-        if self.pub_markers is not None:
-            pubs.append(self.pub_markers)
+        for pub in (self.pub_markers, self.disturb.pub):
+            if pub is not None:
+                pubs.append(pub)
         for pub in pubs:
             left = max(0.1, ACK_TIMEOUT - (time.monotonic() - t0))
             pub.wait_for_all_acked(Duration(seconds=left))
