@@ -98,3 +98,23 @@ def disturbance(args, leg_length: float) -> dm.Disturbance:
     except ValueError as e:       # not reachable through the typed options; kept one line
         usage_error(e)
 
+
+
+#: the options' names (argparse dests) -> walker_sim's parameters
+#: (``node_options.SimDisturbanceOptions``)
+NODE_PARAMS = (('step', 'step'), ('step_at_stride', 'step_at_stride'), ('push', 'push'),
+               ('push_duration', 'push_duration'), ('push_at_stride', 'push_at_stride'),
+               ('push_phase', 'push_phase'), ('rough', 'rough_sigma'), ('seed', 'rough_seed'))
+
+
+def node_params(args) -> list:
+    """walker_sim's ``-p name:=value`` arguments for the disturbance options (`cpgwalk
+    run`): none when no disturbance is on, so an undisturbed run starts as before."""
+    if not (getattr(args, 'step', 0.0) or getattr(args, 'push', 0.0)
+            or getattr(args, 'rough', 0.0)):
+        return []
+    out = []
+    for dest, name in NODE_PARAMS:
+        v = getattr(args, dest)
+        out += ['-p', '%s:=%r' % (name, float(v) if isinstance(v, float) else int(v))]
+    return out

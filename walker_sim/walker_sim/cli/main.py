@@ -10,6 +10,7 @@ Subcommands (one module each in :mod:`walker_sim.cli.commands`):
 * ``closed-loop``: the walker driven by two CPGs, offline (Sect. 3.2, 3.3).
 * ``run``: the ROS 2 node graph (walker_sim, cpg_left, cpg_right, monitor) as processes.
 * ``param``: get, set or list a running node's parameters (like ``ros2 param``).
+* ``disturb``: a floor step or a push on the running graph (walker_sim's ``~/disturb``).
 * ``record``: record the graph running on the domain into a rosbag2 bag.
 * ``bag``: ``info``, ``export``, ``plot``, ``metrics`` of a recorded bag (no ROS needed).
 * ``bench``: integrator speed and accuracy against scipy's Radau.
@@ -19,13 +20,13 @@ Subcommands (one module each in :mod:`walker_sim.cli.commands`):
 
 import sys
 
-from walker_sim.cli.commands import (bag, bench, closed_loop, cpg_frequency, figures,
-                                     param, passive, passive_walk, python, record, run)
+from walker_sim.cli.commands import (bag, bench, closed_loop, cpg_frequency, disturb,
+                                     figures, param, passive, passive_walk, python, record, run)
 from walker_sim.cli.validators import Parser
 
 #: the subcommands' modules, in the order ``cpgwalk --help`` lists them
-COMMANDS = (passive, passive_walk, cpg_frequency, closed_loop, run, param, record, bag,
-            bench, figures, python)
+COMMANDS = (passive, passive_walk, cpg_frequency, closed_loop, run, param, disturb, record,
+            bag, bench, figures, python)
 
 
 def build_parser():

@@ -4,6 +4,7 @@ processes; the parts are in :mod:`walker_sim.cli.run`."""
 import json
 import sys
 
+from walker_sim.cli import disturbance_options
 from walker_sim.cli.run import deploy
 from walker_sim.arg_types import finite_float
 from walker_sim.cli.validators import port
@@ -40,6 +41,10 @@ def add_parser(sub):
                         'CPGs, activate walker_sim; deactivate at the end (exit code 6 '
                         'when a transition fails)')
     p.add_argument('--json', action='store_true', help='print one JSON summary object')
+    disturbance_options.add_arguments(p, 'the first stride after the loop closes; passed '
+                                      'to walker_sim as its parameters, so the disturbance '
+                                      'falls on the same control period as in '
+                                      '`cpgwalk closed-loop`')
     deploy.add_arguments(p)         # --rt-priority, --lock-memory, --cpu-affinity, ...
     p.set_defaults(func=run)
 

@@ -20,11 +20,13 @@ from cpgwalk_common.params_file import (ParamFileError, flatten, load_params_fil
 from walker_sim.core.safety import SafetyParams
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.core.loop_timing import LoopTimingOptions
-from walker_sim.node_options import MonitorOptions, RecorderOptions, SimNodeOptions
+from walker_sim.node_options import (MonitorOptions, RecorderOptions, SimDisturbanceOptions,
+                                     SimNodeOptions)
 
 #: node name -> the core schemas it declares its parameters from
 NODE_SCHEMAS = {
-    'walker_sim': (SimNodeOptions, WalkerParams, LoopTimingOptions, SafetyParams),
+    'walker_sim': (SimNodeOptions, WalkerParams, LoopTimingOptions, SafetyParams,
+                   SimDisturbanceOptions),
     'cpg_left': (CpgNodeOptions, CpgParams),
     'cpg_right': (CpgNodeOptions, CpgParams),
     'monitor': (MonitorOptions,),

@@ -14,6 +14,7 @@ from typing import Dict, List, Optional, Tuple
 from cpgwalk_common import exit_codes
 from cpgwalk_common.parent_pid import PARENT_PID_ENV
 from cpgwalk_common.ros.domain import free_domain
+from walker_sim.cli import disturbance_options
 from walker_sim.cli.run import deploy, graph_config, lifecycle_manager
 from walker_sim.cli.workspace import root
 
@@ -148,6 +149,7 @@ def _walker_args(args, record: Optional[str]) -> List[str]:
     ours = ['-p', 'mode:=%s' % args.mode]
     if args.duration is not None:
         ours += ['-p', 'duration:=%r' % float(args.duration)]
+    ours += disturbance_options.node_params(args)     # --step, --push, --rough
     if record:      # the walker starts once the recorder listens too
         ours += ['-p', 'min_subscribers:=3', '-p', 'min_state_subscribers:=1',
                  '-p', 'min_clock_subscribers:=1']
