@@ -135,6 +135,9 @@ class MonitorOptions:
                       '(a round trip longer than tau_c) is a WARN; in lockstep it is queueing '
                       '(the walker runs ahead) and reported at OK.',
                       choices=('lockstep', 'realtime'))
+    recovery_tol: float = param(0.01, '-', 'Relative tolerance of T and S for "recovered" '
+                                'after a disturbance (core.recovery).', 0.0, 1.0,
+                                low_open=True)
 
     def __post_init__(self):
         validate(self)

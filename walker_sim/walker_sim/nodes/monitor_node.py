@@ -10,12 +10,18 @@ and CPG -> walker, the smallest slack left inside tau_c (tau_c minus the worst r
 and the deadline misses. Publishes
 ``cpg_msgs/GaitMetrics`` on ``/gait/metrics`` and a status per stride on ``/diagnostics``
 (WARN when the stride had deadline misses, or in realtime a negative slack).
+
+Recovery: every step or push on ``/walker_sim/disturbance`` is watched
+(``core.recovery``) until the strides are back within ``recovery_tol`` of the gait before
+it, or the walker falls (walker_sim's final ERROR on ``/diagnostics``); the outcome is one
+status ``monitor/recovery`` on ``/diagnostics`` (OK recovered, with the strides it took and
+the extra energy; ERROR fell; WARN not recovered).
 """
 
 import math
 import sys
 
-from cpg_msgs.msg import GaitMetrics, SectionCrossing, WalkerState
+from cpg_msgs.msg import Disturbance, GaitMetrics, SectionCrossing, WalkerState
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.node import Node
@@ -24,6 +30,7 @@ from cpgwalk_common.ros import params as ros_params
 from cpgwalk_common.ros.node_main import run_node
 from cpgwalk_common.ros.qos import best_effort_qos, latched_qos
 from walker_sim.core.gait_metrics import Crossing, StrideTracker, converged
+from walker_sim.core.recovery import RecoveryTracker
 from walker_sim.node_options import MonitorOptions
 
 
@@ -50,6 +57,10 @@ class MonitorNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(SectionCrossing, '/gait/crossings', self._on_crossing,
                                  latched_qos())
+        self.recovery = RecoveryTracker(self.opts.recovery_tol)
+        self.create_subscription(Disturbance, '/walker_sim/disturbance', self._on_disturbance,
+                                 latched_qos())
+        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 100)
         self.from_crossings = self.opts.latency_source == 'crossings'
         if not self.from_crossings:
             # best effort: a lost state only drops one latency sample, and a best-effort
@@ -111,6 +122,35 @@ class MonitorNode(Node):
         self.lat_state, self.lat_cmd, self.round_trip = [], [], []
         self.pub.publish(out)
         self._diagnose(out)
+        self._recovered(self.recovery.stride(st))
+
+    # -- recovery -------------------------------------------------------------------------
+    def _on_disturbance(self, m):
+        self.recovery.disturbance(m.kind, m.magnitude, m.time, m.stride)
+
+    def _on_diagnostics(self, arr):
+        for st in arr.status:
+            if st.name == 'walker_sim' and st.level == DiagnosticStatus.ERROR and any(
+                    kv.key == 'outcome' and kv.value not in ('finished', 'not_connected')
+                    for kv in st.values):
+                self._recovered(self.recovery.fall())
+
+    def _recovered(self, ended):
+        for w in ended:
+            level = {'recovered': DiagnosticStatus.OK, 'fell': DiagnosticStatus.ERROR}.get(
+                w.outcome, DiagnosticStatus.WARN)
+            self.get_logger().info(w.message())
+            arr = DiagnosticArray()
+            arr.header.stamp = self.get_clock().now().to_msg()
+            st = DiagnosticStatus(level=level, name='monitor/recovery', message=w.message(),
+                                  hardware_id='monitor')
+            st.values = [KeyValue(key=k, value=str(v)) for k, v in (
+                ('outcome', w.outcome), ('kind', w.kind), ('magnitude', w.magnitude),
+                ('stride', w.stride), ('strides', w.strides),
+                ('extra_energy', '%.9g' % w.extra_energy),
+                ('extra_cost', '%.9g' % w.extra_cost))]
+            arr.status = [st]
+            self.pub_diag.publish(arr)
 
     def _diagnose(self, out):
         level = DiagnosticStatus.OK

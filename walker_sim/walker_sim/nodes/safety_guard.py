@@ -169,8 +169,13 @@ class SafetyGuard:
             slip = stance_slip(y[wm.VX_H], y[wm.TH_R], y[wm.OM_R], l)
         if left:
             slip = max(slip, stance_slip(y[wm.VX_H], y[wm.TH_L], y[wm.OM_L], l))
-        ev = self.sup.fall_check(time.monotonic(), float(y[wm.Y_H]), float(y[wm.TH_R]),
-                                 float(y[wm.TH_L]), slip)
+        # the hip's height above the lower floor level (a step or rough ground moves the
+        # floor, as the model's own fall threshold follows it: a survived step down is no
+        # sunken hip); 0 - 0 on level ground, the height as before
+        p = self.node.walker.p
+        floor = min(float(p[wm.P_FLOOR_R]), float(p[wm.P_FLOOR_L]))
+        ev = self.sup.fall_check(time.monotonic(), float(y[wm.Y_H]) - floor,
+                                 float(y[wm.TH_R]), float(y[wm.TH_L]), slip)
         if ev is None:
             return None
         self._event(ev, DiagnosticStatus.ERROR)
