@@ -10,6 +10,7 @@ import pytest
 
 from helpers import cli
 from cpg_controller.core.cpg_params import CpgParams
+from walker_sim.core import walker_model as wm
 from walker_sim.core.disturbance import Disturbance
 from walker_sim.core.period_disturber import PeriodDisturber
 from walker_sim.core.recovery import RecoveryTracker
@@ -76,9 +77,10 @@ def test_a_live_step_lands_on_the_next_stride_and_a_second_waits_its_turn():
     ok, why, _ = d.request('step', 0.01, at_stride=5)
     assert not ok and 'still to come' in why
     d.crossing(2.4, +1)                 # stride 3: the swing foot's level is 1 cm down
-    notes = d.apply(_Integ(), [0.0] * 20, 2401)
+    integ = _Integ()
+    notes = d.apply(integ, integ.p, 2401)
     assert [(n.kind, n.stride, n.magnitude) for n in notes] == [('step', 3, -0.01)]
-    assert d.sched.floor == [-0.01, 0.0]
+    assert d.sched.floor == [-0.01, 0.0] and integ.p[wm.P_FLOOR_R] == -0.01
 
 
 class _Integ:
@@ -87,10 +89,11 @@ class _Integ:
     def __init__(self):
         import numpy as np
         from walker_sim.core.walker_model import WalkerModel
+        from walker_sim.core import walker_model as wm
         m = WalkerModel(WalkerParams())
-        self.model, self.t = m, 0.0
+        self.model, self.t, self.p = m, 0.0, m.param_vector()
         self.y = WalkerModel.state(0.0, 1.0, 0.1, -0.1, 0.5, 0.0, -0.3, 0.9)
-        self.s = np.ones(20)
+        self.s = np.ones(wm.N_EVENTS)
 
 
 @dataclasses.dataclass

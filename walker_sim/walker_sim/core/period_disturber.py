@@ -149,9 +149,6 @@ class PeriodDisturber:
             return False, ('magnitude = %r is not allowed; allowed: a finite non-zero %s'
                            % (magnitude, 'D [m], |D| <= %g' % dm.MAX_STEP if kind == 'step'
                               else 'F [N], |F| <= %g' % dm.MAX_PUSH)), stride
-        busy = self._busy(kind, k)
-        if busy:
-            return False, busy, stride
         d = self.sched.dist
         try:
             if kind == 'step':
@@ -162,6 +159,9 @@ class PeriodDisturber:
                                           push_phase=float(phase), push_at_stride=stride)
         except ValueError as e:     # the schema's range, naming the field
             return False, str(e), stride
+        busy = self._busy(kind, k)
+        if busy:
+            return False, busy, stride
         self.sched.dist = new
         if kind == 'push':
             self.sched.push_window = None
