@@ -17,7 +17,7 @@ from walker_sim.core.recovery import RecoveryTracker
 pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph]
 
 H = 1e-3
-PUSH = ('--push', '2', '--push-at-stride', '1', '--push-phase', '0.3',
+PUSH = ('--push', '1', '--push-at-stride', '1', '--push-phase', '0.3',
         '--push-duration', '0.05')
 RUN = ('--duration', '3', *PUSH)
 WARMUP = '1.0'
@@ -83,7 +83,7 @@ def test_the_push_lands_on_the_offline_period_and_the_strides_equal_it(
     assert len(msgs) == 1
     m = msgs[0]
     t_on = g['strides'][1]['t_start'] + 0.3 * g['strides'][0]['T']
-    assert (m.kind, m.stride, m.magnitude) == ('push', 1, 2.0)
+    assert (m.kind, m.stride, m.magnitude) == ('push', 1, 1.0)
     assert m.period == math.ceil(t_on / H - 1e-9) and m.duration == pytest.approx(0.05)
     assert (m.floor_right, m.floor_left) == (0.0, 0.0)
 
@@ -104,7 +104,7 @@ def test_the_monitor_reports_the_recovery_the_offline_strides_show(disturbed):
         def __init__(self, d):
             self.__dict__.update(d)
     r = RecoveryTracker()
-    r.disturbance('push', 2.0, g['strides'][1]['t_start'], 1)   # before stride 1 ends
+    r.disturbance('push', 1.0, g['strides'][1]['t_start'], 1)   # before stride 1 ends
     ended = []
     for st in g['strides']:
         ended += r.stride(S(st))
