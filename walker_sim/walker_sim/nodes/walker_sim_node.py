@@ -577,7 +577,8 @@ def main(args=None):
                         closed_from=node.schedule.n_warm,
                         speed_factor=node.opts.speed_factor),
                     args=args, schemas=((SimNodeOptions, None), (WalkerParams, PAPER_RUN),
-                                        (timing.LoopTimingOptions, None), (SafetyParams, None)))
+                                        (timing.LoopTimingOptions, None), (SafetyParams, None),
+                                        (SimDisturbanceOptions, None)))
 
 
 if __name__ == '__main__':
