@@ -6,10 +6,11 @@ report is the offline strides'. One recorded graph run for all of it."""
 
 import json
 import math
+import subprocess
 
 import pytest
 
-from helpers import Probe, Run, env_for, leased_domain, run_cpgwalk
+from helpers import CPGWALK, Probe, Run, env_for, leased_domain
 from helpers.graph import graph_slot
 from walker_sim.bag.reader import BagReader
 from walker_sim.core.recovery import RecoveryTracker
@@ -21,13 +22,16 @@ PUSH = ('--push', '1', '--push-at-stride', '1', '--push-phase', '0.3',
         '--push-duration', '0.05')
 RUN = ('--duration', '3', *PUSH)
 WARMUP = '1.0'
+#: the monitor's tolerance for "recovered" (after 1 s of warm start the gait still drifts
+#: by a few per cent a stride: 1 % is not reached within the run)
+TOL = 0.05
 #: (request, what the refusal must name)
 BAD = [(dict(kind='push', magnitude=math.nan), 'magnitude = nan'),
        (dict(kind='step', magnitude=10.0), 'step = 10.0 is out of range'),
        (dict(kind='push', magnitude=3.0, duration=-1.0), 'push_duration = -1.0'),
        (dict(kind='push', magnitude=3.0, phase=1.5), 'push_phase = 1.5'),
        (dict(kind='kick', magnitude=3.0), "kind = 'kick'"),
-       (dict(kind='push', magnitude=3.0, at_stride=1), 'push')]
+       (dict(kind='push', magnitude=3.0, at_stride=1), 'at_stride = 1 has begun')]
 
 
 def _call(probe, **fields):
@@ -53,17 +57,22 @@ def disturbed(tmp_path_factory):
     answers = []
     with leased_domain() as domain, graph_slot(exclusive=False):
         run = Run(domain, *RUN, '--set', 'walker_sim.warmup=%s' % WARMUP,
-                  '--record', str(bag), '--json')
+                  '--set', 'monitor.recovery_tol=%r' % TOL, '--record', str(bag), '--json')
+        # started at once: it waits for walker_sim's service (a 3 s run is over before a
+        # second process has started up); the push given at start is still to come then
+        cli = subprocess.Popen([CPGWALK, 'disturb', 'push', '3', '--at-stride', '1',
+                                '--timeout', '240'], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, env=env_for(domain))
         probe = Probe(domain)
         try:
-            probe.wait_strides(1, timeout=240)
+            probe.wait_strides(1, timeout=240)      # stride 1 has begun
             for req, _ in BAD:
                 answers.append(_call(probe, **req))
-            cli = run_cpgwalk('disturb', 'push', '3', '--at-stride', '1',
-                              env=env_for(domain), timeout=120)
         finally:
             probe.close()
+            cli_out, cli_err = cli.communicate(timeout=300)
             code, out, err = run.wait(timeout=300)
+    cli = subprocess.CompletedProcess(cli.args, cli.returncode, cli_out, cli_err)
     assert code == 0, err
     return bag, json.loads(out), answers, cli
 
@@ -103,7 +112,7 @@ def test_the_monitor_reports_the_recovery_the_offline_strides_show(disturbed):
     class S:
         def __init__(self, d):
             self.__dict__.update(d)
-    r = RecoveryTracker()
+    r = RecoveryTracker(TOL)
     r.disturbance('push', 1.0, g['strides'][1]['t_start'], 1)   # before stride 1 ends
     ended = []
     for st in g['strides']:
@@ -113,5 +122,8 @@ def test_the_monitor_reports_the_recovery_the_offline_strides_show(disturbed):
         for st in arr.status:
             if st.name == 'monitor/recovery':
                 got.append({kv.key: kv.value for kv in st.values})
+    assert len(ended) == 1 and ended[0].outcome == 'recovered'
     assert [(e.outcome, e.strides) for e in ended] == [
         (d['outcome'], int(d['strides'])) for d in got]
+    assert float(got[0]['extra_energy']) == pytest.approx(ended[0].extra_energy, rel=1e-6,
+                                                           abs=1e-12)
