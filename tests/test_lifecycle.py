@@ -286,3 +286,32 @@ def test_walker_sim_deactivated_while_walking_applies_no_torque_until_activated(
     for states in (before, after):
         assert len(states) > 300
         assert sum(s[1] != 0.0 and s[2] != 0.0 for s in states) > 0.5 * len(states)
+
+
+def test_a_disturbance_is_taken_only_while_walker_sim_is_active(ros):
+    """~/disturb refuses while unconfigured, inactive (configured, deactivated) and takes
+    a request once active; the start-time disturbance parameters are read-only."""
+    from cpg_msgs.srv import Disturb
+    from lifecycle_msgs.msg import Transition
+    node = managed_walker(ros, push=1.0, push_at_stride=3)
+    req = Disturb.Request(kind='step', magnitude=-0.002, duration=0.1, phase=0.0,
+                          at_stride=0)
+
+    def disturb():
+        return call(ros, Disturb, '/walker_sim/disturb', req)
+    res = disturb()
+    assert not res.accepted and 'walker_sim is unconfigured' in res.reason, res.reason
+    assert change(ros, Transition.TRANSITION_CONFIGURE)
+    res = disturb()
+    assert not res.accepted and 'walker_sim is inactive' in res.reason, res.reason
+    assert node.driver.disturber.sched.dist.step == 0.0      # nothing changed
+    assert node.driver.disturber.sched.dist.push == 1.0      # the parameter's push
+    assert change(ros, Transition.TRANSITION_ACTIVATE)
+    res = disturb()
+    assert res.accepted and res.stride == 0, res.reason
+    assert node.driver.disturber.sched.dist.step == -0.002
+    assert change(ros, Transition.TRANSITION_DEACTIVATE)
+    res = disturb()
+    assert not res.accepted and 'inactive' in res.reason
+    r = node.set_parameters([Parameter('rough_sigma', value=0.01)])[0]
+    assert not r.successful and 'read-only' in r.reason.lower()
