@@ -125,5 +125,8 @@ def test_the_monitor_reports_the_recovery_the_offline_strides_show(disturbed):
     assert len(ended) == 1 and ended[0].outcome == 'recovered'
     assert [(e.outcome, e.strides) for e in ended] == [
         (d['outcome'], int(d['strides'])) for d in got]
+    # and on the run's report (the console prints it; --json has it in `diagnostics`)
+    assert any(d.startswith('monitor/recovery: recovered from the push 1 N at stride 1')
+               for d in g['diagnostics']), g['diagnostics']
     assert float(got[0]['extra_energy']) == pytest.approx(ended[0].extra_energy, rel=1e-6,
                                                            abs=1e-12)

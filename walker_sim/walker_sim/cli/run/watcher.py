@@ -90,9 +90,10 @@ class Watcher(Node):
         event = kv.get('event') == 'parameter_change'
         if event and self.say:
             self.say('parameter change: %s: %s' % (st.name, st.message))
-        if level >= 1 or st.name == 'walker_sim' or event:
+        recovery = st.name == 'monitor/recovery'    # after a disturbance (core.recovery)
+        if level >= 1 or st.name == 'walker_sim' or event or recovery:
             self.diagnostics.append('%s: %s' % (st.name, st.message))
-            if level >= 1 and self.say:
+            if (level >= 1 or recovery) and self.say:
                 self.say('diagnostics: %s: %s' % (st.name, st.message))
 
     def node_names(self) -> set:
