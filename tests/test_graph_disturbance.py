@@ -1,8 +1,9 @@
-"""Disturbances in the running graph: a push given to `cpgwalk run` lands on the control
-period the offline sampled loop puts it on (strides equal to the bit), is published on
-/walker_sim/disturbance and recorded; bad requests to ~/disturb (the service and `cpgwalk
-disturb`) are refused with the value named and change nothing; the monitor's recovery
-report is the offline strides'. One recorded graph run for all of it."""
+"""Disturbances in the running graph: a step given to `cpgwalk run` and a push asked for
+through ~/disturb while it walks land on the control periods the offline sampled loop
+puts them on (strides equal to the bit), are published on /walker_sim/disturbance and
+recorded; bad requests (the service and `cpgwalk disturb`) are refused with the value
+named and change nothing; the monitor's recovery report is the strides'. One recorded
+graph run for all of it."""
 
 import json
 import math
@@ -18,9 +19,10 @@ from walker_sim.core.recovery import RecoveryTracker
 pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph]
 
 H = 1e-3
-PUSH = ('--push', '1', '--push-at-stride', '1', '--push-phase', '0.3',
-        '--push-duration', '0.05')
-RUN = ('--duration', '3', *PUSH)
+STEP = ('--step', '-0.002', '--step-at-stride', '1')
+#: the live push: 1 N for 50 ms from phase 0.3 of the next stride
+LIVE = dict(kind='push', magnitude=1.0, duration=0.05, phase=0.3, at_stride=0)
+DURATION = '4'
 WARMUP = '1.0'
 #: the monitor's tolerance for "recovered" (after 1 s of warm start the gait still drifts
 #: by a few per cent a stride: 1 % is not reached within the run)
@@ -51,21 +53,24 @@ def _call(probe, **fields):
 
 @pytest.fixture(scope='module')
 def disturbed(tmp_path_factory):
-    """The run, with the bad requests sent while it walks (the last: a second push while
-    the first is still to come or acting, or on a stride that has begun)."""
+    """The run with the step; the live push and the bad requests sent while it walks
+    (the last: a second push while the first is still to come or acting, or on a stride
+    that has begun)."""
     bag = tmp_path_factory.mktemp('dist') / 'run'
     answers = []
     with leased_domain() as domain, graph_slot(exclusive=False):
-        run = Run(domain, *RUN, '--set', 'walker_sim.warmup=%s' % WARMUP,
+        run = Run(domain, '--duration', DURATION, *STEP, '--set', 'walker_sim.warmup=%s' % WARMUP,
                   '--set', 'monitor.recovery_tol=%r' % TOL, '--record', str(bag), '--json')
         # started at once: it waits for walker_sim's service (a 3 s run is over before a
-        # second process has started up); the push given at start is still to come then
-        cli = subprocess.Popen([CPGWALK, 'disturb', 'push', '3', '--at-stride', '1',
+        # second process has started up): refused, the step at stride 1 still to come or
+        # stride 1 begun
+        cli = subprocess.Popen([CPGWALK, 'disturb', 'step', '0.001', '--at-stride', '1',
                                 '--timeout', '240'], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True, env=env_for(domain))
         probe = Probe(domain)
         try:
             probe.wait_strides(1, timeout=240)      # stride 1 has begun
+            live = _call(probe, **LIVE)
             for req, _ in BAD:
                 answers.append(_call(probe, **req))
         finally:
@@ -74,59 +79,74 @@ def disturbed(tmp_path_factory):
             code, out, err = run.wait(timeout=300)
     cli = subprocess.CompletedProcess(cli.args, cli.returncode, cli_out, cli_err)
     assert code == 0, err
-    return bag, json.loads(out), answers, cli
+    assert live.accepted, live.reason
+    return bag, json.loads(out), answers, cli, live.stride
 
 
-def test_the_push_lands_on_the_offline_period_and_the_strides_equal_it(
+def _disturbances(bag):
+    return [m for _, _, _, m in BagReader(str(bag)).messages(['/walker_sim/disturbance'])]
+
+
+def test_the_step_and_the_live_push_land_on_the_offline_periods_and_strides_equal_it(
         disturbed, offline_closed_loop):
-    bag, g, _, _ = disturbed
-    o = offline_closed_loop('--duration', '3', '--warmup', WARMUP, *PUSH)
-    plain = offline_closed_loop('--duration', '3', '--warmup', WARMUP)
-    assert len(g['strides']) == len(o['strides']) >= 3
+    bag, g, _, _, n = disturbed
+    push = ('--push', '1', '--push-at-stride', str(n), '--push-phase', '0.3',
+            '--push-duration', '0.05')
+    o = offline_closed_loop('--duration', DURATION, '--warmup', WARMUP, *STEP, *push)
+    step_only = offline_closed_loop('--duration', DURATION, '--warmup', WARMUP, *STEP)
+    assert len(g['strides']) == len(o['strides']) > n + 1
     for a, b in zip(g['strides'], o['strides']):
         for key in ('t_start', 't_end', 'T', 'S', 'W', 'E_exp', 'E_m'):
             assert a[key] == b[key], key
-    assert any(a['T'] != b['T'] for a, b in zip(o['strides'], plain['strides']))
-    # on the bag: one push, at the period the offline loop puts it on
-    msgs = [m for t, _, _, m in BagReader(str(bag)).messages(['/walker_sim/disturbance'])]
-    assert len(msgs) == 1
-    m = msgs[0]
-    t_on = g['strides'][1]['t_start'] + 0.3 * g['strides'][0]['T']
-    assert (m.kind, m.stride, m.magnitude) == ('push', 1, 1.0)
-    assert m.period == math.ceil(t_on / H - 1e-9) and m.duration == pytest.approx(0.05)
-    assert (m.floor_right, m.floor_left) == (0.0, 0.0)
+    # the live push did something
+    assert any(a['T'] != b['T'] for a, b in zip(o['strides'], step_only['strides']))
+    # on the bag: the step, then the push, at the periods the offline loop puts them on
+    step, live = _disturbances(bag)
+    st = g['strides']
+    assert (step.kind, step.stride, step.magnitude, step.duration) == ('step', 1, -0.002, 0.0)
+    assert step.period == math.ceil(st[1]['t_start'] / H)
+    assert (step.floor_right, step.floor_left) == (-0.002, 0.0)    # the right leg swings
+    t_on = st[n]['t_start'] + 0.3 * st[n - 1]['T']
+    assert (live.kind, live.stride, live.magnitude) == ('push', n, 1.0)
+    assert live.period == math.ceil(t_on / H - 1e-9) and live.duration == pytest.approx(0.05)
+    assert live.time == live.period * H
 
 
 def test_bad_requests_are_refused_naming_the_value(disturbed):
-    _, _, answers, cli = disturbed
+    _, _, answers, cli, _ = disturbed
     for res, (_, why) in zip(answers, BAD):
         assert not res.accepted and why in res.reason, res.reason
-    # the push given at start is still to come or acting, or stride 1 has begun
-    assert cli.returncode == 2 and 'walker_sim refused the push' in cli.stderr, cli.stderr
+    # the step given at start is still to come, or stride 1 has begun
+    assert cli.returncode == 2 and 'walker_sim refused the step' in cli.stderr, cli.stderr
     assert len(cli.stderr.strip().splitlines()) == 1
 
 
-def test_the_monitor_reports_the_recovery_the_offline_strides_show(disturbed):
-    bag, g, _, _ = disturbed
+def test_the_monitor_reports_the_recovery_the_strides_show(disturbed):
+    bag, g, _, _, _ = disturbed
 
     class S:
         def __init__(self, d):
             self.__dict__.update(d)
+    # the same watch, fed the recorded disturbances and the run's strides in time order
     r = RecoveryTracker(TOL)
-    r.disturbance('push', 1.0, g['strides'][1]['t_start'], 1)   # before stride 1 ends
+    events = [(m.time, 0, m) for m in _disturbances(bag)] + [
+        (st['t_end'], 1, st) for st in g['strides']]
     ended = []
-    for st in g['strides']:
-        ended += r.stride(S(st))
+    for _, is_stride, x in sorted(events, key=lambda e: (e[0], e[1])):
+        if is_stride:
+            ended += r.stride(S(x))
+        else:
+            r.disturbance(x.kind, x.magnitude, x.time, x.stride)
     got = []
     for _, _, _, arr in BagReader(str(bag)).messages(['/diagnostics']):
         for st in arr.status:
             if st.name == 'monitor/recovery':
                 got.append({kv.key: kv.value for kv in st.values})
-    assert len(ended) == 1 and ended[0].outcome == 'recovered'
-    assert [(e.outcome, e.strides) for e in ended] == [
-        (d['outcome'], int(d['strides'])) for d in got]
+    assert ended, 'no watch ended within the run'
+    assert [(e.kind, e.outcome, e.strides) for e in ended] == [
+        (d['kind'], d['outcome'], int(d['strides'])) for d in got]
+    for e, d in zip(ended, got):
+        assert float(d['extra_energy']) == pytest.approx(e.extra_energy, rel=1e-6,
+                                                          abs=1e-12)
     # and on the run's report (the console prints it; --json has it in `diagnostics`)
-    assert any(d.startswith('monitor/recovery: recovered from the push 1 N at stride 1')
-               for d in g['diagnostics']), g['diagnostics']
-    assert float(got[0]['extra_energy']) == pytest.approx(ended[0].extra_energy, rel=1e-6,
-                                                           abs=1e-12)
+    assert sum(d.startswith('monitor/recovery: ') for d in g['diagnostics']) == len(got)
