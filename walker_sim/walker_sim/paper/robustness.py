@@ -198,13 +198,14 @@ STYLE = {'passive': ('0.55', ':', 'o', 'passive walking'),
 
 
 def plot_panels(rows: List[dict], xkey: str, xlabel: str, groups: Dict[str, tuple],
-                title: str, path: str, group_key: str = 'gait') -> None:
-    """One panel per metric against ``xkey``, one line per group (paper style: black
-    and grey lines, markers on the computed points)."""
+                title: str, path: str, group_key: str = 'gait',
+                panels: tuple = PANELS) -> None:
+    """One panel per metric (``panels``: (column, label, scale)) against ``xkey``, one
+    line per group (paper style: black and grey lines, markers on the computed points)."""
     plt = pyplot()
-    fig, axes = plt.subplots(len(PANELS), 1, figsize=(6.5, 11), sharex=True,
-                             constrained_layout=True)
-    for ax, (col, label, scale) in zip(axes, PANELS):
+    fig, axes = plt.subplots(len(panels), 1, figsize=(6.5, 11 * len(panels) / 6),
+                             sharex=True, constrained_layout=True)
+    for ax, (col, label, scale) in zip(axes, panels):
         for g, (color, ls, marker, name) in groups.items():
             pts = sorted((r[xkey], r[col] * scale) for r in rows
                          if r[group_key] == g and r[col] is not None and r[xkey] is not None)

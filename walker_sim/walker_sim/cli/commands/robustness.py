@@ -13,18 +13,23 @@ from walker_sim.cli.validators import scheduler, usage_error
 def add_parser(sub):
     p = sub.add_parser('robustness', help='robustness studies (Sect. 4.2): GSN, largest '
                                           'steps and pushes, steps to fall, recovery, on Dask')
-    p.add_argument('--only', metavar='robust_kh',
-                   help='comma-separated figures (default: all of them)')
+    p.add_argument('--only', metavar='robust_kh,robust_speed,robust_delay',
+                   help='comma-separated studies by their figure: robust_kh (CPG against '
+                        'passive across K_h), robust_speed (along the speed control by '
+                        'u0), robust_delay (against tau_c, Fig. 9\'s rules of g_d); '
+                        'default: all of them')
     p.add_argument('--claim', action='append', metavar='KEY',
                    help='compute and print one claim alone (repeatable), e.g. gsn_passive, '
-                        'steps_to_fall_cpg, more_robust_cpg; with --only, besides the '
+                        'steps_to_fall_cpg, more_robust_cpg, robustness_rises_with_stride, '
+                        'velocity_feedback_walks_long_delays; with --only, besides the '
                         'figures')
     p.add_argument('--out', default='robustness', metavar='DIR',
                    help='output folder for fig<key>.png/.csv, claims.md, claims.json '
                         '(default ./robustness)')
     p.add_argument('--cache', metavar='DIR', help='point cache (default DIR/cache)')
     p.add_argument('--quick', action='store_true',
-                   help='one K_h, few and short walks (CI): a few minutes on 2 workers')
+                   help='one K_h, three u0, two delays per rule of g_d, few and short walks '
+                        '(CI): minutes on 2 workers')
     p.add_argument('--scheduler', type=scheduler, default='local',
                    help="'local' (a LocalCluster, default), 'inline' (no Dask) or a "
                         "scheduler address tcp://HOST:8786")
