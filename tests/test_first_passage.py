@@ -80,6 +80,8 @@ def test_recovery_strides_and_extra_energy():
 
 @pytest.mark.parametrize('argv, word', [
     (['--claim', 'nope'], '--claim'), (['--only', '3'], '--only'),
+    (['--only', 'robust_speed,robust_tau'], '--only'),
+    (['--only', 'robust_delay', '--workers', '0'], '--workers'),
     (['--workers', '0'], '--workers')])
 def test_robustness_refuses_bad_arguments(argv, word, tmp_path, capsys):
     from walker_sim.cli.main import main
@@ -97,3 +99,37 @@ def test_the_claim_keys_name_metric_and_gait():
               'steps_to_fall', 'recovery'):
         assert {m + '_passive', m + '_cpg'} <= keys
     assert next(c for c in reg.CLAIMS if c.key == 'more_robust_cpg').paper is True
+
+
+def test_the_studies_b_and_c_are_registered():
+    from walker_sim.paper import figures
+    from walker_sim.paper import robustness_registry as reg
+    assert figures.parse_only('robust_speed,robust_delay', reg.FIGURES) == [
+        'robust_speed', 'robust_delay']
+    assert list(reg.FIGURES) == ['robust_kh', 'robust_speed', 'robust_delay']
+    rows = {c.key: c for c in reg.CLAIMS}
+    for key, need in (('robustness_rises_with_stride', 'rb_speed'),
+                      ('stride_costs_energy', 'rb_speed'),
+                      ('velocity_feedback_walks_long_delays', 'rb_delay')):
+        assert rows[key].paper is True and need in rows[key].needs
+        assert rows[key].command == 'cpgwalk robustness --claim ' + key
+    for need in ('rb_speed_gaits', 'rb_speed', 'rb_delay_gaits', 'rb_delay', 'speed_seed'):
+        assert need in reg.PRODUCTS
+
+
+def test_the_quick_grids_hold_the_metric_points():
+    from walker_sim.paper import robustness_tradeoff as rt
+    for quick in (True, False):
+        down, up, keep = rt.SPEED_GRID[quick]
+        assert set(keep) <= set(down) | set(up) | {1.0}
+        assert min(keep) == 0.12 and max(keep) == 8.19
+        for rule, (chain, keep) in rt.DELAY_GRID[quick].items():
+            assert set(keep) <= set(chain) and 2 <= len(keep) <= 3
+    assert len(rt.SPEED_GRID[True][2]) == 3 and len(rt.SPEED_GRID[False][2]) == 6
+
+
+def test_rank_correlation():
+    from walker_sim.paper.robustness_tradeoff import rank_correlation
+    assert rank_correlation([1, 2, 3], [0.1, 5, 9]) == pytest.approx(1.0)
+    assert rank_correlation([1, 2, 3], [3, 2, 1]) == pytest.approx(-1.0)
+    assert rank_correlation([1.0], [2.0]) != rank_correlation([1.0], [2.0])   # nan
