@@ -32,13 +32,15 @@ SPEED_GRID = {
     False: ([0.7, 0.5, 0.35, 0.25, 0.18, 0.12], [1.5, 2.2, 3.2, 4.5, 6.0, 7.2, 8.19],
             [0.12, 0.25, 1.0, 2.2, 4.5, 8.19]),
 }
-#: per rule of g_d: (chain of tau_c [s], the tau_c whose gaits get the metrics)
+#: per rule of g_d: (chain of tau_c [s], the tau_c whose gaits get the metrics). The
+#: chains go one delay past the last metric point, to show where the gait ends (g_d = 0:
+#: between 25 and 50 ms, as in Fig. 9; g_d = 0.08 g_p: Newton stalls at 0.15 s)
 DELAY_GRID = {
-    True: {'zero': ([0.0, 0.025], [0.0, 0.025]),
-           'default': ([0.05, 0.1, 0.15], [0.05, 0.15]),
+    True: {'zero': ([0.0, 0.025, 0.05], [0.0, 0.025]),
+           'default': ([0.05, 0.1, 0.15], [0.05, 0.1]),
            'delay': ([0.05, 0.1, 0.15, 0.2, 0.25], [0.15, 0.25])},
-    False: {'zero': ([0.0, 0.01, 0.025, 0.04], [0.0, 0.025, 0.04]),
-            'default': ([0.05, 0.1, 0.15, 0.2], [0.05, 0.1, 0.15]),
+    False: {'zero': ([0.0, 0.01, 0.025, 0.04, 0.05], [0.0, 0.025, 0.04]),
+            'default': ([0.05, 0.075, 0.1, 0.125, 0.15], [0.05, 0.075, 0.1]),
             'delay': ([0.05, 0.1, 0.15, 0.2, 0.25], [0.1, 0.2, 0.25])},
 }
 #: the metrics of robustness against large perturbations (Sect. 4.2's claim)
