@@ -6,9 +6,13 @@ the map of ``coupled_stride_map`` for a ``LoopConfig``, finds a start (a continu
 transient from the warm start until its strides are roughly converged, a nearby fixed
 point with its delay line resampled when the layout differs, or a given state) and runs
 ``coupled_newton.closed_loop_newton`` from it, by default with full forward-difference
-Jacobians. :func:`continue_fixed_points` follows a fixed point through a list of values of
-one parameter, each point started from the previous one, halving the step where Newton
-fails. Stability is the multipliers' (``coupled_jacobian.stable``).
+Jacobians; with a delay line, then again from that fixed point (and its Jacobian) on the
+exact history of the stride from it, until it returns to itself on its own exact history
+(``coupled_stride_map``, modelling choice 3: a heel strike in a long delay line, which no
+interpolation of the samples follows). :func:`continue_fixed_points` follows a fixed
+point through a list of values of one parameter, each point started from the previous
+one, halving the step where Newton fails. Stability is the multipliers'
+(``coupled_jacobian.stable``).
 """
 
 import dataclasses
@@ -18,17 +22,24 @@ from typing import List, Optional, Sequence
 import numpy as np
 
 from walker_sim.loop.config import LoopConfig
-from walker_sim.loop.coupled_newton import FixedPoint, FixedPointError, closed_loop_newton
+from walker_sim.loop.coupled_jacobian import scaled_residual
+from walker_sim.loop.coupled_newton import (NEWTON_TOL, FixedPoint, FixedPointError,
+                                            closed_loop_newton)
 from walker_sim.loop.coupled_stride_map import (MAP_RTOL, Z_DELAY, CoupledStrideMap,
                                                 default_spacing, delay_line_length,
                                                 transient_start)
 from walker_sim.loop.stride_map import GaitError
 
+#: Newton passes on the fixed point's own exact history at most (modelling choice 3 of
+#: ``coupled_stride_map``): one at tau_c = 0.05 and 0.15 s, two at 0.27 s
+MAX_POLISH = 4
+
 
 def closed_loop_fixed_point(cfg: LoopConfig, start=None, spacing: Optional[float] = None,
                             rtol: float = MAP_RTOL, until_converged: float = 1e-2,
                             interpolation: str = 'cubic', y0=None,
-                            max_duration: float = 30.0, **newton) -> FixedPoint:
+                            max_duration: float = 30.0, exact_history: bool = True,
+                            **newton) -> FixedPoint:
     """The closed loop's periodic gait (continuous coupling) as a fixed point of its
     stride map, with its Floquet multipliers.
 
@@ -41,6 +52,11 @@ def closed_loop_fixed_point(cfg: LoopConfig, start=None, spacing: Optional[float
     :param until_converged, max_duration: when the start transient stops (its strides
         within this relative distance of their limit, at most this many closed-loop
         seconds); Newton needs no more than a rough start.
+    :param exact_history: join the delay line's samples onto the exact history of the
+        orbit (``CoupledStrideMap.keep_reference``; the fixed point is then the continuous
+        coupling's periodic gait, whatever the spacing and the interpolation), or (False)
+        interpolate the samples alone (the fixed point then carries the interpolation's
+        error: ``coupled_stride_map``, modelling choices 2 and 3).
     :param newton: options of ``coupled_newton.closed_loop_newton`` (jacobian, tol,
         max_iter, rel_step, ...).
     Raises FixedPointError (a GaitError) when there is no gait, ValueError for bad input.
@@ -49,7 +65,10 @@ def closed_loop_fixed_point(cfg: LoopConfig, start=None, spacing: Optional[float
     smap = CoupledStrideMap(cfg, spacing, rtol, interpolation=interpolation)
     try:
         z0, sec0, desc = _start_state(smap, start, y0, until_converged, max_duration)
-        res = closed_loop_newton(smap, z0, seconds_start=sec0, start=desc, **newton)
+        if exact_history and smap.layout.n_delay:
+            res = _on_exact_history(smap, z0, sec0, desc, newton)
+        else:
+            res = closed_loop_newton(smap, z0, seconds_start=sec0, start=desc, **newton)
     except GaitError as e:
         err = e if isinstance(e, FixedPointError) else FixedPointError(
             'no gait to start from: %s' % e)
@@ -57,6 +76,42 @@ def closed_loop_fixed_point(cfg: LoopConfig, start=None, spacing: Optional[float
         raise err from None
     res.wall_seconds = time.perf_counter() - t_wall
     return res
+
+
+def _on_exact_history(smap, z0, seconds_start, start, newton) -> FixedPoint:
+    """Newton from z0 with the samples interpolated alone, then again from each result
+    (and its Jacobian) with them joined onto the result's own exact history, until the
+    residual on its own history is below tol (at most MAX_POLISH passes; each takes the
+    error from about 1e-3 to 1e-6 and on at tau_c = 0.27 s). One FixedPoint for it all,
+    with that residual and the stride on that history."""
+    sec, strides = smap.seconds, smap.strides
+    tol = newton.get('tol', NEWTON_TOL)
+    res = closed_loop_newton(smap, z0, seconds_start=seconds_start, start=start, **newton)
+    passes = [res]
+    while True:
+        smap.keep_reference(res.z)
+        st = smap.stride(res.z)
+        residual = scaled_residual(res.z, st.z_end, res.scales)
+        if residual < tol:
+            break
+        if len(passes) > MAX_POLISH:
+            raise FixedPointError('the fixed point does not settle on its own exact history:'
+                                  ' residual %.2e after %d passes' % (residual, MAX_POLISH))
+        kw = dict(newton)
+        if newton.get('jacobian', 'forward') == 'krylov':
+            kw['A0'] = res.A
+        else:
+            kw['DP0'] = res.jacobian
+        res = closed_loop_newton(smap, res.z, **kw)
+        passes.append(res)
+    return dataclasses.replace(
+        res, map_stride=st, residual=residual, start=start, seconds_start=seconds_start,
+        seconds_simulated=seconds_start + smap.seconds - sec,
+        strides_simulated=smap.strides - strides,
+        newton_strides=sum(r.newton_strides for r in passes),
+        newton_iterations=sum(r.newton_iterations for r in passes),
+        jacobians=sum(r.jacobians for r in passes),
+        residuals=[x for r in passes for x in r.residuals])
 
 
 def _start_state(smap, start, y0, until_converged, max_duration):

@@ -98,3 +98,32 @@ class CoupledModel:
         for k in range(3):
             out[:, 6 + 4 * k:10 + 4 * k] = step_log[:, 2 + (k + 1) * n + cols]
         return out
+
+
+def sum_segments(a, b, lo: float, hi: float) -> np.ndarray:
+    """The sum of two histories given as segments (rows of SEG_LEN, each sorted and
+    contiguous) over [lo, hi], as segments on the union of their break points."""
+    br = np.concatenate([a[:, 0], a[:, 0] + a[:, 1], b[:, 0], b[:, 0] + b[:, 1], [lo, hi]])
+    br = np.unique(br[(br >= lo) & (br <= hi)])
+    t0, t1 = br[:-1], br[1:]
+    mid = 0.5 * (t0 + t1)
+    out = np.empty((len(t0), SEG_LEN))
+    out[:, 0] = t0
+    out[:, 1] = t1 - t0
+    out[:, 2:] = 0.0
+    for s in (a, b):
+        k = np.clip(np.searchsorted(s[:, 0], mid, 'right') - 1, 0, len(s) - 1)
+        out[:, 2:] += _reexpanded(s[k], t0, t1)
+    return out
+
+
+def _reexpanded(seg, t0, t1) -> np.ndarray:
+    """The cubics of segments seg (one row per piece) as cubics over [t0, t1] (columns
+    2: of a segment): u(th) with th = (t - t0) / (t1 - t0)."""
+    al = ((t0 - seg[:, 0]) / seg[:, 1])[:, None]      # where the piece starts, in seg's th
+    be = ((t1 - t0) / seg[:, 1])[:, None]             # its length, in seg's th
+    c0, c1, c2, c3 = seg[:, 2:6], seg[:, 6:10], seg[:, 10:14], seg[:, 14:18]
+    return np.hstack([c0 + al * (c1 + al * (c2 + al * c3)),
+                      be * (c1 + al * (2.0 * c2 + 3.0 * al * c3)),
+                      be ** 2 * (c2 + 3.0 * al * c3),
+                      be ** 3 * c3])

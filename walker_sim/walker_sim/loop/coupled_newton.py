@@ -17,7 +17,9 @@ The ``jacobian`` option, how each step is found:
   tau_c = 50 ms), Broyden-updated between Jacobians; a fresh one is computed when the
   residual fell less than twofold or no step helped. The multipliers are the eigenvalues
   of a forward-difference DP computed at the fixed point (never of an updated one). It
-  needs no Jacobian to start from, which is all a first point (the warm start) has.
+  needs no Jacobian to start from, which is all a first point (the warm start) has; given
+  one (``DP0``, a nearby map's) it starts with it instead of a new one, as the passes of
+  ``coupled_fixed_point`` on the fixed point's own exact history do.
 * ``'krylov'`` (the figures' chains, ``paper.closed_loop_points``): along a sweep the
   map changes little from one point to the next, so a point starts from the previous
   one's z and scaled Jacobian A0; the forward path's Jacobians (one stride per coordinate,
@@ -72,6 +74,8 @@ JACOBIANS = ('forward', 'krylov')
 ETA = 1e-3
 #: Inner iterations (strides) per Krylov Newton step before it is tried as it is.
 MAX_INNER = 40
+#: Newton's tolerance on the residual max |P(z) - z| in block scales.
+NEWTON_TOL = 1e-8
 
 
 class FixedPointError(GaitError):
@@ -179,8 +183,9 @@ class _ForwardSteps:
 
     max_iter = 12
 
-    def __init__(self, smap, scales: str, rel_step: float):
+    def __init__(self, smap, scales: str, rel_step: float, DP0=None):
         self.smap, self.scale_mode, self.rel_step = smap, scales, rel_step
+        self.DP0 = DP0
         self.sc0 = self.sc = self.jac = self.eye = None
         self.fresh, self.jacobians = False, 0
 
@@ -202,7 +207,10 @@ class _ForwardSteps:
         self.eye = np.eye(len(z))
         try:
             base = self.smap.stride(z)
-            self._refresh(z, base)
+            if self.DP0 is None:
+                self._refresh(z, base)
+            else:               # a nearby map's or z's: Broyden and refreshes go on from it
+                self.jac = np.array(self.DP0, float)
         except GaitError as e:
             raise FixedPointError('the start of Newton does not walk: %s' % e) from None
         return base
@@ -327,11 +335,11 @@ class _KrylovSteps:
 
 # -- the solver -------------------------------------------------------------------------
 
-def closed_loop_newton(smap, z0, jacobian: str = 'forward', tol: float = 1e-8,
+def closed_loop_newton(smap, z0, jacobian: str = 'forward', tol: float = NEWTON_TOL,
                        max_iter: Optional[int] = None, max_step: float = 0.2,
                        scales: Optional[str] = None, rel_step: float = REL_STEP,
                        A0=None, multipliers: bool = True, m: int = KRYLOV,
-                       seconds_start: float = 0.0, start: str = '') -> FixedPoint:
+                       seconds_start: float = 0.0, start: str = '', DP0=None) -> FixedPoint:
     """Newton's method on P(z) - z = 0 from z0 (see the module docstring).
 
     :param smap: the map: a ``CoupledStrideMap``, or any object with ``stride(z)``
@@ -350,13 +358,16 @@ def closed_loop_newton(smap, z0, jacobian: str = 'forward', tol: float = 1e-8,
     :param m: Arnoldi directions, for Krylov-path maps beyond ``FULL_MAX`` coordinates.
     :param seconds_start, start: recorded in the result (what the start cost, and what
         it was).
+    :param DP0: the forward path's start Jacobian, DP in the units of z (e.g. the
+        ``FixedPoint.jacobian`` of a nearby map, as ``coupled_fixed_point`` passes on from
+        one pass on the exact history to the next); None: a forward-difference one at z0.
     Raises FixedPointError when there is none (the start falls or stalls, Newton stalls
     or does not converge); GaitError when a forward Jacobian or the multipliers' strides
     fall.
     """
     t_wall = time.perf_counter()
     sec0, str0 = map_seconds(smap), smap.strides
-    steps = _strategy(smap, jacobian, scales, rel_step, A0)
+    steps = _strategy(smap, jacobian, scales, rel_step, A0, DP0)
     max_iter = steps.max_iter if max_iter is None else max_iter
     z = np.asarray(z0, float).copy()
     base = steps.start(z)
@@ -388,11 +399,14 @@ def closed_loop_newton(smap, z0, jacobian: str = 'forward', tol: float = 1e-8,
     return fp
 
 
-def _strategy(smap, jacobian, scales, rel_step, A0):
+def _strategy(smap, jacobian, scales, rel_step, A0, DP0=None):
     if jacobian == 'forward':
         if scales not in (None, 'iterate', 'start'):
             raise ValueError("scales = %r; allowed: 'iterate', 'start'" % (scales,))
-        return _ForwardSteps(smap, scales or 'iterate', rel_step)
+        return _ForwardSteps(smap, scales or 'iterate', rel_step, DP0)
+    if DP0 is not None:
+        raise ValueError('DP0 is the forward path\'s start Jacobian; the Krylov path '
+                         'starts from A0')
     if jacobian == 'krylov':
         if scales not in (None, 'start'):
             raise ValueError("scales = %r: the Krylov steps allow only 'start' (their "

@@ -21,8 +21,9 @@ model's G_SECTION record event with direction +1). The map's state z (``SectionL
   theta_l, omega_r, omega_l).
 
 One stride from z: the history over [t* - tau_c, t*] is the N + 1 samples (those of z and
-the legs at t* itself) joined piecewise (:func:`history_segments`) and packed as segments
-of the coupled model's parameter vector; the compiled chunk driver
+the legs at t* itself) joined piecewise (:func:`history_segments`; or onto a reference
+history, modelling choice 3) and packed as segments of the coupled model's parameter
+vector; the compiled chunk driver
 ``coupled_kernels.run_chunks`` integrates from t = 0 on the section (switch sign of the
 section set to +1, as ``StrideSimulator.start`` does), appending the integrator's own step
 polynomials as segments, and stops at each recorded event: the downward crossing splits
@@ -49,6 +50,22 @@ tau_c = 50 ms) T, S and eta are within 2e-9, 6e-8 and 3e-9 of the limit
 (``fixed_point_checks.py spacing``), and the map has 56 instead of 216 dimensions for
 h = 1 ms. So the default spacing is tau_c / ceil(tau_c / 5 ms) (:func:`default_spacing`),
 not the control period, which the continuous coupling does not have.
+
+Modelling choice 3, a heel strike in the delay line. The impact kinks the leg rates and
+jolts them within a millisecond, somewhere between two samples, and no interpolation of the
+samples follows that. At the paper's gait the last heel strike is 0.126 s before the
+section, so from tau_c of about 0.13 s on (Fig. 9 goes to 0.3 s) the fixed point of the
+samples interpolated alone is off the gait: S by 3e-5 at tau_c = 0.15 s and h = 5 ms (by
+-5e-6 at 2.5 ms: the error goes with where the impact falls between the samples), 1.4e-3
+at 0.27 s. So the map can join the samples onto a reference, the exact history of the
+stride from a state near the fixed point (:meth:`CoupledStrideMap.keep_reference`: that
+history's own step polynomials, heel strike included, plus the interpolated differences
+between a state's samples and the reference's). A state whose samples are the
+reference's then starts from that history exactly, and what is left is the interpolation
+error of the small difference between the two. ``coupled_fixed_point`` solves the fixed
+point with the samples alone, then again on the exact history of the stride from it, and
+so on until it returns to itself on its own exact history: the continuous coupling's gait,
+whatever the spacing and the interpolation, which then only shape the map's Jacobian.
 
 The map's integrator runs at rtol 1e-10 (``MAP_RTOL``): the map is then smooth to 5e-10 of
 the block scales (1e-8 at rtol 1e-9), far below the perturbations of its forward-difference
@@ -232,6 +249,9 @@ class CoupledStrideMap:
         self._ys = np.zeros((0, cm.N_STATE))
         self.total_mass = cfg.walker.total_mass
         self.samples = np.zeros((4, 0))
+        #: None, or (segments, samples): the exact history that :meth:`load` joins the
+        #: samples of z onto (see :meth:`keep_reference`)
+        self.reference = None
         self.seconds = 0.0           # simulated seconds, all calls together
         self.strides = 0             # strides simulated, all calls together
 
@@ -251,17 +271,42 @@ class CoupledStrideMap:
         p = self.p
         p[:cm.P_SEG] = self.head
         n, h = lay.n_delay, lay.spacing
+        seg = ()
         if n:
-            # samples v_j at t = -j h, j = 0..N (v_0: the legs now), oldest first
-            now = np.array([y[c] for c in cm.HIST_COLUMNS])
-            v = np.concatenate([lay.delay(z)[:, ::-1], now[:, None]], axis=1)   # (4, N+1)
-            seg = history_segments(v, h, self.interpolation)
-            p[cm.P_SEG:cm.P_SEG + n * cm.SEG_LEN] = seg.ravel()
+            v = self._samples(z)
+            if self.reference is None:
+                seg = history_segments(v, h, self.interpolation)
+            else:       # the reference's exact pieces plus the joined differences
+                ref, v_ref = self.reference
+                seg = cm.sum_segments(ref, history_segments(v - v_ref, h, self.interpolation),
+                                      -self.tau_c, 0.0)
+            p[cm.P_SEG:cm.P_SEG + len(seg) * cm.SEG_LEN] = seg.ravel()
             # before the first segment (never read: t - tau_c >= -tau_c), the oldest sample
             p[cm.P_HIST:cm.P_HIST + 4] = v[0, 0], v[2, 0], v[1, 0], v[3, 0]
-        p[cm.P_NSEG] = n
+        p[cm.P_NSEG] = len(seg)
         self.integ.reset(0.0, y, p)
         self.integ.s[wm.G_SECTION] = 1.0      # on the section, just crossed upwards
+
+    def _samples(self, z) -> np.ndarray:
+        """The samples v_j at t = -j h, j = 0..N of z (v_0: the legs now), oldest first,
+        as a (4, N+1) array in ``DELAY_NAMES`` order."""
+        now = np.array([z[1], z[1], z[4], z[5]])        # theta_r = theta_l on the section
+        return np.concatenate([self.layout.delay(z)[:, ::-1], now[:, None]], axis=1)
+
+    def keep_reference(self, z) -> None:
+        """Take the exact history that the stride from z ends with as the reference: from
+        now on :meth:`load` joins the differences of a state's samples from the reference's
+        onto the reference's own pieces, so a state whose samples are the reference's
+        starts from that history exactly, heel strikes and all (modelling choice 3 of the
+        module docstring). ``reference = None`` goes back to the samples alone.
+        """
+        st = self.stride(z)
+        t1 = self.integ.t
+        n = int(self.p[cm.P_NSEG])
+        seg = self.p[cm.P_SEG:cm.P_SEG + n * cm.SEG_LEN].reshape(n, cm.SEG_LEN)
+        seg = seg[(seg[:, 0] + seg[:, 1] > t1 - self.tau_c) & (seg[:, 0] < t1)].copy()
+        seg[:, 0] -= t1
+        self.reference = (seg, self._samples(st.z_end))
 
     def read(self, t: float, y) -> np.ndarray:
         """z of the integrator's state y on the section at time t (the delay line from the
