@@ -572,9 +572,10 @@ def test_speed_matched_gaits_walk_at_the_passive_speed(quick_cl):
 
 
 #: |mu|max of the paper's default gait (K_h = 10, g_p = 19, tau_c = 50 ms) as
-#: loop.fixed_point computes it, with a Jacobian of its own (test_fixed_point's paper_fp,
-#: 0.9711146 here; `cpgwalk closed-loop --fixed-point --json`, its multipliers)
-PAPER_MU_MAX = 0.971115
+#: loop.coupled_fixed_point computes it, with a Jacobian of its own (test_fixed_point's
+#: paper_fp, 0.9711167 here, on the orbit's exact history; `cpgwalk closed-loop
+#: --fixed-point --json`, its multipliers)
+PAPER_MU_MAX = 0.971117
 
 
 @pytest.mark.slow

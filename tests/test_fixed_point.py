@@ -83,6 +83,7 @@ def test_largest_multiplier_is_the_growth_of_a_perturbation(paper_fp, smap):
 @pytest.mark.slow
 def test_the_map_returns_its_fixed_point(paper_fp, smap):
     z = paper_fp.z
+    smap.keep_reference(z)      # the exact history the fixed point is solved on
     st = smap.stride(z)
     res = np.max(np.abs(st.z_end - z) / smap.layout.scales(z))
     assert res < 1e-8, res
@@ -99,17 +100,26 @@ def test_the_map_returns_its_fixed_point(paper_fp, smap):
 def test_both_jacobian_strategies_find_the_same_fixed_point(paper_fp, smap):
     """The figures' Krylov Newton started at the command's fixed point, with its scaled
     Jacobian carried, has nothing left to do, and its multipliers (eigenvalues of the full
-    scaled Jacobian) are those of the command's (of the unscaled one)."""
+    scaled Jacobian) are those of the forward path (of the unscaled one) on the same map.
+    The command's own come from the map of its previous pass on the exact history, whose
+    reference differs in the last digits: the same to the forward differences' noise (the
+    map's 5e-10 over a step of 1e-5; measured 4e-6 for the largest three, 5e-5 for the
+    complex pair after them)."""
     z = paper_fp.z
     sc = smap.layout.scales(z)
     assert paper_fp.method == 'forward' and np.array_equal(paper_fp.scales, sc)
     assert np.array_equal(paper_fp.A, (paper_fp.jacobian * sc[None, :]) / sc[:, None])
-    r = cn.closed_loop_newton(smap, z, 'krylov', A0=paper_fp.A)
+    smap.keep_reference(z)      # the exact history the fixed point is solved on
+    f = cn.closed_loop_newton(smap, z)
+    assert f.newton_iterations == 0 and f.jacobians == 1
+    r = cn.closed_loop_newton(smap, z, 'krylov', A0=f.A)
     assert r.method == 'krylov' and r.newton_iterations == 0 and r.newton_strides == 1
-    assert r.residual == paper_fp.residual and r.jacobians == 1
+    assert r.residual == f.residual < 1e-8 and r.jacobians == 1
     assert r.strides_simulated == len(z) + 1 and r.jacobian is None
-    assert np.allclose(r.multipliers[:6], paper_fp.multipliers[:6], rtol=0, atol=1e-9)
-    assert r.stable is True and r.mu_max == pytest.approx(paper_fp.abs_multipliers[0])
+    assert np.allclose(r.multipliers[:6], f.multipliers[:6], rtol=0, atol=1e-9)
+    assert np.allclose(r.multipliers[:3], paper_fp.multipliers[:3], rtol=0, atol=2e-5)
+    assert r.stable is True and r.mu_max == pytest.approx(paper_fp.abs_multipliers[0],
+                                                          abs=2e-5)
     with pytest.raises(ValueError, match="allow only 'start'"):
         cn.closed_loop_newton(smap, z, 'krylov', scales='iterate')
     with pytest.raises(ValueError, match="allowed: 'forward', 'krylov'"):
@@ -118,14 +128,15 @@ def test_both_jacobian_strategies_find_the_same_fixed_point(paper_fp, smap):
 
 @pytest.mark.slow
 def test_fixed_point_converges_as_the_history_spacing_halves(paper_fp):
-    # the limit (continuous history) is within 1e-7 of the cubic 5 ms default; linear
-    # history is second order in the spacing, cubic about fourth order
-    lin = [fp.closed_loop_fixed_point(PAPER, start=paper_fp, spacing=h,
+    # the fixed points of the samples interpolated alone (exact_history=False): linear
+    # history is second order in the spacing, cubic about fourth order, and the cubic
+    # 2.5 ms one within 2e-7 of the default fixed point (on the orbit's exact history)
+    lin = [fp.closed_loop_fixed_point(PAPER, start=paper_fp, spacing=h, exact_history=False,
                                       interpolation='linear') for h in (0.01, 0.005, 0.0025)]
     e = [rel(r.S, paper_fp.S) for r in lin]
     print('\nlinear history, S error at h = 10, 5, 2.5 ms: %s' % e)
     assert 3.2 < e[0] / e[1] < 4.8 and 3.2 < e[1] / e[2] < 4.8, e
-    cub = [fp.closed_loop_fixed_point(PAPER, start=paper_fp, spacing=h)
+    cub = [fp.closed_loop_fixed_point(PAPER, start=paper_fp, spacing=h, exact_history=False)
            for h in (0.01, 0.0025)]
     e_cub = [rel(cub[0].S, cub[1].S), rel(paper_fp.S, cub[1].S)]
     print('cubic history, S difference to h = 2.5 ms at h = 10, 5 ms: %s' % e_cub)
@@ -152,6 +163,7 @@ def test_continuation_in_u0_and_tau_c(paper_fp):
     r = p.result
     assert r.layout.n_delay == 11 and r.config.cpg_left.tau_c == 0.055
     m = csm.CoupledStrideMap(r.config)
+    m.keep_reference(r.z)
     assert np.max(np.abs(m.stride(r.z).z_end - r.z) / m.layout.scales(r.z)) < 1e-8
 
 
