@@ -4,7 +4,10 @@ point functions for :mod:`walker_sim.sweep`, on the closed loop's fixed points.
 Every gait is a fixed point of the stride map of the continuous coupling
 (``loop.coupled_stride_map.CoupledStrideMap``, level ground unless said), found by
 ``loop.coupled_newton.closed_loop_newton`` (``jacobian='krylov'``) from the previous point
-of its chain (its state z and the Jacobian carried on); a chain's first point starts from the warm start by
+of its chain (its state z and the Jacobian carried on), then again from there with the
+delay line joined onto the exact history of the stride from it, until it returns to itself
+on its own exact history (``loop.coupled_stride_map``, modelling choice 3: a heel strike in
+a long delay line, as in Fig. 9); a chain's first point starts from the warm start by
 ``loop.coupled_fixed_point.closed_loop_fixed_point``. Stability is the Floquet multipliers'
 (largest |mu| < 1), never how long a walk lasted.
 
@@ -129,10 +132,40 @@ def _state(sol: cs.FixedPoint, smap, cfg, **extra) -> dict:
 def _solve(state, cfg, multipliers=True):
     smap, z0, A0 = _start(state, cfg)
     try:
-        sol = cs.closed_loop_newton(smap, z0, 'krylov', A0=A0, multipliers=multipliers)
+        sol = cs.closed_loop_newton(smap, z0, 'krylov', A0=A0,
+                                    multipliers=multipliers and not smap.layout.n_delay)
+        if smap.layout.n_delay:
+            sol = _on_exact_history(smap, sol, multipliers)
     except GaitError as e:
         raise PointFailure(str(e)) from None
     return sol, smap
+
+
+def _on_exact_history(smap, sol, multipliers):
+    """sol solved again from itself with the delay line joined onto the exact history of
+    the stride from it, until it returns to itself there (no Newton step: a heel strike
+    in the delay line, ``loop.coupled_stride_map`` modelling choice 3); then its
+    multipliers. Strides, seconds and iterations are those of all the passes."""
+    strides, newton_strides = sol.strides_simulated, sol.newton_strides
+    seconds, iterations = sol.seconds_simulated, sol.newton_iterations
+    residuals = list(sol.residuals)
+    for _ in range(fp.MAX_POLISH + 1):
+        sec0 = smap.seconds
+        smap.keep_reference(sol.z)
+        sol = cs.closed_loop_newton(smap, sol.z, 'krylov', A0=sol.A, multipliers=False)
+        strides += 1 + sol.strides_simulated            # keep_reference's stride too
+        newton_strides += 1 + sol.newton_strides
+        seconds += smap.seconds - sec0
+        iterations += sol.newton_iterations
+        residuals += sol.residuals
+        if sol.newton_iterations == 0:
+            break
+    else:
+        raise PointFailure('the fixed point does not settle on its own exact history')
+    sol.strides_simulated, sol.newton_strides = strides, newton_strides
+    sol.seconds_simulated, sol.newton_iterations = seconds, iterations
+    sol.residuals = residuals
+    return cj.floquet(smap, sol) if multipliers else sol
 
 
 def summary(sol: cs.FixedPoint, cfg: LoopConfig) -> dict:
@@ -487,8 +520,11 @@ def base_point() -> dict:
 
 def orbit_series(z, cfg: LoopConfig, spacing: float, n: int = 400) -> dict:
     """theta_r, omega_r and M_r over one stride from the fixed point z (t from the
-    section), at n + 1 times."""
+    section), at n + 1 times: on the exact history of the stride from z, as its fixed
+    point was solved (``loop.coupled_stride_map``, modelling choice 3)."""
     smap = fp.CoupledStrideMap(cfg, spacing)
+    if smap.layout.n_delay:
+        smap.keep_reference(z)
     T = smap.stride(z).metrics.T
     ts = np.linspace(0.0, T * (1.0 - 1e-9), n + 1)
     smap.load(z)
