@@ -8,7 +8,11 @@ sections: about 3 to 5 minutes on two shared cores). Sections:
   at the default history spacing and at h = 1 ms (N = tau_c / h with the control period);
 * ``transient``: the continuous-coupling transient it replaces: how many seconds until its
   strides are within 1e-5 of the fixed point, and where ``until_converged`` stops it;
-* ``spacing``: the fixed point as the history spacing is halved, linear and cubic history;
+* ``spacing``: the fixed point of the samples interpolated alone (``exact_history=False``)
+  as the history spacing is halved, linear and cubic history;
+* ``delay``: long delays (g_d following tau_c), where the delay line holds a heel strike:
+  the fixed point of the samples alone and the one on its own exact history against the
+  limit of the continuous coupling started on it;
 * ``sampled``: the sampled coupling's converged transient (what the node graph computes)
   against the fixed point, at h = 1 ms and 0.5 ms, and its strides' dependence on the
   sampling phase t* mod h (the torus: no exact fixed point);
@@ -26,6 +30,7 @@ import time
 import numpy as np
 
 from cpg_controller.core.cpg_params import CpgParams
+from walker_sim.core.gait_watchdog import GaitWatchdog
 from walker_sim.core.walker_params import WalkerParams
 from walker_sim.loop import closed_loop as cl
 from walker_sim.loop import coupled_fixed_point as fp
@@ -101,7 +106,8 @@ def section_spacing():
     for interp, hs in (('cubic', (0.025, 0.01, 0.005, 0.0025, 0.00125)),
                        ('linear', (0.01, 0.005, 0.0025, 0.00125, 0.001))):
         rows[interp] = [(h, fp.closed_loop_fixed_point(PAPER, start=ref, spacing=h,
-                                                       interpolation=interp)) for h in hs]
+                                                       interpolation=interp,
+                                                       exact_history=False)) for h in hs]
     lim = rows['cubic'][-1][1]
     print('differences to the cubic history at h = %g s (the limit to 1e-9):'
           % rows['cubic'][-1][0])
@@ -112,6 +118,51 @@ def section_spacing():
                       interp, h, r.layout.n_delay, r.T, r.S, r.eta, rel(r.T, lim.T),
                       rel(r.S, lim.S), rel(r.eta, lim.eta), r.abs_multipliers[0]),
                   flush=True)
+
+
+def _continuous_limit(r, n=60, k0=10):
+    """The S the continuous coupling converges to from the fixed point r (its delay line
+    the samples of r.z joined by cubics, then its own history): S_k = S_inf + sum c_i
+    mu_i^k along r's three slowest multipliers, fitted to strides k0..n."""
+    cfg = r.config
+    smap = CoupledStrideMap(cfg, r.layout.spacing)
+    smap.load(r.z)
+    wd = GaitWatchdog(smap.model.walker.fall_height, cfg.max_stride_time)
+    wd.arm(0.0, 0.0)
+    t, y, S = 0.0, smap.integ.y.copy(), []
+    for k in range(n):
+        S.append(smap._stride(k, t, y, wd).metrics.S)
+        t, y = smap.integ.t, smap.integ.y.copy()
+    k = np.arange(k0, n)
+    basis = np.column_stack([np.ones(len(k))] + [m.real ** k for m in r.multipliers[:3]])
+    return float(np.linalg.lstsq(basis, np.array(S)[k0:], rcond=None)[0][0])
+
+
+def section_delay():
+    def cfg(tau_c):
+        c = CpgParams(g_p=19.0, u0=1.0, tau_c=tau_c, g_d_follows_delay=True)
+        return dataclasses.replace(PAPER, cpg_right=c, cpg_left=c)
+    base = {}
+    for exact in (False, True):
+        base[exact] = fp.closed_loop_fixed_point(cfg(0.2), exact_history=exact)
+    for tau_c in (0.05, 0.15, 0.2, 0.25, 0.27):
+        for exact in (False, True):
+            if tau_c <= 0.2:
+                r = base[exact] if tau_c == 0.2 else fp.closed_loop_fixed_point(
+                    cfg(tau_c), exact_history=exact)
+            else:
+                (p,) = fp.continue_fixed_points(cfg(0.2), 'tau_c', [tau_c],
+                                                start=base[exact], exact_history=exact)
+                if not p.ok:
+                    print('tau_c %g: no fixed point: %s' % (tau_c, p.reason), flush=True)
+                    continue
+                r = p.result
+            lim = _continuous_limit(r)
+            print('tau_c %-5g %-21s S = %.10f m, the continuous coupling\'s limit %.10f m: '
+                  '%+.1e; |mu|max %.5f, %d Jacobians, %.1f s simulated' % (
+                      tau_c, 'exact history:' if exact else 'samples alone:', r.S, lim,
+                      lim / r.S - 1.0, r.abs_multipliers[0], r.jacobians,
+                      r.seconds_simulated), flush=True)
 
 
 def _phase_dependence(strides, h):
@@ -205,7 +256,8 @@ def section_fold():
 
 
 SECTIONS = {'default': section_default, 'transient': section_transient,
-            'spacing': section_spacing, 'sampled': section_sampled, 'noise': section_noise,
+            'spacing': section_spacing, 'delay': section_delay, 'sampled': section_sampled,
+            'noise': section_noise,
             'slow': section_slow, 'fold': section_fold}
 
 
