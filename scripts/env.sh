@@ -95,7 +95,24 @@ if [[ "${CPGWALK_ENV_PATHS_ONLY:-0}" != 1 ]]; then
     _cpgwalk_source "$CPGWALK_ROOT/install/setup.bash"
   fi
 
-  export NUMBA_CACHE_DIR="$CPGWALK_ROOT/.cache/numba"
+  # numba's on-disk cache is checked against the kernel's own file only, not against the
+  # constants it takes from other modules (the state and parameter layouts): a layout
+  # changed by an update would run stale machine code with the old offsets. So the cache
+  # folder is keyed by the sources the kernels are built from, and older ones are removed.
+  _cpgwalk_kernels="$(cat "$CPGWALK_ROOT"/walker_sim/walker_sim/core/*.py \
+    "$CPGWALK_ROOT"/walker_sim/walker_sim/loop/*.py \
+    "$CPGWALK_ROOT"/cpg_controller/cpg_controller/core/*.py 2>/dev/null \
+    | sha1sum | cut -c1-12)"
+  export NUMBA_CACHE_DIR="$CPGWALK_ROOT/.cache/numba/$_cpgwalk_kernels"
+  if [[ -d "$CPGWALK_ROOT/.cache/numba" ]]; then
+    for _cpgwalk_d in "$CPGWALK_ROOT"/.cache/numba/*; do
+      # (the folders of other sources, and the flat cache of before this keying)
+      if [[ "$_cpgwalk_d" != "$NUMBA_CACHE_DIR" && -e "$_cpgwalk_d" ]]; then
+        rm -rf -- "$_cpgwalk_d" 2>/dev/null || true
+      fi
+    done
+  fi
+  unset _cpgwalk_kernels _cpgwalk_d
   export ROS_LOG_DIR="${ROS_LOG_DIR:-$CPGWALK_ROOT/.cache/ros_log}"
   export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
   export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
