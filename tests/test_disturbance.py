@@ -227,3 +227,20 @@ def test_a_walk_from_the_closed_loop_fixed_point_is_its_stride_map():
         assert st.T == pytest.approx(ms.T, abs=1e-8)
         z = ms.z_end
     assert abs(r1.strides[2].T - fp.stride.T) > 1e-2
+
+
+def test_a_scuffing_swing_foot_is_a_stall_not_an_event_log_overflow():
+    """The g_d = 0 gait at tau_c = 0 (cpgwalk robustness, study (c)) after a 4 mm step up
+    at stride 2: the swing foot chatters on the raised floor, thousands of contact switches
+    within one 50 ms chunk. The Zeno guard restarts with each integrator call (a chunk is
+    split every 512 steps), so the event log overflowed (a RuntimeError); it is the
+    watchdog's stall, a result (coupled_kernels.run_chunks)."""
+    from walker_sim.loop import coupled_fixed_point as fpm
+    from walker_sim.loop import limits
+    from walker_sim.paper.closed_loop_points import _gd_config
+    from walker_sim.paper.robustness_points import PLACEMENT
+    fp = fpm.closed_loop_fixed_point(_gd_config(10.0, 19.0, 1.0, 0.0, 'zero'))
+    trial = limits.fixed_point_trial(fp, 'step_up', PLACEMENT, 20)
+    r = trial(0.004)
+    assert not r.survived and r.reason.startswith('stall: chattering'), r
+    assert trial(0.001).survived

@@ -9,7 +9,10 @@ are counted from the first upward crossing after the loop closes, as in the samp
 The contact functions are logged (``EV_SWITCH_LOG``, the same integration), so the steps
 (heel strike to heel strike) are exact. No trace (``--plot``) here. A delay history
 that overflows (thousands of integrator steps within tau_c: a chattering contact, as
-``coupled_stride_map`` says) is the watchdog's stall, as the integrator's Zeno guard.
+``coupled_stride_map`` says) is the watchdog's stall, as the integrator's Zeno guard; so is an
+event log that overflows within one chunk (a swing foot scuffing a raised floor:
+thousands of contact switches, ``coupled_kernels.run_chunks``). A long walk drains the
+log at every section crossing (and run_chunks returns early when it is nearly full).
 """
 
 from typing import Callable, Optional

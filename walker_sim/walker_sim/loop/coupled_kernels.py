@@ -17,7 +17,7 @@ from walker_sim.loop.coupled_layout import (CPG_L, CPG_R, P_CLOSED, P_CPG_L, P_C
                                             P_NSEG, P_SEG, P_SIGN, P_TAU_C, Q0, SEG_LEN)
 from walker_sim.core.radau_kernels import (EVENTS_T, F8A, KEY_T, M_H, O_HMIN, RHS_SIG, RHS_T,
                                            integrate)
-from walker_sim.core.radau_status import ST_DONE, ST_LOGFULL
+from walker_sim.core.radau_status import ST_DONE, ST_EVENTS, ST_LOGFULL
 from walker_sim.core.walker_kernels import walker_rhs_core
 from walker_sim.core.walker_layout import OM_L, OM_R, TH_L, TH_R
 
@@ -136,9 +136,10 @@ def run_chunks(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_stop
                cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io, cols, cap):
     """Integrate the coupled model to t_stop in chunks of at most tau_c, appending every
     accepted step to the history segments in p (capacity ``cap`` segments) and dropping
-    those older than t - tau_c. Returns the integrator status (ST_DONE at t_stop), HISTORY_FULL when p's
-    history is full, or stops early (status 0, tv[0] < t_stop) when the event log is
-    nearly full."""
+    those older than t - tau_c. Returns the integrator status (ST_DONE at t_stop),
+    HISTORY_FULL when p's history is full, ST_EVENTS when the event log overflows within
+    one chunk (chattering; io[0] is then the log's capacity), or stops early (status 0,
+    tv[0] < t_stop) when the event log is nearly full, for the caller to drain it."""
     tau_c = p[P_TAU_C]
     chunk = tau_c if tau_c > 0.0 else 0.05
     status = ST_DONE
@@ -158,6 +159,14 @@ def run_chunks(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, t_stop
                 mem[M_H] = 0.0
             status = integrate(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir,
                                t_next, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io)
+            if io[0] > ev_t.shape[0]:
+                # the event log overflowed inside one chunk (at most tau_c, or 50 ms): a
+                # chattering contact (a walker come to rest). The integrator's Zeno guard
+                # misses it here: each call starts its ring of switch times afresh, and a
+                # call stops every hl.shape[0] steps (ST_LOGFULL) before 200 switches
+                # gather. A stall, like the guard's; the log keeps its first entries
+                io[0] = ev_t.shape[0]
+                return ST_EVENTS
             if tau_c > 0.0 and io[2] > 0:
                 if not append_segments(p, hl, io[2], cols, cap):
                     return HISTORY_FULL
