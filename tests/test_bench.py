@@ -56,7 +56,7 @@ def test_the_options_keep_their_names_defaults_and_errors(capsys):
 @pytest.mark.parametrize('argv, module', [
     ([], 'suite'), (['--bag', 'x'], 'suite'), (['--lockstep'], 'lockstep'),
     (['--passive'], 'passive'), (['--figures'], 'figures'),
-    (['realtime', '--lockstep'], 'realtime')])
+    (['realtime', '--lockstep'], 'realtime'), (['robustness', '--quick'], 'robustness')])
 def test_run_hands_the_arguments_to_the_benchmark_they_name(monkeypatch, argv, module):
     import importlib
     mod = importlib.import_module('walker_sim.bench.' + module)
@@ -116,3 +116,10 @@ def test_no_benchmark_imports_the_command_line():
             names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
                      [node.module or ''] if isinstance(node, ast.ImportFrom) else [])
             assert not any(n.startswith('walker_sim.cli') for n in names), (path, names)
+
+
+def test_robustness_bench_names_its_target():
+    """`cpgwalk bench robustness --quick --json` parses (the run itself takes ~25 s of CPU:
+    not a test; docs/benchmarks/robustness.md has its numbers)."""
+    a = _parser().parse_args(['robustness', '--quick', '--json'])
+    assert (a.target, a.quick, a.json) == ('robustness', True, True)

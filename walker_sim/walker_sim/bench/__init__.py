@@ -7,7 +7,8 @@ benchmark they select and returns the exit code. Which module runs:
   loop (:mod:`.closed_loop`), the node graph (:mod:`.graph`) and recording
   (:mod:`.recording`); ``--bag DIR``: only reading that bag (:mod:`.recording`);
 * ``--lockstep``: :mod:`.lockstep`; ``--passive``: :mod:`.passive`; ``--figures``:
-  :mod:`.figures`; ``realtime``: :mod:`.realtime` (with :mod:`.wakeup_probe`).
+  :mod:`.figures`; ``realtime``: :mod:`.realtime` (with :mod:`.wakeup_probe`);
+  ``robustness``: :mod:`.robustness`.
 
 Shared by them: :mod:`.graph_run` starts a `cpgwalk run` for a benchmark and returns its
 result, :mod:`.table` prints the tables. The graph is started as a subprocess of
@@ -21,6 +22,8 @@ def run(args) -> int:
     """The benchmark ``args`` (from :func:`add_arguments`) select; its exit code."""
     if args.target == 'realtime':
         from walker_sim.bench import realtime as chosen
+    elif args.target == 'robustness':
+        from walker_sim.bench import robustness as chosen
     elif args.lockstep:
         from walker_sim.bench import lockstep as chosen
     elif args.passive:

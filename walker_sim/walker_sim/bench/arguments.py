@@ -24,8 +24,12 @@ def _add_realtime(p) -> None:
 
 def add_arguments(p) -> None:
     """Every option of `cpgwalk bench` on the (sub)parser ``p``."""
-    p.add_argument('target', nargs='?', choices=('integrator', 'realtime'),
-                   default='integrator', help='what to measure (default integrator)')
+    p.add_argument('target', nargs='?', choices=('integrator', 'realtime', 'robustness'),
+                   default='integrator',
+                   help='what to measure (default integrator); robustness: one GSN, one '
+                        'step-down bisection and rough ground per 1,000 steps, each in '
+                        'strides of its gait measured in the same command '
+                        '(bench/robustness.py)')
     _add_realtime(p)
     p.add_argument('--quick', action='store_true', help='short runs (for tests)')
     p.add_argument('--no-graph', action='store_true', help='skip the node-graph part')
