@@ -7,6 +7,7 @@ processes in their own process groups and ends them by PID.
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import time
@@ -341,5 +342,7 @@ def test_realtime_misses_beyond_the_threshold_mark_the_run_not_valid(domain):
     code, out, err = run.wait(timeout=120)
     assert code == exit_codes.NOT_VALID, (out, err)
     assert 'NOT VALID: ' in out and 'max_miss_fraction = 0.001' in out
-    assert 'NOT the model: commands held' in out
+    # the stride lines count the misses, and the run says once what a miss means
+    assert 'a command held over a period, so that stride is NOT the model' in out
+    assert re.search(r'^stride +\d+ .* misses [1-9]\d*$', out, re.M), out
     assert 'diagnostics: monitor: stride' in out      # WARN: misses / negative slack

@@ -70,6 +70,8 @@ def start_lines(plan: Plan, warmup: Optional[float]) -> List[str]:
     if plan.mode == 'realtime':
         lines.append('  then trip [ms], the round trip sample->CPG->walker (p99 of the '
                      'stride), and its misses')
+        lines.append('  (a miss: a command held over a period, so that stride is NOT the '
+                     'model)')
     else:
         lines.append('  (lockstep computes the delayed model exactly; "held N": commands '
                      'held, NOT the model)')
