@@ -118,12 +118,13 @@ def test_bench_quick_prints_a_table_with_ratios(cpgwalk):
      '--until-converged = -1 is out of range; allowed: 0 < RTOL < 1'),
     (['closed-loop', '--until-converged', '0'], 'allowed: 0 < RTOL < 1'),
     (['closed-loop', '--duration', '-5'], '--duration = -5 is out of range; allowed: '
-                                          'duration > 0 s'),
-    (['closed-loop', '--duration', '0'], 'allowed: duration > 0 s'),
+                                          '0 < duration <= 1e+07 s'),
+    (['closed-loop', '--duration', '0'], 'allowed: 0 < duration <= 1e+07 s'),
     (['closed-loop', '--warmup', '-1'], '--warmup = -1 is out of range; allowed: warmup >= 0'),
-    (['closed-loop', '--warmup', '0.0005'], 'warmup = 0.0005 s is not a whole number of '
-                                            'control periods'),
-    (['closed-loop', '--tau-c', '0.0505'], 'tau_c = 0.0505 s is not a whole number'),
+    (['closed-loop', '--warmup', '0.0005'], '--warmup 0.0005 s is not a whole number of '
+                                            'control periods (--control-period 0.001 s'),
+    (['closed-loop', '--tau-c', '0.0505'], '--tau-c 0.0505 s is not a whole number of '
+                                           'control periods (--control-period 0.001 s'),
     (['closed-loop', '--g-p', 'inf'], '--g-p = inf is not finite'),
     (['closed-loop', '--rtol', 'tight'], "--rtol = 'tight' is not a number"),
     (['passive', '--strides', '0'], '--strides = 0 is out of range; allowed: an integer >= 1'),

@@ -102,7 +102,8 @@ def test_sweep_on_a_local_cluster_caches_and_records_failures(tmp_path):
     assert [r.value['kind'] for r in chain] == ['periodic'] * 3
     assert chain[0].value['S'] > chain[1].value['S'] > chain[2].value['S']
     assert not stall.ok and ('stall' in stall.reason or 'fall' in stall.reason)
-    assert not bad.ok and bad.reason.startswith('error: ValueError') and 'slope' in bad.reason
+    assert not bad.ok and bad.reason.startswith('error: ') and 'ValueError' in bad.reason \
+        and 'slope' in bad.reason
     # the rerun loads everything deterministic from the cache and starts no cluster; the
     # exception is tried again
     with Sweep(str(tmp_path), workers=2, progress=False) as sweep:

@@ -107,8 +107,10 @@ def test_the_sampled_loop_on_rough_ground_follows_the_coupled_lifted_system():
     cfg = cl.LoopConfig(walker=WalkerParams(hip_stiffness=10.0, slope=0.0), cpg_right=cpg,
                         cpg_left=cpg)
     fixed = fp.closed_loop_fixed_point(cfg)
+    # (against the plain map from the same samples: the fixed point's own stride is taken
+    # on the exact history of its orbit, which a map loading z alone does not have)
     a = DisturbedCoupledStrideMap(cfg).disturbed_stride(fixed.z)
-    assert a.z_end.tobytes() == fixed.map_stride.z_end.tobytes()
+    assert a.z_end.tobytes() == fp.CoupledStrideMap(cfg).stride(fixed.z).z_end.tobytes()
     res = coupled_gsn(cfg, fixed.z)
     mu = np.sort(np.abs(np.linalg.eigvals(res.system.A)))[::-1]
     assert mu[0] == pytest.approx(fixed.abs_multipliers[0], abs=1e-5)

@@ -150,10 +150,12 @@ def _config(args):
         if cfg.coupling == 'sampled' and not args.fixed_point:
             delay_samples(cpg.tau_c, cfg.control_period)
     except ValueError as e:
-        if 'whole number of control periods' in str(e):
-            usage_error('--warmup %g s is not a whole number of --control-period %g s '
-                        '(the loop closes at the end of a period)'
-                        % (args.warmup, args.control_period))
+        text = str(e)
+        for field, option, value in (('warmup', '--warmup', args.warmup),
+                                     ('tau_c', '--tau-c', args.tau_c)):
+            if text.startswith(field + ' =') and 'whole number of control periods' in text:
+                usage_error('%s %g s is not a whole number of control periods '
+                            '(--control-period %g s)' % (option, value, args.control_period))
         usage_error(e)
     return walker, cpg, cfg
 

@@ -69,6 +69,9 @@ class _Failed(Exception):
 #: how long the domain's graph may take to show the other nodes before a node that is not
 #: among them counts as misspelled rather than not (yet) there [s]
 DISCOVERY_WAIT = 2.0
+#: ... and for how long the set of nodes it shows must not have changed: on a loaded host
+#: discovery brings a graph's nodes in over seconds, one at a time [s]
+DISCOVERY_STEADY = 1.5
 
 
 class _Session:
@@ -106,11 +109,15 @@ class _Session:
             cli = AsyncParameterClient(self.node, target)
             t0 = time.monotonic()
             name = target.lstrip('/')
+            seen, steady_since = None, t0
             while not cli.services_are_ready():
-                waited = time.monotonic() - t0
+                now = time.monotonic()
+                waited = now - t0
                 others = self.others()
+                if others != seen:             # discovery still bringing nodes in
+                    seen, steady_since = others, now
                 if waited > min(DISCOVERY_WAIT, self.timeout) and others \
-                        and name not in others:
+                        and now - steady_since > DISCOVERY_STEADY and name not in others:
                     near = nearest(name, others) or others[:3]
                     raise _Failed('no node %s on %s; nearest: %s%s' % (
                         target, self.where(), ', '.join(near),
