@@ -116,17 +116,9 @@ def run_continuous_disturbed(cfg: LoopConfig, duration: float, disturbance: Dist
             p[cm.P_CLOSED] = 1.0
             p[:wm.N_PARAM] = WalkerModel(cfg.walker).param_vector()
             r.sched.write(p, 0.0)
-        t_stop = t_end if run.closed else cfg.warmup
-        status = r.advance(t_stop)
-        r.events(run)
-        if status == rs.ST_RECORDS:
-            status = rs.ST_DONE
-        if not run.status(status, integ.t, integ.y, integ.s):
+        if not _advance(r, run, t_end if run.closed else cfg.warmup):
             break
-    result = run.result(integ.t, integ.stats())
-    result.steps = r.hs.steps(since=result.t_closed)
-    result.floor_differences = list(r.sched.differences)
-    return result
+    return _result(r, run, since_closed=True)
 
 
 def run_from_fixed_point(fp, duration: float, disturbance: Disturbance,
@@ -151,13 +143,26 @@ def run_from_fixed_point(fp, duration: float, disturbance: Disturbance,
         r.sched.write(r.p, r.sched.push_at(0.0))
         resync_signs(r.model.events, 0.0, y0, r.p, integ.s)
     while integ.t < duration - 1e-12:
-        status = r.advance(duration)
-        r.events(run)
-        if status == rs.ST_RECORDS:
-            status = rs.ST_DONE
-        if not run.status(status, integ.t, integ.y, integ.s):
+        if not _advance(r, run, duration):
             break
-    result = run.result(integ.t, integ.stats())
-    result.steps = r.hs.steps()
+    return _result(r, run, since_closed=False)
+
+
+def _advance(r, run, t_stop: float) -> bool:
+    """Integrate to t_stop (or the next record), hand the events on; False once the run
+    has ended (fell, stalled or an integrator error)."""
+    integ = r.integ
+    status = r.advance(t_stop)
+    r.events(run)
+    if status == rs.ST_RECORDS:
+        status = rs.ST_DONE
+    return run.status(status, integ.t, integ.y, integ.s)
+
+
+def _result(r, run, since_closed: bool) -> LoopResult:
+    """The run's result with its steps (from the loop's closing, or all) and the floor
+    differences it walked on."""
+    result = run.result(r.integ.t, r.integ.stats())
+    result.steps = r.hs.steps(since=result.t_closed) if since_closed else r.hs.steps()
     result.floor_differences = list(r.sched.differences)
     return result
