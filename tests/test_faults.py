@@ -238,8 +238,63 @@ def _start(exe, *args, domain):
                             start_new_session=True)
 
 
-def test_a_parameter_fuzz_is_answered_and_refusals_change_nothing(domain):
+def _answer(probe, fut, what):
+    # (a node answers once its start-up is done: walker_sim may still be compiling its
+    # integrator when its services appear)
+    probe.ex.spin_until_future_complete(fut, timeout_sec=60.0)
+    assert fut.done(), 'no answer to %s' % (what,)
+    return fut.result()
+
+
+def _fuzz_draws(rng, names, n):
+    """n (name, value) draws, in batches of distinct names (a batch is one set_parameters
+    request; ROS sets its parameters one by one, each judged alone)."""
+    batch, out = [], []
+    for _ in range(n):
+        pname = rng.choice(names + ['no_such_parameter', 'u0 ', 'max_effort.x'])
+        value = rng.choice(FUZZ_VALUES)
+        if any(pname == b[0] for b in batch) or len(batch) == 12:
+            out.append(batch)
+            batch = []
+        batch.append((pname, value))
+    return out + [batch]
+
+
+def _fuzz_batch(probe, cli, name, names, batch):
+    """One batch: the values before, the set request, the values after; each parameter's
+    result judged. Returns the number of parameters answered."""
     from rclpy.parameter import Parameter, parameter_value_to_python
+    sent = []
+    for pname, value in batch:
+        try:
+            sent.append((pname, value, Parameter(pname, value=value)))
+        except Exception:
+            continue        # not a ROS parameter value at all: nothing to send
+    if not sent:
+        return 0
+    known = [pname for pname, _, _ in sent if pname in names]
+    before = dict(zip(known, (parameter_value_to_python(v) for v in _answer(
+        probe, cli.get_parameters(known), 'get').values))) if known else {}
+    res = _answer(probe, cli.set_parameters([prm for _, _, prm in sent]),
+                  '%s: %s' % (name, [(p, v) for p, v, _ in sent])).results
+    assert len(res) == len(sent)
+    after = dict(zip(known, (parameter_value_to_python(v) for v in _answer(
+        probe, cli.get_parameters(known), 'get').values))) if known else {}
+    for (pname, value, _), r in zip(sent, res):
+        if pname not in names:
+            assert not r.successful, (name, pname)
+        elif r.successful:
+            got = after[pname]
+            assert got == value or (isinstance(value, int) and got == float(value)), \
+                (name, pname, value, got)
+        else:
+            b, a = before[pname], after[pname]
+            assert r.reason, (name, pname, value)
+            assert a == b or (a != a and b != b), (name, pname, value, b, a)
+    return len(sent)
+
+
+def test_a_parameter_fuzz_is_answered_and_refusals_change_nothing(domain):
     from rclpy.parameter_client import AsyncParameterClient
     cpg = installed('cpg_controller', 'cpg')
     sim = installed('walker_sim', 'walker_sim')
@@ -258,40 +313,10 @@ def test_a_parameter_fuzz_is_answered_and_refusals_change_nothing(domain):
         for name in procs:
             cli = AsyncParameterClient(probe.node, name)
             assert cli.wait_for_services(timeout_sec=60.0), name
-            fut = cli.list_parameters()
-            probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
-            names = [n for n in fut.result().result.names if not n.startswith('qos_')
-                     and n != 'use_sim_time']
-            for i in range(120):
-                pname = rng.choice(names + ['no_such_parameter', 'u0 ', 'max_effort.x'])
-                value = rng.choice(FUZZ_VALUES)
-                known = pname in names
-                if known:
-                    fut = cli.get_parameters([pname])
-                    probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
-                    before = parameter_value_to_python(fut.result().values[0])
-                try:
-                    prm = Parameter(pname, value=value)
-                except Exception:
-                    continue        # not a ROS parameter value at all: nothing to send
-                fut = cli.set_parameters([prm])
-                probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
-                assert fut.done(), 'no answer from %s to %s = %r' % (name, pname, value)
-                answered += 1
-                res = fut.result().results[0]
-                if not known:
-                    assert not res.successful
-                    continue
-                fut = cli.get_parameters([pname])
-                probe.ex.spin_until_future_complete(fut, timeout_sec=10.0)
-                after = parameter_value_to_python(fut.result().values[0])
-                if res.successful:
-                    assert after == value or (isinstance(value, int) and after == float(value)), \
-                        (name, pname, value, after)
-                else:
-                    assert res.reason, (name, pname, value)
-                    assert after == before or (after != after and before != before), \
-                        (name, pname, value, before, after)
+            names = [n for n in _answer(probe, cli.list_parameters(), 'list').result.names
+                     if not n.startswith('qos_') and n != 'use_sim_time']
+            for batch in _fuzz_draws(rng, names, 120):
+                answered += _fuzz_batch(probe, cli, name, names, batch)
             assert procs[name].poll() is None, '%s died' % name
     finally:
         probe.close()

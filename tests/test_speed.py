@@ -77,6 +77,25 @@ def test_advance_period_integrates_as_advance_does_to_the_bit():
         assert isinstance(t1, float) and isinstance(d1, int)
 
 
+def test_the_bound_and_the_cached_integrator_take_the_same_steps_to_the_bit():
+    """walker_sim in lockstep takes the cached integrator for a short run (no compilation in
+    the node) and the bound one for a long or a realtime run: the same states, crossings
+    and counters over 3000 periods with varying hip inputs and the model's contact events."""
+    from walker_sim.core.walker_stepper import BOUND_MIN_PERIODS, WalkerStepper, pays_to_bind
+    p = WalkerParams(hip_stiffness=10.0)
+    y0, _, _ = default_initial_state(p)
+    a, b = WalkerStepper(p, 1e-3, y0), WalkerStepper(p, 1e-3, y0, bound=False)
+    assert a.integ._bound is not None and b.integ._bound is None
+    for k in range(3000):
+        tau = 0.05 * math.sin(0.01 * k)
+        ra, rb = a.step(tau, -tau), b.step(tau, -tau)
+        assert ra.status == rb.status == 0 and np.array_equal(a.y, b.y), k
+        assert [(t, d) for t, d, _ in ra.crossings] == [(t, d) for t, d, _ in rb.crossings]
+    assert a.integ.stats() == b.integ.stats() and a.integ.stats()['events'] > 5
+    assert pays_to_bind(None) and pays_to_bind(BOUND_MIN_PERIODS)
+    assert not pays_to_bind(BOUND_MIN_PERIODS - 1)
+
+
 def test_advance_period_refuses_a_step_log():
     model = WalkerModel(WalkerParams())
     integ = Radau(model, rtol=1e-6, step_log=10)

@@ -32,12 +32,22 @@ class PeriodResult(NamedTuple):
         return self.status == ST_DONE
 
 
+#: the run length [periods] from which the bound integrator pays for its compilation
+BOUND_MIN_PERIODS = 15000
+
+
+def pays_to_bind(periods) -> bool:
+    """Whether a run of ``periods`` calls (None: open-ended) should use the bound
+    integrator (``WalkerStepper(bound=...)``)."""
+    return periods is None or periods >= BOUND_MIN_PERIODS
+
+
 class WalkerStepper:
     """The walker state at t_k = k h and one method to integrate it over [t_k, t_{k+1})
     with the hip inputs held (generalized forces tau_j on theta_j [N m])."""
 
     def __init__(self, params: WalkerParams, control_period: float, y0, rtol: float = 1e-8,
-                 fall_height: float = None):
+                 fall_height: float = None, bound: bool = True):
         if not (control_period > 0.0):
             raise ValueError('control_period = %r must be positive' % (control_period,))
         self.h = float(control_period)
@@ -46,7 +56,12 @@ class WalkerStepper:
         self.model = WalkerModel(params, fall_height)
         self.params = params
         self.p = self.model.param_vector()
-        self.integ = Radau(self.model, rtol=rtol, bound=True)
+        # bound: the integrator compiled with the walker's functions in it, about 15 us a
+        # call here, but compiled anew in every process (numba cannot cache it; about 4 s
+        # of a core). Not bound: the disk-cached integrator with the functions as
+        # arguments, about 0.3 ms a call in numba's dispatcher. The same steps to the bit
+        # (tests/test_speed.py); bound pays off after about 15,000 calls.
+        self.integ = Radau(self.model, rtol=rtol, bound=bound)
         self.integ.reset(0.0, np.asarray(y0, float), self.p)
 
     @property

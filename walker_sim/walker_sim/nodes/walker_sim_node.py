@@ -74,7 +74,7 @@ from walker_sim.core.period_disturber import PeriodDisturber
 from walker_sim.core.safety import SafetyParams
 from walker_sim.core.sim_driver import Host, Schedule, SimDriver
 from walker_sim.core.walker_params import PAPER_RUN, WalkerParams
-from walker_sim.core.walker_stepper import WalkerStepper
+from walker_sim.core.walker_stepper import WalkerStepper, pays_to_bind
 from walker_sim.loop.config import LoopConfig
 from walker_sim.loop.warm_start import initial_walker_state, stored_walker_state
 from walker_sim.nodes.markers import ground_transform, stick_figure
@@ -198,7 +198,10 @@ class WalkerSimNode(ManagedController):
         y0 = self._initial_state()
         start = (dataclasses.replace(self.walker_params, slope=o.warmup_slope)
                  if self.schedule.n_warm > 0 else self.walker_params)
-        self.walker = WalkerStepper(start, self.h, y0, rtol=o.rtol)
+        # realtime: the bound integrator's short calls; lockstep: whichever costs less
+        # CPU over the run (pays_to_bind); the same numbers either way
+        bound = o.mode == 'realtime' or pays_to_bind(None if n_end is None else n_end + 1)
+        self.walker = WalkerStepper(start, self.h, y0, rtol=o.rtol, bound=bound)
         self.watchdog = GaitWatchdog(self.walker.model.fall_height)
         self.guard = SafetyGuard(self, LEGS, self.subs, self.walker_params.leg_length,
                                  HIP_MOMENT_SIGN, self.safety_params)
@@ -207,8 +210,8 @@ class WalkerSimNode(ManagedController):
                                 HIP_MOMENT_SIGN, timing=self.timing,
                                 disturber=PeriodDisturber(self.h,
                                                           self.dist_opts.disturbance()))
-        # compile the bound integrator now (about 1.5 s), not inside the paced loop
-        WalkerStepper(start, self.h, y0, rtol=o.rtol).step(0.0, 0.0)
+        # compile the bound integrator (or load the cached one) now, not inside the loop
+        WalkerStepper(start, self.h, y0, rtol=o.rtol, bound=bound).step(0.0, 0.0)
 
     def _host(self) -> Host:
         """The node as the driver's host: waiting spins the executor, the rest are
