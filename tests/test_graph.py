@@ -47,15 +47,18 @@ def test_lockstep_graph_equals_the_offline_sampled_loop(offline_closed_loop, dom
 
 
 def applied_from(log_path):
-    """The sample a live change took effect from, as the CPG node logs it."""
+    """The samples the live changes took effect from, in order, as the CPG node logs them."""
     with open(log_path) as fh:
-        lines = [ln for ln in fh if 'parameters set:' in ln]
-    assert len(lines) == 1, lines
-    return int(lines[0].rsplit('applied from sample', 1)[1].split()[0])
+        return [int(ln.rsplit('applied from sample', 1)[1].split()[0]) for ln in fh
+                if 'parameters set:' in ln]
 
 
-def test_live_parameters_follow_the_offline_prediction_and_bad_values_change_nothing(
-        tmp_path, domain):
+def test_live_changes_are_refused_or_land_at_a_period_and_replay_offline(tmp_path, domain):
+    """One run, three kinds of live change: bad values refused with a reason (nothing
+    changes); u0 = 3 set on each CPG alone (each from a sample of its own); then `cpgwalk
+    param set cpg_left,cpg_right u0 2`, both CPGs from one sample (reported on the run's
+    console). The offline loop with the same three changes at the same samples computes
+    the same strides."""
     run = Run(domain, '--duration', '30', '--set', 'walker_sim.warmup=3.0', '--json',
               '--log-dir', str(tmp_path))
     probe = Probe(domain)
@@ -76,28 +79,48 @@ def test_live_parameters_follow_the_offline_prediction_and_bad_values_change_not
             assert not res[0].successful and why in res[0].reason.lower(), (values, res)
         assert probe.get('cpg_left', 'u0', 'g_p', 'tau_c') == [1.0, 19.0, 0.05]
         assert probe.get('walker_sim', 'slope', 'hip_mass') == [0.0, 1.0]
-        # a live change of u0 on both CPGs (an integer, as `ros2 param set` sends "3")
+        # a live change of u0 on each CPG (an integer, as `ros2 param set` sends "3")
         before = [m.stride_length for m in probe.metrics[-3:]]
         for node in ('cpg_left', 'cpg_right'):
             res = probe.set(node, u0=3)
             assert res[0].successful, res[0].reason
         assert probe.get('cpg_left', 'u0') == [3.0]   # stored as the double it is
-        probe.wait_strides(len(probe.metrics) + 25, timeout=120)
+        probe.wait_strides(len(probe.metrics) + 12, timeout=120)
+        longer = probe.metrics[-1].stride_length
+        # both legs at one period
+        r = subprocess.run([CPGWALK, 'param', 'set', 'cpg_left,cpg_right', 'u0', '2'],
+                           capture_output=True, text=True, env=env_for(domain), timeout=60)
+        assert r.returncode == 0, r.stderr
+        k = int(r.stdout.rsplit('applied from sample', 1)[1].split()[0])
+        for node in ('cpg_left', 'cpg_right'):
+            assert probe.get(node, 'u0', 'apply_from_sample') == [2.0, k]
+        # a VALUE in scientific notation is the number it is; -inf a refused double
+        r = subprocess.run([CPGWALK, 'param', 'describe', 'cpg_left', 'u0'],
+                           capture_output=True, text=True, env=env_for(domain), timeout=60)
+        assert 'Floating point range: 0 .. 100' in r.stdout and 'Read only: False' in r.stdout
+        r = subprocess.run([CPGWALK, 'param', 'get', 'cpg_left', 'uo'],
+                           capture_output=True, text=True, env=env_for(domain), timeout=60)
+        assert r.returncode == 2 and "no parameter 'uo'; nearest: u0" in r.stderr
+        probe.wait_strides(len(probe.metrics) + 8, timeout=120)
     finally:
         probe.close()
         code, out, err = run.wait(timeout=300)
     assert code == 0, err
     g = json.loads(out)
+    assert longer > 1.1 * max(before)                 # more drive: longer strides
+    both = [d for d in g['diagnostics'] if 'applied from sample %d' % k in d]
+    assert len(both) == 2, g['diagnostics']
     h = 1e-3
-    c = CpgParams(g_p=19.0, u0=3.0)
-    # the offline model with the same change at the same samples
-    k_left = applied_from(tmp_path / 'cpg_left.log')
-    k_right = applied_from(tmp_path / 'cpg_right.log')
-    o = offline(30.0, 3.0, changes=[(k_right * h, c, None, None),
-                                     (k_left * h, None, c, None)])
+    c3, c2 = CpgParams(g_p=19.0, u0=3.0), CpgParams(g_p=19.0, u0=2.0)
+    # the offline model with the same changes at the same samples
+    (k_left, k2_left), (k_right, k2_right) = (applied_from(tmp_path / 'cpg_left.log'),
+                                              applied_from(tmp_path / 'cpg_right.log'))
+    assert k2_left == k2_right == k
+    o = offline(30.0, 3.0, changes=[(k_right * h, c3, None, None),
+                                     (k_left * h, None, c3, None), (k * h, c2, c2, None)])
     n = min(len(g['strides']), len(o.strides))
+    assert n > 20 and g['strides'][n - 1]['t_start'] > k * h + 1.0
     last_g, last_o = g['strides'][n - 1], o.strides[n - 1]
-    assert last_g['S'] > 1.1 * max(before)            # more drive: longer strides
     assert last_g['S'] == pytest.approx(last_o.S, rel=1e-9)
     assert last_g['T'] == pytest.approx(last_o.T, rel=1e-9)
 
@@ -263,42 +286,6 @@ def test_param_command_sets_and_refuses_like_ros2_param(domain):
     finally:
         os.killpg(proc.pid, signal.SIGINT)
         proc.wait(timeout=20)
-
-
-def test_a_change_to_both_legs_lands_at_one_period_and_replays_offline(domain):
-    """`cpgwalk param set cpg_left,cpg_right u0 3`: both CPGs change from the same sample
-    (reported on the run's console), and the offline loop with that one change computes
-    the same strides."""
-    run = Run(domain, '--duration', '25', '--set', 'walker_sim.warmup=3.0', '--json')
-    probe = Probe(domain)
-    try:
-        probe.wait_strides(6, timeout=120)
-        r = subprocess.run([CPGWALK, 'param', 'set', 'cpg_left,cpg_right', 'u0', '3'],
-                           capture_output=True, text=True, env=env_for(domain), timeout=60)
-        assert r.returncode == 0, r.stderr
-        k = int(r.stdout.rsplit('applied from sample', 1)[1].split()[0])
-        for node in ('cpg_left', 'cpg_right'):
-            assert probe.get(node, 'u0', 'apply_from_sample') == [3.0, k]
-        # a VALUE in scientific notation is the number it is; -inf a refused double
-        r = subprocess.run([CPGWALK, 'param', 'describe', 'cpg_left', 'u0'],
-                           capture_output=True, text=True, env=env_for(domain), timeout=60)
-        assert 'Floating point range: 0 .. 100' in r.stdout and 'Read only: False' in r.stdout
-        r = subprocess.run([CPGWALK, 'param', 'get', 'cpg_left', 'uo'],
-                           capture_output=True, text=True, env=env_for(domain), timeout=60)
-        assert r.returncode == 2 and "no parameter 'uo'; nearest: u0" in r.stderr
-    finally:
-        probe.close()
-        code, out, err = run.wait(timeout=300)
-    assert code == 0, err
-    g = json.loads(out)
-    both = [d for d in g['diagnostics'] if 'applied from sample %d' % k in d]
-    assert len(both) == 2, g['diagnostics']
-    c = CpgParams(g_p=19.0, u0=3.0)
-    o = offline(25.0, 3.0, changes=[(k * 1e-3, c, c, None)])
-    n = min(len(g['strides']), len(o.strides))
-    assert n > 20
-    assert g['strides'][n - 1]['S'] == pytest.approx(o.strides[n - 1].S, rel=1e-9)
-    assert g['strides'][n - 1]['T'] == pytest.approx(o.strides[n - 1].T, rel=1e-9)
 
 
 def test_sigint_stops_the_run_and_every_process(domain):
