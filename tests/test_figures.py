@@ -242,11 +242,14 @@ def test_claim_f_pdw_kh10_alone(cpgwalk, tmp_path):
 
 
 @pytest.mark.slow
-def test_speed_control_claims_alone_match_the_paper(cpgwalk, tmp_path):
+def test_speed_control_claims_alone_match_the_paper(cpgwalk, tmp_path, quick_cl):
     """Sect. 3.3 on the closed loop's fixed points, alone: the speed-control chain (K_h = 5,
-    g_p = 20, u0 from 1 to 0.12 and 8.19), not Fig. 10's sweep (about 10 points)."""
+    g_p = 20, u0 from 1 to 0.12 and 8.19), not Fig. 10's sweep (about 10 points). On the
+    closed-loop figure set's cache: its chain has the same points, so this run asks the
+    cache for the chain's points only and computes none."""
     keys = ('speed_v_min', 'speed_v_max', 'speed_s_min', 'speed_s_max')
-    args = ['figures', '--quick', '--out', str(tmp_path), '--workers', '2', '--json']
+    args = ['figures', '--quick', '--out', str(tmp_path), '--workers', '1', '--json',
+            '--cache', str(quick_cl[0] / 'cache')]
     for k in keys:
         args += ['--claim', k]
     r = cpgwalk(*args)
@@ -254,7 +257,8 @@ def test_speed_control_claims_alone_match_the_paper(cpgwalk, tmp_path):
     d = json.loads(r.stdout)
     rows = d['claims']
     assert list(rows) == list(keys)
-    assert d['meta']['points']['computed'] <= 16, d['meta']   # the chain, not Fig. 10's
+    pts = d['meta']['points']
+    assert pts['computed'] + pts['cached'] <= 16, d['meta']   # the chain, not Fig. 10's
     for k, paper in zip(keys, (0.28, 0.75, 0.20, 0.54)):
         assert rows[k]['ours'] == pytest.approx(paper, abs=0.01), rows[k]   # its 2 digits
         assert rows[k]['agrees'] is True, rows[k]
