@@ -2,8 +2,8 @@
 through ~/disturb while it walks land on the control periods the offline sampled loop
 puts them on (strides equal to the bit), are published on /walker_sim/disturbance and
 recorded; bad requests (the service and `cpgwalk disturb`) are refused with the value
-named and change nothing; the monitor's recovery report is the strides'. One recorded
-graph run for all of it."""
+named and change nothing; the monitor's recovery report is the strides', and the run's
+--json lists both. One recorded graph run for all of it."""
 
 import json
 import math
@@ -102,6 +102,10 @@ def test_the_step_and_the_live_push_land_on_the_offline_periods_and_strides_equa
     assert any(a['T'] != b['T'] for a, b in zip(o['strides'], step_only['strides']))
     # on the bag: the step, then the push, at the periods the offline loop puts them on
     step, live = _disturbances(bag)
+    # and in the run's --json, as walker_sim published them
+    assert [(d['kind'], d['stride'], d['period'], d['time'], d['magnitude'], d['duration'])
+            for d in g['disturbances']] == [(m.kind, m.stride, m.period, m.time, m.magnitude,
+                                             m.duration) for m in (step, live)]
     st = g['strides']
     assert (step.kind, step.stride, step.magnitude, step.duration) == ('step', 1, -0.002, 0.0)
     assert step.period == math.ceil(st[1]['t_start'] / H)
@@ -148,5 +152,12 @@ def test_the_monitor_reports_the_recovery_the_strides_show(disturbed):
     for e, d in zip(ended, got):
         assert float(d['extra_energy']) == pytest.approx(e.extra_energy, rel=1e-6,
                                                           abs=1e-12)
-    # and on the run's report (the console prints it; --json has it in `diagnostics`)
+    # and on the run's report (the console prints it; --json has it in `diagnostics` and,
+    # as numbers, in `recovery`)
     assert sum(d.startswith('monitor/recovery: ') for d in g['diagnostics']) == len(got)
+    assert [(r['kind'], r['outcome'], r['strides'], r['stride']) for r in g['recovery']] == [
+        (e.kind, e.outcome, e.strides, e.stride) for e in ended]
+    for e, r in zip(ended, g['recovery']):
+        assert r['time'] == e.t
+        assert r['extra_energy'] == pytest.approx(e.extra_energy, rel=1e-6, abs=1e-12)
+        assert r['extra_cost'] == pytest.approx(e.extra_cost, rel=1e-6, abs=1e-12)

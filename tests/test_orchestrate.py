@@ -159,7 +159,9 @@ except plan.PlanError as e:
     assert 'expected node.param=value' in str(e)
 out = supervisor.Outcome(wall_seconds=1.0)
 w = type('W', (), {'strides': [], 'diagnostics': [], 'sim_report': {}})()
-assert report.summary_lines(report.build_result(p, out, w), out) == ['0 strides in 1.0 s wall']
+res = report.build_result(p, out, w)
+assert report.summary_lines(res, out) == ['0 strides in 1.0 s wall']
+assert res['disturbances'] == res['recovery'] == []
 assert not any(m == 'rclpy' or m.startswith('rclpy.') for m in sys.modules
                if sys.modules[m] is not None)
 """
@@ -296,6 +298,33 @@ def test_watcher_and_report_of_a_finished_run(watcher):
     rec = recording_report(read_recorder_report('/nonexistent/recorder.json'),
                                '/tmp/bag', watcher.sim_report)
     assert rec['dropped'] is None and rec['message_counts'] == {}
+
+
+def test_the_report_lists_the_disturbances_and_the_recovery_the_monitor_measured(watcher):
+    from cpg_msgs.msg import Disturbance
+    plan = Plan('p.yaml', {}, {}, 5, '/tmp/logs', None)
+    assert build_result(plan, Outcome(), watcher)['disturbances'] == []
+    watcher.on_disturbance(Disturbance(time=1.25, period=1250, stride=1, kind='step',
+                                       magnitude=-0.002, floor_right=-0.002))
+    watcher.on_disturbance(Disturbance(time=2.5, period=2500, stride=3, kind='push',
+                                       magnitude=1.0, duration=0.05, floor_right=-0.002))
+    watcher.on_diagnostics(array(status(
+        'recovered from the step', name='monitor/recovery', outcome='recovered', kind='step',
+        magnitude=-0.002, stride=1, time=1.25, strides=2, extra_energy='0.0123456789',
+        extra_cost='-1e-05'), status('fell', 2, name='monitor/recovery', outcome='fell',
+                                     kind='push', magnitude=1.0, stride=3, strides='x')))
+    res = build_result(plan, Outcome(), watcher)
+    assert res['disturbances'][1] == {'kind': 'push', 'stride': 3, 'period': 2500,
+                                      'time': 2.5, 'magnitude': 1.0, 'duration': 0.05,
+                                      'floor_right': -0.002, 'floor_left': 0.0}
+    assert res['disturbances'][0]['magnitude'] == -0.002
+    assert res['recovery'][0] == {'kind': 'step', 'magnitude': -0.002, 'stride': 1,
+                                  'time': 1.25, 'outcome': 'recovered', 'strides': 2,
+                                  'extra_energy': 0.0123456789, 'extra_cost': -1e-05}
+    # a key missing or not a number is None, not an error
+    fell = res['recovery'][1]
+    assert fell['outcome'] == 'fell' and fell['time'] is None and fell['strides'] is None
+    json.dumps(json_safe(res))
 
 
 def test_the_console_cannot_be_read_as_a_violated_delay_and_says_that_it_walked(tmp_path):

@@ -15,7 +15,9 @@ Recovery: every step or push on ``/walker_sim/disturbance`` is watched
 (``core.recovery``) until the strides are back within ``recovery_tol`` of the gait before
 it, or the walker falls (walker_sim's final ERROR on ``/diagnostics``); the outcome is one
 status ``monitor/recovery`` on ``/diagnostics`` (OK recovered, with the strides it took and
-the extra energy; ERROR fell; WARN not recovered).
+the extra energy; ERROR fell; WARN not recovered), its key-values ``outcome``, ``kind``,
+``magnitude``, ``stride``, ``time`` (when the disturbance took effect [s]), ``strides``,
+``extra_energy`` [J] and ``extra_cost`` [J/(kg m)].
 """
 
 import math
@@ -146,7 +148,7 @@ class MonitorNode(Node):
                                   hardware_id='monitor')
             st.values = [KeyValue(key=k, value=str(v)) for k, v in (
                 ('outcome', w.outcome), ('kind', w.kind), ('magnitude', w.magnitude),
-                ('stride', w.stride), ('strides', w.strides),
+                ('stride', w.stride), ('time', repr(float(w.t))), ('strides', w.strides),
                 ('extra_energy', '%.9g' % w.extra_energy),
                 ('extra_cost', '%.9g' % w.extra_cost))]
             arr.status = [st]

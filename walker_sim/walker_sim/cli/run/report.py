@@ -4,7 +4,8 @@ and the children's CPU time.
 
 The outcome (``supervisor.Outcome``) and the watcher are read by their attributes only:
 ``code``, ``walks``, ``reason``, ``wall_seconds``, ``cpu_mark``, ``cpu_mark_time``,
-``cpu_end_time``, ``outages``, ``lifecycle``; ``strides``, ``diagnostics``, ``sim_report``.
+``cpu_end_time``, ``outages``, ``lifecycle``; ``strides``, ``diagnostics``, ``sim_report``,
+and (when it has them) ``disturbances`` and ``recovery``.
 """
 
 import json
@@ -30,6 +31,35 @@ def metrics_dict(m) -> dict:
             'round_trip_p50': m.round_trip_p50, 'round_trip_p99': m.round_trip_p99,
             'slack_min': m.slack_min, 'deadline_misses': m.deadline_misses,
             'converged': m.converged}
+
+
+def disturbance_dict(m) -> dict:
+    """A ``cpg_msgs/Disturbance`` (one that walker_sim applied) as a dict of the result's
+    ``disturbances``."""
+    return {'kind': m.kind, 'stride': int(m.stride), 'period': int(m.period),
+            'time': float(m.time), 'magnitude': float(m.magnitude),
+            'duration': float(m.duration), 'floor_right': float(m.floor_right),
+            'floor_left': float(m.floor_left)}
+
+
+#: the monitor's ``monitor/recovery`` key-values and their types (``time``: monitors
+#: before it have none)
+_RECOVERY_KEYS = (('kind', str), ('magnitude', float), ('stride', int), ('time', float),
+                  ('outcome', str), ('strides', int), ('extra_energy', float),
+                  ('extra_cost', float))
+
+
+def recovery_dict(kv: dict) -> dict:
+    """The key-values of a ``monitor/recovery`` status (strings) as a dict of the
+    result's ``recovery``: each key with its type, None where it is missing or not a
+    number."""
+    out = {}
+    for key, kind in _RECOVERY_KEYS:
+        try:
+            out[key] = kind(kv[key])
+        except (KeyError, ValueError):
+            out[key] = None
+    return out
 
 
 #: what the latency figures of a run are, in each mode (``--json``: ``latency_meaning``)
@@ -159,7 +189,7 @@ def build_result(plan: Plan, outcome, watcher, children=(),
     """The ``--json`` object of a run.
 
     :param watcher: what the watcher collected (``strides``, ``diagnostics``,
-        ``sim_report``).
+        ``sim_report``; ``disturbances`` and ``recovery``, empty when it has none).
     :param children: the processes (``processes.Child``: ``name``, ``cpu``).
     :param recorder: the recorder's result file (with --record).
     """
@@ -167,7 +197,9 @@ def build_result(plan: Plan, outcome, watcher, children=(),
     result = {'walks': outcome.walks and outcome.code in (exit_codes.OK, exit_codes.NOT_VALID),
               'reason': outcome.reason, 'domain': plan.domain, 'mode': plan.mode,
               'params': plan.params_file, 'wall_seconds': outcome.wall_seconds,
-              'strides': strides, 'diagnostics': watcher.diagnostics[-50:]}
+              'strides': strides, 'diagnostics': watcher.diagnostics[-50:],
+              'disturbances': list(getattr(watcher, 'disturbances', ())),
+              'recovery': list(getattr(watcher, 'recovery', ()))}
     result.update(summarize(strides))
     result['latency_meaning'] = LATENCY_MEANING.get(plan.mode, '')
     sim_report = watcher.sim_report

@@ -1,5 +1,7 @@
 """`cpgwalk run`'s own node (rclpy): the strides from ``/gait/metrics``, the diagnostics,
-and walker_sim's final report or how its walk ended.
+the disturbances walker_sim applied (``/walker_sim/disturbance``) and the monitor's
+recovery from each (``monitor/recovery``), and walker_sim's final report or how its walk
+ended.
 
 walker_sim reports the end of its walk on ``/diagnostics`` as key-values (``outcome``,
 ``reason``); :func:`walker_outcome` reads them, and falls back to the text of walker_sim
@@ -12,7 +14,7 @@ from typing import Dict, List, Optional, Tuple
 
 from rclpy.node import Node
 
-from walker_sim.cli.run.report import metrics_dict, stride_line
+from walker_sim.cli.run.report import disturbance_dict, metrics_dict, recovery_dict, stride_line
 
 WALKER_STOPPED = 'the walker stopped: '   # walker_sim's old diagnostic text (fallback)
 
@@ -58,12 +60,16 @@ class Watcher(Node):
         self.diagnostics: List[str] = []
         self.sim_report: Dict[str, str] = {}
         self.walker_outcome: Optional[WalkerOutcome] = None
+        self.disturbances: List[dict] = []      # what walker_sim applied, as it came
+        self.recovery: List[dict] = []          # the monitor's watch of each, as it ended
         self.events: List[Tuple[float, str, Dict[str, str]]] = []  # (monotonic, node, kv)
-        from cpg_msgs.msg import GaitMetrics
+        from cpg_msgs.msg import Disturbance, GaitMetrics
         from diagnostic_msgs.msg import DiagnosticArray
         from cpgwalk_common.ros.qos import latched_qos
         self.create_subscription(GaitMetrics, '/gait/metrics', self.on_metrics,
                                  latched_qos())
+        self.create_subscription(Disturbance, '/walker_sim/disturbance',
+                                 self.on_disturbance, latched_qos())
         self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 100)
 
     def on_metrics(self, msg) -> None:
@@ -71,6 +77,9 @@ class Watcher(Node):
         self.strides.append(d)
         if self.say:
             self.say(stride_line(d, self.mode))
+
+    def on_disturbance(self, msg) -> None:
+        self.disturbances.append(disturbance_dict(msg))
 
     def on_diagnostics(self, arr) -> None:
         for st in arr.status:
@@ -92,6 +101,8 @@ class Watcher(Node):
         if event and self.say:
             self.say('parameter change: %s: %s' % (st.name, st.message))
         recovery = st.name == 'monitor/recovery'    # after a disturbance (core.recovery)
+        if recovery:
+            self.recovery.append(recovery_dict(kv))
         if level >= 1 or st.name == 'walker_sim' or event or recovery:
             self.diagnostics.append('%s: %s' % (st.name, st.message))
             if (level >= 1 or recovery) and self.say:
