@@ -62,7 +62,7 @@ def test_a_malformed_scheduler_address_is_refused_where_it_is_typed(capsys, addr
 
 
 def test_a_scheduler_nothing_answers_at_is_one_line_exit_4_in_seconds(cpgwalk, tmp_path):
-    from walker_sim.cli.commands.figures import CONNECT_TIMEOUT
+    from walker_sim.cli.sweep_command import CONNECT_TIMEOUT
     t0 = time.monotonic()
     r = cpgwalk('figures', '--scheduler', 'tcp://127.0.0.1:1', '--only', '3', '--quick',
                 '--out', str(tmp_path / 'figs'))
@@ -190,7 +190,7 @@ def _chain_step(state, x):
 
 
 def test_the_failed_points_are_told_apart_by_kind(tmp_path):
-    from walker_sim.cli.commands import figures as cmd
+    from walker_sim.cli import sweep_command as cmd
     from walker_sim.sweep.engine import Sweep
     from walker_sim.sweep.items import Chain
     with cmd._tallied(Sweep)(str(tmp_path), scheduler='inline', progress=False) as sweep:
@@ -209,12 +209,13 @@ def test_the_failed_points_are_told_apart_by_kind(tmp_path):
 
 
 def test_figures_only_3_3_makes_fig3_once(capsys, tmp_path, monkeypatch):
-    from walker_sim.cli.commands import figures as cmd
+    from walker_sim.cli import sweep_command as cmd
     from walker_sim.paper import claims, figures
     made = []
     monkeypatch.setattr(cmd, '_interruptible', lambda: None)    # pytest keeps its signals
-    monkeypatch.setattr(figures, 'make_figures', lambda ctx, keys: made.append(keys) or [])
-    monkeypatch.setattr(claims, 'claims_needs', lambda keys, quick: [])
+    monkeypatch.setattr(figures, 'make_figures',
+                        lambda ctx, keys, table=None: made.append(keys) or [])
+    monkeypatch.setattr(claims, 'claims_needs', lambda keys, quick, table=None: [])
     code, out, err = cli(capsys, 'figures', '--only', '3,3,4,3', '--scheduler', 'inline',
                          '--out', tmp_path, '--claim', 'f_cpg', '--claim', 'f_cpg')
     assert code == 0, err

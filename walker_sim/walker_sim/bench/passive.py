@@ -32,11 +32,11 @@ are in the README's benchmark section.
 """
 
 import json
-import time
 
 from walker_sim.bench.integrator import last_stride, start_state
 from walker_sim.bench.table import Column
 from walker_sim.bench.table import print_table as print_rows
+from walker_sim.bench.timing import best_cpu
 from walker_sim.core import walker_model as wm
 from walker_sim.core.radau import Radau
 from walker_sim.core.walker_model import WalkerModel
@@ -55,14 +55,14 @@ GOAL_X, GOAL_ERR = 500.0, 1e-5
 def run_one(params, y0, duration, repeats, **opts):
     model = WalkerModel(params)
     p = model.param_vector()
-    best = float('inf')
-    for _ in range(repeats):
+
+    def fresh():
         integ = Radau(model, log_capacity=100000, **opts)
         integ.reset(0.0, y0, p)
         integ.s[wm.G_SECTION] = 1.0
-        t0 = time.process_time()
-        res = integ.advance(duration, p)
-        best = min(best, time.process_time() - t0)
+        return integ
+    best, (integ, res) = best_cpu(lambda integ: (integ, integ.advance(duration, p)),
+                                  repeats, setup=fresh)
     T, S, n = last_stride(res.event_t, res.event_index, res.event_dir, res.event_y)
     st = integ.stats()
     return {'wall': best, 'T': T, 'S': S, 'W_g': float(integ.y[wm.W_GROUND]),

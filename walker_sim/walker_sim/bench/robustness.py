@@ -17,16 +17,17 @@ the default slope and the closed-loop fixed point of the default configuration):
   (``loop.first_passage.passive_passage``, sigma 0.1 mm, which the gait survives, so every
   walk runs to its cap), the time per 1,000 steps; the same baseline.
 
-Times are CPU seconds of this process (``time.process_time``; a shared machine's load
-shows in wall time, not here); a baseline is the best of several strides, a row the best
-of its repeats (1 with ``--quick``). The ratio is row / baseline: "one GSN costs N
+Times are CPU seconds of this process, measured as `cpgwalk bench --passive` measures
+them (``bench.timing.best_cpu``: a shared machine's load shows in wall time, not here); a
+baseline is the best of several strides, a row the best of its repeats (1 with
+``--quick``). The ratio is row / baseline: "one GSN costs N
 strides". Finding the gaits is not timed.
 """
 
 import json
-import time
 
 from walker_sim.bench.table import Column, print_table
+from walker_sim.bench.timing import best_cpu
 from walker_sim.json_util import json_safe
 
 #: the passive gait (K_h, slope), the roughness of the Monte Carlo rows [m] and its seed
@@ -35,16 +36,6 @@ ROUGH_SIGMA = 1e-4
 ROUGH_SEED = 1
 #: the undisturbed walk whose time per stride is the walks' baseline
 WALK_STRIDES = 20
-
-
-def _best(fn, repeats: int):
-    """(best CPU seconds over ``repeats`` calls of fn, fn's last value)."""
-    best, value = float('inf'), None
-    for _ in range(repeats):
-        t0 = time.process_time()
-        value = fn()
-        best = min(best, time.process_time() - t0)
-    return best, value
 
 
 def _gaits():
@@ -68,11 +59,11 @@ def _baselines(params, gait, fp, repeats: int) -> dict:
     cm = DisturbedCoupledStrideMap(fp.config, fp.layout.spacing, MAP_RTOL,
                                    interpolation=fp.interpolation)
     return {
-        'passive_map': _best(lambda: pm(gait.z, 0.0, 0.0), repeats)[0],
-        'cpg_map': _best(lambda: cm.disturbed_stride(fp.z, 0.0), repeats)[0],
-        'passive_walk': _best(lambda: disturbed.walk(params, y0, WALK_STRIDES,
-                                                     period_hint=gait.T),
-                              repeats)[0] / WALK_STRIDES}
+        'passive_map': best_cpu(lambda: pm(gait.z, 0.0, 0.0), repeats)[0],
+        'cpg_map': best_cpu(lambda: cm.disturbed_stride(fp.z, 0.0), repeats)[0],
+        'passive_walk': best_cpu(lambda: disturbed.walk(params, y0, WALK_STRIDES,
+                                                        period_hint=gait.T),
+                                 repeats)[0] / WALK_STRIDES}
 
 
 def run(quick: bool = False) -> dict:
@@ -89,7 +80,7 @@ def run(quick: bool = False) -> dict:
     rows = []
 
     def row(name, baseline, fn, per=1.0, **extra):
-        t, value = _best(fn, repeats)
+        t, value = best_cpu(fn, repeats)
         rows.append(dict(name=name, seconds=t * per, baseline=base[baseline],
                          baseline_name=baseline, ratio=t * per / base[baseline], **extra))
         return value
