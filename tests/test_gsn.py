@@ -66,6 +66,30 @@ def test_rough_ground_of_small_sigma_follows_the_lifted_system():
     assert np.sqrt(np.mean((dev - lin) ** 2)) < 0.02 * np.std(lin)
 
 
+
+def test_a_period_2_gait_is_walked_and_its_gsn_refused_in_one_line(capsys):
+    """Slope 1e-2 at K_h = 0: the passive gait is period 2 (docs/science/results.md). The
+    gait is the result (exit 0, as documented); `gsn` has null norms and the reason, and
+    stderr says it once."""
+    import json
+    from walker_sim.cli.main import main
+    code = main(['passive', '--slope', '1e-2', '--gsn', '--json'])
+    out, err = capsys.readouterr()
+    d = json.loads(out)
+    assert code == 0 and d['walks'] and d['period'] == 2
+    assert {k: d['gsn'][k] for k in gsn.INDICATORS} == dict.fromkeys(gsn.INDICATORS)
+    assert 'period 2' in d['gsn']['reason'] and 'period-1 gaits only' in d['gsn']['reason']
+    assert err.splitlines() == ['cpgwalk: --gsn: none: %s' % d['gsn']['reason']]
+
+
+def test_without_a_periodic_gait_the_gsn_says_why():
+    from types import SimpleNamespace as NS
+    from walker_sim.cli.commands.passive import _gsn
+    assert _gsn(NS(gait=None, aperiodic=True), PARAMS)['reason'] == (
+        'no periodic gait: the walk is aperiodic')
+    assert _gsn(NS(gait=None, aperiodic=False), PARAMS) == dict(
+        dict.fromkeys(gsn.INDICATORS), reason='no gait')
+
 @pytest.mark.slow
 def test_the_gsn_is_what_rough_ground_of_small_sigma_measures():
     """300 strides (600 steps) of sigma = 3e-5 m give the ratio std(step time) / sigma

@@ -14,7 +14,8 @@ from cpgwalk_common import exit_codes
 from cpgwalk_common.schema import spec_map
 from walker_sim.cli import disturbance_options
 from walker_sim.cli.commands.common import write_plot
-from walker_sim.cli.commands.passive import add_limit, print_gsn, print_limit
+from walker_sim.cli.commands.passive import (add_limit, gsn_none, gsn_note, print_gsn,
+                                              print_limit)
 from walker_sim.arg_types import finite_float, float_in, positive
 from walker_sim.cli.validators import usage_error, walker_params, writable_file
 from walker_sim.json_util import json_default, json_safe
@@ -205,6 +206,8 @@ def _transient(args, walker, cpg, cfg):
     # the results first: a plot that fails to write must not lose them
     if args.json:
         print(json.dumps(json_safe(d), default=json_default), flush=True)
+        if args.gsn:
+            gsn_note(d['gsn'])
     else:
         _print_transient(res, wall)
         if args.gsn:
@@ -308,6 +311,8 @@ def _fixed_point(args, cfg):
             res, args.limit, args.disturbance, args.limit_strides)))
     if args.json:
         print(json.dumps(json_safe(d), default=json_default))
+        if args.gsn:
+            gsn_note(d['gsn'])
     else:
         _print_fixed_point(res, wall)
         if not walks:
@@ -369,14 +374,14 @@ def _gsn(cfg, res=None, spacing=None, rtol=None) -> dict:
         try:
             res = fp.closed_loop_fixed_point(cfg)
         except fp.GaitError as e:
-            return {'reason': 'no fixed point: %s' % e}
+            return gsn_none('no fixed point: %s' % e)
     if not res.stable:
-        return {'reason': 'the fixed point is unstable'}
+        return gsn_none('the fixed point is unstable')
     try:
         return gait_sensitivity.coupled_gsn(cfg, res.z, spacing, rtol,
                                             res.interpolation).as_dict()
     except fp.GaitError as e:
-        return {'reason': 'the stride map failed near the fixed point: %s' % e}
+        return gsn_none('the stride map failed near the fixed point: %s' % e)
 
 
 def _limit(args, cfg, res, d) -> None:

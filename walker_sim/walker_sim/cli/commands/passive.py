@@ -70,6 +70,8 @@ def run(args):
         if not args.transient:
             d.pop('transient')
         print(json.dumps(d, default=json_default), flush=True)
+        if args.gsn:
+            gsn_note(d['gsn'])
     else:
         _print_result(res, d, params)
         if dist.active and dw is not None:
@@ -102,13 +104,39 @@ def _disturbed_walk(res, params, dist, strides):
 
 
 def _gsn(res, params) -> dict:
-    """The GSN of the gait found (``loop.gait_sensitivity``), or why there is none."""
+    """The GSN of the gait found (``loop.gait_sensitivity``), or why there is none: no
+    gait, an aperiodic walk, or a gait of period 2 or more (the lifted system is that of
+    one stride of the map; docs/science/robustness.md)."""
     from walker_sim.loop import gait_sensitivity
     g = res.gait
-    if g is None or g.period != 1:
-        return {'reason': 'no gait' if g is None else
-                'the GSN needs a period-1 gait (period %d)' % g.period}
+    if g is None:
+        return gsn_none('no periodic gait: the walk is aperiodic' if res.aperiodic
+                        else 'no gait')
+    if g.period != 1:
+        return gsn_none('the gait found is period %d, and --gsn takes period-1 gaits only'
+                        % g.period)
     return gait_sensitivity.passive_gsn(params, g.z).as_dict()
+
+
+def gsn_none(reason: str) -> dict:
+    """The `gsn` object of a gait without a norm: the norms null (as for an unstable
+    gait) and why."""
+    from walker_sim.loop.gsn import INDICATORS
+    d = {k: None for k in INDICATORS}
+    d['reason'] = reason
+    return d
+
+
+def gsn_note(d) -> None:
+    """With --json: the one line on stderr that says why `gsn` has no norm (the JSON on
+    stdout has it as `gsn.reason`); nothing when it has one."""
+    if d.get('step_time') is None:
+        print('cpgwalk: --gsn: %s' % gsn_line(d), file=sys.stderr, flush=True)
+
+
+def gsn_line(d) -> str:
+    """'none: why' for a `gsn` object without a norm."""
+    return 'none: %s' % d.get('reason', 'the gait is not stable')
 
 
 def add_limit(d, lim) -> None:
@@ -131,7 +159,7 @@ def print_limit(d) -> None:
 def print_gsn(d) -> None:
     """The text form of a `gsn` object."""
     if d.get('step_time') is None:
-        print('Gait Sensitivity Norm: none (%s)' % d.get('reason', 'the gait is not stable'))
+        print('Gait Sensitivity Norm: %s' % gsn_line(d), flush=True)
         return
     print('Gait Sensitivity Norm (per metre of floor-height difference per footfall): '
           'step time %.4g s/m, stride length %.4g m/m, speed %.4g (m/s)/m'
