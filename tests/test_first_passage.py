@@ -133,3 +133,50 @@ def test_rank_correlation():
     assert rank_correlation([1, 2, 3], [0.1, 5, 9]) == pytest.approx(1.0)
     assert rank_correlation([1, 2, 3], [3, 2, 1]) == pytest.approx(-1.0)
     assert rank_correlation([1.0], [2.0]) != rank_correlation([1.0], [2.0])   # nan
+
+
+def test_the_robustness_figure_shows_every_metric_its_interval_and_its_settings(
+        tmp_path, monkeypatch):
+    """The panels of the three figures: the seven metrics with units, the steps to fall
+    with its interval (its lower end where no walk fell), coincident passive and CPG
+    values both visible (open passive markers), and the settings in the title."""
+    import types
+    from walker_sim.paper import robustness as rb
+    from walker_sim.plots import pyplot
+    base = {c: None for c in rb.CSV_COLUMNS}
+    rows = [dict(base, gait='passive', K_h_Nm_per_rad=10.0, gsn_step_time_s_per_m=16.5,
+                 push_backward_N=4.625, mfpt_steps=29.0, mfpt_lower=14.0, mfpt_upper=73.0,
+                 recovery_strides=17),
+            dict(base, gait='cpg', K_h_Nm_per_rad=10.0, gsn_step_time_s_per_m=16.4,
+                 push_backward_N=4.625, mfpt_lower=60.0, recovery_strides=13)]
+    assert rb._points(rows, 'K_h_Nm_per_rad', 'mfpt_steps', 1.0, 'cpg', 'gait') == [
+        (10.0, None, 60.0, None)]
+    assert rb._points(rows, 'K_h_Nm_per_rad', 'mfpt_steps', 1.0, 'passive', 'gait') == [
+        (10.0, 29.0, 14.0, 73.0)]
+    assert [c for c, _, _ in rb.PANELS] == [
+        'gsn_step_time_s_per_m', 'step_down_m', 'step_up_m', 'push_forward_N',
+        'push_backward_N', 'mfpt_steps', 'recovery_strides']
+    assert all('[' in label for c, label, _ in rb.PANELS if c != 'mfpt_steps')
+    assert rb.STYLE['passive'][4] == 'none' and rb.STYLE['cpg'][4] != 'none'
+    note = rb.settings_note(types.SimpleNamespace(quick=True))
+    for words in ('stride 2', '0.1 s at phase 0.5', '10 strides after', '8 walks',
+                  '= 2 mm', '60 steps', '95 % interval', 'within 1 %', '-1 mm'):
+        assert words in note, words
+    saved = {}
+    plt = pyplot()
+    monkeypatch.setattr(plt.Figure, 'savefig', lambda fig, path, **kw: saved.update(
+        fig=fig, path=path))
+    monkeypatch.setattr(plt, 'close', lambda fig: None)
+    rb.plot_panels(rows, 'K_h_Nm_per_rad', 'K_h', rb.STYLE, 'title\n' + note,
+                   str(tmp_path / 'f.png'))
+    axes = saved['fig'].axes
+    assert [a.get_ylabel() for a in axes] == [label for _, label, _ in rb.PANELS]
+    assert saved['fig']._suptitle.get_text() == 'title'
+    assert 'Steps and pushes' in axes[0].get_title(loc='left')
+    assert [t.get_text() for t in axes[0].get_legend().get_texts()] == [
+        'passive walking', 'CPG walking, speed-matched']
+    push = axes[4].get_lines()
+    assert [ln.get_markerfacecolor() for ln in push] == ['none', 'k']
+    # the CPG steps to fall: a triangle at the lower end, no square
+    tri = [ln for ln in axes[5].get_lines() if ln.get_marker() == '^']
+    assert len(tri) == 1 and list(tri[0].get_ydata()) == [60.0]

@@ -15,6 +15,7 @@ Figure ``robust_kh``; claims ``<metric>_passive``, ``<metric>_cpg`` at K_h = 10 
 paper's row ``more_robust_cpg``.
 """
 
+import textwrap
 from typing import Dict, List
 
 from walker_sim.loop import first_passage as fpt
@@ -188,33 +189,93 @@ def _kh_rows(ctx):
     return [csv_row(tag[0], row) for tag, row in sorted(rows.items())]
 
 
-PANELS = (('gsn_step_time_s_per_m', 'GSN step time [s/m]', 1.0),
-          ('step_down_m', 'step down [mm]', 1e3), ('step_up_m', 'step up [mm]', 1e3),
-          ('push_forward_N', 'push forward [N]', 1.0),
-          ('push_backward_N', 'push backward [N]', 1.0),
-          ('mfpt_steps', 'mean steps to fall', 1.0))
-STYLE = {'passive': ('0.55', ':', 'o', 'passive walking'),
-         'cpg': ('k', '-', 's', 'CPG walking, speed-matched')}
+#: the metric panels: (column, label, scale to the label's unit)
+PANELS = (('gsn_step_time_s_per_m', 'GSN of the step time [s/m]', 1.0),
+          ('step_down_m', 'largest step down [mm]', 1e3),
+          ('step_up_m', 'largest step up [mm]', 1e3),
+          ('push_forward_N', 'largest push forward [N]', 1.0),
+          ('push_backward_N', 'largest push backward [N]', 1.0),
+          ('mfpt_steps', 'mean steps to fall', 1.0),
+          ('recovery_strides', 'recovery [strides]', 1.0))
+#: per group: (colour, line style, marker, legend, marker face); the passive markers are
+#: open and larger, so that a CPG point on the same value shows inside them
+STYLE = {'passive': ('0.45', ':', 'o', 'passive walking', 'none'),
+         'cpg': ('k', '-', 's', 'CPG walking, speed-matched', 'k')}
+
+
+def settings_note(ctx) -> str:
+    """What the metrics were measured with (the figure's second title line; plot_panels
+    wraps it)."""
+    s, d = settings(ctx), rp.PLACEMENT
+    return ('Steps and pushes at stride %d (pushes of %g s at phase %g); survived: no fall '
+            'or stall in %d strides after. Steps to fall: %d walks on rough ground of '
+            '$\\sigma$ = %g mm, each to a fall or %d steps (bars: the 95 %% interval; '
+            '$\\triangle$: no walk fell, the interval\'s lower end). Recovery: strides '
+            'until T and S are within %g %% after a step of %g mm. GSN: lower is less '
+            'sensitive; the rest: higher is more robust.'
+            % (d.step_at_stride, d.push_duration, d.push_phase, s['strides_after'],
+               s['walks'], 1e3 * s['sigma'], s['cap'], 100 * fpt.RECOVERY_TOL,
+               1e3 * s['recovery_step']))
+
+
+def _draw(ax, pts, style, col, label):
+    """One group's line on one panel: pts (x, y, lower, upper) sorted by x; the steps to
+    fall with their interval as bars, a triangle at the lower end where no walk fell."""
+    color, ls, marker, name, face = style
+    xs = [p[0] for p in pts]
+    ys = [p[1] if p[1] is not None else p[2] for p in pts]
+    ax.plot(xs, ys, color=color, ls=ls, marker=marker, ms=7 if face == 'none' else 4,
+            mfc=face, label=name,
+            markevery=[i for i, p in enumerate(pts) if p[1] is not None])
+    if col != 'mfpt_steps':
+        return
+    for x, y, lo, hi in pts:
+        if y is None:
+            ax.plot([x], [lo], marker='^', color=color, mfc='none', ms=8)
+        elif lo is not None:        # the open-marker group's bars wide and pale, behind
+            wide = face == 'none'
+            ax.errorbar([x], [y], yerr=[[y - lo], [(hi if hi is not None else y) - y]],
+                        color=color, capsize=0 if wide else 3, elinewidth=5 if wide else 1,
+                        alpha=0.35 if wide else 1.0, zorder=1 if wide else 3, fmt='none')
+
+
+def _points(rows, xkey, col, scale, group, group_key):
+    """(x, y, lower, upper) of one group's rows with a value (the steps to fall: also its
+    interval, and the lower end alone where no walk fell), sorted by x."""
+    out = []
+    for r in rows:
+        if r[group_key] != group or r[xkey] is None:
+            continue
+        if col == 'mfpt_steps' and r[col] is None and r.get('mfpt_lower') is not None:
+            out.append((r[xkey], None, r['mfpt_lower'], None))
+        elif r[col] is not None:
+            lo, hi = (r.get('mfpt_lower'), r.get('mfpt_upper')) if col == 'mfpt_steps' \
+                else (None, None)
+            out.append((r[xkey], r[col] * scale, lo, hi))
+    return sorted(out, key=lambda p: p[0])
 
 
 def plot_panels(rows: List[dict], xkey: str, xlabel: str, groups: Dict[str, tuple],
                 title: str, path: str, group_key: str = 'gait',
                 panels: tuple = PANELS) -> None:
     """One panel per metric (``panels``: (column, label, scale)) against ``xkey``, one
-    line per group (paper style: black and grey lines, markers on the computed points)."""
+    line per group (``groups``: as STYLE; paper style: black and grey lines, markers on
+    the computed points). ``title`` may hold a second line (the settings)."""
     plt = pyplot()
-    fig, axes = plt.subplots(len(panels), 1, figsize=(6.5, 11 * len(panels) / 6),
+    fig, axes = plt.subplots(len(panels), 1, figsize=(6.5, 1.75 * len(panels) + 1.0),
                              sharex=True, constrained_layout=True)
     for ax, (col, label, scale) in zip(axes, panels):
-        for g, (color, ls, marker, name) in groups.items():
-            pts = sorted((r[xkey], r[col] * scale) for r in rows
-                         if r[group_key] == g and r[col] is not None and r[xkey] is not None)
+        for g, style in groups.items():
+            pts = _points(rows, xkey, col, scale, g, group_key)
             if pts:
-                ax.plot(*zip(*pts), color=color, ls=ls, marker=marker, ms=4, label=name)
+                _draw(ax, pts, style, col, label)
         ax.set_ylabel(label, fontsize=8)
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=7)
-    axes[0].set_title(title, fontsize=9)
+    head, _, rest = title.partition('\n')
+    fig.suptitle(head, fontsize=9)
+    if rest:
+        axes[0].set_title(textwrap.fill(rest, 128), fontsize=6.5, loc='left')
     axes[-1].set_xlabel(xlabel)
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -222,7 +283,8 @@ def plot_panels(rows: List[dict], xkey: str, xlabel: str, groups: Dict[str, tupl
 
 def _kh_plot(ctx, path):
     plot_panels(_kh_rows(ctx), 'K_h_Nm_per_rad', r'hip stiffness $K_h$ [N m/rad]', STYLE,
-                'Robustness: passive walking against speed-matched CPG walking', path)
+                'Robustness: passive walking against speed-matched CPG walking\n'
+                + settings_note(ctx), path)
 
 
 FIGURES = (

@@ -160,9 +160,9 @@ PRODUCTS = (
 # -- figures -----------------------------------------------------------------------------
 
 EM_PANEL = (('E_m_J_per_kg_m', r'$E_m$ [J/(kg m)]', 1.0),)
-DELAY_STYLE = {'zero': ('k', ':', 'o', 'g_d = 0'),
-               'default': ('0.55', '-', 's', 'g_d = 0.08 g_p'),
-               'delay': ('k', '--', '^', r'g_d = 0.08 g_p $\tau_c$ / 50 ms')}
+DELAY_STYLE = {'zero': ('k', ':', 'o', '$g_d$ = 0', 'k'),
+               'default': ('0.55', '-', 's', '$g_d$ = 0.08 $g_p$', '0.55'),
+               'delay': ('k', '--', '^', r'$g_d$ = 0.08 $g_p$ $\tau_c$ / 50 ms', 'k')}
 DELAY_COLUMNS = ('case',) + rb.CSV_COLUMNS
 
 
@@ -172,11 +172,12 @@ def _speed_rows(ctx):
 
 
 def _speed_plot(ctx, path):
-    rb.plot_panels(_speed_rows(ctx), 'S_m', 'stride length S [m] (u0 from %g to %g)'
+    rb.plot_panels(_speed_rows(ctx), 'S_m', 'stride length S [m] ($u_0$ from %g to %g)'
                    % (SPEED_GRID[False][2][0], SPEED_GRID[False][2][-1]),
-                   {'cpg': ('k', '-', 's', 'CPG walking, K_h = 5, g_p = 20')},
-                   'Robustness and energy along the speed control by u0 (Sect. 3.3)', path,
-                   panels=rb.PANELS + EM_PANEL)
+                   {'cpg': ('k', '-', 's', 'CPG walking, $K_h$ = %g N m/rad, $g_p$ = %g'
+                            % (SPEED_KH, SPEED_GP), 'k')},
+                   'Robustness and energy along the speed control by $u_0$ (Sect. 3.3)\n'
+                   + rb.settings_note(ctx), path, panels=rb.PANELS + EM_PANEL)
 
 
 def _delay_rows(ctx):
@@ -186,8 +187,9 @@ def _delay_rows(ctx):
 
 def _delay_plot(ctx, path):
     rb.plot_panels(_delay_rows(ctx), 'tau_c_s', r'delay $\tau_c$ [s]', DELAY_STYLE,
-                   'Robustness against the delay (Fig. 9\'s rules of g_d), K_h = 10, '
-                   'g_p = 19', path, group_key='case', panels=rb.PANELS + EM_PANEL)
+                   'Robustness against the delay (Fig. 9\'s rules of $g_d$), $K_h$ = 10 '
+                   'N m/rad, $g_p$ = 19\n' + rb.settings_note(ctx), path, group_key='case',
+                   panels=rb.PANELS + EM_PANEL)
 
 
 FIGURES = (
