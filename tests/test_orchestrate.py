@@ -97,7 +97,8 @@ def test_bad_duration_and_connect_timeout_are_refused():
 
 def test_the_plan_translates_the_arguments(tmp_path):
     plan = build_plan(
-        run_args('--duration', '7', '--mode', 'realtime', '--set', 'walker_sim.duration=9',
+        run_args('--duration', '7', '--mode', 'realtime', '--rt-priority', '0',
+                 '--set', 'walker_sim.duration=9',
                  '--set', 'cpg_left.u0=2.0', '--record', str(tmp_path / 'bag'),
                  '--log-dir', str(tmp_path / 'logs'), '--json'),
         environ={'ROS_DOMAIN_ID': ' 42 ', 'PATH': '/bin'}, find_domain=no_probe)

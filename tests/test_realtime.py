@@ -247,6 +247,66 @@ def test_realtime_options_go_to_the_loop_nodes_before_the_users_set():
     assert 'rt_priority:=40' not in plan.sets['monitor'] and plan.respawn
 
 
+def _plan(*argv):
+    from walker_sim.cli.run import plan as orc
+    from walker_sim.cli.main import build_parser
+    return orc.build_plan(build_parser().parse_args(['run'] + list(argv)), environ={},
+                          find_domain=lambda: 150)
+
+
+@pytest.mark.parametrize('argv, want', [
+    (['--mode', 'realtime'], ['-p', 'rt_priority:=50', '-p', 'lock_memory:=true']),
+    (['--mode', 'realtime', '--rt-priority', '30'],
+     ['-p', 'rt_priority:=30', '-p', 'lock_memory:=true']),
+    (['--mode', 'realtime', '--no-lock-memory'], ['-p', 'rt_priority:=50']),
+    (['--mode', 'realtime', '--rt-priority', '0'], []),         # opts out of both
+    (['--mode', 'realtime', '--rt-priority', '0', '--lock-memory'],
+     ['-p', 'lock_memory:=true']),
+    ([], []), (['--lock-memory'], ['-p', 'lock_memory:=true'])])   # lockstep: as before
+def test_realtime_mode_asks_for_sched_fifo_50_and_locked_memory_by_default(argv, want):
+    plan = _plan(*argv)
+    for n in deploy.LOOP_NODES:
+        assert [a for a in plan.sets.get(n, []) if 'rt_priority' in a or 'lock_memory' in a
+                ] == want[1::2], (argv, n)
+    assert not any('rt_priority' in a for a in plan.sets.get('monitor', []))
+    assert plan.rt_priority == (0 if not want or 'rt_priority' not in want[1] else
+                                int(want[1].split('=')[1]))
+
+
+def test_the_priority_a_process_runs_at_is_read_from_the_kernel():
+    assert deploy.sched_priority(os.getpid()) == os.sched_getparam(0).sched_priority == 0
+    child = subprocess.Popen(['sleep', '30'])
+    try:
+        try:
+            os.sched_setscheduler(child.pid, os.SCHED_FIFO, os.sched_param(3))
+        except PermissionError:
+            pytest.skip('SCHED_FIFO needs root or CAP_SYS_NICE here')
+        assert deploy.sched_priority(child.pid) == 3
+    finally:
+        child.kill()
+        child.wait()
+    assert deploy.sched_priority(child.pid) is None          # gone: not known
+
+
+def test_the_summary_says_at_which_priority_each_loop_node_ran():
+    from types import SimpleNamespace
+    from walker_sim.cli.run import report
+    plan = _plan('--mode', 'realtime')
+    refusal = ('refused: SCHED_FIFO priority 50 refused by the host (EPERM: Operation not '
+               'permitted); normal scheduling')
+    watcher = SimpleNamespace(events=[(0.0, 'cpg_right', {'event': 'realtime_refused',
+                                                          'rt_priority': refusal})])
+    outcome = SimpleNamespace(rt_priority={'walker_sim': 50, 'cpg_left': 50,
+                                           'cpg_right': 0})
+    got = report.priority_report(plan, outcome, watcher)
+    assert got['rt_priority'] == outcome.rt_priority and got['rt_priority_asked'] == 50
+    assert got['rt_priority_refused'] == {'cpg_right': refusal.split(': ', 1)[1]}
+    line = report.priority_line(got)
+    assert line.startswith('scheduling (asked: SCHED_FIFO 50): walker_sim SCHED_FIFO 50')
+    assert 'cpg_right normal scheduling (refused: SCHED_FIFO priority 50 refused by the ' \
+           'host (EPERM' in line
+
+
 def test_a_realtime_priority_in_lockstep_is_refused(capsys):
     code, out, err = cli(capsys, 'run', '--rt-priority', '50', '--duration', '1')
     assert code == exit_codes.BAD_ARGUMENTS and 'with --mode lockstep is not allowed' in err

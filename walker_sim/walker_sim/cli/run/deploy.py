@@ -5,9 +5,14 @@ The options (README: "Deploying", "Realtime" and "Security"):
 * ``--rt-priority N``, ``--lock-memory``, ``--cpu-affinity LIST``: the realtime settings
   (``cpgwalk_common.realtime_options``) of the three nodes of the loop (walker_sim,
   cpg_left, cpg_right), passed as ``-p`` before the user's ``--set`` (so a ``--set`` wins);
-  the monitor and the recorder are not in the loop and keep their defaults. SCHED_FIFO is
-  refused in lockstep mode: a lockstep graph computes as fast as it can, and at a realtime
-  priority it would take every core from the rest of the machine.
+  the monitor and the recorder are not in the loop and keep their defaults. In realtime
+  mode the loop nodes ask for SCHED_FIFO at :data:`DEFAULT_RT_PRIORITY` and locked memory
+  by default, as ros2_control's controller manager does (``--rt-priority 0`` opts out of
+  both; ``--no-lock-memory`` of the lock alone). SCHED_FIFO is refused in lockstep mode: a
+  lockstep graph computes as fast as it can, and at a realtime priority it would take
+  every core from the rest of the machine; lockstep's defaults stay normal scheduling.
+  What each loop node got is read back from the kernel (:func:`sched_priority`) for the
+  run's summary and ``--json`` (``rt_priority``).
 * ``--respawn``: a CPG node that dies while the walker runs is started again with the same
   command line, as ``ros2 launch``'s ``respawn=True`` does (at most :data:`MAX_RESPAWNS`
   times per node; a node that refused its parameters is not restarted). The new process
@@ -24,6 +29,7 @@ The options (README: "Deploying", "Realtime" and "Security"):
   the PyPI wheels has no security plugins, so there it is refused (exit 2).
 """
 
+import argparse
 import dataclasses
 import os
 import signal
@@ -35,6 +41,9 @@ from cpgwalk_common.realtime_options import parse_cpu_list
 from cpgwalk_common import exit_codes
 
 LOOP_NODES = ('walker_sim', 'cpg_left', 'cpg_right')
+#: the SCHED_FIFO priority of the loop nodes in realtime mode unless --rt-priority says
+#: otherwise: ros2_control's controller manager asks for the same by default
+DEFAULT_RT_PRIORITY = 50
 RESPAWNABLE = ('cpg_left', 'cpg_right')
 MAX_RESPAWNS = 5            # per node and run
 SYSTEM_ROS = '/opt/ros/jazzy'
@@ -48,12 +57,16 @@ NO_SECURITY = ('--secure needs DDS Security, which this installation does not ha
 
 def add_arguments(p) -> None:
     """The deployment options of `cpgwalk run`."""
-    p.add_argument('--rt-priority', type=_priority, default=0, metavar='N',
+    p.add_argument('--rt-priority', type=_priority, default=None, metavar='N',
                    help='SCHED_FIFO priority 1-99 of walker_sim and the CPGs (their loop '
-                        'and middleware threads); 0: normal scheduling (default). '
-                        'Realtime mode only')
-    p.add_argument('--lock-memory', action='store_true',
-                   help='lock the memory of walker_sim and the CPGs (mlockall)')
+                        'and middleware threads); 0: normal scheduling. Default: %d in '
+                        '--mode realtime, normal scheduling in lockstep (which refuses a '
+                        'priority above 0). A host that refuses it is warned about and '
+                        'the run goes on at normal priority; the summary says what each '
+                        'node got' % DEFAULT_RT_PRIORITY)
+    p.add_argument('--lock-memory', action=argparse.BooleanOptionalAction, default=None,
+                   help='lock the memory of walker_sim and the CPGs (mlockall); default: '
+                        'on in --mode realtime with a priority above 0, else off')
     p.add_argument('--cpu-affinity', type=_cpus, default='', metavar='LIST',
                    help='CPUs for walker_sim and the CPGs, as taskset lists them ("1", '
                         '"0,1"); default: all')
@@ -66,7 +79,6 @@ def add_arguments(p) -> None:
 
 
 def _priority(text):
-    import argparse
     try:
         n = int(text)
     except ValueError:
@@ -80,7 +92,6 @@ def _priority(text):
 def _cpus(text):
     """--cpu-affinity: a CPU list (as taskset writes it) of CPUs this process may run on:
     the nodes would only warn that the host refused the others, and run anywhere."""
-    import argparse
     try:
         cpus = parse_cpu_list(text)
     except ValueError as e:
@@ -98,10 +109,27 @@ def _cpus(text):
     return text.strip()
 
 
+def rt_priority(args) -> int:
+    """The SCHED_FIFO priority the loop nodes are asked for: ``--rt-priority``, else
+    :data:`DEFAULT_RT_PRIORITY` in realtime mode and 0 (normal scheduling) in lockstep."""
+    prio = getattr(args, 'rt_priority', None)
+    if prio is None:
+        return DEFAULT_RT_PRIORITY if args.mode == 'realtime' else 0
+    return prio
+
+
+def lock_memory(args) -> bool:
+    """``--lock-memory``/``--no-lock-memory``, else on with a realtime priority."""
+    lock = getattr(args, 'lock_memory', None)
+    if lock is None:
+        return args.mode == 'realtime' and rt_priority(args) > 0
+    return bool(lock)
+
+
 def realtime_sets(args) -> Dict[str, List[str]]:
     """The ``-p`` arguments the realtime options give each loop node; ValueError if the
     combination is not allowed."""
-    prio = getattr(args, 'rt_priority', 0) or 0
+    prio = rt_priority(args)
     if prio > 0 and args.mode != 'realtime':
         raise ValueError('--rt-priority %d with --mode %s is not allowed: a lockstep graph '
                          'computes as fast as it can and at a realtime priority would take '
@@ -110,12 +138,23 @@ def realtime_sets(args) -> Dict[str, List[str]]:
     ours = []
     if prio > 0:
         ours += ['-p', 'rt_priority:=%d' % prio]
-    if getattr(args, 'lock_memory', False):
+    if lock_memory(args):
         ours += ['-p', 'lock_memory:=true']
     cpus = getattr(args, 'cpu_affinity', '') or ''
     if cpus:
         ours += ['-p', 'cpu_affinity:=%s' % cpus]
     return {n: list(ours) for n in LOOP_NODES} if ours else {}
+
+
+def sched_priority(pid: int) -> Optional[int]:
+    """The SCHED_FIFO/SCHED_RR priority process ``pid``'s main thread (a node's loop
+    thread) runs at, 0 for normal scheduling; None when it cannot be read (gone)."""
+    try:
+        policy = os.sched_getscheduler(pid)
+        prio = os.sched_getparam(pid).sched_priority
+    except OSError:
+        return None
+    return prio if policy in (os.SCHED_FIFO, os.SCHED_RR) else 0
 
 
 def secure_env(args, environ, have_system_ros=None) -> Dict[str, str]:

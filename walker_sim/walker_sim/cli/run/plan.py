@@ -59,6 +59,7 @@ class Plan:
     respawn: bool = False          # --respawn: a dead CPG is restarted (run.deploy)
     lifecycle: bool = False        # --lifecycle: we drive the transitions (lifecycle_manager)
     warmup: Optional[float] = None  # walker_sim's warm start [s sim] as it will start
+    rt_priority: int = 0           # the SCHED_FIFO priority the loop nodes ask for (deploy)
 
     @property
     def managed(self) -> bool:
@@ -284,4 +285,5 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
     return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
                 timeout, bool(args.json), foxglove, bool(getattr(args, 'composed', False)),
                 bool(getattr(args, 'respawn', False)),
-                bool(getattr(args, 'lifecycle', False)), float(warmup))
+                bool(getattr(args, 'lifecycle', False)), float(warmup),
+                deploy.rt_priority(args))

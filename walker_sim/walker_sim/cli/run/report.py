@@ -154,6 +154,42 @@ def cpu_report(outcome, children) -> dict:
     return out
 
 
+def priority_report(plan: Plan, outcome, watcher) -> dict:
+    """``rt_priority``: the SCHED_FIFO priority each loop node ran at (0: normal
+    scheduling, None: not known, the node had ended), ``rt_priority_asked``, and for a node
+    that got less than asked the host's reason from its own report
+    (``rt_priority_refused``)."""
+    asked = plan.rt_priority
+    got = dict(getattr(outcome, 'rt_priority', {}) or {})
+    refused = {}
+    for _, node, kv in getattr(watcher, 'events', []):
+        if kv.get('event') == 'realtime_refused' and kv.get('rt_priority', '').startswith(
+                'refused'):
+            refused[node] = kv['rt_priority'].split(': ', 1)[-1]
+    out = {'rt_priority': got, 'rt_priority_asked': asked}
+    if refused:
+        out['rt_priority_refused'] = refused
+    return out
+
+
+def priority_line(result: dict) -> Optional[str]:
+    """The summary's line on the loop's scheduling (realtime mode)."""
+    got = result.get('rt_priority') or {}
+    if not got:
+        return None
+    asked = result.get('rt_priority_asked', 0)
+    refused = result.get('rt_priority_refused', {})
+    parts = []
+    for node, prio in got.items():
+        text = '%s %s' % (node, 'unknown' if prio is None else
+                          ('SCHED_FIFO %d' % prio if prio else 'normal scheduling'))
+        if node in refused:
+            text += ' (refused: %s)' % refused[node]
+        parts.append(text)
+    return 'scheduling (asked: %s): %s' % (
+        'SCHED_FIFO %d' % asked if asked else 'normal', ', '.join(parts))
+
+
 def build_result(plan: Plan, outcome, watcher, children=(),
                  recorder: Optional[dict] = None) -> dict:
     """The ``--json`` object of a run.
@@ -180,6 +216,7 @@ def build_result(plan: Plan, outcome, watcher, children=(),
         result['recording'] = recording_report(recorder or {}, plan.record, sim_report,
                                                outcome.lifecycle, len(strides))
     result.update(cpu_report(outcome, list(children)))
+    result.update(priority_report(plan, outcome, watcher))
     if plan.respawn:
         result['outages'] = outcome.outages
     if plan.lifecycle:
@@ -198,6 +235,8 @@ def summary_lines(result: dict, outcome, record: Optional[str] = None) -> List[s
     strides = result['strides']
     if strides:
         lines += _stride_summary(strides, result.get('mode', 'lockstep'))
+    if result.get('mode') == 'realtime' and priority_line(result):
+        lines.append(priority_line(result))
     for o in result.get('outages', []):
         lines.append(deploy.Outage(o['node'], o['died_s'], o['returncode'], o['respawned_s'],
                                    o['back_s'], o['resync_period']).line())

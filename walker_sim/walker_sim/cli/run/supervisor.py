@@ -34,6 +34,7 @@ class Outcome:
     failed: Optional[str] = None            # the node that died, if one did
     outages: List[dict] = dataclasses.field(default_factory=list)   # --respawn
     lifecycle: List[dict] = dataclasses.field(default_factory=list)  # --lifecycle: steps
+    rt_priority: Dict[str, Optional[int]] = dataclasses.field(default_factory=dict)
 
 
 class NodeDied(Exception):
@@ -244,6 +245,7 @@ class Supervisor:
                 # CPU shares are measured from the first stride on
                 out.cpu_mark = {c.name: c.cpu for c in self.graph.children}
                 out.cpu_mark_time = now
+                self.sample_priorities()
             if self.signals:
                 raise Interrupted()
             if self.respawner is not None:
@@ -256,7 +258,17 @@ class Supervisor:
                     continue
                 raise NodeDied(dead)
             out.cpu_end_time = now       # the CPU shares count until walker_sim ended
+            if not out.rt_priority:      # it ended before the first stride
+                self.sample_priorities()
             return self.walker_ended(dead)
+
+    def sample_priorities(self) -> None:
+        """What SCHED_FIFO priority each loop node's loop thread runs at (read from the
+        kernel once they all spin: at the first stride)."""
+        for name in deploy.LOOP_NODES:
+            c = self.graph.get(name) or self.graph.get(COMPOSED)
+            self.outcome.rt_priority[name] = (None if c is None or c.proc.poll() is not None
+                                              else deploy.sched_priority(c.proc.pid))
 
     def walker_ended(self, child: Child) -> Tuple[bool, str]:
         """walker_sim exited: finished (exit 0), or fell or stalled (NO_GAIT, or the old
