@@ -115,6 +115,8 @@ def _graph(priority, duration, warmup, timing_file, on_started=None):
     extra = ['--set', 'walker_sim.timing_file=%s' % timing_file]
     if priority > 0:
         extra += ['--rt-priority', str(priority), '--lock-memory']
+    else:           # the baseline: normal scheduling (realtime mode's default is SCHED_FIFO)
+        extra += ['--rt-priority', '0']
     return graph_run('realtime', duration, warmup, extra, on_started=on_started,
                      log_base=os.path.splitext(timing_file)[0], accept=None, timeout=None)
 
