@@ -6,6 +6,14 @@ entry) that names no declared parameter: a misspelled ``uo:`` runs with the defa
 These helpers read the overrides from the ``--ros-args`` part of the command line, so that
 a node can say at start-up which of them it does not declare, with the nearest names; and
 turn a YAML syntax error in a parameter file into one line with the file, line and column.
+
+The file is read as rcl's own YAML parser (rcl_yaml_param_parser) reads it in one respect
+that matters for bytes of unknown origin: anchors and aliases are refused (rcl: "Will not
+support aliasing"), so a 25-line file cannot expand into millions of parameters (a file of
+doubling aliases took a minute and 4 million entries to walk before), and nesting is
+limited to :data:`MAX_DEPTH` levels (deeper, PyYAML's composer would exhaust Python's
+recursion limit: a crash, not an error). Both are a :class:`ParamFileError` naming the
+line.
 """
 
 import difflib
@@ -15,8 +23,40 @@ from typing import Dict, Iterable, List, Tuple
 import yaml
 
 
+#: the deepest nesting of mappings and lists a parameter file may have (rcl's own files
+#: nest a few levels: node, ros__parameters, a dotted name's parts)
+MAX_DEPTH = 64
+
+
 class ParamFileError(ValueError):
     """A parameter file that cannot be read or parsed (the message names file:line:col)."""
+
+
+class _Refused(yaml.YAMLError):
+    """What :class:`_Loader` refuses (an alias, too deep a nesting), with its place."""
+
+    def __init__(self, problem, mark):
+        super().__init__(problem)
+        self.problem, self.problem_mark = problem, mark
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader without aliases and with a bounded depth (module docstring)."""
+
+    _depth = 0
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            raise _Refused('an alias (*%s): anchors and aliases are not supported, as in '
+                           'rcl' % self.peek_event().anchor, self.peek_event().start_mark)
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise _Refused('nested more than %d levels deep' % MAX_DEPTH,
+                               self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
 
 
 def ros_args(argv: Iterable[str]) -> List[str]:
@@ -45,7 +85,7 @@ def load_params_file(path: str) -> dict:
                              'node_name: ros__parameters: ...' % path)
     try:
         with open(path, encoding='utf-8') as fh:
-            data = yaml.safe_load(fh)
+            data = yaml.load(fh, Loader=_Loader)
     except OSError as e:
         raise ParamFileError('parameter file %s cannot be read: %s' % (path, e.strerror))
     except UnicodeDecodeError as e:
@@ -58,6 +98,11 @@ def load_params_file(path: str) -> dict:
                              'ros__parameters: ...' % (path, e.position, e.character
                                                        if isinstance(e.character, int)
                                                        else ord(e.character)))
+    except _Refused as e:
+        raise ParamFileError('parameter file %s: line %d, column %d: %s; allowed: a YAML file '
+                             'of node_name: ros__parameters: ...' % (
+                                 path, e.problem_mark.line + 1, e.problem_mark.column + 1,
+                                 e.problem))
     except yaml.YAMLError as e:
         mark = getattr(e, 'problem_mark', None)
         where = ('line %d, column %d' % (mark.line + 1, mark.column + 1)) if mark else '?'

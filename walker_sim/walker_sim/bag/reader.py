@@ -156,7 +156,7 @@ class BagReader:
             files = info['relative_file_paths']
             if not isinstance(files, list) or not files:
                 raise TypeError('relative_file_paths is not a list of files')
-        except (yaml.YAMLError, KeyError, TypeError) as e:
+        except (yaml.YAMLError, KeyError, TypeError, RecursionError) as e:
             raise BagError('%s is not a rosbag2 metadata file: %s: %s'
                            % (meta, type(e).__name__, e))
         if info.get('storage_identifier') != 'mcap':
