@@ -263,3 +263,207 @@ def _check_cdr(data):
 def test_cdr_decoders_read_any_valid_message_exactly(js, cmd, e):
     assert _same(cdr.decode_joint_state(bytes(RefCdr(e).joint_state(js).out)), js)
     assert _same(cdr.decode_hip_effort_command(bytes(RefCdr(e).command(cmd).out)), cmd)
+
+
+# -- the params-file reader ---------------------------------------------------------------
+
+#: text a YAML writer keeps as it is (PyYAML writes NEL and the Unicode line separators
+#: raw, and any YAML reader then reads them as line breaks: the writer's doing)
+TEXT = st.characters(exclude_categories=('Cs', 'Cc', 'Zl', 'Zp'))
+KEYS = st.sampled_from(['u0', 'g_p', 'tau_c', 'slope', 'leg', 'rt_priority', 'a.b', 'x_1',
+                        'name with space', 'null', 'true', '1', '~', 'ünï']) | st.text(
+    TEXT, min_size=1, max_size=8)
+SCALARS = (st.booleans() | st.integers(-2 ** 63, 2 ** 63 - 1)
+           | st.floats(allow_nan=False) | st.text(TEXT, max_size=12))
+VALUES = SCALARS | st.lists(st.integers(-2 ** 63, 2 ** 63 - 1), max_size=4) | st.lists(
+    st.floats(allow_nan=False), max_size=4) | st.lists(st.booleans(), max_size=3) | st.lists(
+    st.text(TEXT, max_size=4), max_size=3)
+PARAMS = st.recursive(st.dictionaries(KEYS, VALUES, min_size=1, max_size=4),
+                      lambda inner: st.dictionaries(KEYS, inner | VALUES, min_size=1,
+                                                    max_size=3), max_leaves=6)
+NODES = st.sampled_from(['walker_sim', 'cpg_left', '/cpg_right', '/**', '/ns/monitor'])
+
+
+@examples(100)
+@given(st.dictionaries(NODES, PARAMS, min_size=1, max_size=3), st.booleans(),
+       st.sampled_from(['\n', '\r\n']))
+def test_a_params_file_reads_back_exactly_what_it_holds(tmp_path_factory, nodes, flow, eol):
+    import yaml
+    from cpgwalk_common.params_file import load_params_file
+    doc = {n: {'ros__parameters': p} for n, p in nodes.items()}
+    path = tmp_path_factory.mktemp('p') / 'p.yaml'
+    path.write_bytes(yaml.safe_dump(doc, default_flow_style=flow, allow_unicode=True)
+                     .replace('\n', eol).encode('utf-8'))
+    assert load_params_file(str(path)) == doc
+
+
+def _params_damage(data: bytes, rnd) -> bytes:
+    b = bytearray(data)
+    for _ in range(rnd.randrange(1, 5)):
+        op = rnd.randrange(4)
+        at = rnd.randrange(len(b) + 1)
+        if op == 0 and b:
+            b[min(at, len(b) - 1)] = rnd.randrange(256)
+        elif op == 1:
+            b[at:at] = rnd.choice([b'[', b'{', b'&a ', b'*a', b'!!python/object ', b':',
+                                   b'- ', b'\t', b'"', b"'", b'\x00', b'\xff', b'%YAML 9\n',
+                                   b'[' * 200, b'? ', b'|\n', b'\xef\xbb\xbf'])
+        elif op == 2:
+            del b[at:at + rnd.randrange(1, 8)]
+        else:
+            b[at:at] = bytes(b[rnd.randrange(len(b) + 1):][:rnd.randrange(1, 30)])
+    return bytes(b)
+
+
+def _config_files():
+    from helpers.paths import ROOT
+    folder = os.path.join(ROOT, 'config')
+    return sorted(os.path.join(folder, f) for f in os.listdir(folder) if f.endswith('.yaml'))
+
+
+@examples(150)
+@given(st.sampled_from(_config_files()), st.integers(0, 2 ** 32 - 1))
+def test_any_damage_to_a_params_file_gives_a_mapping_or_one_clean_line(tmp_path_factory,
+                                                                        config, seed):
+    """The workspace's own files (config/), damaged; a file's structure is not judged
+    here (graph_config does that), only that reading it never crashes or hangs."""
+    from cpgwalk_common.params_file import file_overrides, load_params_file, ParamFileError
+    with open(config, 'rb') as fh:
+        valid = fh.read()
+    rnd = random.Random(seed)
+    folder = tmp_path_factory.mktemp('d')
+    for i in range(VARIANTS):
+        path = folder / ('%d.yaml' % i)
+        path.write_bytes(_params_damage(valid, rnd))
+        try:
+            data = load_params_file(str(path))
+        except ParamFileError as e:
+            assert str(path) in str(e) and '\n' not in str(e)
+        else:
+            assert isinstance(data, dict)
+            for node in ('walker_sim', 'cpg_left'):      # what a node then takes from it
+                assert isinstance(file_overrides(data, node), dict)
+
+
+# -- the bag readers ----------------------------------------------------------------------
+
+BAG_TOPICS = {'/joint_states': 'sensor_msgs/msg/JointState',
+              '/cpg_left/command': 'cpg_msgs/msg/HipEffortCommand'}
+
+
+def _bag_bytes(tmp_path_factory, compression: str):
+    """A small bag of known messages (a few chunks), as the bytes of its .mcap and the
+    messages (topic, log_time, publish_time, data) in file order."""
+    from walker_sim.bag.writer import BagWriter, qos_dict
+    folder = tmp_path_factory.mktemp('bag') / 'b'
+    try:
+        w = BagWriter(str(folder), compression=compression, chunk_size=700)
+        for topic, typ in BAG_TOPICS.items():
+            w.add_topic(topic, typ, [qos_dict()])
+    except FileNotFoundError as e:        # no message definitions on AMENT_PREFIX_PATH
+        pytest.skip(str(e))
+    js = cdr.JointStateEncoder(cdr.WALKER_JOINT_NAMES)
+    cmd = cdr.HipEffortCommandEncoder('left_hip')
+    msgs = []
+    for k in range(60):
+        t = 10 ** 9 + k * 10 ** 6
+        for topic, data in (('/joint_states', js.encode(t, [0.01 * k, -0.02 * k],
+                                                          [k, -k], [0.5, 0.25])),
+                            ('/cpg_left/command', cmd.encode(t + 50 * 10 ** 6, k + 50,
+                                                             0.1 * k, t, k, t + 7, t + 9))):
+            w.write(topic, data, t, t - 3)
+            msgs.append((topic, t, t - 3, data))
+    w.close()
+    with open(w.path, 'rb') as fh:
+        return fh.read(), msgs
+
+
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory):
+    return {c: _bag_bytes(tmp_path_factory, c) for c in ('none', 'zstd')}
+
+
+def _file_damage(data: bytes, rnd) -> bytes:
+    b = bytearray(data)
+    for _ in range(rnd.randrange(1, 4)):
+        op = rnd.randrange(5)
+        at = rnd.randrange(len(b))
+        if op <= 1:
+            b[at] = rnd.randrange(256)
+        elif op == 2:                   # a length or offset field, perhaps
+            b[at:at + 8] = struct.pack('<Q', rnd.choice(
+                [0, 1, 2 ** 31, 2 ** 63, 2 ** 64 - 1, rnd.randrange(2 ** 64),
+                 rnd.randrange(len(b))]))
+        elif op == 3:
+            del b[at:at + rnd.randrange(1, 50)]
+        else:
+            b = b[:at]
+    return bytes(b)
+
+
+def _subsequence(got, want) -> bool:
+    it = iter(want)
+    return all(any(g == w for w in it) for g in got)
+
+
+def _check_bag(path, msgs):
+    """Read a damaged .mcap both ways: BagError, or only messages the bag holds, in
+    order; a shortfall that is not said (damage) must not be silent."""
+    from walker_sim.bag.bulk import BulkReader
+    from walker_sim.bag.reader import BagReader
+    from walker_sim.bag.writer import BagError
+    try:
+        reader = BagReader(path)
+    except BagError as e:
+        assert str(e)
+        return
+    got = list(reader.raw())
+    assert _subsequence(got, msgs), 'a message the bag does not hold'
+    if len(got) < len(msgs):
+        assert reader.damage, 'messages lost without a word'
+    bulk = BulkReader([path])
+    try:
+        tables = bulk.read(list(BAG_TOPICS))
+    except BagError as e:
+        assert str(e)
+        return
+    for topic, table in tables.items():
+        want = [(t, p) for tp, t, p, _ in msgs if tp == topic]
+        rows = list(zip(table.log_time.tolist(), table.publish_time.tolist()))
+        assert _subsequence(rows, want), topic
+        if len(rows) < len(want):
+            assert bulk.damage, 'messages of %s lost without a word' % topic
+        key, value = (('position[0]', lambda d: cdr.decode_joint_state(d).position[0])
+                      if topic == '/joint_states' else
+                      ('effort', lambda d: cdr.decode_hip_effort_command(d).effort))
+        by_time = {(t, p): value(d) for tp, t, p, d in msgs if tp == topic}
+        for row, (v,) in zip(rows, table.rows([key])):
+            assert struct.pack('<d', v) == struct.pack('<d', by_time[row]), (topic, row)
+
+
+@examples(40)
+@given(st.sampled_from(['none', 'zstd']), st.integers(0, 2 ** 32 - 1))
+def test_a_damaged_bag_yields_only_its_own_messages_or_says_why(bags, tmp_path_factory,
+                                                                 compression, seed):
+    data, msgs = bags[compression]
+    rnd = random.Random(seed)
+    folder = tmp_path_factory.mktemp('m')
+    for i in range(VARIANTS):
+        path = str(folder / ('%d.mcap' % i))
+        with open(path, 'wb') as fh:
+            fh.write(_file_damage(data, rnd))
+        _check_bag(path, msgs)
+
+
+def test_the_undamaged_bag_reads_whole(bags, tmp_path):
+    """The check of the damaged ones can fail: the whole bag gives every message."""
+    from walker_sim.bag.bulk import BulkReader
+    from walker_sim.bag.reader import BagReader
+    data, msgs = bags['zstd']
+    path = str(tmp_path / 'whole.mcap')
+    with open(path, 'wb') as fh:
+        fh.write(data)
+    assert list(BagReader(path).raw()) == msgs
+    tables = BulkReader([path]).read(list(BAG_TOPICS))
+    assert {t: len(x) for t, x in tables.items()} == {t: 60 for t in BAG_TOPICS}
+    _check_bag(path, msgs)

@@ -140,7 +140,9 @@ def file_overrides(data: dict, node_name: str) -> Dict[str, object]:
     out = {}
     for key, section in data.items():
         if _matches(str(key), node_name) and isinstance(section, dict):
-            out.update(flatten(section.get('ros__parameters') or {}))
+            params = section.get('ros__parameters')
+            if isinstance(params, dict):        # anything else rcl refuses itself
+                out.update(flatten(params))
     return out
 
 

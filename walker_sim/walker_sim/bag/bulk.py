@@ -115,6 +115,8 @@ class _TopicAcc:
         with their record lengths and log and publish times [ns]."""
         lens = rec_lens - (MESSAGE_HEAD - 9)
         start = offs + MESSAGE_HEAD
+        if len(lens) and (lens.min() < 0 or (start + lens).max() > len(buf)):
+            raise _Damaged('a message record runs past its chunk')
         if self.lost:
             return
         was_fixed = self.fixed
@@ -124,7 +126,7 @@ class _TopicAcc:
                 try:
                     self.layout = cdr.layout_of(self.schema.name, self.schema.data.decode(),
                                                 first)
-                except cdr.CdrError as e:     # NotFixed among them
+                except (cdr.CdrError, UnicodeDecodeError) as e:   # NotFixed among them
                     self.fixed, self.why = False, str(e)
             if self.fixed:
                 L = self.layout.length
@@ -174,7 +176,11 @@ def _decode_each(channel, schema, raw, fields) -> Table:
     from mcap_ros2.decoder import DecoderFactory
     if schema is None:
         raise BagError('%s: no schema to decode its messages with' % channel.topic)
-    dec = DecoderFactory().decoder_for(channel.message_encoding, schema)
+    try:
+        dec = DecoderFactory().decoder_for(channel.message_encoding, schema)
+    except Exception as e:      # the schema's text does not parse (a damaged summary)
+        raise BagError('%s: its schema %s does not parse: %s: %s'
+                       % (channel.topic, schema.name, type(e).__name__, e))
     if dec is None:
         raise BagError('no decoder for %s (message encoding %r, schema %s)'
                        % (channel.topic, channel.message_encoding, schema.encoding))
@@ -209,6 +215,33 @@ def _heads(buf: np.ndarray, offs: np.ndarray):
     log = head[:, 15:23].copy().view('<u8')[:, 0].astype(np.int64)
     pub = head[:, 23:31].copy().view('<u8')[:, 0].astype(np.int64)
     return rec_lens, cids, log, pub
+
+
+def _check_offsets(offs: np.ndarray, size: int) -> None:
+    """_Damaged unless every message offset of an index (uint64 in the file, int64
+    here: a huge one is negative) leaves room for a Message record's head in the chunk."""
+    if len(offs) and (offs.min() < 0 or offs.max() + MESSAGE_HEAD > size):
+        raise _Damaged('a message index points outside its chunk')
+
+
+def _tiled(buf, index, size) -> bool:
+    """Whether the indexed records, end to end, are the whole chunk (no gap that could
+    hold a message the index lost; a chunk with Schema or Channel records has gaps)."""
+    offs = np.sort(np.concatenate([a[:, 1] for a in index.values()]).astype(np.int64))
+    if not len(offs) or offs[0] != 0 or offs.min() < 0 or offs.max() + MESSAGE_HEAD > size:
+        return False
+    ends = offs + 9 + buf[offs[:, None] + np.arange(1, 9)].copy().view('<u8')[:, 0].astype(
+        np.int64)
+    return bool((ends[:-1] == offs[1:]).all() and ends[-1] == size)
+
+
+def _check_index(buf, offs, cids, log, want_cids, want_log) -> None:
+    """_Damaged unless the records a message index points at are Message records of
+    its channel with its log times: a damaged entry that pointed at another message
+    would give that message's values in its place (found by tests/test_fuzz_inputs.py)."""
+    if len(offs) and not ((buf[offs] == OP_MESSAGE).all() and (cids == want_cids).all()
+                          and (log == want_log.astype(np.int64)).all()):
+        raise _Damaged('a message index does not match the records of its chunk')
 
 
 class BulkReader:
@@ -327,6 +360,9 @@ class BulkReader:
             if op == OP_MESSAGE_INDEX and items and items[-1][0] == 'chunk':
                 cid = struct.unpack_from('<H', buf, body)[0]
                 cnt = struct.unpack_from('<I', buf, body + 2)[0] // 16
+                if 6 + 16 * cnt > ln:
+                    damage.append('a message index is longer than its record')
+                    return items
                 items[-1][2][cid] = np.frombuffer(buf, '<u8', 2 * cnt, body + 6) \
                     .reshape(cnt, 2)
             elif op == OP_CHUNK:
@@ -402,8 +438,11 @@ class BulkReader:
         data = pending[2] if len(pending) > 2 else self._decompress(body)
         self.chunks_decompressed += 1
         buf = np.frombuffer(data, np.uint8)
-        if index and self.summary_channels:
-            # every channel is known: only the wanted channels' records are looked at
+        if index and self.summary_channels and all(c in self.channels for c in index) \
+                and _tiled(buf, index, len(data)):
+            # every channel is known and the index accounts for every byte of the chunk:
+            # only the wanted channels' records are looked at (else, below, the gaps are
+            # parsed: a damaged index that lost entries would lose messages silently)
             for cid, arr in index.items():
                 if len(arr) > 1 and not (np.diff(arr[:, 1].astype(np.int64)) > 0).all():
                     arr = arr[np.argsort(arr[:, 1], kind='stable')]
@@ -412,16 +451,19 @@ class BulkReader:
                 if ch is None or ch.topic not in want or not len(arr):
                     continue
                 offs = arr[:, 1].astype(np.int64)
-                if offs[-1] + MESSAGE_HEAD > len(data):
-                    raise _Damaged('a message index points outside its chunk')
-                rec_lens, _, log, pub = _heads(buf, offs)
+                _check_offsets(offs, len(data))
+                rec_lens, cids, log, pub = _heads(buf, offs)
+                _check_index(buf, offs, cids, log, np.full(len(offs), cid), arr[:, 0])
                 self._acc_for(cid, want, fields, acc).add(buf, offs, rec_lens, log, pub)
             return
         if index:
-            offs = np.sort(np.concatenate([a[:, 1] for a in index.values()]).astype(np.int64))
-            if len(offs) and (offs[-1] + MESSAGE_HEAD > len(data) or offs[0] < 0):
-                raise _Damaged('a message index points outside its chunk')
+            pairs = np.concatenate(list(index.values()))           # (log time, offset)
+            owner = np.concatenate([np.full(len(a), c) for c, a in index.items()])
+            order = np.argsort(pairs[:, 1], kind='stable')
+            offs = pairs[order, 1].astype(np.int64)
+            _check_offsets(offs, len(data))
             rec_lens, cids, log, pub = _heads(buf, offs)
+            _check_index(buf, offs, cids, log, owner[order], pairs[order, 0])
             if self._other_records(data, offs, rec_lens):
                 index = {}
         if not index:                  # no index, or one that misses messages

@@ -76,7 +76,9 @@ def summary_of(path: str):
         fh.seek(0)
         try:
             return make_reader(fh).get_summary()
-        except (McapError, OSError, ValueError, struct.error):
+        except (McapError, OSError, ValueError, struct.error, MemoryError):
+            return None
+        except Exception:       # the library's own errors on damaged bytes (a decompressor's)
             return None
 
 
@@ -189,7 +191,7 @@ class BagReader:
     def raw(self, topics: Optional[List[str]] = None
             ) -> Iterator[Tuple[str, int, int, bytes]]:
         """(topic, log_time_ns, publish_time_ns, cdr bytes) in file order."""
-        from mcap.exceptions import EndOfFile, McapError
+        from mcap.exceptions import EndOfFile
         from mcap.records import Channel, Message, Schema
         from mcap.stream_reader import StreamReader
         want = set(topics) if topics else None
@@ -218,7 +220,8 @@ class BagReader:
                             if want is None or ch.topic in want:
                                 self.last_channel = rec.channel_id
                                 yield ch.topic, rec.log_time, rec.publish_time, rec.data
-                except (McapError, struct.error, EOFError, ValueError, KeyError) as e:
+                except Exception as e:      # the mcap library's errors on damaged bytes,
+                    # its decompressors' (ZstdError) and a length it cannot allocate among them
                     if isinstance(e, KeyError):
                         what = 'a message on an unknown channel %s' % e
                     elif isinstance(e, (EOFError, EndOfFile)) or not str(e):
@@ -240,7 +243,11 @@ class BagReader:
             if dec is None:
                 ch = self._channels[cid]
                 sch = self._schemas.get(ch.schema_id)
-                dec = factory.decoder_for(ch.message_encoding, sch) if sch else None
+                try:
+                    dec = factory.decoder_for(ch.message_encoding, sch) if sch else None
+                except Exception as e:      # a schema text that does not parse
+                    raise BagError('%s: its schema does not parse: %s: %s'
+                                   % (topic, type(e).__name__, e))
                 if dec is None:
                     raise BagError('no decoder for %s (message encoding %r, schema %s)'
                                    % (topic, ch.message_encoding,
