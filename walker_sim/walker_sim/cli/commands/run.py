@@ -5,7 +5,7 @@ import json
 import sys
 
 from walker_sim.cli import disturbance_options
-from walker_sim.cli.run import deploy
+from walker_sim.cli.run import deploy, split_hosts
 from walker_sim.arg_types import finite_float
 from walker_sim.cli.validators import port
 from walker_sim.node_options import SimNodeOptions
@@ -53,6 +53,7 @@ def add_parser(sub):
                                       'falls on the same control period as in '
                                       '`cpgwalk closed-loop`')
     deploy.add_arguments(p)         # --rt-priority, --lock-memory, --cpu-affinity, ...
+    split_hosts.add_arguments(p)    # --split-hosts, --link-delay, ...
     p.set_defaults(func=run)
 
 
@@ -79,31 +80,59 @@ def run(args) -> int:
 
 
 def _run_graph(plan, say, out) -> int:
-    """The graph of a checked plan, under the supervisor; the report; the exit code."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from walker_sim.cli.run import report
-    from walker_sim.cli.run.processes import Graph
-    from walker_sim.cli.run.supervisor import Supervisor
-    from walker_sim.cli.run.watcher import Watcher
-    from walker_sim.json_util import json_safe
-    ctx = rclpy.Context()
-    rclpy.init(args=deploy.watcher_args(plan), context=ctx, domain_id=plan.domain)
-    watcher = Watcher(ctx, say=None if plan.as_json else say, mode=plan.mode)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(watcher)
-    graph = Graph(plan)
+    """The graph of a checked plan, under the supervisor (with --split-hosts on its two
+    emulated hosts, removed again whatever happens); the report; the exit code."""
+    link = None
+    if plan.link is not None:
+        from walker_sim.cli.run.link import Link
+        link = Link(plan.link, plan.log_dir, plan.mode, plan.rt_priority)
     try:
-        outcome = Supervisor(plan, watcher, executor, graph, say).run()
+        if link is not None:
+            try:
+                link.open()
+            except (RuntimeError, OSError) as e:
+                print('cpgwalk: error: the split hosts could not be made: %s' % e,
+                      file=sys.stderr)
+                return 4
+            link.enter()            # our own node on the plant's host
+        outcome, watcher, children = _supervise(plan, say, link)
     finally:
-        executor.shutdown()
-        watcher.destroy_node()
-        rclpy.shutdown(context=ctx)
+        stats = link.close() if link is not None else None
+    from walker_sim.cli.run import report
+    from walker_sim.json_util import json_safe
     recorder = report.read_recorder_report(plan.recorder_report) if plan.record else None
-    result = report.build_result(plan, outcome, watcher, graph.children, recorder)
+    result = report.build_result(plan, outcome, watcher, children, recorder)
+    if link is not None:
+        result['link'] = split_hosts.link_report(plan.link, link, stats, watcher.events)
     if plan.as_json:
         print(json.dumps(json_safe(result)))
     else:
         for line in report.summary_lines(result, outcome, plan.record):
             say(line)
+        for line in split_hosts.link_lines(result.get('link')):
+            say(line)
     return outcome.code
+
+
+def _supervise(plan, say, link):
+    """rclpy, the watcher and the graph under the supervisor: (outcome, watcher,
+    children)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from walker_sim.cli.run.processes import Graph
+    from walker_sim.cli.run.supervisor import Supervisor
+    from walker_sim.cli.run.watcher import Watcher
+    ctx = rclpy.Context()
+    rclpy.init(args=deploy.watcher_args(plan), context=ctx, domain_id=plan.domain)
+    watcher = Watcher(ctx, say=None if plan.as_json else say, mode=plan.mode,
+                      clock=link is not None and plan.link.cut_at is not None)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(watcher)
+    graph = Graph(plan)
+    try:
+        outcome = Supervisor(plan, watcher, executor, graph, say, link=link).run()
+    finally:
+        executor.shutdown()
+        watcher.destroy_node()
+        rclpy.shutdown(context=ctx)
+    return outcome, watcher, graph.children

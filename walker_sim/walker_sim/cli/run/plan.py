@@ -15,7 +15,7 @@ from cpgwalk_common import exit_codes
 from cpgwalk_common.parent_pid import PARENT_PID_ENV
 from cpgwalk_common.ros.domain import free_domain
 from walker_sim.cli import disturbance_options
-from walker_sim.cli.run import deploy, graph_config, lifecycle_manager
+from walker_sim.cli.run import deploy, graph_config, lifecycle_manager, split_hosts
 from walker_sim.cli.validators import folder_problem
 from walker_sim.cli.workspace import root
 
@@ -60,6 +60,8 @@ class Plan:
     lifecycle: bool = False        # --lifecycle: we drive the transitions (lifecycle_manager)
     warmup: Optional[float] = None  # walker_sim's warm start [s sim] as it will start
     rt_priority: int = 0           # the SCHED_FIFO priority the loop nodes ask for (deploy)
+    link: Optional[split_hosts.LinkSpec] = None     # --split-hosts: the emulated link
+    prefix: Dict[str, List[str]] = dataclasses.field(default_factory=dict)  # node -> argv
 
     @property
     def managed(self) -> bool:
@@ -93,10 +95,18 @@ class Plan:
         return out
 
     def banner(self) -> str:
-        return ('cpgwalk run: domain %d (ROS_DOMAIN_ID=%d to attach; cpgwalk param and '
+        text = ('cpgwalk run: domain %d (ROS_DOMAIN_ID=%d to attach; cpgwalk param and '
                 'record find it by themselves), %s discovery, %s mode, params %s, logs in %s'
                 % (self.domain, self.domain, self.discovery, self.mode, self.params_file,
                    self.log_dir))
+        if self.link is not None:
+            text += ('\nsplit hosts: walker_sim and the monitor on %s, the CPGs on %s, '
+                     'over UDP; link delay %g ms +- %g ms, loss %g %%%s' % (
+                         split_hosts.PLANT_ADDR, split_hosts.CONTROL_ADDR,
+                         self.link.delay_ms, self.link.jitter_ms, self.link.loss_percent,
+                         '' if self.link.cut_at is None else ', cut at closed-loop %g s for '
+                         '%g s' % (self.link.cut_at, self.link.cut_for)))
+        return text
 
 
 def composed_entry(params_file, nodes):
@@ -281,9 +291,26 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
     if foxglove is not None:
         # the live view on sim time, as the bag: log times from /clock
         sets['foxglove_bridge'] = ['-p', 'use_sim_time:=true', '-p', 'port:=%d' % foxglove]
+    link, prefix = _split_hosts(args, env, log_dir)
     warmup, _ = graph_config.effective('walker_sim', 'warmup', params_file, args.set)
     return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
                 timeout, bool(args.json), foxglove, bool(getattr(args, 'composed', False)),
                 bool(getattr(args, 'respawn', False)),
                 bool(getattr(args, 'lifecycle', False)), float(warmup),
-                deploy.rt_priority(args))
+                deploy.rt_priority(args), link, prefix)
+
+
+def _split_hosts(args, env, log_dir):
+    """(the link, each node's command prefix) of --split-hosts ((None, {}) without it);
+    its variables put in ``env``; PlanError for a bad link option or a host that cannot."""
+    try:
+        link = split_hosts.link_spec(args)
+        if link is not None:
+            split_hosts.check_host(args)
+    except ValueError as e:
+        raise PlanError(str(e))
+    if link is None:
+        return None, {}
+    split_hosts.environment(env, log_dir, bool(getattr(args, 'respawn', False)))
+    ns = split_hosts.names(os.getpid())
+    return link, {n: split_hosts.node_prefix(n, ns) for n in NODE_NAMES + ('recorder',)}

@@ -46,6 +46,7 @@ class Graph:
             cmd += extra
             if name == COMPOSED:        # its --node blocks carry the per-node arguments
                 cmd = [path] + extra
+            cmd = self.plan.prefix.get(name, []) + cmd     # --split-hosts: its host
             log = os.path.join(self.plan.log_dir, name + '.log')
             # no preexec_fn: forking with DDS threads running may deadlock in the child;
             # the node sets its parent-death signal itself (node_main, CPGWALK_PARENT_PID)

@@ -56,8 +56,9 @@ class Supervisor:
     OUTCOME_WAIT = 2.0      # s to wait for walker_sim's outcome after it exited
     METRICS_WAIT = 1.5      # s without a new stride before the last ones count as in
 
-    def __init__(self, plan: Plan, watcher, executor, graph: Graph, say):
+    def __init__(self, plan: Plan, watcher, executor, graph: Graph, say, link=None):
         self.plan, self.watcher, self.executor, self.graph = plan, watcher, executor, graph
+        self.link = link            # --split-hosts: the link (its cut is driven from here)
         self.say = say
         self.signals: List[int] = []
         self.outcome = Outcome()
@@ -250,6 +251,8 @@ class Supervisor:
                 raise Interrupted()
             if self.respawner is not None:
                 self.respawner.poll()
+            if self.link is not None and self.watcher.sim_time is not None:
+                self.link.poll(self.watcher.sim_time - (self.plan.warmup or 0.0), self.say)
             dead = self.graph.dead()
             if dead is None:
                 continue

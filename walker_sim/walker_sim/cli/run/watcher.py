@@ -7,6 +7,7 @@ before that contract ('the walker stopped: ...').
 """
 
 import dataclasses
+import struct
 import time
 from typing import Dict, List, Optional, Tuple
 
@@ -50,7 +51,7 @@ class Watcher(Node):
     """The orchestrator's own node: the strides from /gait/metrics, the diagnostics, and
     walker_sim's final report ('finished' key-values) or how its walk ended."""
 
-    def __init__(self, context, say=None, mode='lockstep'):
+    def __init__(self, context, say=None, mode='lockstep', clock=False):
         super().__init__('cpgwalk_run', context=context)
         self.say = say                  # prints progress (None: quiet, as with --json)
         self.mode = mode                # the stride line's latency part follows it
@@ -65,6 +66,18 @@ class Watcher(Node):
         self.create_subscription(GaitMetrics, '/gait/metrics', self.on_metrics,
                                  latched_qos())
         self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 100)
+        self.sim_time = None            # [s] the last /clock (with ``clock``: a link cut)
+        if clock:
+            from rosgraph_msgs.msg import Clock
+            from cpgwalk_common.ros.qos import best_effort_qos
+            self.create_subscription(Clock, '/clock', self.on_clock, best_effort_qos(1),
+                                     raw=True)
+
+    def on_clock(self, data) -> None:
+        """/clock as raw CDR (4-byte header, int32 sec, uint32 nanosec): cheap at 1 kHz."""
+        if len(data) >= 12:
+            sec, nsec = struct.unpack_from('<iI', data, 4)
+            self.sim_time = sec + 1e-9 * nsec
 
     def on_metrics(self, msg) -> None:
         d = metrics_dict(msg)
