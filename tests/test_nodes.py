@@ -147,6 +147,24 @@ def test_walker_node_applies_the_commands_of_each_period_and_holds_missing_ones(
     ros.spin_until(lambda: node.commands.late == 1)
 
 
+def test_a_malformed_command_is_counted_and_the_walker_goes_on(ros, walker_node):
+    """Bytes on a command topic that are not a HipEffortCommand (from a link, a bad
+    writer): counted per leg, never applied, and the next good command is taken."""
+    from cpg_msgs.msg import HipEffortCommand
+    from cpgwalk_common.codec import cdr
+    node = walker_node
+    pub = ros.probe.create_publisher(HipEffortCommand, '/cpg_left/command', latched_qos(100))
+    ros.spin_until(lambda: node.subs[1].get_publisher_count() > 0 or
+                   node.subs[0].get_publisher_count() > 0)
+    good = cdr.HipEffortCommandEncoder('left_hip').encode(0, 0, 0.5, 0, 0, 0, 0)
+    for bad in (b'\x00\x01\x00\x00', good[:30], b'\x00\x01\x00\x00' + b'\xff' * 40):
+        pub.publish(bad)
+    pub.publish(good)
+    ros.spin_until(lambda: 0 in node.commands._pending['left'])
+    assert node.malformed_commands == {'left': 3, 'right': 0}
+    assert node.context.ok() and node.commands._pending['left'][0] is not None
+
+
 def test_monitor_node_computes_stride_metrics_from_crossings(ros):
     from cpg_msgs.msg import GaitMetrics, SectionCrossing
     from walker_sim.core.gait_metrics import Crossing, StrideTracker

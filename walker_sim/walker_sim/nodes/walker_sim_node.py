@@ -119,6 +119,8 @@ class WalkerSimNode(ManagedController):
         self.looping = False        # the loop has started (cleanup is refused from then on)
         self.stop_requested = False  # lifecycle shutdown: end the run
         self.configure_error = None
+        #: command messages that did not decode, per leg (never applied; the node goes on)
+        self.malformed_commands = {leg: 0 for leg in LEGS}
         self.add_on_set_parameters_callback(self._on_set)
         if o.autostart:
             self.autostart()
@@ -324,6 +326,7 @@ class WalkerSimNode(ManagedController):
         try:
             m = self._cmd_decoders[leg].decode(data)
         except cdr.CdrError as e:           # never applied; the type's own bytes decode
+            self.malformed_commands[leg] += 1
             self.get_logger().error('a command for hip %s that does not decode: %s; ignored'
                                     % (leg, e), throttle_duration_sec=1.0)
             return
@@ -549,6 +552,7 @@ class WalkerSimNode(ManagedController):
                       loop_cpu_seconds='%.6f' % (time.process_time() - self._cpu0),
                       lookahead=c.lookahead,
                       wait_seconds='%.6f' % self.driver.wait_seconds,
+                      malformed_commands=sum(self.malformed_commands.values()),
                       x_realtime='%.4f' % (self.walker.t / max(loop_wall, 1e-9)),
                       **self.guard.summary())
         self.get_logger().info('finished at t = %.3f s; deadline misses %d%s'

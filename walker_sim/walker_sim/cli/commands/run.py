@@ -2,6 +2,7 @@
 processes; the parts are in :mod:`walker_sim.cli.run`."""
 
 import json
+import os
 import sys
 
 from walker_sim.cli import disturbance_options
@@ -95,6 +96,9 @@ def _run_graph(plan, say, out) -> int:
                       file=sys.stderr)
                 return 4
             link.enter()            # our own node on the plant's host
+            for k in split_hosts.WATCHER_VARS:   # and discovering as the plant's nodes do
+                if k in plan.env:
+                    os.environ[k] = plan.env[k]
         outcome, watcher, children = _supervise(plan, say, link)
     finally:
         stats = link.close() if link is not None else None

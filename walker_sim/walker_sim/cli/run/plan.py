@@ -274,6 +274,11 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
     record = getattr(args, 'record', None)
     record = check_new_bag_dir(record) if record else None
     security = _our_sets(args, sets, record, environ)
+    if getattr(args, 'split_hosts', False):
+        # nothing else is on the emulated hosts, so any domain is free; and a probe here,
+        # outside them, would leave this process's DDS with the interfaces of this host
+        # (Fast DDS reads them once), not those of the plant's host where its node runs
+        find_domain = find_domain or (lambda: split_hosts.DOMAIN)
     env, domain = _environment(args, environ, security, find_domain)
     log_dir = args.log_dir or os.path.join(root(), 'log', 'cpgwalk-run-%s-%d' % (
         time.strftime('%Y%m%d-%H%M%S'), os.getpid()))

@@ -41,6 +41,11 @@ PLANT_ADDR, CONTROL_ADDR = '10.213.0.1', '10.213.0.2'
 PLANT_NODES = ('walker_sim', 'monitor', 'recorder')
 CONTROL_NODES = ('cpg_left', 'cpg_right')
 MAX_DELAY_MS = 10000.0
+DOMAIN = 0          # the ROS domain of a split-host run unless ROS_DOMAIN_ID says otherwise
+#: the variables `cpgwalk run`'s own node takes from the graph's environment on the plant
+WATCHER_VARS = ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_STATIC_PEERS',
+                'FASTDDS_BUILTIN_TRANSPORTS', 'FASTRTPS_DEFAULT_PROFILES_FILE',
+                'FASTDDS_DEFAULT_PROFILES_FILE')
 HEARTBEAT_MS = 2
 PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 <!-- written by cpgwalk run --split-hosts (walker_sim.cli.run.split_hosts): UDP only, so
