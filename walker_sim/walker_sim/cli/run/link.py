@@ -14,9 +14,11 @@ from typing import List, Optional
 from walker_sim.cli.run import split_hosts as sh
 
 CLONE_NEWNET = 0x40000000
-RELAY_PRIORITY_OVER_LOOP = 10     # the wire outranks the loop nodes it carries
-RELAY_FLOOR = 50                  # ... and in lockstep runs at 60: it is light, and a
-#                                   relay held up by the rest of the machine is no wire
+#: the relay's SCHED_FIFO priority, in both modes: the emulated wire must not stall when
+#: the machine is busy (a real link does not wait for a CPU; at 60, above the loop nodes,
+#: it still fell 54 ms behind once a second on a machine at a load of 15, other realtime
+#: jobs among it); it is light (it only copies frames), so it takes little from the rest
+RELAY_PRIORITY = 95
 
 
 def _setns(fd: int) -> None:
@@ -35,7 +37,7 @@ class Link:
                  pid: Optional[int] = None):
         self.spec, self.log_dir, self.mode = spec, log_dir, mode
         self.ns = sh.names(os.getpid() if pid is None else pid)
-        self.priority = min(99, max(priority, RELAY_FLOOR) + RELAY_PRIORITY_OVER_LOOP)
+        self.priority = RELAY_PRIORITY
         self.relay: Optional[subprocess.Popen] = None
         self.stats_file = os.path.join(log_dir, 'link_relay.json')
         self._home: Optional[int] = None        # our own namespace while we are away
@@ -118,7 +120,18 @@ class Link:
 
     # -- this process in the plant's namespace -------------------------------------------
     def enter(self) -> None:
-        """Move this thread (and the threads it starts from now: rclpy's) to the plant."""
+        """Move this thread (and the threads it starts from now: rclpy's) to the plant.
+        With a cut in realtime mode it also takes SCHED_FIFO 1, the lowest realtime
+        priority: the cut is timed by the /clock this thread receives, and at normal
+        priority on a busy machine that clock lagged the walker's by 0.3 s (the link went
+        down 0.36 s after the closed-loop second asked for). It only waits for messages;
+        the loop nodes (50) and the relay (95) stay above it."""
+        if self.spec.cut_at is not None and self.mode == 'realtime':
+            try:
+                self._sched = os.sched_getscheduler(0), os.sched_getparam(0)
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+            except OSError:
+                self._sched = None
         self._home = os.open('/proc/thread-self/ns/net', os.O_RDONLY)
         fd = os.open('/run/netns/%s' % self.ns['plant'], os.O_RDONLY)
         try:
@@ -127,6 +140,12 @@ class Link:
             os.close(fd)
 
     def leave(self) -> None:
+        if getattr(self, '_sched', None):
+            try:
+                os.sched_setscheduler(0, *self._sched)
+            except OSError:
+                pass
+            self._sched = None
         if self._home is None:
             return
         try:

@@ -87,6 +87,9 @@ class Relay:
                 frame, addr = s.recvfrom(65536)
             except BlockingIOError:
                 return
+            except OSError:         # ENETDOWN: the link was cut (reported once per cut)
+                c['down_errors'] = c.get('down_errors', 0) + 1
+                return
             if addr[2] == PACKET_OUTGOING:
                 continue
             now = time.monotonic()
