@@ -297,27 +297,12 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
         # the live view on sim time, as the bag: log times from /clock
         sets['foxglove_bridge'] = ['-p', 'use_sim_time:=true', '-p', 'port:=%d' % foxglove]
     link, prefix = _split_hosts(args, env, log_dir)
-    if link is not None and args.mode == 'realtime':
-        _shallow_history(sets, params_file, args.set)
     warmup, _ = graph_config.effective('walker_sim', 'warmup', params_file, args.set)
     return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
                 timeout, bool(args.json), foxglove, bool(getattr(args, 'composed', False)),
                 bool(getattr(args, 'respawn', False)),
                 bool(getattr(args, 'lifecycle', False)), float(warmup),
                 deploy.rt_priority(args), link, prefix)
-
-
-def _shallow_history(sets, params_file, user_sets) -> None:
-    """Realtime over a link: the loop's topics keep 2 (N + 1) samples, not thousands, so
-    that a link that comes back after an outage brings fresh samples (and a gap the CPGs
-    re-synchronise on) instead of a backlog of seconds the reliable QoS would repair in
-    order, every command of it late (seen: 1.6 s to recover from a 0.5 s cut). Before the
-    user's --set, which wins."""
-    tau_c, _ = graph_config.effective('cpg_left', 'tau_c', params_file, user_sets)
-    h, _ = graph_config.effective('walker_sim', 'control_period', params_file, user_sets)
-    depth = 2 * (int(round(float(tau_c) / float(h))) + 1)
-    for n in ('walker_sim', 'cpg_left', 'cpg_right'):
-        sets[n] = ['-p', 'qos_depth:=%d' % depth] + sets.get(n, [])
 
 
 def _split_hosts(args, env, log_dir):
