@@ -97,8 +97,9 @@ class Plan:
     def banner(self) -> str:
         text = ('cpgwalk run: domain %d (ROS_DOMAIN_ID=%d to attach; cpgwalk param and '
                 'record find it by themselves), %s discovery, %s mode, params %s, logs in %s'
-                % (self.domain, self.domain, self.discovery, self.mode, self.params_file,
-                   self.log_dir))
+                % (self.domain, self.domain, self.discovery if self.link is None else
+                   'split-host (subnet, between the two hosts only)', self.mode,
+                   self.params_file, self.log_dir))
         if self.link is not None:
             text += ('\nsplit hosts: walker_sim and the monitor on %s, the CPGs on %s, '
                      'over UDP; link delay %g ms +- %g ms, loss %g %%%s' % (
