@@ -188,3 +188,14 @@ def test_realtime_over_a_10_ms_link_and_a_cut_trips_to_the_safe_state_and_resync
     assert cut['down_s'] == pytest.approx(0.5, abs=0.2) and cut['down_at_closed_loop_s'] >= 3
     assert cut['safe_state'] and {e['leg'] for e in cut['tripped']} == {'left', 'right'}
     assert cut['back'], cut
+
+
+@NETNS
+def test_namespaces_left_by_a_killed_run_are_removed_by_the_next():
+    dead = 4194303 + 1          # above the kernel's largest pid: no such process
+    name = 'cpgw%dp' % dead
+    subprocess.run(['ip', 'netns', 'add', name], check=True)
+    mine = sh.names(os.getpid())['plant']
+    assert sh.remove_stale() == [name]
+    names = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True).stdout
+    assert name not in names and mine not in names
