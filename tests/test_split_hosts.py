@@ -188,6 +188,9 @@ def test_realtime_over_a_10_ms_link_and_a_cut_trips_to_the_safe_state_and_resync
     assert cut['down_s'] == pytest.approx(0.5, abs=0.2) and cut['down_at_closed_loop_s'] >= 3
     assert cut['safe_state'] and {e['leg'] for e in cut['tripped']} == {'left', 'right'}
     assert cut['back'], cut
+    # realtime by default: the loop nodes asked for SCHED_FIFO 50 themselves (no flag)
+    assert g['rt_priority_asked'] == 50
+    assert g['rt_priority'] == {'walker_sim': 50, 'cpg_left': 50, 'cpg_right': 50}
 
 
 @NETNS
