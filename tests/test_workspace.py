@@ -98,3 +98,18 @@ def test_parameter_files_install_where_ros2_run_finds_them():
     share = INSTALL / 'walker_sim' / 'share' / 'walker_sim' / 'config'
     for src in (REPO / 'config').glob('*.yaml'):
         assert (share / src.name).read_text() == src.read_text(), src.name
+
+
+def test_the_kernel_cache_is_filled_once_per_kernel_source(tmp_path, monkeypatch):
+    """scripts/setup fills numba's cache folder of the current kernel sources once (a
+    marker file says so); a second setup finds the marker and compiles nothing."""
+    from walker_sim.loop import kernel_cache
+    calls = []
+    monkeypatch.setattr(kernel_cache, 'fill', lambda: calls.append(1))
+    monkeypatch.setenv('NUMBA_CACHE_DIR', str(tmp_path / 'key'))
+    assert kernel_cache.main([]) == 0 and calls == [1]
+    assert (tmp_path / 'key' / kernel_cache.MARKER).read_text().endswith('s of CPU\n')
+    assert kernel_cache.main([]) == 0 and calls == [1]
+    # scripts/test runs scripts/setup first: the suite's own folder (scripts/env.sh) is filled
+    monkeypatch.undo()
+    assert os.path.exists(os.path.join(os.environ['NUMBA_CACHE_DIR'], kernel_cache.MARKER))
