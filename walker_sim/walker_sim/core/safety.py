@@ -16,7 +16,11 @@ controllers and the actuators. Per hip and per control period, in this order:
    that hip (the passive walker), ``hold`` keeps the last command. A fresh command
    releases it. Both moments are events.
 3. **Latched safe states**: an emergency stop or a detected fall applies zero torque on
-   both hips until :meth:`reset` (a fall never resets: the run ends).
+   both hips until :meth:`reset` (a fall never resets: the run ends). ``stop_category``
+   1 makes the emergency stop and a watchdog trip (``on_timeout = zero``) a controlled
+   stop instead: each hip is braked by the damping law of ``core.controlled_stop``
+   (within ``max_effort``) until it is at rest or ``brake_time`` passed, then zero. The
+   fall latch is always category 0 (a falling walker is not braked by its hips).
 4. **Limits** (:meth:`limit`): the hard clamp |M| <= ``max_effort``; the soft range of
    motion on theta by the soft-limit law of ros2_control's joint_limits (see
    :func:`soft_effort_bounds`); and the rate limit |dM/dt| <= ``max_effort_rate``. Each
@@ -42,6 +46,7 @@ import math
 from typing import Dict, List, Optional, Tuple
 
 from cpgwalk_common.schema import param, validate
+from walker_sim.core.controlled_stop import Brake
 
 ON_TIMEOUT = ('zero', 'hold')
 #: refusal reasons, as counted and reported
@@ -87,6 +92,21 @@ class SafetyParams:
                                   3.2, low_open=True)
     fall_foot_slip: float = param(0.5, 'm/s', 'Fall: a stance foot sliding faster than '
                                   'this.', 0.0, 100.0, low_open=True)
+    stop_category: int = param(0, '-', 'Stop category (IEC 60204-1) of the emergency '
+                               'stop and of a watchdog trip with on_timeout zero: 0 zero '
+                               'torque at once; 1 a controlled stop, a damping moment within '
+                               'max_effort until the hip is at rest (brake_velocity) or '
+                               'brake_time passed, then zero. A fall is always 0.', 0, 1,
+                               live=True)
+    brake_gain: float = param(0.5, 'N m s/rad', 'Stop category 1: damping c of the braking '
+                              'moment tau = -c omega on each hip (clamped to max_effort).',
+                              0.0, 1e3, low_open=True, live=True)
+    brake_velocity: float = param(0.05, 'rad/s', 'Stop category 1: a hip with |omega| below '
+                                  'this is at rest, and its brake ends (zero torque).', 0.0,
+                                  100.0, low_open=True, live=True)
+    brake_time: float = param(1.0, 's', 'Stop category 1: a brake ends after this long '
+                              'even when the hip is not at rest (zero torque).', 0.0, 60.0,
+                              low_open=True, live=True)
 
     def __post_init__(self):
         validate(self)
@@ -125,12 +145,15 @@ class HipState:
     clamps: Dict[str, int] = dataclasses.field(
         default_factory=lambda: {c: 0 for c in CLAMPS})
     trips: int = 0
+    brake: Optional[Brake] = None     # the controlled stop under way (category 1)
+    brakes: int = 0                   # controlled stops ended
+    brake_peak: float = 0.0           # largest |braking moment| of any stop [N m]
 
 
 @dataclasses.dataclass(frozen=True)
 class Event:
     """A moment worth publishing: kind 'tripped', 'accepted_again', 'emergency_stop',
-    'reset', 'fall'; leg '' for both."""
+    'reset', 'fall', 'braked' (a controlled stop ended); leg '' for both."""
 
     kind: str
     leg: str
@@ -160,6 +183,7 @@ class SafetySupervisor:
         self.fallen: Optional[str] = None     # the reason, once latched
         self.armed = False
         self.lookahead: Optional[int] = None  # N [periods], learnt from the commands
+        self.events: List[Event] = []         # from limit(): see take_events
 
     def set_params(self, params: SafetyParams) -> None:
         self.p = params
@@ -233,15 +257,22 @@ class SafetySupervisor:
             return Event('tripped', leg, now, 'hip %s: no fresh command for %.4f s (> '
                          'cmd_timeout = %g s): %s' % (
                              leg, now - hs.last_fresh, self.p.cmd_timeout,
-                             'zero torque' if self.p.on_timeout == 'zero'
+                             self.stop_text() if self.p.on_timeout == 'zero'
                              else 'holding the last command'))
         return None
 
     # -- 3. latched safe states -----------------------------------------------------------
     def emergency_stop(self, now: float) -> Event:
         self.estopped = True
-        return Event('emergency_stop', '', now, 'emergency stop: zero torque on both hips, '
-                     'latched until reset')
+        return Event('emergency_stop', '', now, 'emergency stop: %s on both hips, '
+                     'latched until reset' % self.stop_text())
+
+    def stop_text(self) -> str:
+        """What a stop applies, in words."""
+        if self.p.stop_category == 1:
+            return ('a controlled stop (category 1: braking within %g N m to rest, then zero '
+                    'torque)' % self.p.max_effort)
+        return 'zero torque'
 
     def safe_to_release(self, hip_fraction: float, th_r: float, th_l: float
                         ) -> Tuple[bool, str]:
@@ -296,12 +327,17 @@ class SafetySupervisor:
 
     # -- 4. limits ------------------------------------------------------------------------
     def limit(self, leg: str, m: float, theta: float, omega: float) -> float:
-        """The moment to apply this period for the command ``m`` (after the watchdog)."""
+        """The moment to apply this period for the command ``m`` (after the watchdog);
+        the hip at (theta [rad], omega [rad/s]) at the period's start."""
         hs = self.hips[leg]
-        if self.estopped or self.fallen is not None or (
-                hs.tripped and self.p.on_timeout == 'zero'):
+        stop = self.estopped or (hs.tripped and self.p.on_timeout == 'zero')
+        if stop and self.fallen is None and self.p.stop_category == 1:
+            hs.applied = self._brake(leg, hs, omega)
+            return hs.applied
+        if stop or self.fallen is not None:
             hs.applied = 0.0
             return 0.0
+        hs.brake = None             # released: a later stop brakes afresh
         p = self.p
         if hs.tripped:                  # hold
             m = hs.applied
@@ -323,6 +359,32 @@ class SafetySupervisor:
         hs.applied = out
         return out
 
+    def _brake(self, leg: str, hs: HipState, omega: float) -> float:
+        """The controlled stop's moment M [N m] for this period (category 1); the end of
+        the brake is an event (:meth:`take_events`)."""
+        p = self.p
+        if hs.brake is None:
+            hs.brake = Brake(p.brake_gain, p.brake_velocity, p.brake_time, p.max_effort,
+                             self.h)
+        b = hs.brake
+        if b.ended:
+            return 0.0
+        tau = b.step(omega)
+        if b.ended:
+            hs.brakes += 1
+            hs.brake_peak = max(hs.brake_peak, b.peak)
+            self.events.append(Event('braked', leg, math.nan, (
+                'hip %s: controlled stop ended (%s) after %.3f s of braking, |omega| = '
+                '%.4f rad/s, peak braking moment %.4f N m (max_effort %g): zero torque'
+                % (leg, b.ended.replace('_', ' '), b.seconds, abs(omega), b.peak,
+                   p.max_effort))))
+        return tau / self.sign       # the generalized force tau = sign M
+
+    def take_events(self) -> List[Event]:
+        """The events the limits produced since the last call (a brake that ended)."""
+        out, self.events = self.events, []
+        return out
+
     # -- reporting ------------------------------------------------------------------------
     def counts(self) -> Dict[str, int]:
         """Flat counters for diagnostics: refused_<reason>_<leg>, clamp_<kind>_<leg>,
@@ -334,6 +396,8 @@ class SafetySupervisor:
             for c, n in self.hips[leg].clamps.items():
                 out['clamp_%s_%s' % (c, leg)] = n
             out['trips_%s' % leg] = self.hips[leg].trips
+            if self.p.stop_category == 1:     # (category 0 reports as before)
+                out['brakes_%s' % leg] = self.hips[leg].brakes
         out['refused'] = sum(sum(d.values()) for d in self.refused.values())
         out['clamped'] = sum(sum(hs.clamps.values()) for hs in self.hips.values())
         return out
@@ -352,4 +416,5 @@ def stance_slip(vx_hip: float, theta: float, omega: float, leg_length: float) ->
     return abs(vx_hip + leg_length * math.cos(theta) * omega)
 
 
-EVENT_KINDS: List[str] = ['tripped', 'accepted_again', 'emergency_stop', 'reset', 'fall']
+EVENT_KINDS: List[str] = ['tripped', 'accepted_again', 'emergency_stop', 'reset', 'fall',
+                          'braked']

@@ -4,8 +4,8 @@ It owns what the supervisor cannot: the parameters (``core.safety.SafetyParams``
 on walker_sim), the services ``/walker_sim/emergency_stop`` and ``/walker_sim/reset``
 (``std_srvs/srv/Trigger``), the check of who publishes on the command topics, and the
 events on ``/diagnostics`` (status name ``walker_sim/safety``, key ``event``: tripped,
-accepted_again, emergency_stop, reset, fall, refused, summary). README: "Deploying",
-"Safety".
+accepted_again, emergency_stop, reset, fall, braked, refused, summary). README:
+"Deploying", "Safety".
 
 Who publishes: rclpy Jazzy's MessageInfo carries no publisher gid (and the
 EventsExecutor takes one-argument callbacks only), so a message cannot be traced to its
@@ -157,6 +157,9 @@ class SafetyGuard:
             m = self.sup.limit(leg, a.effort, th, om)
             self.applied[leg] = m
             out.append(m)
+        if self.sup.events:             # a controlled stop ended (stop_category 1)
+            for ev in self.sup.take_events():
+                self._event(ev, DiagnosticStatus.WARN)
         return out[0], out[1]
 
     def fall(self, model, signs):
@@ -226,7 +229,8 @@ class SafetyGuard:
     def _on_stop(self, request, response):
         self._event(self.sup.emergency_stop(time.monotonic()), DiagnosticStatus.ERROR)
         response.success = True
-        response.message = 'emergency stop latched: zero torque on both hips until reset'
+        response.message = ('emergency stop latched: %s on both hips until reset'
+                            % self.sup.stop_text())
         return response
 
     def _on_reset(self, request, response):
