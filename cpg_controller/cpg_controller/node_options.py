@@ -8,6 +8,10 @@ so that tools can check a parameter file against them without starting ROS.
 import dataclasses
 
 from cpgwalk_common.schema import param, validate
+from cpgwalk_common.topic_names import check_controller_name
+
+#: the command interfaces (cpg_controller.core.unstamped)
+COMMAND_INTERFACES = ('stamped', 'ros2_control')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,5 +42,31 @@ class CpgNodeOptions:
                              'new value over this time (core.ramp); 0: a step.', 0.0, 60.0,
                              live=True)
 
+    command_interface: str = param('stamped', '-', 'stamped: cpg_msgs/HipEffortCommand on '
+                                   '~/command, N periods ahead, for walker_sim\'s pipeline; '
+                                   'ros2_control: a one-element std_msgs/Float64MultiArray on '
+                                   '/<effort_controller>/commands, released one period ahead '
+                                   '(the node keeps the delay tau_c itself), as a '
+                                   'JointGroupEffortController takes it.',
+                                   choices=COMMAND_INTERFACES)
+    joint: str = param('{leg}_hip', '-', 'The joint this CPG reads from /joint_states (by '
+                       'name, any order; {leg}: right or left).')
+    effort_controller: str = param('{leg}_hip_effort_controller', '-', 'ros2_control: the '
+                                   'effort controller whose /<name>/commands takes this '
+                                   'hip\'s effort ({leg}: right or left).',
+                                   convert=check_controller_name)
+    cmd_timeout: float = param(0.05, 's', 'ros2_control: with no fresh joint state for this '
+                               'long (steady clock) publish zero effort once, then nothing '
+                               'until the joint states come back (the forward controller '
+                               'keeps the last command forever); 0: off.', 0.0, 60.0)
+
     def __post_init__(self):
         validate(self)
+
+    def joint_name(self) -> str:
+        """The joint, {leg} substituted."""
+        return self.joint.replace('{leg}', self.leg)
+
+    def commands_topic(self) -> str:
+        """ros2_control: the effort controller's command topic, {leg} substituted."""
+        return '/%s/commands' % self.effort_controller.replace('{leg}', self.leg).lstrip('/')

@@ -11,7 +11,9 @@ The N commands the defined history implies (periods 0 .. N-1) go out as soon as 
 walker's subscription is matched, so the walker can start. A sample more than N periods
 ahead of the one expected (the node was restarted while the walker ran, or lost samples)
 re-synchronises it with the walker's period counter
-(``_resync``). Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless set), ``k_ee``; with
+(``_resync``). With ``command_interface:=ros2_control`` the commands go to an effort
+controller of ros2_control instead, unstamped and released when due
+(``nodes.ros2_control_output``). Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless set), ``k_ee``; with
 ``ramp_time`` > 0 a change of u0, g_p or k_ee is ramped (``core.ramp.LiveParams``).
 """
 
@@ -62,7 +64,7 @@ class CpgNode(ManagedController):
         self.live = LiveParams(self.params, ramp_samples(self.opts.ramp_time,
                                                          self.opts.control_period))
         self.h_ns = period_ns(self.opts.control_period)
-        self.joint = '%s_hip' % self.opts.leg
+        self.joint = self.opts.joint_name()
         self.samples_missed = 0
         self.samples_seen = 0
         self._state_read = True     # ~/state has a reader (looked up every 50 samples)
@@ -79,6 +81,10 @@ class CpgNode(ManagedController):
         else:
             self.sub = self.create_subscription(JointState, '/joint_states',
                                                 self._on_sample, sample_qos(depth))
+        self.out = None             # command_interface ros2_control: the unstamped output
+        if self.opts.command_interface == 'ros2_control':
+            from cpg_controller.nodes.ros2_control_output import Ros2ControlOutput
+            self.out = Ros2ControlOutput(self, depth)
         self._pre = list(self.stepper.pre_commands)
         self._pre_timer = self.create_timer(0.01, self._publish_pre_commands)
         self._staged = None         # (sample, params, text) of a change not yet applied
@@ -91,6 +97,13 @@ class CpgNode(ManagedController):
                self.stepper.n_delay, self.params.g_p, self.params.u0))
         if self.opts.autostart:
             self.autostart()
+
+    def on_deactivate(self, state):
+        """Sends nothing from now on; ros2_control: zero effort once first (the effort
+        controller would keep the last command forever)."""
+        if self.out is not None and self.active:
+            self.out.zero()
+        return super().on_deactivate(state)
 
     # -- parameters -----------------------------------------------------------------------
     def _on_set(self, params):
@@ -164,6 +177,12 @@ class CpgNode(ManagedController):
     def _command(self, step, effort, feedback_step, received_ns):
         if not self.active:
             return                # inactive (lifecycle): steps, sends nothing
+        if self.out is not None:  # ros2_control: released when due (ros2_control_output)
+            self.out.put(step, effort, feedback_step, received_ns)
+            return
+        self._publish_stamped(step, effort, feedback_step, received_ns)
+
+    def _publish_stamped(self, step, effort, feedback_step, received_ns):
         if self._cmd_bytes is not None:
             fb = max(feedback_step, 0)
             msg = self._cmd_bytes.encode(step * self.h_ns, step, effort, fb * self.h_ns, fb,
@@ -188,10 +207,13 @@ class CpgNode(ManagedController):
 
     def _publish_pre_commands(self, force=False):
         """The commands of the defined history, once the walker listens (or now)."""
-        if self._pre and self.active and (force or self.pub_cmd.get_subscription_count() > 0):
+        listener = self.pub_cmd if self.out is None else self.out.pub
+        if self._pre and self.active and (force or listener.get_subscription_count() > 0):
             for step, m in self._pre:
                 self._command(step, m, -1, 0)
             self._pre = []
+            if self.out is not None:
+                self.out.start()        # the first period's command goes now
         if not self._pre:
             self._pre_timer.cancel()
 
@@ -247,6 +269,8 @@ class CpgNode(ManagedController):
             return
         self.samples_seen += 1
         self._command(step, m, k, received)
+        if self.out is not None:
+            self.out.on_sample(k)           # release the command due now
         if self.samples_seen % STATE_READER_CHECK == 0:
             self._state_read = self.pub_state.get_subscription_count() > 0
         if self._state_read and self.samples_seen % self.opts.state_decimation == 0:
@@ -260,6 +284,8 @@ class CpgNode(ManagedController):
         fresh = self.samples_seen == 0
         lost = k - self.stepper.next_sample
         self._pre = []                          # the start-up history is past
+        if self.out is not None:
+            self.out.restart()
         for step, m in self.stepper.restart_at(k, (theta, omega), fresh=fresh):
             self._command(step, m, -1, 0)
         msg = ('re-synchronised with the walker at period %d (t = %.3f s): %s; commands '

@@ -1,0 +1,125 @@
+"""The ros2_control contract (issue 21, item 2): the CPG node with
+``command_interface:=ros2_control`` against a stand-in plant that speaks only
+sensor_msgs/JointState in and std_msgs/Float64MultiArray out; the pure pieces
+(``core.unstamped``, walker_sim's ``core.forward_command``) without ROS."""
+
+import math
+import time
+
+import pytest
+
+from cpg_controller.core.cpg_core import HIP_MOMENT_SIGN, CpgStepper
+from cpg_controller.core.cpg_params import PAPER_RUN
+from cpg_controller.core.unstamped import FeedbackWatchdog, ReleaseQueue
+from cpg_controller.node_options import CpgNodeOptions
+
+
+# -- pure -------------------------------------------------------------------------------
+def test_the_release_queue_gives_each_command_one_period_ahead_of_its_sample():
+    q = ReleaseQueue()
+    for p in range(5):
+        q.put(p, 0.1 * p, p - 3, 7)
+    assert q.take_through(0) == (0, 0.0, -3, 7)
+    assert q.due(0) == (1, 0.1, -2, 7)              # sample 0 releases period 1
+    assert q.due(2) == (3, pytest.approx(0.3), 0, 7)  # sample 1 lost: period 2 overtaken
+    assert q.dropped == 1 and len(q) == 1
+    assert q.due(2) is None                         # nothing twice
+    with pytest.raises(ValueError):
+        ReleaseQueue(lead=0)
+
+
+def test_the_feedback_watchdog_trips_once_per_silence_and_not_before_the_first_state():
+    w = FeedbackWatchdog(0.05)
+    assert not w.check(100.0)                       # no joint state yet: not armed
+    w.fresh(1.0)
+    assert not w.check(1.04) and w.check(1.06) and not w.check(2.0)
+    assert w.fresh(2.1) and not w.fresh(2.2)        # back (once)
+    assert w.trips == 1
+    off = FeedbackWatchdog(0.0)
+    off.fresh(0.0)
+    assert not off.check(1e9)
+
+
+@pytest.mark.parametrize('bad', ['left hip', '1st_controller', 'ctrl/', 'a//b', '', 'a-b'])
+def test_a_controller_name_that_is_not_a_ros_topic_name_is_refused(bad):
+    with pytest.raises(ValueError, match='effort_controller = .*allowed'):
+        CpgNodeOptions(effort_controller=bad)
+    ok = CpgNodeOptions(leg='right', effort_controller='/robot/{leg}_hip_effort')
+    assert ok.commands_topic() == '/robot/right_hip_effort/commands'
+    assert CpgNodeOptions(leg='right').commands_topic() == \
+        '/right_hip_effort_controller/commands'
+
+
+# -- the node against a stand-in plant ----------------------------------------------------
+rclpy = pytest.importorskip('rclpy')
+H_NS = 1_000_000
+N = 50
+
+
+class Pendulum:
+    """The stand-in plant's leg: a point foot of 0.04 kg on a 1 m leg about a fixed hip,
+    semi-implicit Euler at h = 1 ms; ``step(tau)`` with the joint effort tau [N m]."""
+
+    def __init__(self):
+        self.theta, self.omega = 0.2, 0.0
+
+    def step(self, tau):
+        self.omega += 1e-3 * (-0.04 * 9.81 * math.sin(self.theta) + tau) / 0.04
+        self.theta += 1e-3 * self.omega
+
+
+def offline(periods):
+    """The same closed loop without transport: the delayed model, command of period k
+    from the sample of period k - N."""
+    ref, leg = CpgStepper(PAPER_RUN, 1e-3), Pendulum()
+    cmds = {p: m for p, m in ref.pre_commands}
+    traj = []
+    for k in range(periods):
+        traj.append((leg.theta, leg.omega))
+        p, m = ref.step(leg.theta, leg.omega, k)
+        cmds[p] = m
+        leg.step(HIP_MOMENT_SIGN * cmds[k])
+    return traj
+
+
+def test_a_cpg_node_alone_drives_a_plant_that_speaks_only_ros2_control(ros):
+    """The plant publishes /joint_states with its joints in its own order and one more
+    than the hips, takes the newest Float64MultiArray of /left_hip_effort_controller/
+    commands at the start of each period (a forward controller), and waits for the reply
+    to each sample (so that transport does not decide the numbers): its trajectory is the
+    offline delayed model's, bit for bit. Then the joint states stop: zero effort once,
+    nothing more."""
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    from cpg_controller.nodes.cpg_node import CpgNode
+    from cpgwalk_common.ros.qos import sample_qos
+    from cpgwalk_common.stamps import set_stamp
+    ros.add(CpgNode(context=ros.ctx, cli_args=['--ros-args', '-r', '__node:=cpg_left'],
+                    parameter_overrides=[Parameter('command_interface', value='ros2_control'),
+                                         Parameter('cmd_timeout', value=0.2)]))
+    got = []
+    ros.probe.create_subscription(Float64MultiArray, '/left_hip_effort_controller/commands',
+                                  lambda m: got.append(list(m.data)), sample_qos(100))
+    pub = ros.probe.create_publisher(JointState, '/joint_states', sample_qos(100))
+    ros.spin_until(lambda: got and pub.get_subscription_count() > 0)     # period 0's
+    leg, periods, traj = Pendulum(), 120, []
+    for k in range(periods):
+        assert len(got) == k + 1 and len(got[k]) == 1      # one value per message
+        traj.append((leg.theta, leg.omega))
+        js = JointState(name=['knee', 'right_hip', 'left_hip'],
+                        position=[9.0, -leg.theta, leg.theta],
+                        velocity=[9.0, -leg.omega, leg.omega], effort=[0.0, 0.0, 0.0])
+        set_stamp(js.header.stamp, k * H_NS)
+        pub.publish(js)
+        leg.step(got[k][0])         # this period: the newest command, sent before it
+        ros.spin_until(lambda: len(got) == k + 2)           # the reply: the next period's
+    assert traj == offline(periods)
+    assert any(v[0] != 0.0 for v in got)
+    # the joint states stop: after cmd_timeout, zero once and then nothing
+    n = len(got)
+    ros.spin_until(lambda: len(got) == n + 1, timeout=5.0)
+    assert got[-1] == [0.0]
+    t_end = time.monotonic() + 0.6
+    ros.spin_until(lambda: time.monotonic() > t_end)
+    assert len(got) == n + 1
