@@ -215,6 +215,47 @@ def test_emergency_stop_latches_zero_torque_and_reset_releases_it(domain):
         probe.close()
 
 
+def test_a_controlled_stop_brakes_the_swinging_hip_to_rest_within_its_limit(domain):
+    # stop category 1: the e-stop in mid-walk brakes each hip by M = c omega (tau = -c
+    # omega, within max_effort) until it is at rest, then zero torque; category 0, zero at
+    # once, is the test above
+    run = Run(domain, '--duration', '40', '--set', 'walker_sim.warmup=1.0', '--set',
+              'walker_sim.stop_category=1', '--set', 'walker_sim.brake_gain=0.5', '--json')
+    probe = SafetyProbe(domain)
+    try:
+        probe.wait_strides(2, timeout=120)
+        assert probe.trigger('/walker_sim/emergency_stop').success
+        probe.wait_for(lambda: probe.event('emergency_stop'), 30, 'no emergency_stop event')
+        k_stop = int(probe.event('emergency_stop')['period'])
+        # (each hip ends its own brake; a walker braked on its stance leg may fall)
+        probe.wait_for(lambda: probe.event('fall') or (
+            probe.event('braked', 'left') and probe.event('braked', 'right')), 60,
+            'no braked event for both hips')
+        k_end = max(int(e['period']) for e in probe.events if e['event'] == 'braked')
+        probe.wait_for(lambda: probe.event('fall') or probe.states[-1][0] >= k_end + 200,
+                       60, 'no state after the brakes')
+    finally:
+        run.kill()
+        probe.close()
+    om = probe.omegas
+    moments = {s[0]: s[1:3] for s in probe.states}
+    # the swing leg: the faster one at the stop, in mid-swing
+    col = max((0, 1), key=lambda c: abs(om[k_stop][c]))
+    leg = ('right', 'left')[col]
+    assert abs(om[k_stop][col]) > 0.3, om[k_stop]
+    end = int(probe.event('braked', leg)['period'])
+    assert 'at rest' in probe.event('braked', leg)['message']
+    assert abs(om[end][col]) < 0.05 < abs(om[k_stop][col])
+    # (the state of period k carries the moment applied over k - 1, from omega at k - 1)
+    braked = [k for k in range(k_stop + 2, end) if k in moments and k - 1 in om]
+    assert len(braked) > 20
+    for k in braked:
+        m, w = moments[k][col], om[k - 1][col]
+        assert abs(m) <= 5.0 and m == min(max(0.5 * w, -5.0), 5.0), (k, m, w)
+    after = [m[col] for k, m in moments.items() if k > end]
+    assert len(after) > 100 and all(m == 0.0 for m in after), 'torque after the brake'
+
+
 def test_a_slope_the_gait_cannot_take_latches_the_safe_state_and_exits_1(domain):
     run = Run(domain, '--duration', '30', '--set', 'walker_sim.warmup=1.0', '--set',
               'walker_sim.slope=0.15', '--json')

@@ -50,6 +50,43 @@ def test_a_controller_name_that_is_not_a_ros_topic_name_is_refused(bad):
         '/right_hip_effort_controller/commands'
 
 
+def test_the_plant_applies_the_newest_value_drops_non_finite_and_zeroes_a_wrong_length():
+    from walker_sim.core.forward_command import ForwardCommandBuffer, Record
+    b = ForwardCommandBuffer(lockstep=False)         # realtime: the next period's
+    assert b.array('left', [0.3], 10, next_period=5) is None
+    assert b.array('left', [0.4], 11, next_period=5) is None     # the newest wins
+    assert b.take('left', 5).effort == -0.4           # M = sign tau, sign -1
+    assert b.array('left', [math.nan], 12, next_period=6) == 'non_finite'
+    a = b.take('left', 6)
+    assert (a.effort, a.fresh) == (-0.4, False)        # held: a deadline miss
+    assert b.array('left', [0.1, 0.2], 13, next_period=7) == 'wrong_length'
+    assert b.take('left', 7).effort == 0.0             # refused with zero effort
+    assert b.refused['left'] == {'non_finite': 1, 'wrong_length': 1} and b.misses == 1
+
+
+def test_the_plant_measures_the_effective_delay_from_the_cpgs_records():
+    from walker_sim.core.forward_command import ForwardCommandBuffer, Record
+    b = ForwardCommandBuffer(legs=('left',), lockstep=True, measure_from=0)
+    # the n-th array is period n's; its record says which sample it came from (N = 3)
+    for n in range(6):
+        if n != 4:                                    # the record of 4 comes after its array
+            b.record('left', Record(-0.01 * n, n - 3, 5, 6))
+        b.array('left', [0.01 * n], 7, next_period=0)
+        if n == 4:
+            b.record('left', Record(-0.04, 1, 5, 6))
+    for k in range(6):
+        b.take('left', k)
+    a = b.take('left', 6)                              # not there: period 5's held
+    assert not a.fresh
+    # periods 0 .. 2 act on the history (no sample); a held command ages by a period
+    assert dict(b.delays) == {3: 3, 4: 1} and b.unknown == 3 and b.mismatched == 0
+    d = b.delay_stats(1e-3)
+    assert (d['p50'], d['max']) == (3.0, 4.0) and d['n'] == 4
+    b.record('left', Record(0.5, 3, 5, 6))
+    b.array('left', [0.2], 7, next_period=0)          # a record of another effort
+    assert b.mismatched == 1
+
+
 # -- the node against a stand-in plant ----------------------------------------------------
 rclpy = pytest.importorskip('rclpy')
 H_NS = 1_000_000

@@ -103,7 +103,8 @@ class Probe(Ros):
 class SafetyProbe(Probe):
     """The probe, plus the safety events of /diagnostics (``events``: dicts of their
     key-values and ``message``) and the applied moments of /walker/state (``states``:
-    (period, moment right, moment left, loop closed))."""
+    (period, moment right, moment left, loop closed); ``omegas``: period -> the legs'
+    angular velocities)."""
 
     def __init__(self, domain):
         super().__init__(domain)
@@ -112,6 +113,7 @@ class SafetyProbe(Probe):
         from cpgwalk_common.ros.qos import sample_qos
         self.events = []
         self.states = []
+        self.omegas = {}        # period -> (omega right, omega left) [rad/s]
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
         self.node.create_subscription(WalkerState, '/walker/state', self._on_state,
                                       sample_qos(10000))
@@ -125,6 +127,7 @@ class SafetyProbe(Probe):
 
     def _on_state(self, m):
         self.states.append((m.step, m.moment_right, m.moment_left, m.loop_closed))
+        self.omegas[m.step] = (m.omega_right, m.omega_left)
 
     def trigger(self, service):
         """Call a std_srvs/Trigger service; its response."""

@@ -9,6 +9,8 @@ from the nodes so that tools (``cli.run.graph_config``) can check a parameter fi
 import dataclasses
 
 from cpg_controller.core.cpg_params import CpgParams
+from cpg_controller.node_options import COMMAND_INTERFACES
+from cpgwalk_common.topic_names import check_controller_name
 from cpgwalk_common.schema import param, validate
 from walker_sim.bag import writer as bw
 from walker_sim.core import disturbance as dm
@@ -73,6 +75,18 @@ class SimNodeOptions:
                              'CDR bytes packed by the workspace (cpgwalk_common.codec.cdr: the '
                              'same messages, about 3x cheaper per period); false: through '
                              'rclpy message objects.')
+    command_interface: str = param('stamped', '-', 'stamped: the hips\' commands are '
+                                   'cpg_msgs/HipEffortCommand on /cpg_<leg>/command, each '
+                                   'stamped for its period; ros2_control: a one-element '
+                                   'std_msgs/Float64MultiArray of joint effort on '
+                                   '/<effort_controller>/commands per hip, the newest applied '
+                                   'each period, as an effort controller of ros2_control '
+                                   'takes it (core.forward_command).',
+                                   choices=COMMAND_INTERFACES)
+    effort_controller: str = param('{leg}_hip_effort_controller', '-', 'ros2_control: the '
+                                   'effort controller of each hip ({leg}: right or left); its '
+                                   'commands come on /<name>/commands.',
+                                   convert=check_controller_name)
     autostart: bool = param(True, '-', 'Managed lifecycle: configure and activate at '
                             'start-up; false: wait for a lifecycle manager (configure '
                             'builds the model and the topics, activate starts the loop and '

@@ -270,7 +270,7 @@ class CpgNode(ManagedController):
         self.samples_seen += 1
         self._command(step, m, k, received)
         if self.out is not None:
-            self.out.on_sample(k)           # release the command due now
+            self.out.on_sample(k, received)     # release the command due now
         if self.samples_seen % STATE_READER_CHECK == 0:
             self._state_read = self.pub_state.get_subscription_count() > 0
         if self._state_read and self.samples_seen % self.opts.state_decimation == 0:

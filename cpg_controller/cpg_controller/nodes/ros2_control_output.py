@@ -9,7 +9,10 @@ releases the command of period k + 1 as a one-element std_msgs/Float64MultiArray
 (cpg_msgs/HipEffortCommand, stamped for its period, published just before the array):
 a record of what was released, from which sample and when, for bags and for a plant that
 wants to measure the delay (walker_sim does; an effort controller ignores it). Every
-array has its record, in the same order.
+array has its record, in the same order. A record's ``feedback_step`` is the sample the
+command was computed from (0 for one of the defined history), its ``sample_received`` the
+wall time the sample that *released* it arrived (0: none), so that the plant measures the
+round trip of the reply, whose budget is one period here, not tau_c.
 
 A ``FeedbackWatchdog`` timer (every cmd_timeout / 2): no fresh joint state for
 cmd_timeout publishes zero effort once (with its record), then nothing until the joint
@@ -71,19 +74,21 @@ class Ros2ControlOutput:
         """A re-synchronisation: the queued commands are the old history's."""
         self.queue.clear()
 
-    def on_sample(self, k: int):
-        """The sample of period k is in (and stepped): release what is due."""
+    def on_sample(self, k: int, received_ns: int):
+        """The sample of period k is in (and stepped; received at ``received_ns``):
+        release what is due."""
         if self.watchdog.fresh(time.monotonic()):
             self._report(DiagnosticStatus.OK, 'feedback_back', 'joint states again (sample '
                          'of period %d): releasing commands again' % k)
-        self._release(self.queue.due(k))
+        self._release(self.queue.due(k), received_ns)
 
-    def _release(self, cmd):
+    def _release(self, cmd, trigger_ns=0):
         if cmd is None:
             return
-        step, effort, fb, received = cmd
+        step, effort, fb, _ = cmd
         self.released = step
-        self.node._publish_stamped(step, effort, fb, received)     # the record first
+        # the record first; its sample_received is when the sample that released it came
+        self.node._publish_stamped(step, effort, fb, trigger_ns)
         self._publish(HIP_MOMENT_SIGN * effort)
 
     def _publish(self, tau):

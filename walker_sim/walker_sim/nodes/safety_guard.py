@@ -128,6 +128,23 @@ class SafetyGuard:
         self._report_refusal(leg, why, m, self._why[leg] if why == 'wrong_publisher' else '')
         return False
 
+    def judge_effort(self, leg: str, values):
+        """ros2_control (``nodes.forward_inputs``): None when the array ``values`` for
+        ``leg`` may go to the forward controller's buffer, else the refusal (counted): the
+        topic's publisher, and a finite effort above max_command."""
+        why = None
+        if not self._publisher_trusted(leg):
+            why = 'wrong_publisher'
+        elif len(values) == 1 and abs(values[0]) > self.params.max_command:
+            why = 'out_of_range'        # (NaN compares False: the buffer drops it)
+        if why is not None:
+            self.sup.refuse(leg, why)
+        return why
+
+    def report_refusal(self, leg, why, m):
+        """Report a refusal decided outside (``nodes.forward_inputs``)."""
+        self._report_refusal(leg, why, m, self._why[leg] if why == 'wrong_publisher' else '')
+
     def _report_refusal(self, leg, why, m, text):
         """At most one report per REFUSAL_REPORT_PERIOD, with the running counts."""
         now = time.monotonic()

@@ -68,6 +68,7 @@ from cpgwalk_common.ros.qos import latched_qos, sample_qos
 from cpgwalk_common.stamps import period_ns, seconds_ns, set_stamp, stamp_ns
 from walker_sim.core import walker_model as wm
 from walker_sim.core.command_buffer import CommandBuffer, LEGS
+from walker_sim.core.forward_command import ForwardCommandBuffer
 from walker_sim.core.gait_watchdog import GaitWatchdog
 from walker_sim.core.latency_log import LatencyLog
 from walker_sim.core.period_disturber import PeriodDisturber
@@ -81,6 +82,8 @@ from walker_sim.nodes.markers import ground_transform, stick_figure
 from walker_sim.core import loop_timing as timing
 from walker_sim.node_options import SimDisturbanceOptions, SimNodeOptions
 from walker_sim.nodes.disturb_service import DisturbService
+from walker_sim.nodes.forward_inputs import ForwardInputs
+from walker_sim.nodes import walker_state_msg
 from walker_sim.nodes.safety_guard import SafetyGuard
 
 #: /joint_states' names, in the order of its arrays
@@ -114,6 +117,10 @@ class WalkerSimNode(ManagedController):
         self.h = o.control_period
         self.h_ns = period_ns(o.control_period)
         self.use_cpg = self.schedule.use_cpg
+        # ros2_control: its lockstep flag (core.forward_command); None: stamped
+        self.fwd_mode = (o.mode == 'lockstep') if o.command_interface == 'ros2_control' \
+            else None
+        self.fwd = None             # nodes.forward_inputs.ForwardInputs (ros2_control)
         self.walker = self.guard = self.driver = None     # built by configure
         self.timing = timing.NoTiming()   # (configure makes the real one)
         self.looping = False        # the loop has started (cleanup is refused from then on)
@@ -186,7 +193,10 @@ class WalkerSimNode(ManagedController):
     def _build(self):
         o = self.opts
         n_end = self.schedule.n_end
-        self.commands = CommandBuffer(LEGS, ring=max(min(o.qos_depth, 100000), 16))
+        ring = max(min(o.qos_depth, 100000), 16)
+        self.commands = (CommandBuffer(LEGS, ring=ring) if self.fwd_mode is None else
+                         ForwardCommandBuffer(LEGS, ring, HIP_MOMENT_SIGN, self.fwd_mode,
+                                              measure_from=self.schedule.n_warm))
         self.latencies = LatencyLog()   # handed out with each crossing (the monitor's)
         self._read = (True, True, True)     # /walker/state, /clock, /walker/markers read?
         self.timing = timing.recorder(self.timing_opts, None if n_end is None else n_end + 1)
@@ -200,7 +210,7 @@ class WalkerSimNode(ManagedController):
                  if self.schedule.n_warm > 0 else self.walker_params)
         self.walker = WalkerStepper(start, self.h, y0, rtol=o.rtol)
         self.watchdog = GaitWatchdog(self.walker.model.fall_height)
-        self.guard = SafetyGuard(self, LEGS, self.subs, self.walker_params.leg_length,
+        self.guard = SafetyGuard(self, LEGS, self.subs[:2], self.walker_params.leg_length,
                                  HIP_MOMENT_SIGN, self.safety_params)
         self.driver = SimDriver(self.schedule, self.walker, self.watchdog, self.commands,
                                 self.guard, self._host(), self.walker_params,
@@ -269,7 +279,10 @@ class WalkerSimNode(ManagedController):
             self.pub_tf_static = self.create_publisher(TFMessage, '/tf_static',
                                                        latched_qos(1))
             self._tf_slope = None
-        if o.fast_codec:        # raw bytes, decoded by cpgwalk_common.cdr
+        if self.fwd_mode is not None:      # ros2_control: Float64MultiArray per hip
+            self.fwd = ForwardInputs(self, depth)
+            self.subs = self.fwd.subs + self.fwd.record_subs
+        elif o.fast_codec:        # raw bytes, decoded by cpgwalk_common.cdr
             self._cmd_decoders = {leg: cdr.HipEffortCommandDecoder('%s_hip' % leg)
                                   for leg in LEGS}
             self.subs = [self.create_subscription(
@@ -343,6 +356,10 @@ class WalkerSimNode(ManagedController):
             return                  # refused, counted and reported (never applied)
         self.commands.put(leg, m.step, m.effort, m.feedback_step, stamp_ns(m.sample_received),
                           stamp_ns(m.published), time.time_ns(), self.walker.k)
+        self.wake_if_complete()
+
+    def wake_if_complete(self):
+        """End a wait for commands once both of the period waited for are in."""
         if self._wake is not None and not self._wake.done() \
                 and self.commands.have(self._want):
             self._wake.set_result(True)
@@ -356,6 +373,8 @@ class WalkerSimNode(ManagedController):
         position = (float(y[wm.TH_L]), float(y[wm.TH_R]))       # JOINT_NAMES' order
         velocity = (float(y[wm.OM_L]), float(y[wm.OM_R]))
         effort = (applied['left'], applied['right']) if self.closed else (0.0, 0.0)
+        if self.fwd is not None:        # ros2_control: joint efforts tau = sign M
+            effort = (HIP_MOMENT_SIGN * effort[0], HIP_MOMENT_SIGN * effort[1])
         if self._js_bytes is not None:
             js = self._js_bytes.encode(t_ns, position, velocity, effort)
         else:
@@ -390,34 +409,9 @@ class WalkerSimNode(ManagedController):
                 (ws.stance_right, ws.stance_left)))
 
     def _walker_state(self, k, t_ns, y):
-        ws = self._ws
-        set_stamp(ws.header.stamp, t_ns)
-        ws.step = k
-        # one conversion of the state to Python floats (cheaper than indexing numpy 20 times)
-        (x_h, y_h, th_r, th_l, vx, vy, om_r, om_l, w_g, w_r, w_l, e_r, e_l) = y.tolist()
-        ws.x_hip, ws.y_hip, ws.vx_hip, ws.vy_hip = x_h, y_h, vx, vy
-        ws.theta_right, ws.theta_left, ws.omega_right, ws.omega_left = th_r, th_l, om_r, om_l
-        (ws.foot_x_right, ws.foot_y_right, ws.foot_x_left,
-         ws.foot_y_left) = self.walker.model.feet(y).tolist()           # Eq. B.2
-        ws.stance_right, ws.stance_left = self.walker.model.stance_flags(self.walker.integ.s)
-        e = self.walker.model.energy_into(y, self.walker.p, self._energy)
-        ws.kinetic_energy = float(e[0])
-        ws.potential_energy = float(e[1] + e[2])
-        ws.ground_dissipated = -w_g
-        ws.hip_work_right, ws.hip_work_left = w_r, w_l
-        ws.energy_right, ws.energy_left = e_r, e_l
-        ws.loop_closed = self.closed or not self.use_cpg
-        r, lft = self.commands.applied['right'], self.commands.applied['left']
-        ws.moment_right, ws.moment_left = ((self.guard.applied['right'],
-                                            self.guard.applied['left']) if self.closed
-                                           else (0.0, 0.0))
-        ws.command_step_right, ws.command_step_left = r.step, lft.step
-        ws.state_latency_right, ws.command_latency_right, ws.round_trip_right = (
-            r.latency.state, r.latency.command, r.latency.round_trip)
-        ws.state_latency_left, ws.command_latency_left, ws.round_trip_left = (
-            lft.latency.state, lft.latency.command, lft.latency.round_trip)
-        ws.deadline_misses = self.commands.misses
-        return ws
+        return walker_state_msg.fill(self._ws, self._energy, self.walker, self.commands,
+                                     self.guard.applied, self.closed,
+                                     self.closed or not self.use_cpg, k, t_ns, y)
 
     def _publish_crossing(self, t, d, y):
         m = SectionCrossing()
@@ -469,7 +463,7 @@ class WalkerSimNode(ManagedController):
                   and self.pub_ws.get_subscription_count() >= o.min_state_subscribers
                   and self.pub_clock.get_subscription_count() >= o.min_clock_subscribers)
             if self.use_cpg:
-                ok = ok and all(s.get_publisher_count() >= 1 for s in self.subs)
+                ok = ok and all(s.get_publisher_count() >= 1 for s in self.subs[:2])
             if ok:
                 return True
         return False
@@ -531,9 +525,13 @@ class WalkerSimNode(ManagedController):
         self.diagnose(DiagnosticStatus.ERROR, 'the walker stopped: %s' % verdict.reason,
                       outcome=verdict.outcome.value, reason=verdict.reason,
                       t='%.6f' % verdict.t, periods=self.walker.k,
-                      deadline_misses=self.commands.misses, **self.guard.summary())
+                      deadline_misses=self.commands.misses, **self.guard.summary(),
+                      **self._interface_summary())
         self._flush(executor)
         return exit_codes.NO_GAIT
+
+    def _interface_summary(self) -> dict:
+        return {} if self.fwd is None else self.fwd.summary(self.h)
 
     def finish(self, executor, end) -> int:
         """``duration`` is done (or a lifecycle shutdown): the final report, then wait for
@@ -550,7 +548,7 @@ class WalkerSimNode(ManagedController):
                       lookahead=c.lookahead,
                       wait_seconds='%.6f' % self.driver.wait_seconds,
                       x_realtime='%.4f' % (self.walker.t / max(loop_wall, 1e-9)),
-                      **self.guard.summary())
+                      **self.guard.summary(), **self._interface_summary())
         self.get_logger().info('finished at t = %.3f s; deadline misses %d%s'
                                % (self.walker.t, c.misses, '' if valid else '; ' + why))
         self._flush(executor)

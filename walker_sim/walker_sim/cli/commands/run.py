@@ -47,6 +47,16 @@ def add_parser(sub):
                         'transitions: configure walker_sim, configure and activate the '
                         'CPGs, activate walker_sim; deactivate at the end (exit code 6 '
                         'when a transition fails)')
+    p.add_argument('--command-interface', choices=('stamped', 'ros2_control'),
+                   default='stamped',
+                   help='how the CPGs command the hips: stamped (default) sends '
+                        'cpg_msgs/HipEffortCommand N periods ahead, each stamped for its '
+                        'period; ros2_control sends a one-element std_msgs/Float64MultiArray '
+                        'on /<leg>_hip_effort_controller/commands, as a leg running '
+                        'ros2_control takes it, one period ahead (the CPGs keep tau_c from '
+                        'the /joint_states stamps) and walker_sim plays the effort '
+                        'controllers; --json then has feedback_delay_ms, the effective '
+                        'delay against tau_c')
     p.add_argument('--json', action='store_true', help='print one JSON summary object')
     disturbance_options.add_arguments(p, 'the first stride after the loop closes; passed '
                                       'to walker_sim as its parameters, so the disturbance '

@@ -59,6 +59,8 @@ class Plan:
     respawn: bool = False          # --respawn: a dead CPG is restarted (run.deploy)
     lifecycle: bool = False        # --lifecycle: we drive the transitions (lifecycle_manager)
     warmup: Optional[float] = None  # walker_sim's warm start [s sim] as it will start
+    command_interface: str = 'stamped'    # --command-interface
+    tau_c: Optional[float] = None   # the CPGs' tau_c as they will start [s]
 
     @property
     def managed(self) -> bool:
@@ -208,11 +210,24 @@ def _user_sets(args) -> Tuple[Dict[str, List[str]], str]:
     return sets, params_file
 
 
+def _interface_sets(args) -> Dict[str, List[str]]:
+    """--command-interface ros2_control: the CPGs and walker_sim on that contract; in
+    lockstep the CPGs' feedback watchdog off (the walker waits for every reply there, and
+    a zero sent on a stall would be taken as the next period's command)."""
+    if getattr(args, 'command_interface', 'stamped') != 'ros2_control':
+        return {}
+    ours = ['-p', 'command_interface:=ros2_control']
+    cpg = ours + (['-p', 'cmd_timeout:=0.0'] if args.mode == 'lockstep' else [])
+    return {'walker_sim': ours, 'cpg_left': cpg, 'cpg_right': cpg}
+
+
 def _our_sets(args, sets, record, environ) -> Dict[str, str]:
     """Put what `cpgwalk run` sets itself before the user's --set in ``sets`` (mode,
     duration, realtime, enclaves, lifecycle); the security variables of --secure."""
     sets['walker_sim'] = _walker_args(args, record) + sets.get('walker_sim', [])
     sets['monitor'] = ['-p', 'mode:=%s' % args.mode] + sets.get('monitor', [])
+    for n, a in _interface_sets(args).items():
+        sets[n] = a + sets.get(n, [])
     try:        # realtime settings and DDS Security (run.deploy), before the user's --set
         extra = deploy.realtime_sets(args)
         security = deploy.secure_env(args, environ)
@@ -281,7 +296,9 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
         # the live view on sim time, as the bag: log times from /clock
         sets['foxglove_bridge'] = ['-p', 'use_sim_time:=true', '-p', 'port:=%d' % foxglove]
     warmup, _ = graph_config.effective('walker_sim', 'warmup', params_file, args.set)
+    tau_c, _ = graph_config.effective('cpg_left', 'tau_c', params_file, args.set)
     return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
                 timeout, bool(args.json), foxglove, bool(getattr(args, 'composed', False)),
                 bool(getattr(args, 'respawn', False)),
-                bool(getattr(args, 'lifecycle', False)), float(warmup))
+                bool(getattr(args, 'lifecycle', False)), float(warmup),
+                getattr(args, 'command_interface', 'stamped'), float(tau_c))

@@ -154,6 +154,22 @@ def cpu_report(outcome, children) -> dict:
     return out
 
 
+def feedback_delay(sim_report: dict, tau_c: Optional[float]) -> dict:
+    """ros2_control: the effective feedback delay walker_sim measured (sample stamp to
+    the period its command acted in, per hip and closed-loop period) as p50, p99 and max
+    [ms], against tau_c [ms]; None where walker_sim did not say (it ended before)."""
+    def ms(key):
+        try:
+            x = float(sim_report[key])
+        except (KeyError, ValueError):
+            return None
+        return x if math.isfinite(x) else None
+    out = {q: ms('feedback_delay_%s_ms' % q) for q in ('p50', 'p99', 'max')}
+    out['tau_c'] = None if tau_c is None else 1e3 * tau_c
+    out['periods'] = int(sim_report.get('feedback_delay_periods', 0) or 0)
+    return out
+
+
 def build_result(plan: Plan, outcome, watcher, children=(),
                  recorder: Optional[dict] = None) -> dict:
     """The ``--json`` object of a run.
@@ -180,6 +196,9 @@ def build_result(plan: Plan, outcome, watcher, children=(),
         result['recording'] = recording_report(recorder or {}, plan.record, sim_report,
                                                outcome.lifecycle, len(strides))
     result.update(cpu_report(outcome, list(children)))
+    if plan.command_interface == 'ros2_control':
+        result['command_interface'] = 'ros2_control'
+        result['feedback_delay_ms'] = feedback_delay(sim_report, plan.tau_c)
     if plan.respawn:
         result['outages'] = outcome.outages
     if plan.lifecycle:
@@ -201,6 +220,14 @@ def summary_lines(result: dict, outcome, record: Optional[str] = None) -> List[s
     for o in result.get('outages', []):
         lines.append(deploy.Outage(o['node'], o['died_s'], o['returncode'], o['respawned_s'],
                                    o['back_s'], o['resync_period']).line())
+    fd = result.get('feedback_delay_ms')
+    if fd is not None:
+        def num(x):
+            return 'n/a' if x is None else '%.3f' % x
+        lines.append('ros2_control: effective feedback delay p50/p99/max %s/%s/%s ms '
+                     '(tau_c %s ms, %d hip-periods)' % (num(fd['p50']), num(fd['p99']),
+                                                       num(fd['max']), num(fd['tau_c']),
+                                                       fd['periods']))
     if not outcome.walks:
         lines.append('the walker stopped: %s' % outcome.reason)
     if not result.get('valid', True):
