@@ -151,6 +151,18 @@ def test_the_domain_comes_from_ros_domain_id_else_from_the_one_running_run(tmp_p
     (['run', '--set', 'cpg_right.control_period=0.002', '--set',
       'cpg_left.control_period=0.002'], 'control_period differs between the nodes: '
                                         'walker_sim.control_period = 0.001 ('),
+    (['run', '--set', 'walker_sim.stop_category=3'],
+     '--set walker_sim.stop_category=3: walker_sim.stop_category = 3 is out of range; '
+     'allowed: a finite int, 0 <= stop_category <= 1'),
+    (['run', '--set', 'cpg_left.command_interface=can_bus'],
+     "cpg_left.command_interface = 'can_bus' is not allowed; allowed: one of 'stamped', "
+     "'ros2_control'"),
+    (['run', '--set', 'cpg_right.effort_controller=2nd/ctrl'],
+     "effort_controller = '2nd/ctrl' is not a valid ROS 2 controller name"),
+    (['run', '--set', 'walker_sim.effort_controller={leg} hip'],
+     "effort_controller = '{leg} hip' is not a valid ROS 2 controller name"),
+    (['run', '--command-interface', 'can_bus'], "argument --command-interface: invalid "
+                                                "choice: 'can_bus'"),
     (['closed-loop', '--g-p', '-1'], '--g-p = -1.0 is out of range; allowed: a finite float, '
                                      '0 <= g_p <= '),
     (['closed-loop', '--u0', '1e308'], '--u0 = 1e+308 is out of range'),
