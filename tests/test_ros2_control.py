@@ -160,3 +160,17 @@ def test_a_cpg_node_alone_drives_a_plant_that_speaks_only_ros2_control(ros):
     t_end = time.monotonic() + 0.6
     ros.spin_until(lambda: time.monotonic() > t_end)
     assert len(got) == n + 1
+
+
+def test_a_record_that_comes_after_its_command_was_applied_still_counts():
+    from walker_sim.core.forward_command import ForwardCommandBuffer, Record
+    b = ForwardCommandBuffer(legs=('left',), lockstep=True, measure_from=0)
+    for n in range(3):                                # the history's: no sample (N = 3)
+        b.record('left', Record(-0.01 * n, -1, 0, 6, step=n))
+        b.array('left', [0.01 * n], 7, next_period=0)
+    b.array('left', [0.25], 7, next_period=0)         # period 3's, its record not yet in
+    for k in range(5):                                # (4: held)
+        b.take('left', k)
+    assert not b.delays
+    b.record('left', Record(-0.25, 0, 5, 6, step=3))  # from sample 0: 3 and 4 periods
+    assert dict(b.delays) == {3: 1, 4: 1} and b.delay_stats(1e-3)['unknown'] == 3

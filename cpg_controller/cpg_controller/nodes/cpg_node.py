@@ -250,6 +250,9 @@ class CpgNode(ManagedController):
             self._publish_pre_commands(force=True)
         elif self._pre:
             self._pre = []          # the walker started without us: the history is past
+        early = self.out is not None and self.stepper.n_delay > 1
+        if early:       # ros2_control: the reply first (computed from an earlier sample)
+            self.out.on_sample(k, received)
         while self.stepper.next_sample < k:         # a lost sample: hold the previous one
             self.samples_missed += 1
             self._apply_staged()
@@ -269,8 +272,8 @@ class CpgNode(ManagedController):
             return
         self.samples_seen += 1
         self._command(step, m, k, received)
-        if self.out is not None:
-            self.out.on_sample(k, received)     # release the command due now
+        if self.out is not None and not early:
+            self.out.on_sample(k, received)     # N = 1: the reply is this sample's
         if self.samples_seen % STATE_READER_CHECK == 0:
             self._state_read = self.pub_state.get_subscription_count() > 0
         if self._state_read and self.samples_seen % self.opts.state_decimation == 0:

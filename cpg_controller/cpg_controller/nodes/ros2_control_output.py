@@ -2,15 +2,17 @@
 adapter over ``core.unstamped``.
 
 The node's commands go into a ``ReleaseQueue`` instead of out; the sample of period k
-releases the command of period k + 1 as a one-element std_msgs/Float64MultiArray on
+releases the command of period k + 1 (before the node steps that sample: with N >= 2 the
+command was computed from an earlier one, so the reply does not wait for the CPG's step) as a one-element std_msgs/Float64MultiArray on
 ``/<effort_controller>/commands``, the value being the joint effort tau = sign M [N m]
 (positive accelerates the joint position forward, the convention of /joint_states;
 ``core.cpg_core.HIP_MOMENT_SIGN``). The same command also goes, as today, on ``~/command``
-(cpg_msgs/HipEffortCommand, stamped for its period, published just before the array):
+(cpg_msgs/HipEffortCommand, stamped for its period, published just after the array):
 a record of what was released, from which sample and when, for bags and for a plant that
 wants to measure the delay (walker_sim does; an effort controller ignores it). Every
 array has its record, in the same order. A record's ``feedback_step`` is the sample the
-command was computed from (0 for one of the defined history), its ``sample_received`` the
+command was computed from (its own ``step`` for one of the defined history or the zero of
+the watchdog: no sample is ever that recent), its ``sample_received`` the
 wall time the sample that *released* it arrived (0: none), so that the plant measures the
 round trip of the reply, whose budget is one period here, not tau_c.
 
@@ -87,9 +89,10 @@ class Ros2ControlOutput:
             return
         step, effort, fb, _ = cmd
         self.released = step
-        # the record first; its sample_received is when the sample that released it came
-        self.node._publish_stamped(step, effort, fb, trigger_ns)
-        self._publish(HIP_MOMENT_SIGN * effort)
+        self._publish(HIP_MOMENT_SIGN * effort)       # the reply first, then its record:
+        # its sample_received is when the sample that released it came, and a command of
+        # the defined history (no sample) says feedback_step = its own step
+        self.node._publish_stamped(step, effort, fb if fb >= 0 else step, trigger_ns)
 
     def _publish(self, tau):
         self._msg.data[0] = tau
@@ -101,8 +104,8 @@ class Ros2ControlOutput:
 
     def zero(self):
         """Zero effort once (with its record): the forward controller keeps it."""
-        self.node._publish_stamped(self.released + 1, 0.0, -1, 0)
         self._publish(0.0)
+        self.node._publish_stamped(self.released + 1, 0.0, self.released + 1, 0)
 
     def _check(self):
         if not self.watchdog.check(time.monotonic()):

@@ -25,7 +25,7 @@ Which period a command acts in, :class:`ForwardCommandBuffer` decides as the dri
   exactly (a real forward controller does not wait; this is the simulation's lockstep).
 
 The effective feedback delay. The CPG also publishes each released command as a record on
-``/cpg_<leg>/command`` (cpg_msgs/HipEffortCommand, just before the array; the n-th record
+``/cpg_<leg>/command`` (cpg_msgs/HipEffortCommand, just after the array; the n-th record
 goes with the n-th array): the sample it came from and when it was received and sent. The
 buffer joins them by that count (and checks that the efforts agree) and measures, for each
 hip and closed-loop period k, the delay d_k = k - s_k [periods] from the sample s_k of
@@ -82,6 +82,8 @@ class ForwardCommandBuffer(CommandBuffer):
         self._waiting: Dict[str, Dict[int, int]] = {leg: {} for leg in self.legs}
         self._fb: Dict[str, Dict[int, int]] = {leg: {} for leg in self.legs}
         self._acting = {leg: -1 for leg in self.legs}      # sample of the applied command
+        self._acting_step = {leg: -1 for leg in self.legs}  # the period it was put for
+        self._unresolved = {leg: [] for leg in self.legs}  # periods waiting for its record
         self.measure_from = measure_from
         self.delays: Counter = Counter()                    # d [periods] -> leg-periods
         self.unknown = 0          # closed-loop leg-periods without a known sample
@@ -92,10 +94,20 @@ class ForwardCommandBuffer(CommandBuffer):
         n = self.n_records[leg]
         self.n_records[leg] = n + 1
         step = self._waiting[leg].pop(n, None)
-        if step is not None:        # its array came first
-            _bounded_put(self._fb[leg], step, rec.feedback_step)
-        else:
+        if step is None:
             _bounded_put(self._records[leg], n, rec)
+            return
+        # its array came first (the CPG sends the array, then the record): the sample
+        # behind it, and its latencies while it waits to be applied
+        if self._resolve(leg, step, rec.feedback_step):
+            return                  # (already applied)
+        _bounded_put(self._fb[leg], step, rec.feedback_step)
+        pending = self._pending[leg].get(step)
+        trigger = _trigger(rec)
+        if pending is not None and trigger >= 0:
+            self._pending[leg][step] = pending._replace(
+                feedback_step=trigger, sample_received_ns=rec.sample_received_ns,
+                published_ns=rec.published_ns)
 
     def array(self, leg: str, values, received_ns: int, next_period: int) -> Optional[str]:
         """A Float64MultiArray for ``leg`` arrived at ``received_ns``, the walker's first
@@ -127,7 +139,7 @@ class ForwardCommandBuffer(CommandBuffer):
             _bounded_put(self._fb[leg], step, rec.feedback_step)
             # the latencies are the reply's: from the sample that released it (the
             # buffer's round trip is then sent -> received against a budget of one period)
-            trigger = rec.step - 1 if rec.sample_received_ns > 0 and rec.step > 0 else -1
+            trigger = _trigger(rec)
             self.put(leg, step, m, trigger, rec.sample_received_ns if trigger >= 0 else 0,
                      rec.published_ns, received_ns, next_period)
         self.lookahead = 1          # released one period ahead: never wait further
@@ -136,15 +148,38 @@ class ForwardCommandBuffer(CommandBuffer):
     # -- out --------------------------------------------------------------------------------
     def take(self, leg: str, k: int):
         a = super().take(leg, k)
-        if a.fresh:
-            self._acting[leg] = self._fb[leg].pop(k, -1)
+        if a.fresh:     # the sample behind the new command: known, none (-1), or None:
+            # its record has not come yet (the periods wait for it in _unresolved)
+            self.unknown += len(self._unresolved[leg])
+            self._unresolved[leg] = []
+            self._acting[leg] = self._fb[leg].pop(k, None)
+            self._acting_step[leg] = k
         if self.measure_from is not None and k >= self.measure_from:
             s = self._acting[leg]
-            if s >= 0:
+            if s is None:
+                if len(self._unresolved[leg]) < KEEP:
+                    self._unresolved[leg].append(k)
+                else:
+                    self.unknown += 1
+            elif s >= 0:
                 self.delays[k - s] += 1
             else:
                 self.unknown += 1
         return a
+
+    def _resolve(self, leg: str, step: int, fb: int) -> bool:
+        """A late record for the command applied now (put for ``step``): count the
+        periods it has acted in so far; False when it is not the one applied."""
+        if self._acting_step[leg] != step or self._acting[leg] is not None:
+            return False
+        self._acting[leg] = fb
+        for k in self._unresolved[leg]:
+            if fb >= 0:
+                self.delays[k - fb] += 1
+            else:
+                self.unknown += 1
+        self._unresolved[leg] = []
+        return True
 
     def drop(self, k: int) -> None:
         super().drop(k)
@@ -153,9 +188,11 @@ class ForwardCommandBuffer(CommandBuffer):
 
     def delay_stats(self, control_period: float) -> Dict[str, float]:
         """The effective feedback delay over the measured leg-periods: p50, p99 and max
-        [ms], and how many leg-periods it is of (``n``); NaN when none."""
+        [ms], and how many leg-periods it is of (``n``; ``unknown``: those whose command's
+        sample is not known); NaN when none."""
         n = sum(self.delays.values())
-        out = {'n': n, 'unknown': self.unknown}
+        out = {'n': n, 'unknown': self.unknown + sum(len(u) for u in
+                                                    self._unresolved.values())}
         for key, q in (('p50', 0.5), ('p99', 0.99), ('max', 1.0)):
             out[key] = (1e3 * control_period * quantile(self.delays, q) if n
                         else math.nan)
@@ -165,6 +202,11 @@ class ForwardCommandBuffer(CommandBuffer):
 #: how many unmatched records, arrays or sample steps are kept per hip (a plant whose CPG
 #: sends no records must not grow without bound)
 KEEP = 4096
+
+
+def _trigger(rec: Record) -> int:
+    """The sample whose arrival released the command of ``rec`` (-1: none)."""
+    return rec.step - 1 if rec.sample_received_ns > 0 and rec.step > 0 else -1
 
 
 def _bounded_put(d: dict, key, value) -> None:

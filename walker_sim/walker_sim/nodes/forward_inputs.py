@@ -45,10 +45,11 @@ class ForwardInputs:
             lambda m, leg=leg: self._on_record(leg, m), latched_qos(depth)) for leg in LEGS]
 
     def _on_record(self, leg, m):
-        received = stamp_ns(m.sample_received)
-        self.node.commands.record(leg, Record(float(m.effort),
-                                              int(m.feedback_step) if received > 0 else -1,
-                                              received, stamp_ns(m.published), int(m.step)))
+        # (a record of no sample says feedback_step = its own step: ros2_control_output)
+        fb = int(m.feedback_step) if m.feedback_step < m.step else -1
+        self.node.commands.record(leg, Record(float(m.effort), fb,
+                                              stamp_ns(m.sample_received),
+                                              stamp_ns(m.published), int(m.step)))
 
     def _on_array(self, leg, m):
         node = self.node
