@@ -32,9 +32,11 @@ def test_the_ros2_control_graph_is_the_delayed_model_and_reports_its_delay(
     assert g['command_interface'] == 'ros2_control'
     d = g['feedback_delay_ms']
     assert d['p50'] == d['p99'] == d['max'] == d['tau_c'] == 50.0, d
-    assert d['periods'] == 2 * 4000
     w = g['walker_sim']
-    assert w['records_mismatched'] == '0' and w['feedback_delay_unknown'] == '0'
+    # (the record of the last period or two may come after walker_sim's final report)
+    unknown = int(w['feedback_delay_unknown'])
+    assert d['periods'] + unknown == 2 * 4000 and unknown <= 4, (d, unknown)
+    assert w['records_mismatched'] == '0'
     assert all(w['forward_%s_%s' % (r, leg)] == '0' for r in ('non_finite', 'wrong_length')
                for leg in ('left', 'right'))
     assert int(w['refused']) == 0
