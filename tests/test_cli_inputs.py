@@ -163,6 +163,9 @@ def test_the_domain_comes_from_ros_domain_id_else_from_the_one_running_run(tmp_p
      "effort_controller = '{leg} hip' is not a valid ROS 2 controller name"),
     (['run', '--command-interface', 'can_bus'], "argument --command-interface: invalid "
                                                 "choice: 'can_bus'"),
+    (['run', '--set', 'cpg_left.command_interface=ros2_control'],
+     "command_interface differs between the nodes: walker_sim.command_interface = "
+     "'stamped' (default), cpg_left.command_interface = 'ros2_control' (--set "),
     (['closed-loop', '--g-p', '-1'], '--g-p = -1.0 is out of range; allowed: a finite float, '
                                      '0 <= g_p <= '),
     (['closed-loop', '--u0', '1e308'], '--u0 = 1e+308 is out of range'),

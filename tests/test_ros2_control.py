@@ -132,9 +132,10 @@ def test_a_cpg_node_alone_drives_a_plant_that_speaks_only_ros2_control(ros):
     from cpg_controller.nodes.cpg_node import CpgNode
     from cpgwalk_common.ros.qos import sample_qos
     from cpgwalk_common.stamps import set_stamp
-    ros.add(CpgNode(context=ros.ctx, cli_args=['--ros-args', '-r', '__node:=cpg_left'],
-                    parameter_overrides=[Parameter('command_interface', value='ros2_control'),
-                                         Parameter('cmd_timeout', value=0.2)]))
+    node = ros.add(CpgNode(context=ros.ctx, cli_args=['--ros-args', '-r', '__node:=cpg_left'],
+                           parameter_overrides=[Parameter('command_interface',
+                                                          value='ros2_control'),
+                                                Parameter('cmd_timeout', value=0.2)]))
     got = []
     ros.probe.create_subscription(Float64MultiArray, '/left_hip_effort_controller/commands',
                                   lambda m: got.append(list(m.data)), sample_qos(100))
@@ -160,6 +161,10 @@ def test_a_cpg_node_alone_drives_a_plant_that_speaks_only_ros2_control(ros):
     t_end = time.monotonic() + 0.6
     ros.spin_until(lambda: time.monotonic() > t_end)
     assert len(got) == n + 1
+    # deactivated (lifecycle), it sends zero once more: the controller would keep the last
+    node.trigger_deactivate()
+    ros.spin_until(lambda: len(got) == n + 2)
+    assert got[-1] == [0.0]
 
 
 def test_a_record_that_comes_after_its_command_was_applied_still_counts():

@@ -121,10 +121,12 @@ def check_params_file(path: str, nodes=tuple(NODE_SCHEMAS)) -> List[str]:
 
 #: parameters that must be the same on several nodes: the walker keeps one delay line and
 #: one control period for both legs (a CPG with another tau_c sends commands stamped for
-#: other samples, refused forever as wrong_stamp), and the monitor's tau_c is the budget
-#: the slack is measured against
+#: other samples, refused forever as wrong_stamp), the monitor's tau_c is the budget
+#: the slack is measured against, and a CPG on another command interface than the walker
+#: sends what the walker does not read (the graph never connects)
 SHARED = (('tau_c', ('cpg_left', 'cpg_right', 'monitor')),
-          ('control_period', ('walker_sim', 'cpg_left', 'cpg_right')))
+          ('control_period', ('walker_sim', 'cpg_left', 'cpg_right')),
+          ('command_interface', ('walker_sim', 'cpg_left', 'cpg_right')))
 
 
 def effective(node: str, name: str, path: str, items: List[str]):
