@@ -51,7 +51,7 @@ def test_a_controller_name_that_is_not_a_ros_topic_name_is_refused(bad):
 
 
 def test_the_plant_applies_the_newest_value_drops_non_finite_and_zeroes_a_wrong_length():
-    from walker_sim.core.forward_command import ForwardCommandBuffer, Record
+    from walker_sim.core.forward_command import ForwardCommandBuffer
     b = ForwardCommandBuffer(lockstep=False)         # realtime: the next period's
     assert b.array('left', [0.3], 10, next_period=5) is None
     assert b.array('left', [0.4], 11, next_period=5) is None     # the newest wins

@@ -13,8 +13,9 @@ ahead of the one expected (the node was restarted while the walker ran, or lost 
 re-synchronises it with the walker's period counter
 (``_resync``). With ``command_interface:=ros2_control`` the commands go to an effort
 controller of ros2_control instead, unstamped and released when due
-(``nodes.ros2_control_output``). Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless set), ``k_ee``; with
-``ramp_time`` > 0 a change of u0, g_p or k_ee is ramped (``core.ramp.LiveParams``).
+(``nodes.ros2_control_output``). Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless
+set), ``k_ee``; with ``ramp_time`` > 0 a change of u0, g_p or k_ee is ramped
+(``core.ramp.LiveParams``).
 """
 
 import sys

@@ -3,8 +3,9 @@ adapter over ``core.unstamped``.
 
 The node's commands go into a ``ReleaseQueue`` instead of out; the sample of period k
 releases the command of period k + 1 (before the node steps that sample: with N >= 2 the
-command was computed from an earlier one, so the reply does not wait for the CPG's step) as a one-element std_msgs/Float64MultiArray on
-``/<effort_controller>/commands``, the value being the joint effort tau = sign M [N m]
+command was computed from an earlier one, so the reply does not wait for the CPG's step)
+as a one-element std_msgs/Float64MultiArray on ``/<effort_controller>/commands``, the
+value being the joint effort tau = sign M [N m]
 (positive accelerates the joint position forward, the convention of /joint_states;
 ``core.cpg_core.HIP_MOMENT_SIGN``). The same command also goes, as today, on ``~/command``
 (cpg_msgs/HipEffortCommand, stamped for its period, published just after the array):
