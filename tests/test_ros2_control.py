@@ -179,3 +179,15 @@ def test_a_record_that_comes_after_its_command_was_applied_still_counts():
     assert not b.delays
     b.record('left', Record(-0.25, 0, 5, 6, step=3))  # from sample 0: 3 and 4 periods
     assert dict(b.delays) == {3: 1, 4: 1} and b.delay_stats(1e-3)['unknown'] == 3
+
+
+def test_the_run_reports_the_delay_walker_sim_measured_against_tau_c():
+    from walker_sim.cli.run.report import feedback_delay
+    sim = {'feedback_delay_p50_ms': '50.000000', 'feedback_delay_p99_ms': '51.000000',
+           'feedback_delay_max_ms': '75.000000', 'feedback_delay_periods': '20000'}
+    assert feedback_delay(sim, 0.05) == {'p50': 50.0, 'p99': 51.0, 'max': 75.0,
+                                         'tau_c': 50.0, 'periods': 20000}
+    # a walker_sim that ended before its report, or measured nothing: None, not NaN
+    assert feedback_delay({'feedback_delay_p50_ms': 'nan'}, 0.05)['p50'] is None
+    assert feedback_delay({}, 0.05) == {'p50': None, 'p99': None, 'max': None,
+                                        'tau_c': 50.0, 'periods': 0}
