@@ -62,6 +62,12 @@ def test_the_plant_applies_the_newest_value_drops_non_finite_and_zeroes_a_wrong_
     assert b.array('left', [0.1, 0.2], 13, next_period=7) == 'wrong_length'
     assert b.take('left', 7).effort == 0.0             # refused with zero effort
     assert b.refused['left'] == {'non_finite': 1, 'wrong_length': 1} and b.misses == 1
+    # lockstep: every array counts, refused or not, so the n-th stays period n's
+    b = ForwardCommandBuffer(legs=('left',), lockstep=True)
+    b.array('left', [math.inf], 1, next_period=0)     # period 0's: dropped
+    b.skip('left')                                    # period 1's: refused by the guard
+    b.array('left', [0.5], 1, next_period=0)
+    assert not b.have(0) and not b.have(1) and b.have(2)
 
 
 def test_the_plant_measures_the_effective_delay_from_the_cpgs_records():

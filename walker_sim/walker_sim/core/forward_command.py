@@ -131,6 +131,7 @@ class ForwardCommandBuffer(CommandBuffer):
             rec = None
         if why is not None:
             self.refused[leg][why] += 1
+            rec = None                # the zero in its place came from no sample
         if rec is None:
             if why is None:
                 _bounded_put(self._waiting[leg], n, step)
@@ -144,6 +145,14 @@ class ForwardCommandBuffer(CommandBuffer):
                      rec.published_ns, received_ns, next_period)
         self.lookahead = 1          # released one period ahead: never wait further
         return why
+
+    def skip(self, leg: str) -> None:
+        """An array for ``leg`` refused before it got here (by the safety layer): it
+        still counts, so that the next one is the next period's (lockstep) and the
+        records stay joined."""
+        n = self.count[leg]
+        self.count[leg] = n + 1
+        self._records[leg].pop(n, None)
 
     # -- out --------------------------------------------------------------------------------
     def take(self, leg: str, k: int):

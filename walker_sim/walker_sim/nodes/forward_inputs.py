@@ -66,6 +66,8 @@ class ForwardInputs:
             why = node.commands.array(leg, data, received, node.walker.k)
             if why == 'non_finite':
                 guard.sup.refuse(leg, why)
+        else:
+            node.commands.skip(leg)     # (counted all the same: the n-th is period n's)
         if why is not None:
             shown = types.SimpleNamespace(step=node.walker.k, effort=list(data))
             guard.report_refusal(leg, why, shown)
