@@ -62,6 +62,11 @@ def test_the_plant_applies_the_newest_value_drops_non_finite_and_zeroes_a_wrong_
     assert b.array('left', [0.1, 0.2], 13, next_period=7) == 'wrong_length'
     assert b.take('left', 7).effort == 0.0             # refused with zero effort
     assert b.refused['left'] == {'non_finite': 1, 'wrong_length': 1} and b.misses == 1
+    # a period starts with its sample: a reply to sample 8 acts from period 9, even when it
+    # comes before the walker integrated period 8
+    b.sample_published(8, 100)
+    b.array('left', [0.7], 101, next_period=8)
+    assert not b.queued('left', 8) and b.queued('left', 9)
     # lockstep: every array counts, refused or not, so the n-th stays period n's
     b = ForwardCommandBuffer(legs=('left',), lockstep=True)
     b.array('left', [math.inf], 1, next_period=0)     # period 0's: dropped
@@ -87,7 +92,7 @@ def test_the_plant_measures_the_effective_delay_from_the_cpgs_records():
     # periods 0 .. 2 act on the history (no sample); a held command ages by a period
     assert dict(b.delays) == {3: 3, 4: 1} and b.unknown == 3 and b.mismatched == 0
     d = b.delay_stats(1e-3)
-    assert (d['p50'], d['max']) == (3.0, 4.0) and d['n'] == 4
+    assert (d['min'], d['p50'], d['max']) == (3.0, 3.0, 4.0) and d['n'] == 4
     b.record('left', Record(0.5, 3, 5, 6))
     b.array('left', [0.2], 7, next_period=0)          # a record of another effort
     assert b.mismatched == 1
@@ -192,8 +197,8 @@ def test_the_run_reports_the_delay_walker_sim_measured_against_tau_c():
     sim = {'feedback_delay_p50_ms': '50.000000', 'feedback_delay_p99_ms': '51.000000',
            'feedback_delay_max_ms': '75.000000', 'feedback_delay_periods': '20000'}
     assert feedback_delay(sim, 0.05) == {'p50': 50.0, 'p99': 51.0, 'max': 75.0,
-                                         'tau_c': 50.0, 'periods': 20000}
+                                         'min': None, 'tau_c': 50.0, 'periods': 20000}
     # a walker_sim that ended before its report, or measured nothing: None, not NaN
     assert feedback_delay({'feedback_delay_p50_ms': 'nan'}, 0.05)['p50'] is None
     assert feedback_delay({}, 0.05) == {'p50': None, 'p99': None, 'max': None,
-                                        'tau_c': 50.0, 'periods': 0}
+                                        'min': None, 'tau_c': 50.0, 'periods': 0}

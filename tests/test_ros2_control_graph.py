@@ -1,6 +1,7 @@
 """The whole graph on the ros2_control contract (issue 21, item 2): four real processes,
-the CPGs sending Float64MultiArray efforts and walker_sim playing the effort controllers.
-One lockstep run serves every assert (the in-process tests are in test_ros2_control.py)."""
+the CPGs sending Float64MultiArray efforts and walker_sim playing the effort controllers;
+one lockstep run (the delayed model exactly) and one short realtime run (the delay as
+transport makes it). The in-process tests are in test_ros2_control.py."""
 
 import json
 
@@ -31,7 +32,7 @@ def test_the_ros2_control_graph_is_the_delayed_model_and_reports_its_delay(
     # exactly tau_c before it
     assert g['command_interface'] == 'ros2_control'
     d = g['feedback_delay_ms']
-    assert d['p50'] == d['p99'] == d['max'] == d['tau_c'] == 50.0, d
+    assert d['min'] == d['p50'] == d['p99'] == d['max'] == d['tau_c'] == 50.0, d
     w = g['walker_sim']
     # (the record of the last period or two may come after walker_sim's final report)
     unknown = int(w['feedback_delay_unknown'])
@@ -40,3 +41,22 @@ def test_the_ros2_control_graph_is_the_delayed_model_and_reports_its_delay(
     assert all(w['forward_%s_%s' % (r, leg)] == '0' for r in ('non_finite', 'wrong_length')
                for leg in ('left', 'right'))
     assert int(w['refused']) == 0
+
+
+@pytest.mark.realtime
+def test_a_realtime_ros2_control_run_never_acts_on_fresher_feedback_than_tau_c(domain):
+    # (misses on a busy host are measured, not judged: the validity threshold is lifted;
+    # a late reply only ever makes the delay longer, never shorter than tau_c)
+    run = Run(domain, '--mode', 'realtime', '--command-interface', 'ros2_control',
+              '--duration', '3', '--set', 'walker_sim.warmup=1.0', '--set',
+              'walker_sim.max_miss_fraction=1.0', '--json')
+    code, out, err = run.wait(timeout=300)
+    assert code == exit_codes.OK, err
+    g = json.loads(out)
+    assert g['walks'], g['reason']
+    d = g['feedback_delay_ms']
+    assert d['min'] == d['tau_c'] == 50.0 and d['min'] <= d['p50'] <= d['p99'] <= d['max']
+    unknown = int(g['walker_sim']['feedback_delay_unknown'])
+    assert d['periods'] + unknown == 2 * 3000 and unknown < 100, (d, unknown)
+    assert g['walker_sim']['records_mismatched'] == '0'
+    assert 'ros2_control: effective feedback delay' not in err      # --json: no text

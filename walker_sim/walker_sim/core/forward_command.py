@@ -17,8 +17,11 @@ applied at the start of each period and held for as long as no other comes.
 Which period a command acts in, :class:`ForwardCommandBuffer` decides as the driver asks
 (``core.sim_driver``; the same interface as ``core.command_buffer.CommandBuffer``):
 
-* realtime: the first period that starts after it arrived (``next_period``); a period
-  whose start saw no new command holds the previous one and counts as a deadline miss;
+* realtime: the first period that starts after it arrived; a period starts when its
+  sample is published (ros2_control reads the state, then updates the controllers), so a
+  command that comes after the sample of period k, even before the walker integrates k,
+  acts from k + 1. A period whose start saw no new command holds the previous one and
+  counts as a deadline miss;
 * lockstep: the n-th message of a hip (n = 0, 1, ...) is the command of period n. The
   CPG node sends one for period 0 and then one in reply to each sample, so the walker
   waits, each period, for the reply to the previous sample, and computes the delayed model
@@ -85,6 +88,7 @@ class ForwardCommandBuffer(CommandBuffer):
         self._acting_step = {leg: -1 for leg in self.legs}  # the period it was put for
         self._unresolved = {leg: [] for leg in self.legs}  # periods waiting for its record
         self.measure_from = measure_from
+        self._last_sample = -1      # the newest sample published
         self.delays: Counter = Counter()                    # d [periods] -> leg-periods
         self.unknown = 0          # closed-loop leg-periods without a known sample
 
@@ -115,7 +119,10 @@ class ForwardCommandBuffer(CommandBuffer):
         (counted; wrong_length puts zero effort in its place)."""
         n = self.count[leg]
         self.count[leg] = n + 1
-        step = n if self.lockstep else next_period
+        # realtime: a period starts with its sample (ros2_control reads the state, then
+        # updates the controllers): what comes after the sample of next_period went out
+        # acts from the period after it
+        step = n if self.lockstep else max(next_period, self._last_sample + 1)
         rec = self._records[leg].pop(n, None)
         why = None
         if len(values) != 1:
@@ -145,6 +152,10 @@ class ForwardCommandBuffer(CommandBuffer):
                      rec.published_ns, received_ns, next_period)
         self.lookahead = 1          # released one period ahead: never wait further
         return why
+
+    def sample_published(self, k: int, wall_ns: int) -> None:
+        super().sample_published(k, wall_ns)
+        self._last_sample = k
 
     def skip(self, leg: str) -> None:
         """An array for ``leg`` refused before it got here (by the safety layer): it
@@ -196,13 +207,13 @@ class ForwardCommandBuffer(CommandBuffer):
             self._fb[leg].pop(k, None)
 
     def delay_stats(self, control_period: float) -> Dict[str, float]:
-        """The effective feedback delay over the measured leg-periods: p50, p99 and max
-        [ms], and how many leg-periods it is of (``n``; ``unknown``: those whose command's
-        sample is not known); NaN when none."""
+        """The effective feedback delay over the measured leg-periods: min, p50, p99 and
+        max [ms], and how many leg-periods it is of (``n``; ``unknown``: those whose
+        command's sample is not known); NaN when none."""
         n = sum(self.delays.values())
         out = {'n': n, 'unknown': self.unknown + sum(len(u) for u in
                                                     self._unresolved.values())}
-        for key, q in (('p50', 0.5), ('p99', 0.99), ('max', 1.0)):
+        for key, q in (('min', 0.0), ('p50', 0.5), ('p99', 0.99), ('max', 1.0)):
             out[key] = (1e3 * control_period * quantile(self.delays, q) if n
                         else math.nan)
         return out

@@ -80,10 +80,11 @@ class ForwardInputs:
 
     def summary(self, control_period: float) -> dict:
         """Key-values for the final report: the interface, the effective feedback delay
-        [ms] (p50, p99, max, over how many leg-periods), the forward refusals."""
+        [ms] (min, p50, p99, max, over how many leg-periods), the forward refusals."""
         c = self.node.commands
         d = c.delay_stats(control_period)
         out = {'command_interface': 'ros2_control',
+               'feedback_delay_min_ms': '%.6f' % d['min'],
                'feedback_delay_p50_ms': '%.6f' % d['p50'],
                'feedback_delay_p99_ms': '%.6f' % d['p99'],
                'feedback_delay_max_ms': '%.6f' % d['max'],

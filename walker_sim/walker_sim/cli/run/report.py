@@ -156,15 +156,15 @@ def cpu_report(outcome, children) -> dict:
 
 def feedback_delay(sim_report: dict, tau_c: Optional[float]) -> dict:
     """ros2_control: the effective feedback delay walker_sim measured (sample stamp to
-    the period its command acted in, per hip and closed-loop period) as p50, p99 and max
-    [ms], against tau_c [ms]; None where walker_sim did not say (it ended before)."""
+    the period its command acted in, per hip and closed-loop period) as p50, p99, max and
+    min [ms], against tau_c [ms]; None where walker_sim did not say (it ended before)."""
     def ms(key):
         try:
             x = float(sim_report[key])
         except (KeyError, ValueError):
             return None
         return x if math.isfinite(x) else None
-    out = {q: ms('feedback_delay_%s_ms' % q) for q in ('p50', 'p99', 'max')}
+    out = {q: ms('feedback_delay_%s_ms' % q) for q in ('p50', 'p99', 'max', 'min')}
     out['tau_c'] = None if tau_c is None else 1e3 * tau_c
     out['periods'] = int(sim_report.get('feedback_delay_periods', 0) or 0)
     return out
