@@ -89,7 +89,7 @@ def test_category_1_brakes_each_hip_on_its_own_velocity_then_zero():
     assert end.kind == 'braked' and end.leg == 'right' and 'at rest' in end.text
     assert s.limit('right', 0.03, 0.1, 2.0) == 0.0              # and stays zero
     assert s.limit('left', 0.03, 0.1, -0.4) != 0.0              # the left hip still brakes
-    assert s.counts()['brakes_right'] == 1
+    assert s.counts()['brakes_right'] == 1 and s.counts()['brake_peak_right'] == 5.0
 
 
 def test_a_fall_overrides_the_brake_and_a_reset_releases_it():

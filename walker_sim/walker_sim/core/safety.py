@@ -386,9 +386,10 @@ class SafetySupervisor:
         return out
 
     # -- reporting ------------------------------------------------------------------------
-    def counts(self) -> Dict[str, int]:
+    def counts(self) -> Dict[str, float]:
         """Flat counters for diagnostics: refused_<reason>_<leg>, clamp_<kind>_<leg>,
-        trips_<leg>, and the totals refused and clamped."""
+        trips_<leg>, and the totals refused and clamped; with stop category 1 also
+        brakes_<leg> and brake_peak_<leg> (the largest braking moment [N m])."""
         out = {}
         for leg in self.legs:
             for r, n in self.refused[leg].items():
@@ -398,6 +399,7 @@ class SafetySupervisor:
             out['trips_%s' % leg] = self.hips[leg].trips
             if self.p.stop_category == 1:     # (category 0 reports as before)
                 out['brakes_%s' % leg] = self.hips[leg].brakes
+                out['brake_peak_%s' % leg] = self.hips[leg].brake_peak
         out['refused'] = sum(sum(d.values()) for d in self.refused.values())
         out['clamped'] = sum(sum(hs.clamps.values()) for hs in self.hips.values())
         return out
