@@ -130,52 +130,99 @@ def offline(periods):
     return traj
 
 
-def test_a_cpg_node_alone_drives_a_plant_that_speaks_only_ros2_control(ros):
-    """The plant publishes /joint_states with its joints in its own order and one more
-    than the hips, takes the newest Float64MultiArray of /left_hip_effort_controller/
-    commands at the start of each period (a forward controller), and waits for the reply
-    to each sample (so that transport does not decide the numbers): its trajectory is the
-    offline delayed model's, bit for bit. Then the joint states stop: zero effort once,
-    nothing more."""
+class StandInPlant:
+    """A plant that speaks only the ros2_control topics, on the ``ros`` fixture's probe:
+    /joint_states with its joints in its own order and one more than the hips, and the
+    newest Float64MultiArray of /left_hip_effort_controller/commands taken at the start of
+    each period (a forward controller)."""
+
+    def __init__(self, ros):
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray
+        from cpgwalk_common.ros.qos import sample_qos
+        self.ros, self.JointState = ros, JointState
+        self.got = []
+        ros.probe.create_subscription(Float64MultiArray,
+                                      '/left_hip_effort_controller/commands',
+                                      lambda m: self.got.append(list(m.data)),
+                                      sample_qos(100))
+        self.pub = ros.probe.create_publisher(JointState, '/joint_states', sample_qos(100))
+
+    def drive(self, periods, timeout=10.0):
+        """Wait for the first command, then ``periods`` periods, each waiting for the
+        reply to its sample (so that transport does not decide the numbers); the leg's
+        (theta, omega) at each period's start."""
+        from cpgwalk_common.stamps import set_stamp
+        got = self.got
+        self.ros.spin_until(lambda: got and self.pub.get_subscription_count() > 0,
+                            timeout=timeout)
+        leg, traj = Pendulum(), []
+        for k in range(periods):
+            assert len(got) == k + 1 and len(got[k]) == 1      # one value per message
+            traj.append((leg.theta, leg.omega))
+            js = self.JointState(name=['knee', 'right_hip', 'left_hip'],
+                                 position=[9.0, -leg.theta, leg.theta],
+                                 velocity=[9.0, -leg.omega, leg.omega],
+                                 effort=[0.0, 0.0, 0.0])
+            set_stamp(js.header.stamp, k * H_NS)
+            self.pub.publish(js)
+            leg.step(got[k][0])     # this period: the newest command, sent before it
+            self.ros.spin_until(lambda: len(got) == k + 2, timeout=timeout)    # the next's
+        return traj
+
+    def zero_once(self):
+        """The joint states stop: after cmd_timeout, zero once and then nothing."""
+        got, n = self.got, len(self.got)
+        self.ros.spin_until(lambda: len(got) == n + 1, timeout=5.0)
+        assert got[-1] == [0.0]
+        t_end = time.monotonic() + 0.6
+        self.ros.spin_until(lambda: time.monotonic() > t_end)
+        assert len(got) == n + 1
+
+
+def test_a_cpg_node_drives_a_plant_that_speaks_only_ros2_control(ros):
+    """The CPG node in-process against the stand-in plant: the plant's trajectory is the
+    offline delayed model's, bit for bit; then the joint states stop (zero once, nothing
+    more), and a deactivation sends zero once more."""
     from rclpy.parameter import Parameter
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray
     from cpg_controller.nodes.cpg_node import CpgNode
-    from cpgwalk_common.ros.qos import sample_qos
-    from cpgwalk_common.stamps import set_stamp
     node = ros.add(CpgNode(context=ros.ctx, cli_args=['--ros-args', '-r', '__node:=cpg_left'],
                            parameter_overrides=[Parameter('command_interface',
                                                           value='ros2_control'),
                                                 Parameter('cmd_timeout', value=0.2)]))
-    got = []
-    ros.probe.create_subscription(Float64MultiArray, '/left_hip_effort_controller/commands',
-                                  lambda m: got.append(list(m.data)), sample_qos(100))
-    pub = ros.probe.create_publisher(JointState, '/joint_states', sample_qos(100))
-    ros.spin_until(lambda: got and pub.get_subscription_count() > 0)     # period 0's
-    leg, periods, traj = Pendulum(), 120, []
-    for k in range(periods):
-        assert len(got) == k + 1 and len(got[k]) == 1      # one value per message
-        traj.append((leg.theta, leg.omega))
-        js = JointState(name=['knee', 'right_hip', 'left_hip'],
-                        position=[9.0, -leg.theta, leg.theta],
-                        velocity=[9.0, -leg.omega, leg.omega], effort=[0.0, 0.0, 0.0])
-        set_stamp(js.header.stamp, k * H_NS)
-        pub.publish(js)
-        leg.step(got[k][0])         # this period: the newest command, sent before it
-        ros.spin_until(lambda: len(got) == k + 2)           # the reply: the next period's
-    assert traj == offline(periods)
-    assert any(v[0] != 0.0 for v in got)
-    # the joint states stop: after cmd_timeout, zero once and then nothing
-    n = len(got)
-    ros.spin_until(lambda: len(got) == n + 1, timeout=5.0)
-    assert got[-1] == [0.0]
-    t_end = time.monotonic() + 0.6
-    ros.spin_until(lambda: time.monotonic() > t_end)
-    assert len(got) == n + 1
-    # deactivated (lifecycle), it sends zero once more: the controller would keep the last
-    node.trigger_deactivate()
-    ros.spin_until(lambda: len(got) == n + 2)
-    assert got[-1] == [0.0]
+    plant = StandInPlant(ros)
+    assert plant.drive(120) == offline(120)
+    assert any(v[0] != 0.0 for v in plant.got)
+    plant.zero_once()
+    n = len(plant.got)
+    node.trigger_deactivate()   # the controller would keep the last command: zero again
+    ros.spin_until(lambda: len(plant.got) == n + 1)
+    assert plant.got[-1] == [0.0]
+
+
+@pytest.mark.graph
+def test_the_cpg_executable_started_alone_drives_the_stand_in_plant(ros, domain):
+    """The same with the installed executable, started by itself as `ros2 run` starts it
+    (`-p command_interface:=ros2_control`): nothing but the plant beside it."""
+    import subprocess
+    from helpers import env_for, installed
+    proc = subprocess.Popen([installed('cpg_controller', 'cpg'), '--ros-args', '-r',
+                             '__node:=cpg_left', '-p', 'command_interface:=ros2_control',
+                             '-p', 'cmd_timeout:=0.2'], env=env_for(domain),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        plant = StandInPlant(ros)
+        assert plant.drive(120, timeout=60.0) == offline(120)
+        plant.zero_once()
+        assert proc.poll() is None
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
 
 
 def test_a_record_that_comes_after_its_command_was_applied_still_counts():
