@@ -4,8 +4,8 @@ It owns what the supervisor cannot: the parameters (``core.safety.SafetyParams``
 on walker_sim), the services ``/walker_sim/emergency_stop`` and ``/walker_sim/reset``
 (``std_srvs/srv/Trigger``), the check of who publishes on the command topics, and the
 events on ``/diagnostics`` (status name ``walker_sim/safety``, key ``event``: tripped,
-accepted_again, emergency_stop, reset, fall, refused, summary). README: "Deploying",
-"Safety".
+accepted_again, emergency_stop, reset, fall, braked, refused, summary). README:
+"Deploying", "Safety".
 
 Who publishes: rclpy Jazzy's MessageInfo carries no publisher gid (and the
 EventsExecutor takes one-argument callbacks only), so a message cannot be traced to its
@@ -128,6 +128,23 @@ class SafetyGuard:
         self._report_refusal(leg, why, m, self._why[leg] if why == 'wrong_publisher' else '')
         return False
 
+    def judge_effort(self, leg: str, values):
+        """ros2_control (``nodes.forward_inputs``): None when the array ``values`` for
+        ``leg`` may go to the forward controller's buffer, else the refusal (counted): the
+        topic's publisher, and a finite effort above max_command."""
+        why = None
+        if not self._publisher_trusted(leg):
+            why = 'wrong_publisher'
+        elif len(values) == 1 and abs(values[0]) > self.params.max_command:
+            why = 'out_of_range'        # (NaN compares False: the buffer drops it)
+        if why is not None:
+            self.sup.refuse(leg, why)
+        return why
+
+    def report_refusal(self, leg, why, m):
+        """Report a refusal decided outside (``nodes.forward_inputs``)."""
+        self._report_refusal(leg, why, m, self._why[leg] if why == 'wrong_publisher' else '')
+
     def _report_refusal(self, leg, why, m, text):
         """At most one report per REFUSAL_REPORT_PERIOD, with the running counts."""
         now = time.monotonic()
@@ -157,6 +174,9 @@ class SafetyGuard:
             m = self.sup.limit(leg, a.effort, th, om)
             self.applied[leg] = m
             out.append(m)
+        if self.sup.events:             # a controlled stop ended (stop_category 1)
+            for ev in self.sup.take_events():
+                self._event(ev, DiagnosticStatus.WARN)
         return out[0], out[1]
 
     def fall(self, model, signs):
@@ -226,7 +246,8 @@ class SafetyGuard:
     def _on_stop(self, request, response):
         self._event(self.sup.emergency_stop(time.monotonic()), DiagnosticStatus.ERROR)
         response.success = True
-        response.message = 'emergency stop latched: zero torque on both hips until reset'
+        response.message = ('emergency stop latched: %s on both hips until reset'
+                            % self.sup.stop_text())
         return response
 
     def _on_reset(self, request, response):
