@@ -62,6 +62,8 @@ class Plan:
     rt_priority: int = 0           # the SCHED_FIFO priority the loop nodes ask for (deploy)
     link: Optional[split_hosts.LinkSpec] = None     # --split-hosts: the emulated link
     prefix: Dict[str, List[str]] = dataclasses.field(default_factory=dict)  # node -> argv
+    command_interface: str = 'stamped'    # --command-interface
+    tau_c: Optional[float] = None   # the CPGs' tau_c as they will start [s]
 
     @property
     def managed(self) -> bool:
@@ -220,11 +222,24 @@ def _user_sets(args) -> Tuple[Dict[str, List[str]], str]:
     return sets, params_file
 
 
+def _interface_sets(args) -> Dict[str, List[str]]:
+    """--command-interface ros2_control: the CPGs and walker_sim on that contract; in
+    lockstep the CPGs' feedback watchdog off (the walker waits for every reply there, and
+    a zero sent on a stall would be taken as the next period's command)."""
+    if getattr(args, 'command_interface', 'stamped') != 'ros2_control':
+        return {}
+    ours = ['-p', 'command_interface:=ros2_control']
+    cpg = ours + (['-p', 'cmd_timeout:=0.0'] if args.mode == 'lockstep' else [])
+    return {'walker_sim': ours, 'cpg_left': cpg, 'cpg_right': cpg}
+
+
 def _our_sets(args, sets, record, environ) -> Dict[str, str]:
     """Put what `cpgwalk run` sets itself before the user's --set in ``sets`` (mode,
     duration, realtime, enclaves, lifecycle); the security variables of --secure."""
     sets['walker_sim'] = _walker_args(args, record) + sets.get('walker_sim', [])
     sets['monitor'] = ['-p', 'mode:=%s' % args.mode] + sets.get('monitor', [])
+    for n, a in _interface_sets(args).items():
+        sets[n] = a + sets.get(n, [])
     try:        # realtime settings and DDS Security (run.deploy), before the user's --set
         extra = deploy.realtime_sets(args)
         security = deploy.secure_env(args, environ)
@@ -299,11 +314,13 @@ def build_plan(args, environ=None, find_domain=None) -> Plan:
         sets['foxglove_bridge'] = ['-p', 'use_sim_time:=true', '-p', 'port:=%d' % foxglove]
     link, prefix = _split_hosts(args, env, log_dir)
     warmup, _ = graph_config.effective('walker_sim', 'warmup', params_file, args.set)
+    tau_c, _ = graph_config.effective('cpg_left', 'tau_c', params_file, args.set)
     return Plan(params_file, sets, env, domain, log_dir, record, args.mode, args.discovery,
                 timeout, bool(args.json), foxglove, bool(getattr(args, 'composed', False)),
                 bool(getattr(args, 'respawn', False)),
                 bool(getattr(args, 'lifecycle', False)), float(warmup),
-                deploy.rt_priority(args), link, prefix)
+                deploy.rt_priority(args), link, prefix,
+                getattr(args, 'command_interface', 'stamped'), float(tau_c))
 
 
 def _split_hosts(args, env, log_dir):
