@@ -158,12 +158,18 @@ class CpgStepper:
     Hence the sample of period k yields the command of period k + N; the N commands before
     the first sample (periods 0 .. N-1) follow from the defined history: the leg at
     ``history`` = (theta, omega) for all t < 0, which also stands in for sample -1.
+    With a ``reflex`` that is on (``core.reflex``) the command is M(x_j) plus the reflex's
+    moment of x_j and the same delayed sample the advance ended with.
     """
 
     def __init__(self, params: CpgParams, control_period: float, x0=None,
-                 history=(0.0, 0.0)):
+                 history=(0.0, 0.0), reflex=None):
         if not isinstance(params, CpgParams):
             raise TypeError('params must be a CpgParams, got %r' % (type(params),))
+        self.reflex = None          # a core.reflex.Reflex, or None: the CPG alone
+        self._rx = None             # the reflex while it is on
+        self.reflex_last = 0.0      # the reflex's part of the last command [N m]
+        self.set_reflex(reflex)
         self.h = float(control_period)
         self.n_delay = delay_samples(params.tau_c, self.h)
         self.params = params
@@ -196,7 +202,11 @@ class CpgStepper:
                 raise FloatingPointError('CPG state became non-finite: %r' % (x,))
             self.x = x
         self.prev = sample
-        return moment(self.x[U_F], self.x[U_E], self._prm[P_K_EE], self._prm[P_K_EF])
+        m = moment(self.x[U_F], self.x[U_E], self._prm[P_K_EE], self._prm[P_K_EF])
+        if self._rx is not None:    # the reflex (core.reflex): same state, same sample
+            self.reflex_last = self._rx.moment(self.x, sample[0], sample[1])
+            m = m + self.reflex_last
+        return m
 
     def step(self, theta: float, omega: float, k: int = None):
         """Feed the leg sample of period k (theta [rad], omega [rad/s] at t_k); returns
@@ -242,6 +252,17 @@ class CpgStepper:
                              'N = %d); restart with the new tau_c' % self.n_delay)
         self.params = params
         self._prm = param_tuple(params)
+
+    def set_reflex(self, reflex) -> None:
+        """Use ``reflex`` (a ``core.reflex.Reflex`` or None) from the next command on; a
+        reflex that is off leaves the command the CPG's alone, to the bit."""
+        if reflex is not None and not hasattr(reflex, 'moment'):
+            raise TypeError('reflex must be a core.reflex.Reflex or None, got %r'
+                            % (type(reflex),))
+        self.reflex = reflex
+        self._rx = reflex if reflex is not None and reflex.on else None
+        if self._rx is None:
+            self.reflex_last = 0.0
 
     def feedback(self) -> float:
         """The afferent input at the current state with the newest delayed sample [-]."""

@@ -40,6 +40,10 @@ class LoopConfig:
     history: tuple = (0.0, 0.0)         # (theta, omega) of both legs before t = 0
     rtol: float = 1e-8                  # integrator tolerance
     max_stride_time: float = DEFAULT_MAX_STRIDE_TIME   # no stride for this long: stalled
+    # each leg's reflex (cpg_controller.core.reflex.Reflex) beside its CPG, or None: the
+    # CPG alone (sampled coupling only)
+    reflex_right: Optional[object] = None
+    reflex_left: Optional[object] = None
 
     def __post_init__(self):
         if self.coupling not in COUPLINGS:
@@ -51,11 +55,18 @@ class LoopConfig:
             raise ValueError('hip_moment_sign must be -1 or +1')
         if self.cpg_right.tau_c != self.cpg_left.tau_c:
             raise ValueError('both CPGs must have the same tau_c')
+        if self.has_reflex and self.coupling != 'sampled':
+            raise ValueError('the reflex runs in the sampled coupling only (for now)')
         # the warm-up must end on a control period (the graph switches there)
         n = self.warmup / self.control_period
         if abs(n - round(n)) > 1e-9 * max(n, 1.0):
             raise ValueError('warmup = %g s is not a whole number of control periods' %
                              self.warmup)
+
+    @property
+    def has_reflex(self) -> bool:
+        """A reflex is on at either leg."""
+        return any(r is not None and r.on for r in (self.reflex_right, self.reflex_left))
 
     @property
     def warmup_walker(self) -> WalkerParams:

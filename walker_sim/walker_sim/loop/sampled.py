@@ -17,7 +17,9 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from cpg_controller.core import reflex
 from cpg_controller.core.cpg_core import CpgStepper, param_tuple
+from walker_sim.core import radau_status as rs
 from walker_sim.core import walker_model as wm
 from walker_sim.core.disturbance import Disturbance
 from walker_sim.core.period_disturber import PeriodDisturber
@@ -58,8 +60,8 @@ def run_sampled(cfg: LoopConfig, duration: float, y0=None, on_stride: Callable =
         y0, _ = initial_walker_state(cfg)
     n_warm = int(round(cfg.warmup / h))
     n_total = n_warm + int(round(duration / h))
-    steppers = (CpgStepper(cfg.cpg_right, h, history=cfg.history),
-                CpgStepper(cfg.cpg_left, h, history=cfg.history))
+    steppers = (CpgStepper(cfg.cpg_right, h, history=cfg.history, reflex=cfg.reflex_right),
+                CpgStepper(cfg.cpg_left, h, history=cfg.history, reflex=cfg.reflex_left))
     run = LoopRun(cfg, on_stride, trace, wm.W_GROUND, until_converged)
     dist = None
     if disturbance is not None or steps:
@@ -137,7 +139,8 @@ def _periods_python(cfg, walker, steppers, run, n_warm, n_total, dist=None):
 
 class _CompiledCpgs:
     """Both CpgSteppers' state as the arrays ``sampled_kernels.run_periods`` updates:
-    states, previous samples, first flags, parameter tuples and the ring of commands
+    states, previous samples, first flags, parameter tuples, the reflexes (rows, frames,
+    tables; a leg without one has a row that is off) and the ring of commands
     (ring[leg, j % (N + 1)] holds period j's, the pre-commands of the history first)."""
 
     def __init__(self, steppers):
@@ -146,13 +149,35 @@ class _CompiledCpgs:
         self.prev = np.array([st.prev for st in steppers], dtype=float)
         self.first = np.array([1 if st.first else 0 for st in steppers], dtype=np.int64)
         self.prm = np.array([param_tuple(st.params) for st in steppers], dtype=float)
+        self.row, self.frame, self.tab = reflex_arrays([st.reflex for st in steppers])
         self.ring = np.zeros((2, self.n_delay + 1))
         for leg, st in enumerate(steppers):
             for j, m in st.pre_commands:
                 self.ring[leg, j % (self.n_delay + 1)] = m
 
     def args(self) -> tuple:
-        return (self.x, self.prev, self.first, self.prm, self.ring, self.n_delay)
+        return (self.x, self.prev, self.first, self.prm, self.row, self.frame, self.tab,
+                self.ring, self.n_delay)
+
+
+def reflex_arrays(reflexes):
+    """(rows, frames, tables) of both legs' reflexes (``core.reflex.Reflex`` or None) as
+    the compiled loop reads them; a leg without a reflex, or with one that is off, has
+    on = 0 (the CPG's command alone). Both tables must have the same number of rows."""
+    on = [r for r in reflexes if r is not None and r.on]
+    sizes = {len(r.reference.table) for r in on}
+    if len(sizes) > 1:
+        raise ValueError('both legs\' reflex tables must have the same number of rows')
+    width = sizes.pop() if sizes else 8
+    row = np.zeros((2, reflex.N_ROW))
+    frame = np.ones((2, reflex.N_FRAME))
+    tab = np.zeros((2, width))
+    for leg, r in enumerate(reflexes):
+        if r is not None and r.on:
+            row[leg] = r.row
+            frame[leg] = r.reference.frame
+            tab[leg] = r.reference.table
+    return row, frame, tab
 
 
 def _apply_changes(cfg, run, cpgs, changes, kk, walker):
@@ -215,10 +240,18 @@ def _periods_compiled(cfg, integ, steppers, run, n_warm, n_total, batch, changes
         if run.trace is not None:
             for row in tr[:n_done]:
                 run.record(*row)
+        status = int(out[1])
+        if io[0] > integ.event_capacity:
+            # the log overflowed within one period: a chattering contact (a walker come to
+            # rest, seen with the reflex; the integrator's Zeno guard restarts every
+            # period). A stall, as the continuous coupling calls it; the log keeps its
+            # first entries
+            io[0] = integ.event_capacity
+            status = rs.ST_EVENTS
         if dist is not None:
             dist.events(run, integ, int(io[0]), p)
         else:
             for te, _, de, ye in integ.recorded_events(int(io[0]), wm.G_SECTION):
                 run.crossing(te, de, ye)
-        if not run.status(int(out[1]), integ.t, integ.y, integ.s):
+        if not run.status(status, integ.t, integ.y, integ.s):
             break

@@ -11,7 +11,7 @@ against the per-period Python path bit for bit.
 import numpy as np
 from numba import njit, types
 
-from cpg_controller.core import cpg_core
+from cpg_controller.core import cpg_core, reflex
 # offsets inside one CPG's parameter tuple and state (cpg_core.PARAM_NAMES, STATE_NAMES)
 from cpg_controller.core.cpg_core import (P_BETA as BETA, P_G_D as G_D, P_G_I as G_I,  # noqa: F401
                                           P_G_P as G_P, P_K_EE as K_EE, P_K_EF as K_EF,
@@ -24,12 +24,14 @@ from walker_sim.core.walker_model import OM_R, P_TAU_L, P_TAU_R, TH_R
 
 rk4_advance = cpg_core.rk4_advance
 moment = cpg_core.moment
+reflex_moment = reflex.reflex_moment
 
 
 @njit(cache=True)
-def cpg_emit(cx, cprev, cfirst, cprm, leg, th, om, h):
+def cpg_emit(cx, cprev, cfirst, cprm, crow, cframe, ctab, leg, th, om, h):
     """One CpgStepper._emit for leg: advance to the next period with the input ending at
-    (th, om) and return its command M [N m] (Eq. C.8)."""
+    (th, om) and return its command M [N m] (Eq. C.8), plus the reflex's moment
+    (``core.reflex``) when crow[leg] has it on."""
     if cfirst[leg] != 0:
         cfirst[leg] = 0
     else:
@@ -41,7 +43,11 @@ def cpg_emit(cx, cprev, cfirst, cprm, leg, th, om, h):
             cx[leg, i] = r[i]
     cprev[leg, 0] = th           # the sample (theta, omega) the next advance starts from
     cprev[leg, 1] = om
-    return moment(cx[leg, U_F], cx[leg, U_E], cprm[leg, K_EE], cprm[leg, K_EF])
+    m = moment(cx[leg, U_F], cx[leg, U_E], cprm[leg, K_EE], cprm[leg, K_EF])
+    if crow[leg, 0] != 0.0:
+        m = m + reflex_moment(cx[leg, U_F], cx[leg, V_F], cx[leg, U_E], cx[leg, V_E], th, om,
+                              crow[leg], cframe[leg], ctab[leg])
+    return m
 
 
 @njit(cache=True)
@@ -60,12 +66,12 @@ F8M = types.float64[:, ::1]
 # An explicit signature: the model functions arrive as function pointers, so one compiled
 # loop serves every process (a dispatcher argument would key the on-disk cache per object).
 @njit(types.void(RHS_T, EVENTS_T, KEY_T, F8A, F8A, F8A, F8A, F8A, I8A, I8A, F8A, F8A, I8A,
-                 F8A, I8A, I8A, F8M, I8A, F8M, F8M, I8A, F8M, F8M, types.int64, types.int64,
-                 types.int64, types.float64, types.boolean, types.float64, F8M, types.int64,
-                 I8A, types.int64), cache=True)
+                 F8A, I8A, I8A, F8M, I8A, F8M, F8M, I8A, F8M, F8M, F8M, F8M, F8M, types.int64,
+                 types.int64, types.int64, types.float64, types.boolean, types.float64, F8M,
+                 types.int64, I8A, types.int64), cache=True)
 def run_periods(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, opt, mem, cnt,
-                ev_t, ev_i, ev_d, ev_y, io, cx, cprev, cfirst, cprm, ring, n_delay, k0, k1,
-                h, closed, sign, tr, tr_k0, out, stop_index):
+                ev_t, ev_i, ev_d, ev_y, io, cx, cprev, cfirst, cprm, crow, cframe, ctab, ring,
+                n_delay, k0, k1, h, closed, sign, tr, tr_k0, out, stop_index):
     """Periods k0 .. k1-1: CPG samples, commands (ring[leg, j % (N+1)] holds period j's),
     walker integration over [k h, (k+1) h). Stops early on a non-zero integrator status,
     when the event log is nearly full, or (stop_index >= 0) after a period in which switching
@@ -79,7 +85,8 @@ def run_periods(rhs, events, mode_key, tv, y, p, s, atol, ev_kind, ev_dir, opt, 
     k = k0
     while k < k1:
         for leg in range(2):
-            m = cpg_emit(cx, cprev, cfirst, cprm, leg, y[TH_R + leg], y[OM_R + leg], h)
+            m = cpg_emit(cx, cprev, cfirst, cprm, crow, cframe, ctab, leg, y[TH_R + leg],
+                         y[OM_R + leg], h)
             ring[leg, (k + n_delay) % nr] = m
         m_r = ring[0, k % nr]
         m_l = ring[1, k % nr]

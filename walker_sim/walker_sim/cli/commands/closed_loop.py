@@ -12,7 +12,7 @@ import time
 from cpg_controller.core.cpg_params import CpgParams
 from cpgwalk_common import exit_codes
 from cpgwalk_common.schema import spec_map
-from walker_sim.cli import disturbance_options
+from walker_sim.cli import disturbance_options, reflex_options
 from walker_sim.cli.commands.common import write_plot
 from walker_sim.cli.commands.passive import add_limit, print_gsn, print_limit
 from walker_sim.arg_types import finite_float, float_in, positive
@@ -70,8 +70,10 @@ def add_parser(sub):
         p, 'the gait as a fixed point of the continuous coupling\'s stride map (found as '
         '--fixed-point does, also without it)', ' and walks for the whole --duration '
         '(sampled coupling, from the warm start; --duration must cover them)')
+    reflex_options.add_arguments(p)
     p.add_argument('--json', action='store_true', help='print one JSON object (with '
-                   '`steps`, heel strike to heel strike, for the sampled coupling)')
+                   '`steps`, heel strike to heel strike, for the sampled coupling; with '
+                   '--reflex, `reflex`: its parameters, reference and residual on the gait)')
     p.set_defaults(func=run)
 
 
@@ -114,6 +116,13 @@ def _add_solver_arguments(p):
 def run(args):
     """The CPG-driven walker offline: warm start, then the closed loop for --duration."""
     walker, cpg, cfg = _config(args)
+    reflex_options.params(args)             # its usage errors before any computing
+    if args.reflex and (cfg.coupling != 'sampled' or args.fixed_point):
+        usage_error('--reflex needs the sampled coupling (without --fixed-point): the '
+                    'continuous coupling has no reflex yet')
+    if args.reflex and args.gsn and (args.reflex_power or reflex_options.rx.RECOMMENDED.reflex_power) <= 1.0:
+        usage_error('--gsn with --reflex needs --reflex-power > 1 (a linear reflex changes '
+                    'the linearised gait, and the GSN\'s stride map has no reflex yet)')
     dist = disturbance_options.disturbance(args, walker.leg_length)
     if dist.active and args.plot and cfg.coupling != 'sampled':
         usage_error('--plot with a disturbance needs the sampled coupling')
@@ -128,6 +137,7 @@ def run(args):
                         ('--newton-tol', args.newton_tol is not None)):
         if given:
             usage_error('%s needs --fixed-point' % flag)
+    cfg, args.reflex_info = reflex_options.configure(args, cfg)
     return _transient(args, walker, cpg, cfg)
 
 
@@ -183,6 +193,13 @@ def _transient(args, walker, cpg, cfg):
               'u0 %g, tau_c %g s; warm start: %g s open loop from the %s'
               % (cfg.coupling, cfg.control_period, walker.slope, walker.hip_stiffness,
                  cpg.g_p, cpg.u0, cpg.tau_c, cfg.warmup, desc), flush=True)
+        if cfg.has_reflex:
+            rp = cfg.reflex_right.params
+            print('reflex on both legs: k_p %g N m/rad, k_d %g N m s/rad, power %g, scales '
+                  '%g rad, %g rad/s, max %g N m' % (rp.reflex_k_p, rp.reflex_k_d,
+                                                    rp.reflex_power, rp.reflex_angle_scale,
+                                                    rp.reflex_velocity_scale, rp.reflex_max),
+                  flush=True)
     extra = {}
     if (cfg.coupling == 'sampled' and args.json) or args.disturbance.active:
         extra = {'steps': True, 'disturbance': args.disturbance}
@@ -196,8 +213,14 @@ def _transient(args, walker, cpg, cfg):
     if args.disturbance.active:
         d['disturbance'] = args.disturbance.as_dict()
         d['floor_differences'] = res.floor_differences
+    if args.reflex_info is not None:
+        d['reflex'] = args.reflex_info
     if args.gsn:
-        d['gsn'] = _gsn(cfg)
+        d['gsn'] = _gsn(_without_reflex(cfg))
+        if cfg.has_reflex:
+            d['gsn']['reflex'] = ('the CPG-only gait\'s: the reflex (power > 1) has zero '
+                                  'value and slope on the gait, so the linearised stride '
+                                  'map is the CPG\'s')
     if args.limit:
         _limit(args, cfg, res, d)
     if args.plot:
@@ -219,6 +242,11 @@ def _transient(args, walker, cpg, cfg):
         if not args.json:
             print('plot written to %s' % args.plot)
     return code
+
+
+def _without_reflex(cfg):
+    import dataclasses
+    return dataclasses.replace(cfg, reflex_right=None, reflex_left=None)
 
 
 def transient_result(cfg, walker, cpg, res, wall):
