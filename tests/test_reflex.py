@@ -175,3 +175,30 @@ def test_converged_gait_is_the_cpgs_with_the_reflex_on():
     for key in ('T', 'S', 'v', 'eta'):
         assert getattr(b, key) == pytest.approx(getattr(a, key), rel=1e-6), key
     assert b.E_m <= a.E_m * (1.0 + 1e-6)
+
+
+@pytest.mark.parametrize('args,named', [
+    (('--reflex', '--reflex-gain', 'nan'), '--reflex-gain'),
+    (('--reflex', '--reflex-gain', '1e9'), '--reflex-gain'),
+    (('--reflex', '--reflex-power', '0.5'), '--reflex-power'),
+    (('--reflex', '--reflex-max', 'strong'), '--reflex-max'),
+    (('--reflex-gain', '1.0'), '--reflex-gain needs --reflex'),
+    (('--reflex', '--fixed-point'), '--reflex needs the sampled coupling'),
+    (('--reflex', '--coupling', 'continuous'), '--reflex needs the sampled coupling'),
+    (('--reflex', '--reflex-reference', '/nonexistent/ref.json'), '--reflex-reference'),
+])
+def test_closed_loop_reflex_options_refuse_bad_input(capsys, args, named):
+    from helpers.commands import cli
+    code, out, err = cli(capsys, 'closed-loop', '--duration', '1', *args)
+    assert code == 2, (out, err)
+    assert named in err and 'Traceback' not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_reference_file_round_trip(tmp_path):
+    from walker_sim.cli import reflex_options
+    path = str(tmp_path / 'ref.json')
+    refs = _paper()
+    reflex_options.write_reference(path, refs, {'config': 'test'})
+    back = reflex_options.read_reference(path)
+    assert back == refs

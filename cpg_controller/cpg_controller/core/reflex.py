@@ -51,9 +51,13 @@ except ImportError:  # pragma: no cover - the reflex itself needs no numba
 #: repeated so that this module stands alone; tests/test_reflex.py checks they agree)
 HIP_MOMENT_SIGN = -1.0
 #: numbers of a reflex parameter row, in this order (see :func:`reflex_row`)
-ROW_NAMES = ('on', 'k_p', 'k_d', 'power', 'angle_scale', 'velocity_scale', 'max_moment')
+ROW_NAMES = ('on', 'k_p', 'k_d', 'power', 'angle_scale', 'velocity_scale', 'max_moment',
+             'mode')
 N_ROW = len(ROW_NAMES)
-R_ON, R_KP, R_KD, R_POW, R_AS, R_VS, R_MAX = range(N_ROW)
+R_ON, R_KP, R_KD, R_POW, R_AS, R_VS, R_MAX, R_MODE = range(N_ROW)
+#: how the error is measured (``reflex_mode``): against the table at the CPG's phase, or
+#: against the nearest point of the gait's orbit in the leg's own (theta, omega) plane
+MODES = ('phase', 'orbit')
 #: the phase frame (c_u, c_v, s_u, s_v)
 N_FRAME = 4
 
@@ -82,6 +86,10 @@ class ReflexParams:
     reflex_max: float = param(0.5, 'N m', 'Saturation M_max of the reflex moment (the '
                               'summed hip command is limited again by the safety guard).',
                               0.0, 100.0, live=True)
+    reflex_mode: str = param('phase', '-', 'The gait point the error is measured from: '
+                             'phase: the reference at the CPG\'s phase; orbit: the nearest '
+                             'point of the gait\'s (theta, omega) orbit (scaled by the two '
+                             'scales), whatever the phase.', choices=MODES, live=True)
 
     def __post_init__(self):
         validate(self)
@@ -96,7 +104,8 @@ def reflex_row(p: ReflexParams) -> tuple:
     """The numbers :func:`reflex_moment` needs, in ROW_NAMES order (on = 1.0 or 0.0)."""
     return (1.0 if p.reflex else 0.0, float(p.reflex_k_p), float(p.reflex_k_d),
             float(p.reflex_power), float(p.reflex_angle_scale),
-            float(p.reflex_velocity_scale), float(p.reflex_max))
+            float(p.reflex_velocity_scale), float(p.reflex_max),
+            float(MODES.index(p.reflex_mode)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -161,14 +170,57 @@ def shape(e, scale, power):
     return m if e >= 0.0 else -m
 
 
+#: orbit mode searches the rows within this fraction of a stride of the CPG's phase
+ORBIT_WINDOW = 0.125
+
+
+@_jitable
+def orbit_errors(tab, psi, th, om, a_t, a_o):
+    """(e_theta, e_omega): (th, om) less the nearest point of the closed polygon through
+    the table's rows, nearest in the metric (d_theta / a_t)^2 + (d_omega / a_o)^2, among
+    the segments within ORBIT_WINDOW of a stride of the CPG's phase psi."""
+    n = len(tab) // 2
+    c = int(math.floor((psi + math.pi) * (n / (2.0 * math.pi))))
+    w = int(ORBIT_WINDOW * n)
+    best = -1.0
+    e_t = 0.0
+    e_o = 0.0
+    for k in range(c - w, c + w + 1):
+        i = k % n
+        j = (i + 1) % n
+        x0 = tab[2 * i] / a_t
+        y0 = tab[2 * i + 1] / a_o
+        dx = tab[2 * j] / a_t - x0
+        dy = tab[2 * j + 1] / a_o - y0
+        px = th / a_t - x0
+        py = om / a_o - y0
+        ll = dx * dx + dy * dy
+        u = (px * dx + py * dy) / ll if ll > 0.0 else 0.0
+        if u < 0.0:
+            u = 0.0
+        elif u > 1.0:
+            u = 1.0
+        qx = px - u * dx
+        qy = py - u * dy
+        d2 = qx * qx + qy * qy
+        if best < 0.0 or d2 < best:
+            best = d2
+            e_t = qx * a_t
+            e_o = qy * a_o
+    return e_t, e_o
+
+
 @_jitable
 def reflex_moment(uf, vf, ue, ve, th, om, row, fr, tab):
     """M_reflex [N m] in Eq. C.8's convention for the CPG state (uf, vf, ue, ve) and the
     delayed sample (th [rad], om [rad/s]); row: :func:`reflex_row` (its ``on`` is not
     read here), fr, tab: a :class:`ReflexReference`'s frame and table."""
     psi = cpg_phase(uf, vf, ue, ve, fr)
-    e_t = th - table_at(tab, 0, psi)
-    e_o = om - table_at(tab, 1, psi)
+    if row[R_MODE] == 0.0:
+        e_t = th - table_at(tab, 0, psi)
+        e_o = om - table_at(tab, 1, psi)
+    else:
+        e_t, e_o = orbit_errors(tab, psi, th, om, row[R_AS], row[R_VS])
     r = row[R_KP] * shape(e_t, row[R_AS], row[R_POW]) \
         + row[R_KD] * shape(e_o, row[R_VS], row[R_POW])
     mx = row[R_MAX]

@@ -13,6 +13,13 @@ ahead of the one expected (the node was restarted while the walker ran, or lost 
 re-synchronises it with the walker's period counter
 (``_resync``). Live parameters: ``u0``, ``g_p`` (g_d, g_i follow unless set), ``k_ee``; with
 ``ramp_time`` > 0 a change of u0, g_p or k_ee is ramped (``core.ramp.LiveParams``).
+
+The reflex (``core.reflex``, parameters ``reflex`` and ``reflex_*``, all live, off by
+default): its moment is added to the CPG's in the one command the node publishes (the
+safety guard limits that sum once), with the paper run's reference
+(``core.reflex.paper_reference``); while it is on, the reflex's part of each command is also
+published on ``~/reflex`` (a HipEffortCommand with the same step and stamps), a topic that
+exists only once the reflex has been on, so a bag without the reflex is unchanged.
 """
 
 import sys
@@ -23,6 +30,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from sensor_msgs.msg import JointState
 
 from cpg_controller.core import cpg_core
+from cpg_controller.core import reflex as rx
 from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import PAPER_RUN, CpgParams
 from cpg_controller.core.ramp import LiveParams, ramp_samples
@@ -58,7 +66,11 @@ class CpgNode(ManagedController):
         self.opts = ros_params.declare(self, CpgNodeOptions,
                                        defaults=node_defaults(self.get_name()))
         self.params = ros_params.declare(self, CpgParams, defaults=PAPER_RUN)
-        self.stepper = CpgStepper(self.params, self.opts.control_period)
+        self.rparams = ros_params.declare(self, rx.ReflexParams)
+        self.stepper = CpgStepper(self.params, self.opts.control_period,
+                                  reflex=rx.Reflex(self.rparams,
+                                                   rx.paper_reference(self.opts.leg)))
+        self.pub_reflex = None      # ~/reflex, made the first time the reflex is on
         self.live = LiveParams(self.params, ramp_samples(self.opts.ramp_time,
                                                          self.opts.control_period))
         self.h_ns = period_ns(self.opts.control_period)
@@ -81,7 +93,7 @@ class CpgNode(ManagedController):
                                                 self._on_sample, sample_qos(depth))
         self._pre = list(self.stepper.pre_commands)
         self._pre_timer = self.create_timer(0.01, self._publish_pre_commands)
-        self._staged = None         # (sample, params, text) of a change not yet applied
+        self._staged = None         # (sample, params, text, reflex params) of a change
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.reports = EventReporter(self, self.pub_diag)   # the re-sync report waits for a reader
         self.add_on_set_parameters_callback(self._on_set)
@@ -105,6 +117,9 @@ class CpgNode(ManagedController):
         opts, reason = ros_params.check_changes(self.opts, params)
         if opts is None:
             return ros_params.result(False, reason)
+        rnew, reason = ros_params.check_changes(self.rparams, params)
+        if rnew is None:
+            return ros_params.result(False, reason)
         if new.tau_c != self.params.tau_c:
             return ros_params.result(False, 'tau_c cannot change while running (it sets the '
                                      'pipeline depth N = %d); restart with the new tau_c'
@@ -120,7 +135,8 @@ class CpgNode(ManagedController):
             self.live.n_ramp = ramp_samples(opts.ramp_time, self.opts.control_period)
         self.opts = opts
         self.params = new
-        self._staged = (max(at, self.stepper.next_sample), new, changes)
+        self.rparams = rnew
+        self._staged = (max(at, self.stepper.next_sample), new, changes, rnew)
         if at < 0:
             self._apply_staged()
         else:
@@ -139,8 +155,10 @@ class CpgNode(ManagedController):
             self.stepper.set_params(p)
 
     def _report_staged(self):
-        k, new, changes = self._staged
+        k, new, changes, rnew = self._staged
         self._staged = None
+        if rnew is not self.stepper.reflex.params:
+            self.stepper.set_reflex(self.stepper.reflex.with_params(rnew))
         if not changes:
             return
         self.live.change(self.stepper.next_sample, new)
@@ -185,6 +203,22 @@ class CpgNode(ManagedController):
                 raise
             # shutting down (Ctrl-C, SIGTERM) while a sample was being handled: nothing
             # to publish to any more
+
+    def _publish_reflex(self, step, feedback_step):
+        """The reflex's part of the command of period ``step`` on ~/reflex."""
+        if not self.active:
+            return
+        if self.pub_reflex is None:
+            self.pub_reflex = self.create_publisher(HipEffortCommand, '~/reflex', 100)
+        msg = HipEffortCommand()
+        set_stamp(msg.header.stamp, step * self.h_ns)
+        msg.joint_name = self.joint
+        msg.step = step
+        msg.effort = self.stepper.reflex_last
+        set_stamp(msg.feedback_stamp, feedback_step * self.h_ns)
+        msg.feedback_step = feedback_step
+        set_stamp(msg.published, time.time_ns())
+        self.pub_reflex.publish(msg)
 
     def _publish_pre_commands(self, force=False):
         """The commands of the defined history, once the walker listens (or now)."""
@@ -247,6 +281,8 @@ class CpgNode(ManagedController):
             return
         self.samples_seen += 1
         self._command(step, m, k, received)
+        if self.stepper.reflex.on:
+            self._publish_reflex(step, k)
         if self.samples_seen % STATE_READER_CHECK == 0:
             self._state_read = self.pub_state.get_subscription_count() > 0
         if self._state_read and self.samples_seen % self.opts.state_decimation == 0:
@@ -294,7 +330,8 @@ class CpgNode(ManagedController):
 
 def main(args=None):
     return run_node(CpgNode, 'cpg', args=args,
-                    schemas=((CpgNodeOptions, None), (CpgParams, PAPER_RUN)))
+                    schemas=((CpgNodeOptions, None), (CpgParams, PAPER_RUN),
+                             (rx.ReflexParams, None)))
 
 
 if __name__ == '__main__':

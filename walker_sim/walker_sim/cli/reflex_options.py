@@ -39,6 +39,9 @@ def add_arguments(p) -> None:
                        help='%s [%s] (default %g; %s); needs --reflex'
                             % (s.meaning, s.unit, getattr(rx.RECOMMENDED, field),
                                s.allowed()))
+    g.add_argument('--reflex-mode', choices=rx.MODES, default=None,
+                   help='%s (default %s); needs --reflex'
+                        % (specs['reflex_mode'].meaning, rx.RECOMMENDED.reflex_mode))
     g.add_argument('--reflex-reference', metavar='FILE.json', default=None,
                    help='read the reflex\'s reference (both legs\' phase frames and tables) '
                         'from FILE.json, as --save-reflex-reference writes it, instead of '
@@ -68,7 +71,11 @@ def params(args):
     without --reflex is a usage error)."""
     given = {field: getattr(args, _dest(option)) for option, field, _ in OPTIONS
              if getattr(args, _dest(option)) is not None}
+    if args.reflex_mode is not None:
+        given['reflex_mode'] = args.reflex_mode
     if not args.reflex:
+        if args.reflex_mode is not None:
+            usage_error('--reflex-mode needs --reflex')
         for option, field, _ in OPTIONS:
             if field in given:
                 usage_error('%s needs --reflex' % option)

@@ -52,6 +52,12 @@ def add_parser(sub):
                                       'to walker_sim as its parameters, so the disturbance '
                                       'falls on the same control period as in '
                                       '`cpgwalk closed-loop`')
+    p.add_argument('--reflex', action='store_true',
+                   help='turn the nonlinear reflex on at both CPG nodes with its '
+                        'recommended gains and the paper run\'s reference (the same as '
+                        '--set cpg_left.reflex=true --set cpg_right.reflex=true; gains with '
+                        '--set cpg_left.reflex_k_p=...; docs/science/reflex.md); each '
+                        'node then also publishes the reflex\'s moment on ~/reflex')
     deploy.add_arguments(p)         # --rt-priority, --lock-memory, --cpu-affinity, ...
     p.set_defaults(func=run)
 
@@ -61,6 +67,8 @@ def run(args) -> int:
     under the supervisor, the report; the exit code."""
     from walker_sim.cli.run.plan import PlanError, build_plan
     out = sys.stderr if args.json else sys.stdout
+    if getattr(args, 'reflex', False):     # before the user's --set, which may refine it
+        args.set = ['cpg_left.reflex=true', 'cpg_right.reflex=true'] + list(args.set)
 
     def say(text):
         print(text, file=out, flush=True)

@@ -12,6 +12,7 @@ parameters makes `cpgwalk run` exit 2 too.
 from typing import Dict, List, Tuple
 
 from cpg_controller.core.cpg_params import CpgParams
+from cpg_controller.core.reflex import ReflexParams
 from cpgwalk_common.schema import FieldSpec, check_value, specs
 from cpg_controller.node_options import CpgNodeOptions
 from cpgwalk_common.realtime_options import RealtimeOptions
@@ -27,8 +28,8 @@ from walker_sim.node_options import (MonitorOptions, RecorderOptions, SimDisturb
 NODE_SCHEMAS = {
     'walker_sim': (SimNodeOptions, WalkerParams, LoopTimingOptions, SafetyParams,
                    SimDisturbanceOptions),
-    'cpg_left': (CpgNodeOptions, CpgParams),
-    'cpg_right': (CpgNodeOptions, CpgParams),
+    'cpg_left': (CpgNodeOptions, CpgParams, ReflexParams),
+    'cpg_right': (CpgNodeOptions, CpgParams, ReflexParams),
     'monitor': (MonitorOptions,),
     'recorder': (RecorderOptions,),
 }
