@@ -202,3 +202,53 @@ def test_reference_file_round_trip(tmp_path):
     reflex_options.write_reference(path, refs, {'config': 'test'})
     back = reflex_options.read_reference(path)
     assert back == refs
+
+
+def test_cpg_node_reflex_is_live_refuses_bad_gains_and_publishes_its_moment(ros):
+    """In-process (the ``ros`` fixture): the CPG node's reflex parameters are live, a NaN
+    or absurd gain is refused with a reason and changes nothing, and with the reflex on
+    each command is CpgStepper's with the same reflex, the reflex's part on ~/reflex."""
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.parameter import Parameter
+    from cpg_msgs.msg import HipEffortCommand
+    from sensor_msgs.msg import JointState
+    from cpg_controller.nodes.cpg_node import CpgNode
+    from cpgwalk_common.ros.qos import latched_qos, sample_qos
+    from cpgwalk_common.stamps import set_stamp
+    assert rclpy
+    node = ros.add(CpgNode(context=ros.ctx, cli_args=['--ros-args', '-r', '__node:=cpg_left'],
+                           parameter_overrides=[Parameter('leg', value='left')]))
+    assert node.get_parameter('reflex').value is False and node.pub_reflex is None
+    before = node.stepper.reflex.params
+    for name, value, why in (('reflex_k_p', math.nan, 'nan'), ('reflex_k_p', 1e9, 'range'),
+                             ('reflex_power', 0.5, 'range'), ('reflex_mode', 'hard', '')):
+        r = node.set_parameters([Parameter(name, value=value)])[0]
+        assert not r.successful and why in r.reason, (name, r.reason)
+        assert node.stepper.reflex.params is before
+    r = node.set_parameters([Parameter('reflex', value=True),
+                             Parameter('reflex_k_p', value=2.0)])[0]
+    assert r.successful and node.stepper.reflex.on
+    assert node.stepper.reflex.params.reflex_k_p == 2.0
+    got, parts = {}, {}
+    ros.probe.create_subscription(HipEffortCommand, '/cpg_left/command',
+                                  lambda m: got.__setitem__(m.step, m.effort),
+                                  latched_qos(1000))
+    ros.probe.create_subscription(HipEffortCommand, '/cpg_left/reflex',
+                                  lambda m: parts.__setitem__(m.step, m.effort), 100)
+    pub = ros.probe.create_publisher(JointState, '/joint_states', sample_qos(1000))
+    ros.spin_until(lambda: len(got) == 50 and pub.get_subscription_count() > 0)
+    ref = CpgStepper(PAPER_RUN, 1e-3, reflex=rx.Reflex(
+        replace(rx.RECOMMENDED, reflex_k_p=2.0), rx.paper_reference('left')))
+    samples = [(0.1 * math.sin(0.3 * k), 0.8 * math.cos(0.3 * k)) for k in range(20)]
+    for k, (th, om) in enumerate(samples):
+        m = JointState(name=['left_hip', 'right_hip'], position=[th, -th],
+                       velocity=[om, -om])
+        set_stamp(m.header.stamp, k * 1_000_000)
+        pub.publish(m)
+    ros.spin_until(lambda: len(got) == 70 and len(parts) >= 19)
+    for k, (th, om) in enumerate(samples):
+        step, effort = ref.step(th, om, k)
+        assert got[step] == effort
+        if step in parts:
+            assert parts[step] == ref.reflex_last
+    assert any(v != 0.0 for v in parts.values())

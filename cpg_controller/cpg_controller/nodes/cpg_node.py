@@ -268,6 +268,8 @@ class CpgNode(ManagedController):
             j = self.stepper.next_sample
             step, m = self.stepper.step(*self.stepper.prev, j)
             self._command(step, m, j, received)
+            if self.stepper.reflex.on:
+                self._publish_reflex(step, j)
             self.get_logger().warn('sample of period %d missing; held the previous one'
                                    % j, throttle_duration_sec=1.0)
         self._apply_staged()

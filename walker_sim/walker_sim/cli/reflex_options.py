@@ -122,6 +122,12 @@ def configure(args, cfg):
     if args.reflex_reference is not None:
         refs = read_reference(args.reflex_reference)
         info['reference'] = {'file': args.reflex_reference}
+    elif repr(cfg) == repr(rr.LoopConfig()):       # (repr: NaN fields compare equal)
+        # the paper's default run: its reference is built in (core.reflex_paper, made by
+        # the same computation, scripts/make_reflex_reference.py), the nodes' too
+        refs = (rx.paper_reference('right'), rx.paper_reference('left'))
+        info['reference'] = {'from': 'the CPG-only gait', 'duration': rr.DURATION,
+                             'rows': rr.ROWS, 'built_in': True}
     else:
         try:
             refs = rr.gait_reference(cfg)[:2]
