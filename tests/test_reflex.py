@@ -120,10 +120,13 @@ def test_live_switch_off_gives_the_cpg_alone():
 
 def test_compiled_loop_equals_the_steppers_with_the_reflex_on():
     # the node graph's computation (CpgStepper per period) and the compiled loop give the
-    # same numbers with the reflex on, bit for bit; a big gain so that it acts
-    cfg = dataclasses.replace(cl.LoopConfig(), warmup=1.0)
-    cfg = rr.with_reflex(cfg, replace(rx.RECOMMENDED, reflex_k_p=2.0, reflex_k_d=0.05),
-                         _paper())
+    # same numbers with the reflex on, bit for bit; a big gain so that it acts; the right
+    # leg's in the phase mode, the left leg's in the orbit mode
+    p = replace(rx.RECOMMENDED, reflex_k_p=2.0, reflex_k_d=0.05, reflex_mode='phase')
+    right, left = _paper()
+    cfg = dataclasses.replace(cl.LoopConfig(), warmup=0.5,
+                              reflex_right=rx.Reflex(p, right),
+                              reflex_left=rx.Reflex(replace(p, reflex_mode='orbit'), left))
     a = cl.run_sampled(cfg, 1.5, trace=True)
     b = cl.run_sampled(cfg, 1.5, trace=True, reference=True)
     assert len(a.strides) >= 2

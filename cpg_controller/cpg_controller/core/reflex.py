@@ -71,7 +71,7 @@ class ReflexParams:
     reflex_k_p: float = param(0.5, 'N m/rad', 'Reflex gain k_p on the angle error: the '
                               'moment per radian at |e_theta| = reflex_angle_scale.', 0.0,
                               100.0, live=True)
-    reflex_k_d: float = param(0.0, 'N m s/rad', 'Reflex gain k_d on the angular-velocity '
+    reflex_k_d: float = param(0.05, 'N m s/rad', 'Reflex gain k_d on the angular-velocity '
                               'error: the moment per rad/s at |e_omega| = '
                               'reflex_velocity_scale.', 0.0, 100.0, live=True)
     reflex_power: float = param(3.0, '-', 'Exponent p of the shape a |e/a|^p sign(e): 1 '
@@ -86,7 +86,7 @@ class ReflexParams:
     reflex_max: float = param(0.5, 'N m', 'Saturation M_max of the reflex moment (the '
                               'summed hip command is limited again by the safety guard).',
                               0.0, 100.0, live=True)
-    reflex_mode: str = param('phase', '-', 'The gait point the error is measured from: '
+    reflex_mode: str = param('orbit', '-', 'The gait point the error is measured from: '
                              'phase: the reference at the CPG\'s phase; orbit: the nearest '
                              'point of the gait\'s (theta, omega) orbit (scaled by the two '
                              'scales), whatever the phase.', choices=MODES, live=True)
@@ -96,7 +96,8 @@ class ReflexParams:
 
 
 #: the recommended setting: what ``cpgwalk closed-loop --reflex`` and ``cpgwalk run
-#: --reflex`` turn on (docs/science/reflex.md)
+#: --reflex`` turn on (docs/science/reflex.md: of the settings measured, the one that costs
+#: no robustness; the phase mode resists the timing shifts a push needs and costs some)
 RECOMMENDED = ReflexParams(reflex=True)
 
 
