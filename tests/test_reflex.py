@@ -255,3 +255,16 @@ def test_cpg_node_reflex_is_live_refuses_bad_gains_and_publishes_its_moment(ros)
         if step in parts:
             assert parts[step] == ref.reflex_last
     assert any(v != 0.0 for v in parts.values())
+
+
+def test_a_step_down_the_cpg_alone_does_not_survive_is_survived_with_the_reflex():
+    # docs/science/reflex.md "Steps down": -6 mm at stride 60, 20 strides after it
+    at, after = 60, 20
+    duration = (at + after + 2) * 0.5015
+    dist = Disturbance(step=-0.006, step_at_stride=at)
+    cfg = cl.LoopConfig()
+    alone = cl.run_sampled(cfg, duration, disturbance=dist)
+    on = cl.run_sampled(rr.with_reflex(cfg, rx.RECOMMENDED, _paper()), duration,
+                        disturbance=dist)
+    assert not alone.walks and len(alone.strides) < at + 1 + after
+    assert on.walks and len(on.strides) >= at + 1 + after, on.reason
