@@ -68,10 +68,10 @@ class ReflexParams:
 
     reflex: bool = param(False, '-', 'Add the nonlinear reflex moment to the CPG\'s hip '
                          'command (false: the CPG alone, every result unchanged).', live=True)
-    reflex_k_p: float = param(0.5, 'N m/rad', 'Reflex gain k_p on the angle error: the '
+    reflex_k_p: float = param(0.25, 'N m/rad', 'Reflex gain k_p on the angle error: the '
                               'moment per radian at |e_theta| = reflex_angle_scale.', 0.0,
                               100.0, live=True)
-    reflex_k_d: float = param(0.05, 'N m s/rad', 'Reflex gain k_d on the angular-velocity '
+    reflex_k_d: float = param(0.025, 'N m s/rad', 'Reflex gain k_d on the angular-velocity '
                               'error: the moment per rad/s at |e_omega| = '
                               'reflex_velocity_scale.', 0.0, 100.0, live=True)
     reflex_power: float = param(3.0, '-', 'Exponent p of the shape a |e/a|^p sign(e): 1 '
