@@ -57,3 +57,29 @@ def test_bag_shows_the_reflex_moment_beside_the_command(reflex_run):
     # inside its saturation
     assert max(abs(v) for v in reflex.values()) > 1e-3
     assert max(abs(v) for v in reflex.values()) <= rx.RECOMMENDED.reflex_max
+
+
+@pytest.mark.slow
+def test_a_step_down_the_cpg_alone_falls_on_is_walked_in_the_graph_with_the_reflex():
+    # docs/science/reflex.md: -6 mm at stride 60 after the default 20 s warm start. The
+    # lockstep graph computes what the offline loop does (above), and offline the CPG
+    # alone stalls on it; the graph with the reflex walks on, stride for stride the
+    # offline loop's
+    from walker_sim.core.disturbance import Disturbance
+    duration = 41.123
+    dist = Disturbance(step=-0.006, step_at_stride=60)
+    alone = cl.run_sampled(cl.LoopConfig(), duration, disturbance=dist)
+    assert not alone.walks
+    with leased_domain() as domain, graph_slot(exclusive=False):
+        run = Run(domain, '--duration', repr(duration), '--reflex', '--step', '-0.006',
+                  '--step-at-stride', '60', '--json')
+        code, out, err = run.wait(timeout=900)
+    assert code == 0, err
+    g = json.loads(out)
+    cfg = rr.with_reflex(cl.LoopConfig(), rx.RECOMMENDED,
+                         (rx.paper_reference('right'), rx.paper_reference('left')))
+    o = cl.run_sampled(cfg, duration, disturbance=dist)
+    assert g['walks'] and o.walks and len(g['strides']) == len(o.strides) >= 81
+    for a, b in zip(g['strides'], o.strides):
+        assert a['T'] == pytest.approx(b.T, rel=1e-12, abs=0.0)
+        assert a['S'] == pytest.approx(b.S, rel=1e-12, abs=0.0)
