@@ -138,6 +138,26 @@ def test_after_a_step_down_the_feet_strike_on_the_new_level():
     assert dw.strides[2].T != g.T and abs(dw.strides[-1].T - g.T) < 5e-3
 
 
+def test_a_push_at_phase_zero_starts_at_the_section_crossing():
+    """A push at phase 0 switches on at the crossing that starts its stride (once it did
+    not switch on at all: no switch time lies after the crossing itself): the walk is the
+    limit of pushes starting ever closer after the crossing, and a strong one fells the
+    walker as one at phase 0.5 does."""
+    g = gait()
+    y0 = stride_map.full_state(g.z)
+
+    def w(phase, force=1.0, n=4):
+        return disturbed.walk(PARAMS, y0, n, Disturbance(push=force, push_at_stride=2,
+                                                         push_phase=phase), period_hint=g.T)
+    plain = disturbed.walk(PARAMS, y0, 4, period_hint=g.T)
+    at0, near, nearer = w(0.0), w(1e-4), w(1e-6)
+    assert at0.walks and abs(at0.strides[2].T - plain.strides[2].T) > 1e-4
+    d_near = abs(near.strides[2].T - at0.strides[2].T)
+    d_nearer = abs(nearer.strides[2].T - at0.strides[2].T)
+    assert d_nearer < 0.05 * d_near, (d_near, d_nearer)     # first order in the phase
+    assert not w(0.0, 200.0, 6).walks and not w(0.5, 200.0, 6).walks
+
+
 def test_a_deep_step_down_is_a_fall_relative_to_the_new_floor():
     g = gait()
     dw = disturbed.walk(PARAMS, stride_map.full_state(g.z), 20,

@@ -182,6 +182,17 @@ class Schedule:
                 return edge
         return math.inf
 
+    def on_crossing(self, t: float, direction: int, p, armed: bool = True) -> bool:
+        """:meth:`crossing`, and the floor levels and the push at t written into p when
+        either changed there (a push at phase 0 switches on at the crossing itself, which no
+        later switch time would). Returns True when a floor level changed (the caller then
+        re-syncs the contact functions' signs)."""
+        changed = self.crossing(t, direction, armed)
+        push = self.push_at(t)
+        if changed or push != p[wl.P_PUSH]:
+            self.write(p, push)
+        return changed
+
     def write(self, p, push: float) -> None:
         """Write the floor levels and the push into the kernel's parameter vector p."""
         p[wl.P_FLOOR_R] = self.floor[0]

@@ -91,8 +91,7 @@ class _Run:
                 continue
             run.crossing(te, de, ye)
             self.hs.crossing(de)
-            if self.sched.crossing(te, de, armed=run.closed):
-                self.sched.write(self.p, self.sched.push_at(te))
+            if self.sched.on_crossing(te, de, self.p, armed=run.closed):
                 resync_signs(self.model.events, integ.t, integ.y, self.p, integ.s)
 
 
@@ -139,8 +138,7 @@ def run_from_fixed_point(fp, duration: float, disturbance: Disturbance,
     y0 = integ.y.copy()
     run.crossing(0.0, +1, y0)
     r.hs.crossing(+1)
-    if r.sched.crossing(0.0, +1):
-        r.sched.write(r.p, r.sched.push_at(0.0))
+    if r.sched.on_crossing(0.0, +1, r.p):
         resync_signs(r.model.events, 0.0, y0, r.p, integ.s)
     while integ.t < duration - 1e-12:
         if not _advance(r, run, duration):

@@ -76,8 +76,7 @@ class _Walker:
 
     def on_crossing(self, t, d, y) -> None:
         self.hs.crossing(d)
-        if self.sched.crossing(t, d):
-            self.sched.write(self.p, self.sched.push_at(t))
+        if self.sched.on_crossing(t, d, self.p):
             resync_signs(self.model.events, t, y, self.p, self.integ.s)
 
     def advance(self, t_limit: float):
