@@ -85,15 +85,17 @@ def _group(item):
 
 def _rank(item):
     """0: a group of START_FIRST, 1: the realtime group (while START_FIRST's niced figure
-    runs leave it the CPU), 2: slow, 3: graph, 4: the rest."""
+    runs leave it the CPU), 2: slow, 3: the rest, and after them 4, 5: the same for the
+    other graph tests. While one worker runs the realtime group, which holds the graph
+    slot alone, the other takes the tests that need no slot; a graph test there would
+    wait for the slot, its worker idle, until the realtime group ends."""
     group = _group(item)
     if group in START_FIRST:
         return 0
     if group == 'realtime':
         return 1
-    if item.get_closest_marker('slow'):
-        return 2
-    return 3 if item.get_closest_marker('graph') else 4
+    graph = 2 if item.get_closest_marker('graph') else 0
+    return graph + (2 if item.get_closest_marker('slow') else 3)
 
 
 def _long_first(items):
