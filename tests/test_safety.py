@@ -131,3 +131,36 @@ def test_fall_check_latches_for_good():
     assert 'leg angle' in sup().fall_check(0, 1.0, 1.3, 0.0, 0.0).text
     assert 'slides' in sup().fall_check(0, 1.0, 0.0, 0.0, 0.9).text
     assert stance_slip(1.0, 0.0, -1.0, 1.0) == 0.0                # rolling over the foot
+
+
+def test_a_publisher_whose_node_is_not_known_yet_is_refused_until_its_name_comes():
+    """The graph can know a command topic's publisher before the name of its node (rmw
+    learns the node names apart from the endpoints): its commands are refused while the
+    name is unknown, and trusted from the first message after the name is known, although
+    the publisher count never changed (once the verdict was kept until the count changed:
+    a lockstep walker then waited 5 s per period for ever). A second publisher is refused
+    as before, and reported once, not at every message."""
+    import types
+    from rclpy.clock import Clock
+    from walker_sim.nodes.safety_guard import UNKNOWN_NODE, SafetyGuard
+
+    def info(name):
+        return types.SimpleNamespace(node_name=name, node_namespace='/')
+    graph = {'/cpg_left/command': [info(UNKNOWN_NODE)]}
+    published, logged = [], []
+    node = types.SimpleNamespace(
+        h=1e-3, walker=types.SimpleNamespace(k=0), get_clock=Clock,
+        create_service=lambda *a: None,
+        get_publishers_info_by_topic=lambda topic: graph[topic],
+        get_logger=lambda: types.SimpleNamespace(info=logged.append),
+        pub_diag=types.SimpleNamespace(publish=published.append))
+    sub = types.SimpleNamespace(topic_name='/cpg_left/command',
+                                get_publisher_count=lambda: len(graph['/cpg_left/command']))
+    guard = SafetyGuard(node, ['left'], [sub], 1.0, -1.0, SafetyParams())
+    assert not guard._publisher_trusted('left') and not guard._publisher_trusted('left')
+    assert len(published) == 1 and UNKNOWN_NODE in guard._why['left']
+    graph['/cpg_left/command'] = [info('cpg_left')]          # the name comes; count 1
+    assert guard._publisher_trusted('left') and logged and 'trusted' in logged[-1]
+    graph['/cpg_left/command'] = [info('cpg_left'), info('probe')]
+    assert not guard._publisher_trusted('left') and not guard._publisher_trusted('left')
+    assert len(published) == 2 and 'has 2 publishers' in guard._why['left']

@@ -13,7 +13,9 @@ writer. The guard asks the graph instead: a command topic ``/cpg_<leg>/command``
 trusted while it has exactly one publisher and that publisher's node is ``cpg_<leg>``.
 With a second publisher on the topic every command on it is refused (the hip's watchdog
 then trips: the safe state) until the intruder is gone. The publisher count is looked up
-per message (about 2 us); the node names only when the count changes.
+per message (about 2 us); the node names when the count changes, and at each message
+while a publisher's node is not known yet (refused until it is: the graph can learn an
+endpoint before the name of its node, and the count does not change when the name comes).
 """
 
 import time
@@ -24,6 +26,10 @@ from std_srvs.srv import Trigger
 from cpgwalk_common.ros import params as ros_params
 from walker_sim.core import walker_model as wm
 from walker_sim.core.safety import SafetyParams, SafetySupervisor, stance_slip
+
+#: the node name the graph gives an endpoint whose node it has not learnt yet (rmw's
+#: discovery of the node names can come after the endpoint's own)
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 
 #: at most one report per this many seconds of refused commands (steady clock) [s]
 REFUSAL_REPORT_PERIOD = 1.0
@@ -50,6 +56,7 @@ class SafetyGuard:
         self._count = {leg: -1 for leg in self.legs}
         self._trusted = {leg: False for leg in self.legs}
         self._why = {leg: 'no publisher yet' for leg in self.legs}
+        self._unknown = {leg: False for leg in self.legs}   # a publisher's node not known
         self._refusal_report = -1e9
         self._lockstep_wait = None      # leg list of a lockstep wait reported as a timeout
         self.srv_stop = node.create_service(Trigger, '~/emergency_stop', self._on_stop)
@@ -94,12 +101,14 @@ class SafetyGuard:
     def _publisher_trusted(self, leg: str) -> bool:
         sub = self.subs[leg]
         n = sub.get_publisher_count()
-        if n != self._count[leg]:
+        if n != self._count[leg] or self._unknown[leg]:
             self._count[leg] = n
+            before = self._why[leg]
             want = self.params.command_publisher.replace('{leg}', leg)
             infos = self.node.get_publishers_info_by_topic(sub.topic_name)
             names = sorted('%s/%s' % (i.node_namespace.rstrip('/'), i.node_name)
                            for i in infos)
+            self._unknown[leg] = any(i.node_name == UNKNOWN_NODE for i in infos)
             if len(infos) == 1 and (not want or infos[0].node_name == want):
                 self._trusted[leg], self._why[leg] = True, ''
             else:
@@ -107,10 +116,12 @@ class SafetyGuard:
                 self._why[leg] = ('%s has %d publishers (%s); allowed: exactly one, the node '
                                   '%s' % (sub.topic_name, len(infos), ', '.join(names) or '-',
                                           want or '(any)'))
-                self.publish(DiagnosticStatus.ERROR, 'wrong_publisher',
-                             'commands on %s refused: %s' % (sub.topic_name, self._why[leg]),
-                             leg=leg, publishers=', '.join(names))
-            if self._trusted[leg] and n == 1:
+                if self._why[leg] != before:        # (not at each look while unknown)
+                    self.publish(DiagnosticStatus.ERROR, 'wrong_publisher',
+                                 'commands on %s refused: %s' % (sub.topic_name,
+                                                                 self._why[leg]),
+                                 leg=leg, publishers=', '.join(names))
+            if self._trusted[leg] and n == 1 and before:
                 self.node.get_logger().info('%s: publisher %s trusted'
                                             % (sub.topic_name, names[0]))
         return self._trusted[leg]
