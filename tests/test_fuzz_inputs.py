@@ -36,8 +36,11 @@ FACTOR = float(os.environ.get('CPGWALK_FUZZ_FACTOR', '1'))
 
 def examples(n: int) -> settings:
     """``n`` examples (times CPGWALK_FUZZ_FACTOR), no example database, a deadline per
-    example that a hang would exceed."""
+    example that a hang would exceed. The suite's search is the same at every run
+    (derandomized: a CI run does not fail on an input no earlier run met); the longer
+    search (CPGWALK_FUZZ_FACTOR above 1) draws new inputs each time."""
     return settings(max_examples=max(1, int(n * FACTOR)), database=None,
+                    derandomize=FACTOR <= 1.0,
                     deadline=datetime.timedelta(seconds=2),
                     suppress_health_check=[HealthCheck.too_slow,
                                            HealthCheck.function_scoped_fixture])
