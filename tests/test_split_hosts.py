@@ -42,14 +42,21 @@ NETNS = pytest.mark.skipif(
     (['--split-hosts', '--mode', 'realtime', '--link-cut', '40:1'], 'not within the run'),
     (['--split-hosts', '--composed'], '--composed with --split-hosts')])
 def test_bad_link_options_are_refused_in_one_line_and_nothing_starts(capsys, argv, why):
-    before = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True).stdout \
-        if shutil.which('ip') else ''
+    # only this process's namespaces (cpgw<pid>p/c/l) are its own: the other worker may be
+    # running a split-host graph of its own at the same time
+    mine = set(sh.names(os.getpid()).values())
+
+    def own_namespaces():
+        if not shutil.which('ip'):
+            return set()
+        listed = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True)
+        return {line.split()[0] for line in listed.stdout.splitlines() if line.strip()} & mine
+
+    before = own_namespaces()
     code, out, err = cli(capsys, 'run', *argv)
     assert code == exit_codes.BAD_ARGUMENTS and why in err, err
     assert len(err.strip().splitlines()) == 1 and 'Traceback' not in err
-    if shutil.which('ip'):
-        assert subprocess.run(['ip', 'netns', 'list'], capture_output=True,
-                              text=True).stdout == before
+    assert own_namespaces() == before == set()
 
 
 def test_the_plan_puts_each_node_on_its_host_over_udp(tmp_path):
