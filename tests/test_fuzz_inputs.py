@@ -470,3 +470,46 @@ def test_the_undamaged_bag_reads_whole(bags, tmp_path):
     tables = BulkReader([path]).read(list(BAG_TOPICS))
     assert {t: len(x) for t, x in tables.items()} == {t: 60 for t in BAG_TOPICS}
     _check_bag(path, msgs)
+
+
+def _top_level_records(data: bytes):
+    """(offset, opcode, length) of the top-level records of an .mcap file's bytes."""
+    pos, out = len(b'\x89MCAP0\r\n'), []
+    while pos + 9 <= len(data):
+        op, ln = data[pos], struct.unpack_from('<Q', data, pos + 1)[0]
+        out.append((pos, op, ln))
+        if op == 0x02:                                     # the footer
+            break
+        pos += 9 + ln
+    return out
+
+
+@pytest.mark.parametrize('compression', ['none', 'zstd'])
+@pytest.mark.parametrize('opcode', [0x1d, 0x7f, 0x85])
+def test_a_chunk_whose_opcode_byte_is_hit_is_said_lost(bags, tmp_path, compression, opcode):
+    """A found case (a random search met it): one byte changes a chunk's opcode into one
+    that no writer writes, and mcap's reader skips the record as the specification says
+    for unknown records: its messages were lost without a word. A reserved opcode
+    (below 0x80) is damage by itself; a user opcode (0x80 and up) is legal, and then the
+    summary's message counts tell."""
+    from walker_sim.bag.bulk import BulkReader
+    from walker_sim.bag.reader import BagReader
+    data, msgs = bags[compression]
+    chunks = [pos for pos, op, _ in _top_level_records(data) if op == 0x06]
+    assert len(chunks) > 3
+    damaged = bytearray(data)
+    damaged[chunks[2]] = opcode
+    path = str(tmp_path / 'hit.mcap')
+    with open(path, 'wb') as fh:
+        fh.write(bytes(damaged))
+    reader = BagReader(path)
+    got = list(reader.raw())
+    assert 0 < len(got) < len(msgs) and _subsequence(got, msgs)
+    assert any('summary counts %d messages, %d of them were not found'
+               % (len(msgs), len(msgs) - len(got)) in d for d in reader.damage), reader.damage
+    assert any('unknown opcode' in d for d in reader.damage) == (opcode < 0x80)
+    _check_bag(path, msgs)
+    if opcode < 0x80:
+        bulk = BulkReader([path])
+        bulk.read(list(BAG_TOPICS))
+        assert bulk.damage, 'the bulk reader lost a chunk without a word'

@@ -47,7 +47,8 @@ import numpy as np
 
 from cpgwalk_common.codec import cdr
 from walker_sim.bag import columns
-from walker_sim.bag.reader import MCAP_MAGIC, TopicInfo, check_mcap, flatten, summary_of
+from walker_sim.bag.reader import (MCAP_MAGIC, TopicInfo, check_mcap, flatten, summary_of,
+                                   unknown_opcode)
 from walker_sim.bag.writer import BagError
 
 # the opcodes the walk looks at, as plain ints (compared per record)
@@ -377,6 +378,9 @@ class BulkReader:
                 items.append(('msg', pos))
             elif op in (OP_DATA_END, OP_FOOTER):
                 return items
+            elif unknown_opcode(op):         # a damaged opcode byte: its record is lost
+                damage.append('a record of unknown opcode 0x%02x at byte %d, %d bytes, was '
+                              'skipped' % (op, pos, ln))
             pos = body + ln
 
     def _needed(self, index, want) -> bool:

@@ -37,6 +37,43 @@ MCAP_MAGIC = b'\x89MCAP0\r\n'
 HEADER_OPCODE = 0x01
 
 
+#: the opcodes the MCAP specification defines (0x01 to 0x0F); 0x10 to 0x7F are reserved for
+#: it and 0x80 and above for user records, which a reader skips by the specification. A
+#: reserved opcode that is not defined is a damaged record (a chunk's opcode byte hit):
+#: its messages would be skipped silently
+MCAP_OPCODES = frozenset(range(0x01, 0x10))
+
+
+def unknown_opcode(op: int) -> bool:
+    """A top-level record opcode that no MCAP writer writes: damage, not a user record."""
+    return op < 0x80 and op not in MCAP_OPCODES
+
+
+def _checked_stream_reader(fh):
+    """mcap's StreamReader, which skips records of unknown opcode (as the specification
+    says), with those opcodes noted in ``.skipped`` [(opcode, length)] so that a damaged
+    opcode byte is not a silent loss of its chunk."""
+    from mcap.stream_reader import StreamReader
+
+    class Checked(StreamReader):
+        def _read_record(self, opcode, length):
+            rec = super()._read_record(opcode, length)
+            if rec is None and unknown_opcode(opcode):
+                self.skipped.append((opcode, length))
+            return rec
+    r = Checked(fh, validate_crcs=True)
+    r.skipped = []
+    return r
+
+
+def summary_counts(path: str) -> Optional[Dict[int, int]]:
+    """{channel id: messages} from the file's summary statistics; None without them."""
+    summary = summary_of(path)
+    if summary is None or summary.statistics is None:
+        return None
+    return {int(c): int(n) for c, n in summary.statistics.channel_message_counts.items()}
+
+
 def check_mcap(path: str) -> None:
     """BagError unless the file at least starts like an MCAP file: the magic bytes, then a
     Header record. (Past that, damage is the reader's to find: a truncated file is read
@@ -193,15 +230,16 @@ class BagReader:
         """(topic, log_time_ns, publish_time_ns, cdr bytes) in file order."""
         from mcap.exceptions import EndOfFile
         from mcap.records import Channel, Message, Schema
-        from mcap.stream_reader import StreamReader
         want = set(topics) if topics else None
         self._schemas, self._channels = {}, {}
         self.topics = {}
         self.damage = []
         for path in self.files:
+            read = {}                   # messages read per channel id, for the summary
             with open(path, 'rb') as fh:
+                stream = _checked_stream_reader(fh)
                 try:
-                    for rec in StreamReader(fh, validate_crcs=True).records:
+                    for rec in stream.records:
                         if isinstance(rec, Schema):
                             self._schemas[rec.id] = rec
                         elif isinstance(rec, Channel):
@@ -217,6 +255,7 @@ class BagReader:
                             if ti.first_ns is None:
                                 ti.first_ns = rec.log_time
                             ti.last_ns = rec.log_time
+                            read[rec.channel_id] = read.get(rec.channel_id, 0) + 1
                             if want is None or ch.topic in want:
                                 self.last_channel = rec.channel_id
                                 yield ch.topic, rec.log_time, rec.publish_time, rec.data
@@ -231,6 +270,26 @@ class BagReader:
                     self.damage.append('%s is truncated or damaged (%s); read the messages '
                                        'of its complete chunks only'
                                        % (os.path.basename(path), what))
+                else:
+                    self._check_complete(path, stream.skipped, read)
+
+    def _check_complete(self, path, skipped, read) -> None:
+        """A file read to its end without an error can still have lost messages: a record
+        of an opcode no writer writes was skipped, or fewer messages were read than its
+        summary counts. Either is damage, said."""
+        name = os.path.basename(path)
+        for op, length in skipped[:1]:
+            self.damage.append('%s is damaged (a record of unknown opcode 0x%02x, %d bytes, '
+                               'was skipped: its messages, if it held any, are not read)'
+                               % (name, op, length))
+        want = summary_counts(path)
+        if want is None:
+            return
+        short = {c: n - read.get(c, 0) for c, n in want.items() if read.get(c, 0) < n}
+        if short:
+            lost = sum(short.values())
+            self.damage.append('%s is damaged: its summary counts %d messages, %d of them '
+                               'were not found' % (name, sum(want.values()), lost))
 
     def messages(self, topics: Optional[List[str]] = None):
         """(topic, log_time_ns, publish_time_ns, decoded message) in file order."""
