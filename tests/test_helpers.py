@@ -77,3 +77,20 @@ def test_tests_sharing_a_module_fixture_get_one_xdist_group(monkeypatch):
     got = conftest._shared_fixture_groups(items)
     assert [got.get(i) for i in items] == ['a.py::x', 'a.py::x', 'a.py::x', 'a.py::z',
                                            'b.py::x', None, None]
+
+
+@pytest.mark.parametrize('frame_id', ['', 'w', 'odom', 'a_longer_frame_name'])
+def test_the_probes_state_decoder_reads_what_rclpy_serialises(frame_id):
+    """helpers.ros.state_fields (the SafetyProbe's raw /walker/state) against rclpy's own
+    serialisation, for frame_ids that move the fields' alignment."""
+    from rclpy.serialization import serialize_message
+    from cpg_msgs.msg import WalkerState
+    from helpers.ros import state_fields
+    for closed in (False, True):
+        m = WalkerState(step=2 ** 40 + 7, omega_right=-1.25, omega_left=3.5,
+                        moment_right=0.0625, moment_left=-7.75, loop_closed=closed,
+                        stance_right=True, stance_left=not closed, theta_left=9.0,
+                        energy_right=11.0, kinetic_energy=13.0)
+        m.header.frame_id = frame_id
+        assert state_fields(serialize_message(m)) == (2 ** 40 + 7, -1.25, 3.5, 0.0625,
+                                                      -7.75, closed)

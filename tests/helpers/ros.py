@@ -11,6 +11,7 @@ rclpy is imported when one of these is made, not when this module is: the tests 
 ROS import helpers too.
 """
 
+import struct
 import time
 
 
@@ -100,6 +101,22 @@ class Probe(Ros):
         return [parameter_value_to_python(v) for v in fut.result().values]
 
 
+def state_fields(data: bytes):
+    """(step, omega_right, omega_left, moment_right, moment_left, loop_closed) of a
+    cpg_msgs/WalkerState's CDR bytes (little endian): the header's stamp and frame_id,
+    then the fields in the order of WalkerState.msg, each aligned to its size from the
+    end of the 4-byte encapsulation header. tests/test_helpers.py checks it against
+    rclpy's serialisation."""
+    if data[1] != 1:
+        raise ValueError('not little-endian CDR')
+    n = struct.unpack_from('<I', data, 12)[0]          # frame_id's length (with its NUL)
+    p = 4 + (12 + n + 7) // 8 * 8                       # step, aligned to 8
+    step, = struct.unpack_from('<Q', data, p)
+    w_r, w_l = struct.unpack_from('<2d', data, p + 56)  # after step, 6 of 12 float64
+    m_r, m_l = struct.unpack_from('<2d', data, p + 152)  # after 2 bools and 5 float64
+    return step, w_r, w_l, m_r, m_l, bool(data[p + 184])
+
+
 class SafetyProbe(Probe):
     """The probe, plus the safety events of /diagnostics (``events``: dicts of their
     key-values and ``message``) and the applied moments of /walker/state (``states``:
@@ -115,8 +132,11 @@ class SafetyProbe(Probe):
         self.states = []
         self.omegas = {}        # period -> (omega right, omega left) [rad/s]
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
+        # raw: the bytes, decoded by offsets (state_fields): at 1 kHz rclpy's own
+        # deserialisation made this probe lag the walker by tens of seconds on a loaded
+        # host, and its waits then outlived the run
         self.node.create_subscription(WalkerState, '/walker/state', self._on_state,
-                                      sample_qos(10000))
+                                      sample_qos(10000), raw=True)
 
     def _on_diag(self, arr):
         for st in arr.status:
@@ -125,9 +145,10 @@ class SafetyProbe(Probe):
                 kv['message'] = st.message
                 self.events.append(kv)
 
-    def _on_state(self, m):
-        self.states.append((m.step, m.moment_right, m.moment_left, m.loop_closed))
-        self.omegas[m.step] = (m.omega_right, m.omega_left)
+    def _on_state(self, data):
+        step, w_r, w_l, m_r, m_l, closed = state_fields(data)
+        self.states.append((step, m_r, m_l, closed))
+        self.omegas[step] = (w_r, w_l)
 
     def trigger(self, service):
         """Call a std_srvs/Trigger service; its response."""
