@@ -56,7 +56,8 @@ def test_the_options_keep_their_names_defaults_and_errors(capsys):
 @pytest.mark.parametrize('argv, module', [
     ([], 'suite'), (['--bag', 'x'], 'suite'), (['--lockstep'], 'lockstep'),
     (['--passive'], 'passive'), (['--figures'], 'figures'),
-    (['realtime', '--lockstep'], 'realtime'), (['robustness', '--quick'], 'robustness')])
+    (['realtime', '--lockstep'], 'realtime'), (['robustness', '--quick'], 'robustness'),
+    (['robustness', '--whole', '--quick'], 'robustness_whole')])
 def test_run_hands_the_arguments_to_the_benchmark_they_name(monkeypatch, argv, module):
     import importlib
     mod = importlib.import_module('walker_sim.bench.' + module)
@@ -123,3 +124,36 @@ def test_robustness_bench_names_its_target():
     not a test; docs/benchmarks/robustness.md has its numbers)."""
     a = _parser().parse_args(['robustness', '--quick', '--json'])
     assert (a.target, a.quick, a.json) == ('robustness', True, True)
+
+
+@pytest.mark.parametrize('argv', [['--whole'], ['realtime', '--whole'],
+                                  ['integrator', '--whole', '--quick']])
+def test_whole_is_refused_for_a_target_other_than_robustness(capsys, argv):
+    """--whole belongs to `bench robustness`: elsewhere one line naming it, exit 2, and no
+    benchmark runs."""
+    assert bench.run(_parser().parse_args(argv)) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and '--whole' in err[0] and 'cpgwalk bench robustness' in err[0]
+
+
+def test_the_whole_robustness_table_prints_both_runs_and_their_ratios(monkeypatch, capsys):
+    """The whole-run benchmark on a stand-in of the command (the real one takes minutes:
+    docs/benchmarks/robustness.md): both worker counts run, in order, on fresh folders,
+    and the table and its ratios come from their times."""
+    from walker_sim.bench import robustness_whole as rw
+    seen, cpu = [], iter([0.0, 30.0, 30.0, 66.0])
+    monkeypatch.setattr(rw, '_children_cpu', lambda: next(cpu))
+
+    def fake(cmd, **kw):
+        out = cmd[cmd.index('--out') + 1]
+        seen.append((cmd[cmd.index('--workers') + 1], '--quick' in cmd, os.listdir(out)))
+        meta = {'points': {'computed': 5, 'failed': 1}}
+        return argparse.Namespace(returncode=0, stdout=json.dumps({'meta': meta}))
+    monkeypatch.setattr(rw.subprocess, 'run', fake)
+    res = rw.run(quick=True)
+    assert seen == [('1', True, []), ('2', True, [])]
+    assert [r['cpu_s'] for r in res['runs']] == [30.0, 36.0]
+    assert res['cpu_2_over_1'] == pytest.approx(1.2)
+    rw.show(res)
+    out = capsys.readouterr().out
+    assert 'robustness --quick' in out and '5 (1 failed)' in out and 'CPU 1.20' in out

@@ -48,4 +48,9 @@ def add_arguments(p) -> None:
                    help='with --lockstep: a short realtime run before and after')
     p.add_argument('--figures', action='store_true', help='the figures part alone: a fixed '
                    'point against its transient, the figure set on 1 and 2 workers')
+    p.add_argument('--whole', action='store_true',
+                   help='with robustness: the whole `cpgwalk robustness` (every study, a '
+                        'fresh cache) on 1 worker and on 2, wall and CPU seconds of each '
+                        'and the ratios of 2 workers against 1; --quick: its quick '
+                        'resolution (bench/robustness_whole.py)')
     p.add_argument('--json', action='store_true')
