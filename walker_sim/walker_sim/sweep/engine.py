@@ -37,7 +37,7 @@ from walker_sim.sweep.cache import (cache_path, code_version, fingerprint, func_
                                     load_cached, point_key, store)
 from walker_sim.sweep.items import Chain, Item, PointResult, Task
 from walker_sim.sweep.worker import (WarmPlugin, failure_text, run_chain_point, run_task,
-                                     warm_all, warm_walker)
+                                     stop_heartbeat, warm_all, warm_walker)
 
 
 def default_workers() -> int:
@@ -89,8 +89,14 @@ class Sweep:
         self.close()
 
     def close(self) -> None:
+        """Close the client, then our LocalCluster. Its workers' heartbeats are stopped
+        first: when the cluster closes a worker, the scheduler drops that worker's
+        connections, and a heartbeat in flight then failed with a CommClosedError that
+        the worker printed as a traceback (a loaded host widens that window)."""
         if self.client is not None:
             try:
+                if self.cluster is not None:
+                    self._quiet_workers()
                 self.client.close()
             finally:
                 self.client = None
@@ -99,6 +105,14 @@ class Sweep:
                 self.cluster.close()
             finally:
                 self.cluster = None
+
+    def _quiet_workers(self) -> None:
+        """Stop every worker's heartbeat (they close right after); a worker that is gone
+        already (it died, the connection broke) has nothing to stop."""
+        try:
+            self.client.run(stop_heartbeat)
+        except (OSError, TimeoutError):
+            pass
 
     # public API ------------------------------------------------------------------------
     def map(self, func: Callable, points: Sequence[dict], label: str = '') -> List[PointResult]:

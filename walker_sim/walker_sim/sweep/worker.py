@@ -86,6 +86,16 @@ def warm_walker() -> float:
     return time.perf_counter() - t0
 
 
+def stop_heartbeat(dask_worker=None) -> bool:
+    """Stop this Dask worker's periodic heartbeat to the scheduler (run by
+    ``Sweep.close`` just before the cluster closes its workers); True when there was one."""
+    pc = getattr(dask_worker, 'periodic_callbacks', {}).get('heartbeat')
+    if pc is None:
+        return False
+    pc.stop()
+    return True
+
+
 def warm_all(funcs) -> float:
     t0 = time.perf_counter()
     for f in funcs:
