@@ -41,6 +41,7 @@ class PointResult:
     reason: str = ''           # why it failed ('' when ok)
     state: Any = None          # chains: the state handed to the next point
     seconds: float = 0.0       # compute time when it was computed [s]
+    cpu_seconds: float = 0.0   # CPU time of that computation on its worker [s]
     cached: bool = False       # True: loaded from the cache in this run
     key: str = ''
     label: str = ''

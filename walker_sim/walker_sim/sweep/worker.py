@@ -26,7 +26,7 @@ def failure_text(exc: BaseException) -> str:
 
 def run_task(func, params, key, path, label='') -> PointResult:
     """Compute one task point and cache it (on the worker)."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         value = func(**params)
         res = PointResult(params, True, value, key=key, label=label)
@@ -35,7 +35,7 @@ def run_task(func, params, key, path, label='') -> PointResult:
     except Exception as e:  # noqa: BLE001  (recorded, never fatal)
         res = PointResult(params, False, None, failure_text(e), key=key, label=label,
                           deterministic=False)
-    res.seconds = time.perf_counter() - t0
+    res.seconds, res.cpu_seconds = time.perf_counter() - t0, time.process_time() - c0
     if path:
         store(path, res)
     return res
@@ -58,7 +58,7 @@ def run_chain_point(func, params, key, path, prev: Optional[PointResult], seed,
                                                             last),
                            state=state, key=key, label=label, deterministic=False,
                            failures_in_a_row=failures)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         value, new_state = func(state, **params)
         res = PointResult(params, True, value, state=new_state, key=key, label=label)
@@ -67,7 +67,7 @@ def run_chain_point(func, params, key, path, prev: Optional[PointResult], seed,
     except Exception as e:  # noqa: BLE001
         res = PointResult(params, False, None, failure_text(e), state=state, key=key,
                           label=label, deterministic=False)
-    res.seconds = time.perf_counter() - t0
+    res.seconds, res.cpu_seconds = time.perf_counter() - t0, time.process_time() - c0
     res.failures_in_a_row = 0 if res.ok else failures + 1
     if path:
         store(path, res)
