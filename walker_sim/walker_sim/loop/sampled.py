@@ -75,9 +75,7 @@ def run_sampled(cfg: LoopConfig, duration: float, y0=None, on_stride: Callable =
         _periods_python(cfg, walker, steppers, run, n_warm, n_total, dist)
         integ = walker.integ
     else:
-        integ = Radau(WalkerModel(cfg.start_walker, log_contacts=dist is not None),
-                      rtol=cfg.rtol)
-        integ.reset(0.0, y0, WalkerModel(cfg.start_walker).param_vector())
+        integ = _integrator(cfg, y0, dist is not None)
         todo = sorted(((int(math.ceil(t / h - 1e-9)), r, lf, w) for t, r, lf, w in changes),
                       key=lambda c: c[0])
         _periods_compiled(cfg, integ, steppers, run, n_warm, n_total, batch, todo, dist)
@@ -87,6 +85,31 @@ def run_sampled(cfg: LoopConfig, duration: float, y0=None, on_stride: Callable =
             result.steps = dist.hs.steps(since=result.t_closed)
         result.floor_differences = list(dist.sched.differences)
     return result
+
+
+def _integrator(cfg, y0, log_contacts):
+    integ = Radau(WalkerModel(cfg.start_walker, log_contacts=log_contacts), rtol=cfg.rtol)
+    integ.reset(0.0, y0, WalkerModel(cfg.start_walker).param_vector())
+    return integ
+
+
+def start_compiled(cfg: LoopConfig, duration: float, disturbance: Disturbance = None,
+                   y0=None, batch: int = 2000) -> 'CompiledLoop':
+    """The compiled loop of :func:`run_sampled` (``disturbance``: as there, None or
+    ``Disturbance()`` both log the steps) ready to :meth:`CompiledLoop.advance`: what
+    ``run_sampled(cfg, duration, disturbance=disturbance or Disturbance(), y0=y0)``
+    computes, in pieces."""
+    h = cfg.control_period
+    if y0 is None:
+        y0, _ = initial_walker_state(cfg)
+    n_warm = int(round(cfg.warmup / h))
+    n_total = n_warm + int(round(duration / h))
+    steppers = (CpgStepper(cfg.cpg_right, h, history=cfg.history, reflex=cfg.reflex_right),
+                CpgStepper(cfg.cpg_left, h, history=cfg.history, reflex=cfg.reflex_left))
+    run = LoopRun(cfg, None, False, wm.W_GROUND)
+    dist = _Disturber(cfg, disturbance or Disturbance())
+    return CompiledLoop(cfg, _integrator(cfg, y0, True), steppers, run, n_warm, n_total,
+                        batch, (), dist)
 
 
 class _Disturber(PeriodDisturber):
@@ -202,45 +225,96 @@ def _periods_compiled(cfg, integ, steppers, run, n_warm, n_total, batch, changes
     """The same periods in ``sampled_kernels.run_periods``, ``batch`` periods per call;
     back in Python only for crossings, scheduled changes, closing, the trace and (with a
     disturbance, ``dist``) after each period holding a section crossing."""
-    from walker_sim.loop import sampled_kernels as sk
-    h = cfg.control_period
-    cpgs = _CompiledCpgs(steppers)
-    model = integ.model
-    p = model.param_vector()
-    integ.set_max_records(0)
-    io = np.zeros(3, dtype=np.int64)
-    out = np.zeros(2, dtype=np.int64)
-    tr = np.zeros((0, 7))
-    kk = 0
-    walker = cfg.walker
-    changes = list(changes)
-    while kk < n_total:
-        closed = kk >= n_warm
-        walker, p_new = _apply_changes(cfg, run, cpgs, changes, kk, walker)
-        if p_new is not None:
-            p = p_new
-        if closed and not run.closed:
-            run.close(kk * h)
-            p = WalkerModel(walker).param_vector()
-        k1 = min(kk + batch, n_total if closed else n_warm)
-        if changes:
-            k1 = min(k1, max(changes[0][0], kk + 1))
-        if dist is not None:
-            dist.apply(integ, p, kk)
-            k1 = min(k1, max(dist.period(kk), kk + 1))
-        if run.trace is not None:
-            tr = np.full((k1 - kk, 7), np.nan)
-        io[0] = 0
-        tv, y, p, s, atol, ev_kind, ev_dir = integ.kernel_args(p)
-        sk.run_periods(model.rhs, model.events, model.mode_key, tv, y, p, s, atol, ev_kind,
-                       ev_dir, *integ.log_args(), io, *cpgs.args(), kk, k1, h, closed,
-                       cfg.hip_moment_sign, tr, kk, out, -1 if dist is None else wm.G_SECTION)
-        n_done = int(out[0]) - kk
-        kk = int(out[0])
-        if run.trace is not None:
-            for row in tr[:n_done]:
-                run.record(*row)
-        status = int(out[1])
+    CompiledLoop(cfg, integ, steppers, run, n_warm, n_total, batch, changes, dist).advance()
+
+
+class CompiledLoop:
+    """The compiled sampled loop as an object that can stop and go on: :meth:`advance`
+    runs batches until the end, a stop of the watchdog or ``until()``; :meth:`copy` is an
+    independent loop in the same state (every array the kernel updates copied), so a run
+    can be taken to a period once and continued from there many times, each continuation
+    computing what one uninterrupted run computes (the batches only decide when Python
+    looks, not what the kernel computes; ``tests/test_sampled_resume.py``)."""
+
+    def __init__(self, cfg, integ, steppers, run, n_warm, n_total, batch, changes=(),
+                 dist=None):
+        self.cfg, self.integ, self.run, self.dist = cfg, integ, run, dist
+        self.n_warm, self.n_total, self.batch = n_warm, n_total, batch
+        self.cpgs = _CompiledCpgs(steppers)
+        self.p = integ.model.param_vector()
+        integ.set_max_records(0)
+        self.kk = 0
+        self.walker = cfg.walker
+        self.changes = sorted(changes, key=lambda c: c[0]) if changes else []
+        self.stopped = False
+
+    def copy(self) -> 'CompiledLoop':
+        """An independent loop in this state (the model and the configuration shared)."""
+        import copy
+        new = copy.copy(self)
+        new.integ = _copy_arrays(self.integ)
+        new.cpgs = _copy_arrays(self.cpgs)
+        new.p = self.p.copy()
+        new.changes = list(self.changes)
+        new.run = copy.deepcopy(self.run, {id(self.cfg): self.cfg})
+        new.dist = copy.deepcopy(self.dist, {id(self.cfg): self.cfg})
+        return new
+
+    def result(self) -> LoopResult:
+        """The run's result so far, as :func:`run_sampled` reports it."""
+        result = self.run.result(self.integ.t, self.integ.stats())
+        if self.dist is not None:
+            if self.dist.hs is not None:
+                result.steps = self.dist.hs.steps(since=result.t_closed)
+            result.floor_differences = list(self.dist.sched.differences)
+        return result
+
+    def advance(self, until: Callable = None) -> None:
+        """Batches until the last period, a stop of the watchdog (then :attr:`stopped`),
+        or ``until(self)`` is true after a batch."""
+        from walker_sim.loop import sampled_kernels as sk
+        cfg, integ, run, dist, cpgs = self.cfg, self.integ, self.run, self.dist, self.cpgs
+        h = cfg.control_period
+        model = integ.model
+        io = np.zeros(3, dtype=np.int64)
+        out = np.zeros(2, dtype=np.int64)
+        tr = np.zeros((0, 7))
+        kk, n_total, n_warm, changes = self.kk, self.n_total, self.n_warm, self.changes
+        while kk < n_total and not self.stopped:
+            closed = kk >= n_warm
+            self.walker, p_new = _apply_changes(cfg, run, cpgs, changes, kk, self.walker)
+            if p_new is not None:
+                self.p = p_new
+            if closed and not run.closed:
+                run.close(kk * h)
+                self.p = WalkerModel(self.walker).param_vector()
+            k1 = min(kk + self.batch, n_total if closed else n_warm)
+            if changes:
+                k1 = min(k1, max(changes[0][0], kk + 1))
+            if dist is not None:
+                dist.apply(integ, self.p, kk)
+                k1 = min(k1, max(dist.period(kk), kk + 1))
+            if run.trace is not None:
+                tr = np.full((k1 - kk, 7), np.nan)
+            io[0] = 0
+            tv, y, p, s, atol, ev_kind, ev_dir = integ.kernel_args(self.p)
+            sk.run_periods(model.rhs, model.events, model.mode_key, tv, y, p, s, atol,
+                           ev_kind, ev_dir, *integ.log_args(), io, *cpgs.args(), kk, k1, h,
+                           closed, cfg.hip_moment_sign, tr, kk, out,
+                           -1 if dist is None else wm.G_SECTION)
+            self.p = p
+            n_done = int(out[0]) - kk
+            kk = self.kk = int(out[0])
+            if run.trace is not None:
+                for row in tr[:n_done]:
+                    run.record(*row)
+            self._events(int(out[1]), io)
+            if until is not None and not self.stopped and until(self):
+                break
+
+    def _events(self, status, io) -> None:
+        """A batch's logged events to the run (and the disturbance), then its status."""
+        integ, run, dist = self.integ, self.run, self.dist
         if io[0] > integ.event_capacity:
             # the log overflowed within one period: a chattering contact (a walker come to
             # rest, seen with the reflex; the integrator's Zeno guard restarts every
@@ -249,9 +323,19 @@ def _periods_compiled(cfg, integ, steppers, run, n_warm, n_total, batch, changes
             io[0] = integ.event_capacity
             status = rs.ST_EVENTS
         if dist is not None:
-            dist.events(run, integ, int(io[0]), p)
+            dist.events(run, integ, int(io[0]), self.p)
         else:
             for te, _, de, ye in integ.recorded_events(int(io[0]), wm.G_SECTION):
                 run.crossing(te, de, ye)
         if not run.status(status, integ.t, integ.y, integ.s):
-            break
+            self.stopped = True
+
+
+def _copy_arrays(obj):
+    """A shallow copy of ``obj`` with each of its numpy arrays copied."""
+    import copy
+    new = copy.copy(obj)
+    for name, v in vars(obj).items():
+        if isinstance(v, np.ndarray):
+            setattr(new, name, v.copy())
+    return new
