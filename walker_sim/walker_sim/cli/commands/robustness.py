@@ -9,16 +9,19 @@ def add_parser(sub):
     p = sub.add_parser('robustness', help='robustness studies (Sect. 4.2): GSN, largest '
                                           'steps and pushes, steps to fall, recovery, on Dask')
     sweep_command.add_arguments(
-        p, only_metavar='robust_kh,robust_speed,robust_delay',
+        p, only_metavar='robust_kh,robust_speed,robust_delay,robust_reflex',
         only_help='comma-separated studies by their figure: robust_kh (CPG against passive '
                   'across K_h), robust_speed (along the speed control by u0), robust_delay '
-                  '(against tau_c, Fig. 9\'s rules of g_d); default: all of them',
+                  '(against tau_c, Fig. 9\'s rules of g_d), robust_reflex (the nonlinear '
+                  'reflex against its gain, the CPG alone and passive walking); default: '
+                  'all of them',
         claim_help='compute and print one claim alone (repeatable), e.g. gsn_passive, '
                    'steps_to_fall_cpg, more_robust_cpg, robustness_rises_with_stride, '
-                   'velocity_feedback_walks_long_delays; with --only, besides the figures',
+                   'velocity_feedback_walks_long_delays, step_down_reflex, '
+                   'reflex_gain_push_forward; with --only, besides the figures',
         out_default='robustness', out_files='fig<key>.png/.csv, claims.md, claims.json',
-        quick_help='one K_h, three u0, two delays per rule of g_d, few and short walks '
-                   '(CI): minutes on 2 workers')
+        quick_help='one K_h, three u0, two delays per rule of g_d, three reflex gains, '
+                   'few and short walks (CI): minutes on 2 workers')
     p.set_defaults(func=run)
 
 
