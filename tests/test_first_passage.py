@@ -106,7 +106,7 @@ def test_the_studies_b_and_c_are_registered():
     from walker_sim.paper import robustness_registry as reg
     assert figures.parse_only('robust_speed,robust_delay', reg.FIGURES) == [
         'robust_speed', 'robust_delay']
-    assert list(reg.FIGURES) == ['robust_kh', 'robust_speed', 'robust_delay']
+    assert list(reg.FIGURES) == ['robust_kh', 'robust_speed', 'robust_delay', 'robust_reflex']
     rows = {c.key: c for c in reg.CLAIMS}
     for key, need in (('robustness_rises_with_stride', 'rb_speed'),
                       ('stride_costs_energy', 'rb_speed'),

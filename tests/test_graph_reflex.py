@@ -60,19 +60,21 @@ def test_bag_shows_the_reflex_moment_beside_the_command(reflex_run):
 
 
 @pytest.mark.slow
-def test_a_step_down_the_cpg_alone_falls_on_is_walked_in_the_graph_with_the_reflex():
-    # docs/science/reflex.md: -6 mm at stride 60 after the default 20 s warm start. The
-    # lockstep graph computes what the offline loop does (above), and offline the CPG
-    # alone stalls on it; the graph with the reflex walks on, stride for stride the
-    # offline loop's
+def test_a_push_the_cpg_alone_falls_on_is_walked_in_the_graph_with_the_reflex(tmp_path):
+    # issue 22's done-criterion: a recorded push that the CPG alone does not survive is
+    # survived with the reflex. docs/science/reflex.md's grid: 6 N forward for 0.1 s at
+    # stride 60 (phase 0) after the default 20 s warm start. Offline the CPG alone stalls
+    # on it; the lockstep graph with the reflex walks on, stride for stride the offline
+    # reflex loop's, and its bag holds the push and the reflex's moment answering it
     from walker_sim.core.disturbance import Disturbance
     duration = 41.123
-    dist = Disturbance(step=-0.006, step_at_stride=60)
+    dist = Disturbance(push=6.0, push_at_stride=60)
     alone = cl.run_sampled(cl.LoopConfig(), duration, disturbance=dist)
-    assert not alone.walks
+    assert not alone.walks and len(alone.strides) < 81
+    bag = tmp_path / 'push'
     with leased_domain() as domain, graph_slot(exclusive=False):
-        run = Run(domain, '--duration', repr(duration), '--reflex', '--step', '-0.006',
-                  '--step-at-stride', '60', '--json')
+        run = Run(domain, '--duration', repr(duration), '--reflex', '--push', '6',
+                  '--push-at-stride', '60', '--record', str(bag), '--json')
         code, out, err = run.wait(timeout=900)
     assert code == 0, err
     g = json.loads(out)
@@ -83,3 +85,18 @@ def test_a_step_down_the_cpg_alone_falls_on_is_walked_in_the_graph_with_the_refl
     for a, b in zip(g['strides'], o.strides):
         assert a['T'] == pytest.approx(b.T, rel=1e-12, abs=0.0)
         assert a['S'] == pytest.approx(b.S, rel=1e-12, abs=0.0)
+    # the bag: the push where the run put it, and the reflex acting after it
+    pushes = [m for _, _, _, m in BagReader(str(bag)).messages(['/walker_sim/disturbance'])]
+    assert [(m.kind, m.stride, m.magnitude, m.duration) for m in pushes] == [
+        ('push', 60, 6.0, pytest.approx(0.1))]
+    k_on = pushes[0].period
+    reflex = {}
+    for _, _, _, msg in BagReader(str(bag)).messages(['/cpg_left/reflex',
+                                                      '/cpg_right/reflex']):
+        reflex[msg.step] = max(reflex.get(msg.step, 0.0), abs(msg.effort))
+    before = [v for k, v in reflex.items() if k_on - 2000 <= k < k_on]
+    after = [v for k, v in reflex.items() if k_on <= k < k_on + 2000]
+    assert len(before) > 1000 and len(after) > 1000
+    # on the converged gait the reflex is near zero (reflex.md: below 1e-6 N m); the
+    # push takes the legs off it, and the reflex pulls, inside its saturation
+    assert max(before) < 1e-4 < max(after) <= rx.RECOMMENDED.reflex_max

@@ -31,6 +31,7 @@ def paper_reflex():
                           (rx.paper_reference('right'), rx.paper_reference('left')))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('reflex', [False, True])
 def test_a_walk_from_the_checkpoint_is_the_uninterrupted_runs(reflex, paper_reflex):
     cfg = paper_reflex if reflex else LoopConfig()
