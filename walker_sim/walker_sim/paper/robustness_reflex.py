@@ -148,49 +148,55 @@ PRODUCTS = (
 
 # -- figure --------------------------------------------------------------------------------
 
-CSV_COLUMNS = ('gait', 'gain_scale', 'k_p_Nm_per_rad', 'k_d_Nms_per_rad',
-               'eta_percent') + rb.CSV_COLUMNS[1:]
+CSV_COLUMNS = ('gait', 'gain_scale', 'k_p_Nm_per_rad', 'k_d_Nms_per_rad', 'eta_percent',
+               'eta_rel_to_cpg', 'E_m_rel_to_cpg') + rb.CSV_COLUMNS[1:]
 PANELS = tuple(p for p in rb.PANELS if p[0] != 'gsn_step_time_s_per_m') + (
     ('extra_E_m_J_per_kg_m', 'extra $E_m$ in recovery\n[J/(kg m)]', 1.0),
-    ('E_m_J_per_kg_m', '$E_m$ on the gait\n[J/(kg m)]', 1.0),
-    ('eta_percent', r'$\eta$ on the gait [%]', 1.0))
+    ('E_m_rel_to_cpg', '$E_m$ on the gait\nrel. to CPG alone [1e-6]', 1e6),
+    ('eta_rel_to_cpg', '$\\eta$ on the gait\nrel. to CPG alone [1e-6]', 1e6))
 STYLE = {'reflex': ('k', '-', 's', 'CPG + reflex (gains of R times the scale)', 'k'),
          'cpg': ('0.3', '--', '', 'CPG alone (scale 0)', '0.3'),
          'passive': ('0.45', ':', '', 'passive walking (slope %g)' % DEFAULT_SLOPE, 'none')}
 
 
-def _row(kind, row, scale):
+def _relative(a, b):
+    return None if a is None or not b else (a - b) / b
+
+
+def _row(kind, row, scale, alone):
+    """A CSV row; ``alone`` the CPG alone's row (eta and E_m relative to it)."""
     out = rb.csv_row(kind, row)
     out.update(gain_scale=scale, k_p_Nm_per_rad=row.get('k_p'),
-               k_d_Nms_per_rad=row.get('k_d'), eta_percent=row.get('eta'))
+               k_d_Nms_per_rad=row.get('k_d'), eta_percent=row.get('eta'),
+               eta_rel_to_cpg=None, E_m_rel_to_cpg=None)
+    if kind != 'passive' and alone is not None:
+        out.update(eta_rel_to_cpg=_relative(row.get('eta'), alone.get('eta')),
+                   E_m_rel_to_cpg=_relative(row.get('E_m'), alone.get('E_m')))
     return out
 
 
 def _rows(ctx) -> List[dict]:
     """The CSV: one row per gait (the passive one with no scale)."""
     rows = ctx.data['rb_reflex']['rows']
-    out = [_row('reflex' if k else 'cpg', r, k) for (kind, k), r in sorted(rows.items())
-           if kind == 'reflex']
+    alone = rows.get(('reflex', 0.0))
+    out = [_row('reflex' if k else 'cpg', r, k, alone)
+           for (kind, k), r in sorted(rows.items()) if kind == 'reflex']
     p = rows.get(('passive', KH))
     if p is not None:
-        out.append(_row('passive', p, None))
+        out.append(_row('passive', p, None, None))
     return out
 
 
 def _plot_rows(ctx) -> List[dict]:
     """The figure's rows: the reflex line over every scale (scale 0 the CPG alone), and
-    the CPG alone and passive walking as flat reference lines over the scales' range."""
+    the CPG alone and passive walking as flat reference lines over the scales' range
+    (their steps to fall without the interval, which the reflex line's point at scale 0
+    has for the CPG alone and the CSV for passive walking)."""
     rows = _rows(ctx)
     ks = scales(ctx)
     line = [dict(r, gait='reflex') for r in rows if r['gain_scale'] is not None]
-    refs = []
-    for r in rows:
-        if r['gait'] in ('cpg', 'passive'):
-            for x in (ks[0], ks[-1]):
-                ref = dict(r, gain_scale=x)
-                if x != ks[-1]:          # its interval once, at the right end
-                    ref.update(mfpt_lower=None, mfpt_upper=None)
-                refs.append(ref)
+    refs = [dict(r, gain_scale=x, mfpt_lower=None, mfpt_upper=None)
+            for r in rows if r['gait'] in ('cpg', 'passive') for x in (ks[0], ks[-1])]
     return line + refs
 
 
