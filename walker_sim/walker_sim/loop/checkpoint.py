@@ -60,9 +60,9 @@ class Checkpoint:
         """The walk with ``dist`` (its steps and pushes at stride >= at_stride; rough
         ground from the checkpoint) until ``strides`` strides since the loop closed, a
         fall or a stall; its result (strides from the first closed-loop one)."""
-        for field in ('step_at_stride', 'push_at_stride'):
-            at = getattr(dist, field)
-            if at < self.at_stride and getattr(dist, field[:4]) != 0.0:
+        for size, field, at in ((dist.step, 'step_at_stride', dist.step_at_stride),
+                                (dist.push, 'push_at_stride', dist.push_at_stride)):
+            if size != 0.0 and at < self.at_stride:
                 raise ValueError('%s = %d is before the checkpoint\'s stride %d'
                                  % (field, at, self.at_stride))
         lp = self.loop.copy()
@@ -88,13 +88,14 @@ class Checkpoint:
             raise ValueError('the disturbance is at stride %d, the checkpoint at %d'
                              % (limits.disturbance_stride(kind, placement), self.at_stride))
         n = self.at_stride + 1 + strides_after
-        g = self.gait
+        g, tol = self.gait, limits.RECOVERY_TOL
 
         def trial(size: float) -> limits.Trial:
             res = self.walk(limits.disturbance_of(kind, size, placement), n)
             ok = res.walks and len(res.strides) >= n
-            return limits.Trial(size, ok, res.reason,
-                                ok and limits._back(res.strides[-1], g.T, g.S))
+            last = res.strides[-1] if ok else None
+            back = ok and abs(last.T - g.T) <= tol * g.T and abs(last.S - g.S) <= tol * g.S
+            return limits.Trial(size, ok, res.reason, back)
         return trial
 
     def passage(self, sigma: float, seed: int, cap: int) -> fpt.Passage:
