@@ -180,6 +180,40 @@ def test_converged_gait_is_the_cpgs_with_the_reflex_on():
     assert b.E_m <= a.E_m * (1.0 + 1e-6)
 
 
+def _slowest_multiplier(cfg, step, duration=140.0):
+    """The modulus of the slowest Floquet multiplier of ``cfg``'s gait, from the decay of
+    the stride lengths' deviation after a floor step of ``step`` at stride 60 (against
+    the undisturbed run, strides 70 on: the faster modes are gone), and that deviation."""
+    base = cl.run_sampled(cfg, duration, disturbance=Disturbance())
+    hit = cl.run_sampled(cfg, duration, disturbance=Disturbance(step=step, step_at_stride=60))
+    n = min(len(base.strides), len(hit.strides))
+    dev = np.array([abs(a.S - b.S) for a, b in zip(hit.strides[:n], base.strides[:n])])
+    k = np.arange(70, n - 1)
+    return float(np.exp(np.polyfit(k, np.log(dev[k]), 1)[0])), dev
+
+
+@pytest.mark.slow
+def test_the_slowest_multiplier_is_the_cpgs_with_the_reflex_on():
+    """Sect. 4.2 wants the limit cycle kept: with the reflex its linearisation is the
+    CPG's, so a small disturbance decays at the CPG's rate. The shape's zero slope at the
+    gait (p = 3) says so; measured here on the sampled loop (the coupling the reflex runs
+    in), near the linear regime (twice the step, about twice the deviation)."""
+    cfg = cl.LoopConfig()
+    on = rr.with_reflex(cfg, rx.RECOMMENDED, _paper())
+    mu_alone, dev_alone = _slowest_multiplier(cfg, -1e-4)
+    mu_on, dev_on = _slowest_multiplier(on, -1e-4)
+    _, dev_twice = _slowest_multiplier(on, -2e-4)
+    k = np.arange(62, 120)
+    # near the linear regime: twice the step, 1.91 to 1.95 times the deviation (the
+    # floor step's own nonlinearity)
+    np.testing.assert_allclose(dev_twice[k] / dev_on[k], 2.0, rtol=0.06)
+    # the paper's gait's slowest multiplier (0.9711 in the continuous coupling; the
+    # sampled loop's zero-order hold moves it a little)
+    assert 0.96 < mu_alone < 0.98
+    assert mu_on == pytest.approx(mu_alone, abs=1e-5)
+    np.testing.assert_allclose(dev_on[k], dev_alone[k], rtol=1e-4)
+
+
 @pytest.mark.parametrize('args,named', [
     (('--reflex', '--reflex-gain', 'nan'), '--reflex-gain'),
     (('--reflex', '--reflex-gain', '1e9'), '--reflex-gain'),
