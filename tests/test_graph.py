@@ -259,13 +259,17 @@ def test_param_command_sets_and_refuses_like_ros2_param(domain):
         assert param('get', 'cpg_left', 'u0').stdout.strip() == '2.0'
         # a value the schema refuses is a bad argument (2), never 1 (the walker fell),
         # in the user's words (cpg_left.g_p, not CpgParams.g_p)
-        for value, why in (('-1', '= -1.0 is out of range'), ('inf', '= inf is not finite'),
-                           ('1e308', '= 1e+308 is out of range'),
-                           ('nan', '= nan is not finite')):
-            for name in ('g_p', 'u0'):
-                line = refused(param('set', 'cpg_left', name, value))
-                assert 'cpg_left.%s %s; allowed: a finite float, 0 <= %s <= ' % (
-                    name, why, name) in line, line
+        # (each value once, the two names in turn: every `cpgwalk param` call is a process
+        # and a discovery; the node's refusal of each kind of value on one parameter is
+        # test_nodes' to check, and the parameter fuzz's in test_faults)
+        for (value, why), name in zip((('-1', '= -1.0 is out of range'),
+                                       ('inf', '= inf is not finite'),
+                                       ('1e308', '= 1e+308 is out of range'),
+                                       ('nan', '= nan is not finite')),
+                                      ('g_p', 'u0', 'g_p', 'u0')):
+            line = refused(param('set', 'cpg_left', name, value))
+            assert 'cpg_left.%s %s; allowed: a finite float, 0 <= %s <= ' % (
+                name, why, name) in line, line
         # what only the node judges (read-only while running) is a bad argument too
         line = refused(param('set', 'cpg_left', 'tau_c', '0.1'))
         assert 'read-only' in line
