@@ -213,7 +213,9 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on(domain):
     # reports it, holds the previous command (a deadline miss) and continues
     # max_miss_fraction 0: however many periods the stop costs (it depends on the
     # machine), any held command makes the run not the model's
-    run = Run(domain, '--duration', '6', '--set', 'walker_sim.warmup=1.0', '--set',
+    # (30 s: a lockstep run is faster than real time, and one of 6 s was over before the
+    # probe's second stride arrived and the stop came, in a CI run)
+    run = Run(domain, '--duration', '30', '--set', 'walker_sim.warmup=1.0', '--set',
               'walker_sim.stale_timeout=0.5', '--set', 'walker_sim.max_miss_fraction=0.0',
               '--json')
     probe = Probe(domain)

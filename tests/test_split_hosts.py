@@ -189,9 +189,14 @@ def test_realtime_over_a_10_ms_link_and_a_cut_trips_to_the_safe_state_and_resync
     code, out, err = run.wait(timeout=300)
     assert code in (exit_codes.OK, exit_codes.NOT_VALID), err    # the cut's misses count
     g = json.loads(out)
-    assert g['latency_ms']['round_trip_p50'] == pytest.approx(22.0, abs=6.0)   # 2 x 10 ms
-    assert g['link']['relay']['held_ms']['p50'] == pytest.approx(10.0, abs=1.0)
     cut = g['link']['cut']
+    # the link's 2 x 10 ms in the round trip, judged on the strides before the cut (the
+    # whole run's median moves with the outage's late backlog: 43 ms in one CI run)
+    before = [x['round_trip_p50'] for x in g['strides']
+              if x['t_end'] - 2.0 < cut['down_at_closed_loop_s']]
+    assert before, g['strides'][:3]
+    assert 1e3 * sorted(before)[len(before) // 2] == pytest.approx(22.0, abs=6.0), before
+    assert g['link']['relay']['held_ms']['p50'] == pytest.approx(10.0, abs=1.0)
     assert cut['down_s'] == pytest.approx(0.5, abs=0.2) and cut['down_at_closed_loop_s'] >= 3
     assert cut['safe_state'] and {e['leg'] for e in cut['tripped']} == {'left', 'right'}
     assert cut['back'], cut
