@@ -81,31 +81,43 @@ def metric_finish(ctx, tagged: List[tuple], results) -> Dict:
     for tag, gait in tagged:
         row = {'gait': {k: v for k, v in gait.items() if k not in ('z', 'cfg')},
                'failures': {}}
-        for m in ('gsn',) + KINDS:
-            r = next(it)
-            key = 'gsn' if m == 'gsn' else 'limit'
-            row[m] = r.value[key] if r.ok else None
-            if not r.ok:
-                row['failures'][m] = r.reason
-        passages = []
-        for _ in range(0, s['walks'], s['batch']):
-            r = next(it)
-            if r.ok:
-                passages += [fpt.Passage(**p) for p in r.value['passages']]
-            else:
-                row['failures']['passages'] = r.reason
-        est = fpt.estimate(passages, s['cap']).as_dict() if passages else None
-        row['mfpt'] = est
-        row['steps_to_fall'] = None if est is None else (
-            est['mean'] if est['mean'] is not None else est['lower'])
         r = next(it)
-        row['recovery_detail'] = r.value if r.ok else None
-        row['recovery'] = r.value['strides'] if r.ok else None
-        row['extra_E_m'] = r.value['extra_E_m'] if r.ok else None
+        row['gsn'] = r.value['gsn'] if r.ok else None
         if not r.ok:
-            row['failures']['recovery'] = r.reason
+            row['failures']['gsn'] = r.reason
+        metric_row(s, row, it)
         out[tag] = row
     return out
+
+
+def metric_row(s: dict, row: dict, it) -> dict:
+    """``row`` (with its ``failures``) filled from the results ``it`` of one gait's
+    limits, Monte Carlo batches and recovery, in :func:`metric_items`' order after its
+    GSN: the limits, ``mfpt`` and ``steps_to_fall`` (settings ``s``), the recovery's
+    strides and extra E_m."""
+    for m in KINDS:
+        r = next(it)
+        row[m] = r.value['limit'] if r.ok else None
+        if not r.ok:
+            row['failures'][m] = r.reason
+    passages = []
+    for _ in range(0, s['walks'], s['batch']):
+        r = next(it)
+        if r.ok:
+            passages += [fpt.Passage(**p) for p in r.value['passages']]
+        else:
+            row['failures']['passages'] = r.reason
+    est = fpt.estimate(passages, s['cap']).as_dict() if passages else None
+    row['mfpt'] = est
+    row['steps_to_fall'] = None if est is None else (
+        est['mean'] if est['mean'] is not None else est['lower'])
+    r = next(it)
+    row['recovery_detail'] = r.value if r.ok else None
+    row['recovery'] = r.value['strides'] if r.ok else None
+    row['extra_E_m'] = r.value['extra_E_m'] if r.ok else None
+    if not r.ok:
+        row['failures']['recovery'] = r.reason
+    return row
 
 
 def _passive_items(ctx, inputs):

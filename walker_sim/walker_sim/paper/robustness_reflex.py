@@ -102,29 +102,7 @@ def _sampled_row(ctx, scale, it) -> dict:
            'k_d': p.reflex_k_d if p.reflex else 0.0, 'gsn': None,
            'failures': {} if r.ok else {'gait': r.reason},
            'E_m': gait.get('E_m'), 'eta': gait.get('eta')}
-    for m in KINDS:
-        r = next(it)
-        row[m] = r.value['limit'] if r.ok else None
-        if not r.ok:
-            row['failures'][m] = r.reason
-    passages = []
-    for _ in range(0, s['walks'], s['batch']):
-        r = next(it)
-        if r.ok:
-            passages += [fpt.Passage(**q) for q in r.value['passages']]
-        else:
-            row['failures']['passages'] = r.reason
-    est = fpt.estimate(passages, s['cap']).as_dict() if passages else None
-    row['mfpt'] = est
-    row['steps_to_fall'] = None if est is None else (
-        est['mean'] if est['mean'] is not None else est['lower'])
-    r = next(it)
-    row['recovery_detail'] = r.value if r.ok else None
-    row['recovery'] = r.value['strides'] if r.ok else None
-    row['extra_E_m'] = r.value['extra_E_m'] if r.ok else None
-    if not r.ok:
-        row['failures']['recovery'] = r.reason
-    return row
+    return rb.metric_row(s, row, it)
 
 
 def _finish(ctx, inputs, results):
