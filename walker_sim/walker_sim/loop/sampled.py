@@ -56,12 +56,7 @@ def run_sampled(cfg: LoopConfig, duration: float, y0=None, on_stride: Callable =
         an undisturbed run: the contact switches are logged, not moved.
     """
     h = cfg.control_period
-    if y0 is None:
-        y0, _ = initial_walker_state(cfg)
-    n_warm = int(round(cfg.warmup / h))
-    n_total = n_warm + int(round(duration / h))
-    steppers = (CpgStepper(cfg.cpg_right, h, history=cfg.history, reflex=cfg.reflex_right),
-                CpgStepper(cfg.cpg_left, h, history=cfg.history, reflex=cfg.reflex_left))
+    y0, n_warm, n_total, steppers = _setup(cfg, duration, y0)
     run = LoopRun(cfg, on_stride, trace, wm.W_GROUND, until_converged)
     dist = None
     if disturbance is not None or steps:
@@ -87,6 +82,19 @@ def run_sampled(cfg: LoopConfig, duration: float, y0=None, on_stride: Callable =
     return result
 
 
+def _setup(cfg, duration, y0):
+    """The start of a sampled run: its walker state (``y0``, else the warm start's), the
+    periods of the warm start and in all, and the two legs' CPG steppers."""
+    h = cfg.control_period
+    if y0 is None:
+        y0, _ = initial_walker_state(cfg)
+    n_warm = int(round(cfg.warmup / h))
+    n_total = n_warm + int(round(duration / h))
+    steppers = (CpgStepper(cfg.cpg_right, h, history=cfg.history, reflex=cfg.reflex_right),
+                CpgStepper(cfg.cpg_left, h, history=cfg.history, reflex=cfg.reflex_left))
+    return y0, n_warm, n_total, steppers
+
+
 def _integrator(cfg, y0, log_contacts):
     integ = Radau(WalkerModel(cfg.start_walker, log_contacts=log_contacts), rtol=cfg.rtol)
     integ.reset(0.0, y0, WalkerModel(cfg.start_walker).param_vector())
@@ -99,13 +107,7 @@ def start_compiled(cfg: LoopConfig, duration: float, disturbance: Disturbance = 
     ``Disturbance()`` both log the steps) ready to :meth:`CompiledLoop.advance`: what
     ``run_sampled(cfg, duration, disturbance=disturbance or Disturbance(), y0=y0)``
     computes, in pieces."""
-    h = cfg.control_period
-    if y0 is None:
-        y0, _ = initial_walker_state(cfg)
-    n_warm = int(round(cfg.warmup / h))
-    n_total = n_warm + int(round(duration / h))
-    steppers = (CpgStepper(cfg.cpg_right, h, history=cfg.history, reflex=cfg.reflex_right),
-                CpgStepper(cfg.cpg_left, h, history=cfg.history, reflex=cfg.reflex_left))
+    y0, n_warm, n_total, steppers = _setup(cfg, duration, y0)
     run = LoopRun(cfg, None, False, wm.W_GROUND)
     dist = _Disturber(cfg, disturbance or Disturbance())
     return CompiledLoop(cfg, _integrator(cfg, y0, True), steppers, run, n_warm, n_total,
