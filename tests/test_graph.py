@@ -42,7 +42,15 @@ def test_lockstep_graph_equals_the_offline_sampled_loop(offline_closed_loop, dom
         assert a['index'] == b['index']
         for key in ('t_start', 't_end', 'T', 'S', 'W', 'E_exp', 'eta', 'E_m'):
             assert a[key] == pytest.approx(b[key], rel=1e-12, abs=0.0), key
-    assert g['deadline_misses'] == 0 and g['walks']
+    assert g['walks'] and g['valid'], g['invalid_reason']
+    # no closed-loop period held a command (the strides' own counts); the walker's total
+    # includes the open-loop warm start, where a CPG process that a loaded host starves
+    # past stale_timeout at its start holds a command nobody applies: allowed there only
+    assert sum(s['deadline_misses'] for s in g['strides']) == 0
+    held = [d for d in g['diagnostics'] if 'stale command' in d]
+    assert held or g['deadline_misses'] == 0, g
+    for d in held:
+        assert float(d.split('(t = ')[1].split(' s)')[0]) < 3.0, d
     assert 'domain %d' % run.domain in err      # the domain is printed (stderr with --json)
 
 
@@ -288,6 +296,12 @@ def test_param_command_sets_and_refuses_like_ros2_param(domain):
             line = refused(param(*action))
             assert line.endswith('no node /cpg_lefty on ROS domain %d (from ROS_DOMAIN_ID); '
                                  'nearest: cpg_left' % domain), line
+        # one of the graph's own nodes is never a misspelling, only not there (yet): it is
+        # waited for to the end of --timeout, then exit 4 (discovery can bring one node in
+        # seconds after the others)
+        line = refused(param('get', 'cpg_right', 'u0', '--timeout', '4'),
+                       exit_codes.NOT_CONNECTED)
+        assert 'no node /cpg_right answered on ROS domain %d' % domain in line, line
         assert 'g_p' in param('list', 'cpg_left').stdout.split()
     finally:
         os.killpg(proc.pid, signal.SIGINT)

@@ -72,6 +72,10 @@ DISCOVERY_WAIT = 2.0
 #: ... and for how long the set of nodes it shows must not have changed: on a loaded host
 #: discovery brings a graph's nodes in over seconds, one at a time [s]
 DISCOVERY_STEADY = 1.5
+#: the graph's own nodes: never a misspelling, only not (yet) discovered, so a name among
+#: them waits for the whole --timeout (discovery of one node can lag the others by seconds
+#: on a loaded host) and is then NOT_CONNECTED
+GRAPH_NODES = ('walker_sim', 'cpg_left', 'cpg_right', 'monitor')
 
 
 class _Session:
@@ -102,7 +106,8 @@ class _Session:
     def client(self, target):
         """A parameter client whose services answer (polled every 10 ms, so a running
         graph is found in about the discovery time rather than in whole seconds). A node
-        that is not there while others are (after DISCOVERY_WAIT) is a misspelled name."""
+        that is not there while others are (after DISCOVERY_WAIT) is a misspelled name,
+        unless it is one of the graph's own (GRAPH_NODES)."""
         from rclpy.parameter_client import AsyncParameterClient
         from cpgwalk_common.params_file import nearest
         if target not in self.clients:
@@ -117,7 +122,8 @@ class _Session:
                 if others != seen:             # discovery still bringing nodes in
                     seen, steady_since = others, now
                 if waited > min(DISCOVERY_WAIT, self.timeout) and others \
-                        and now - steady_since > DISCOVERY_STEADY and name not in others:
+                        and now - steady_since > DISCOVERY_STEADY and name not in others \
+                        and name not in GRAPH_NODES:
                     near = nearest(name, others) or others[:3]
                     raise _Failed('no node %s on %s; nearest: %s%s' % (
                         target, self.where(), ', '.join(near),
@@ -158,7 +164,7 @@ class _Session:
 
 def _targets(text):
     if text.strip() == 'graph':
-        text = 'walker_sim,cpg_left,cpg_right,monitor'
+        text = ','.join(GRAPH_NODES)
     return ['/' + t.strip().lstrip('/') for t in text.split(',') if t.strip()]
 
 
