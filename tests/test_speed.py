@@ -96,6 +96,33 @@ def test_the_bound_and_the_cached_integrator_take_the_same_steps_to_the_bit():
     assert not pays_to_bind(BOUND_MIN_PERIODS - 1)
 
 
+def test_the_compiled_entry_takes_the_dispatchers_steps_and_refuses_what_it_cannot_type():
+    """The not-bound integrator is called at its compiled entry (no typing of the
+    arguments, the functions' addresses looked up once): the same states to the bit as
+    through numba's dispatcher with its own lookups; a parameter vector the entry could
+    not take as it is (wrong dtype, not contiguous, not 1-D) is refused, not reinterpreted."""
+    from walker_sim.core import radau
+    from walker_sim.core.walker_stepper import WalkerStepper
+    p = WalkerParams(hip_stiffness=10.0)
+    y0, _, _ = default_initial_state(p)
+    a, b = WalkerStepper(p, 1e-3, y0, bound=False), WalkerStepper(p, 1e-3, y0, bound=False)
+    assert a.integ._free_entry is not a.integ.k.integrate      # the entry, not the dispatcher
+    b.integ._free_entry = b.integ.k.integrate
+    for k in range(1500):
+        tau = 0.05 * math.sin(0.01 * k)
+        ra = a.step(tau, -tau)
+        with radau.numba_address_lookups():
+            rb = b.step(tau, -tau)
+        assert ra.status == rb.status == 0 and np.array_equal(a.y, b.y), k
+    assert a.integ.stats() == b.integ.stats() and a.integ.stats()['events'] > 2
+    t = a.integ.t + 1e-3
+    for bad in (a.p.astype(np.float32), np.repeat(a.p, 2)[::2], a.p[None, :], list(a.p)):
+        with pytest.raises(TypeError, match='1-D C-contiguous float64'):
+            a.integ.advance_period(t, bad)
+    with pytest.raises(ValueError, match='must be 1-D'):
+        a.integ.advance(t, a.p[None, :])
+
+
 def test_advance_period_refuses_a_step_log():
     model = WalkerModel(WalkerParams())
     integ = Radau(model, rtol=1e-6, step_log=10)
@@ -205,3 +232,24 @@ def test_composed_graph_equals_the_offline_sampled_loop(offline_closed_loop, dom
             assert a[key] == b[key], key                # to the bit
         assert math.isfinite(a['round_trip_p99'])       # latencies from the crossings
     assert g['deadline_misses'] == 0 and g['walks']
+
+
+@pytest.mark.slow
+def test_bench_stepper_prints_the_four_calls_with_the_same_final_state(capsys):
+    """`cpgwalk bench --stepper`: the rows in order, each ending in the first row's state,
+    a ratio against the first row, and the bound row's pay-back length (what they measure
+    is the host's; no speed is asserted)."""
+    from walker_sim.bench import stepper
+    res = stepper.run(quick=True)
+    calls = [r['call'] for r in res['rows']]
+    assert calls == ["dispatcher, numba's lookups (before)", "compiled entry, numba's lookups",
+                     'compiled entry, memoized (not bound)', 'bound']
+    assert all(r['same_state'] for r in res['rows'])
+    assert res['rows'][0]['ratio_to_before'] == 1.0
+    assert all(r['us_per_period'] > 0 and math.isfinite(r['ratio_to_before'])
+               for r in res['rows'])
+    assert res['rows'][3]['first_call_seconds'] > res['rows'][2]['first_call_seconds']
+    assert 'pays_after_periods' in res['rows'][3]
+    stepper.print_table(res)
+    out = capsys.readouterr().out
+    assert out.count(' yes ') == 4 and 'vs before' in out

@@ -6,7 +6,7 @@ benchmark they select and returns the exit code. Which module runs:
 * (default) :mod:`.suite`: the integrator against scipy (:mod:`.integrator`), the closed
   loop (:mod:`.closed_loop`), the node graph (:mod:`.graph`) and recording
   (:mod:`.recording`); ``--bag DIR``: only reading that bag (:mod:`.recording`);
-* ``--lockstep``: :mod:`.lockstep`; ``--passive``: :mod:`.passive`; ``--figures``:
+* ``--lockstep``: :mod:`.lockstep`; ``--passive``: :mod:`.passive`; ``--stepper``: :mod:`.stepper`; ``--figures``:
   :mod:`.figures`; ``realtime``: :mod:`.realtime` (with :mod:`.wakeup_probe`);
   ``robustness``: :mod:`.robustness` (``--whole``: :mod:`.robustness_whole`).
 
@@ -36,6 +36,8 @@ def run(args) -> int:
         from walker_sim.bench import robustness as chosen
     elif args.lockstep:
         from walker_sim.bench import lockstep as chosen
+    elif getattr(args, 'stepper', False):
+        from walker_sim.bench import stepper as chosen
     elif args.passive:
         from walker_sim.bench import passive as chosen
     elif getattr(args, 'figures', False):

@@ -42,6 +42,10 @@ def add_arguments(p) -> None:
     p.add_argument('--passive', action='store_true',
                    help='only passive walking at K_h = 10, integrator settings before and '
                         'after (bench/passive.py)')
+    p.add_argument('--stepper', action='store_true',
+                   help='only walker_sim\'s integrator call per control period: through '
+                        'the dispatcher (before), the compiled entry, bound '
+                        '(bench/stepper.py)')
     p.add_argument('--repeat', type=int_at_least('--repeat', 1), default=1,
                    help='with --lockstep: rounds of runs, the best of each kept (default 1)')
     p.add_argument('--realtime-check', action='store_true',

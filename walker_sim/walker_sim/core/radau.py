@@ -28,6 +28,7 @@ loop's ``sampled_kernels.run_periods`` and ``coupled_kernels.run_chunks``) call 
 :meth:`Radau.advance` and :meth:`Radau.advance_period` only.
 """
 
+import contextlib
 import dataclasses
 from typing import Optional, Tuple
 
@@ -39,7 +40,72 @@ from walker_sim.core.radau_status import STATUS_TEXT  # noqa: F401  (re-exported
 def kernels():
     """The compiled kernel module (first call compiles or loads the on-disk cache)."""
     from walker_sim.core import radau_kernels
+    _memoize_function_addresses()
     return radau_kernels
+
+
+_ADDRESSES_MEMOIZED = False
+
+
+def _memoize_function_addresses() -> None:
+    """Make numba look up a first-class function's compiled address once per process.
+
+    ``radau_kernels.integrate`` takes the model's functions as first-class function
+    arguments (which is what lets numba cache it on disk). Each call from Python unboxes
+    them, and numba's unboxing asks ``numba.experimental.function_type`` for the address
+    of the function's compiled wrapper and entry point (``_get_wrapper_address``,
+    ``_get_jit_address``, looked up by name on every call): a compile-result lookup and an
+    LLVM symbol search each time, most of the cost of a short call. The answer for one
+    (function, signature) never changes once compiled, so a memo keyed by the two objects'
+    identities (held, so the identities stay theirs) returns the same addresses. Nothing
+    else changes: the same compiled code runs. Without those two names (another numba
+    version) this does nothing and calls cost what they did."""
+    global _ADDRESSES_MEMOIZED
+    if _ADDRESSES_MEMOIZED:
+        return
+    _ADDRESSES_MEMOIZED = True
+    try:
+        import numba.experimental.function_type as ft
+        originals = ft._get_wrapper_address, ft._get_jit_address
+    except (ImportError, AttributeError):
+        return
+
+    def memoized(lookup):
+        memo = {}
+
+        def address(func, sig):
+            key = (id(func), id(sig))
+            hit = memo.get(key)
+            if hit is None or hit[0] is not func or hit[1] is not sig:
+                hit = memo[key] = (func, sig, lookup(func, sig))
+            return hit[2]
+        address.original = lookup
+        return address
+    ft._get_wrapper_address, ft._get_jit_address = (memoized(f) for f in originals)
+
+
+@contextlib.contextmanager
+def numba_address_lookups():
+    """Within: numba's own address lookups, unmemoized (what a call cost before; for
+    ``cpgwalk bench --stepper``)."""
+    import numba.experimental.function_type as ft
+    _memoize_function_addresses()
+    memos = ft._get_wrapper_address, ft._get_jit_address
+    ft._get_wrapper_address, ft._get_jit_address = (getattr(f, 'original', f) for f in memos)
+    try:
+        yield
+    finally:
+        ft._get_wrapper_address, ft._get_jit_address = memos
+
+
+def _entry_point(dispatcher):
+    """The compiled entry of a kernel with one explicit signature (called with exactly
+    those types: it skips the dispatcher's typing of every argument, 0.1 to 0.3 ms a call
+    with function arguments), or the dispatcher itself when there is no single one."""
+    overloads = list(getattr(dispatcher, 'overloads', {}).values())
+    if len(overloads) == 1 and hasattr(overloads[0], 'entry_point'):
+        return overloads[0].entry_point
+    return dispatcher
 
 
 @dataclasses.dataclass
@@ -62,6 +128,14 @@ class AdvanceResult:
     @property
     def message(self) -> str:
         return radau_status.message(self.status)
+
+
+def _param_vector(p) -> np.ndarray:
+    """``p`` as the 1-D C-contiguous float64 array the compiled entry takes."""
+    p = np.ascontiguousarray(p, dtype=float)
+    if p.ndim != 1:
+        raise ValueError('p must be 1-D (model.param_vector()), got shape %s' % (p.shape,))
+    return p
 
 
 def _options(k, model, *, rtol, hmax, hmin, h_init, h_event, max_steps, max_events,
@@ -159,6 +233,15 @@ class Radau:
             if bound:
                 self._bound = getattr(model, 'integrate_jac', None)
         self._allocate(model, log_capacity, step_log)
+        # not bound: the disk-cached integrator's compiled entry with the model's functions
+        # (:meth:`_free`); its argument types are this object's own arrays, float t_end
+        # and the checked p (:meth:`advance`, :meth:`advance_period`)
+        if self._jacobian is not None:
+            self._free_entry = _entry_point(k.integrate_jac)
+            self._free_fns = (model.rhs, self._jacobian, model.events, model.mode_key)
+        else:
+            self._free_entry = _entry_point(k.integrate)
+            self._free_fns = (model.rhs, model.events, model.mode_key)
 
     def _allocate(self, model, log_capacity: int, step_log: int) -> None:
         """The integrator's memory, counters, event log, step log and state arrays."""
@@ -208,11 +291,13 @@ class Radau:
     def advance(self, t_end: float, p, sample_times=None, max_records: int = 0
                 ) -> AdvanceResult:
         """Integrate to t_end (or to a terminal event / the max_records-th record)."""
-        p = np.ascontiguousarray(p, dtype=float)
+        p = _param_vector(p)
         if sample_times is None:
             ts, ys = self._no_ts, self._no_ys
         else:
             ts = np.ascontiguousarray(sample_times, dtype=float)
+            if ts.ndim != 1:
+                raise ValueError('sample_times must be 1-D, got shape %s' % (ts.shape,))
             ys = np.full((len(ts), self.model.n_state), np.nan)
         self.set_max_records(max_records)
         io = np.zeros(3, dtype=np.int64)
@@ -236,6 +321,10 @@ class Radau:
         if len(self._hl):
             raise RuntimeError('advance_period keeps no step log; use advance()')
         self.opt[self.k.O_MAXREC] = 0
+        if not (type(p) is np.ndarray and p.dtype == np.float64 and p.ndim == 1
+                and p.flags.c_contiguous):
+            raise TypeError('advance_period: p must be a 1-D C-contiguous float64 array '
+                            '(model.param_vector()), got %r' % (p,))
         io = np.zeros(3, dtype=np.int64)
         status = (self._bound or self._free)(
             self.tv, self.y, p, self.s, self.atol, self.ev_kind, self.ev_dir, float(t_end),
@@ -251,11 +340,7 @@ class Radau:
 
     def _free(self, *args):
         """The integrator with the model's functions as arguments (not bound)."""
-        if self._jacobian is not None:
-            return self.k.integrate_jac(self.model.rhs, self._jacobian, self.model.events,
-                                        self.model.mode_key, *args)
-        return self.k.integrate(self.model.rhs, self.model.events, self.model.mode_key,
-                                *args)
+        return self._free_entry(*self._free_fns, *args)
 
     # -- the public interface of compiled drivers ---------------------------------------
     def kernel_args(self, p) -> tuple:

@@ -32,8 +32,10 @@ class PeriodResult(NamedTuple):
         return self.status == ST_DONE
 
 
-#: the run length [periods] from which the bound integrator pays for its compilation
-BOUND_MIN_PERIODS = 15000
+#: the run length [periods] from which the bound integrator pays for its compilation:
+#: about 5 s of a core against some 25 us a call less than the cached integrator's
+#: compiled entry (`cpgwalk bench --stepper`: 2e5 to 8e5 periods on this host)
+BOUND_MIN_PERIODS = 300_000
 
 
 def pays_to_bind(periods) -> bool:
@@ -56,11 +58,12 @@ class WalkerStepper:
         self.model = WalkerModel(params, fall_height)
         self.params = params
         self.p = self.model.param_vector()
-        # bound: the integrator compiled with the walker's functions in it, about 15 us a
-        # call here, but compiled anew in every process (numba cannot cache it; about 4 s
+        # bound: the integrator compiled with the walker's functions in it, about 25 us a
+        # call here, but compiled anew in every process (numba cannot cache it; about 5 s
         # of a core). Not bound: the disk-cached integrator with the functions as
-        # arguments, about 0.3 ms a call in numba's dispatcher. The same steps to the bit
-        # (tests/test_speed.py); bound pays off after about 15,000 calls.
+        # arguments, called at its compiled entry (about 50 us a call; 0.3 ms through
+        # numba's dispatcher). The same steps to the bit (tests/test_speed.py); bound
+        # pays off after about BOUND_MIN_PERIODS calls (`cpgwalk bench --stepper`).
         self.integ = Radau(self.model, rtol=rtol, bound=bound)
         self.integ.reset(0.0, np.asarray(y0, float), self.p)
 

@@ -210,9 +210,10 @@ class WalkerSimNode(ManagedController):
         y0 = self._initial_state()
         start = (dataclasses.replace(self.walker_params, slope=o.warmup_slope)
                  if self.schedule.n_warm > 0 else self.walker_params)
-        # realtime: the bound integrator's short calls; lockstep: whichever costs less
-        # CPU over the run (pays_to_bind); the same numbers either way
-        bound = o.mode == 'realtime' or pays_to_bind(None if n_end is None else n_end + 1)
+        # whichever costs less CPU over the run (pays_to_bind: an open-ended or long run
+        # binds), in either mode: the 25 us a call it saves is 2.5 % of a realtime
+        # period; the same numbers either way
+        bound = pays_to_bind(None if n_end is None else n_end + 1)
         self.walker = WalkerStepper(start, self.h, y0, rtol=o.rtol, bound=bound)
         self.watchdog = GaitWatchdog(self.walker.model.fall_height)
         self.guard = SafetyGuard(self, LEGS, self.subs[:2], self.walker_params.leg_length,
