@@ -24,11 +24,9 @@ import math
 
 from cpg_controller.core.cpg_params import CpgParams
 
-try:  # numba compiles the scalar functions below into the walker's kernels, unchanged
-    from numba.extending import register_jitable as _jitable
-except ImportError:  # pragma: no cover - the CPG core itself needs no numba
-    def _jitable(fn):
-        return fn
+# numba compiles the scalar functions marked @_jitable into the offline loops' kernels,
+# unchanged; this module does not import numba (core.jitable)
+from cpg_controller.core.jitable import jitable as _jitable
 
 U_F, V_F, U_E, V_E, PHI = range(5)
 N_CPG = 5

@@ -41,11 +41,9 @@ import math
 
 from cpgwalk_common.schema import param, validate
 
-try:  # numba compiles the scalar functions below into the offline loop, unchanged
-    from numba.extending import register_jitable as _jitable
-except ImportError:  # pragma: no cover - the reflex itself needs no numba
-    def _jitable(fn):
-        return fn
+# numba compiles the scalar functions marked @_jitable into the offline loops' kernels,
+# unchanged; this module does not import numba (core.jitable)
+from cpg_controller.core.jitable import jitable as _jitable
 
 #: the generalized force on theta_j per unit of the CPG's M_j (cpg_core.HIP_MOMENT_SIGN,
 #: repeated so that this module stands alone; tests/test_reflex.py checks they agree)

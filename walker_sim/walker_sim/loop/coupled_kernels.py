@@ -6,7 +6,7 @@ here, so the sampled and the continuous coupling share one source of Eqs. C.1 to
 
 from numba import njit, types
 
-from cpg_controller.core import cpg_core
+from cpg_controller.core import cpg_core, jitable
 # offsets inside one CPG's parameter tuple and state (cpg_core.PARAM_NAMES, STATE_NAMES)
 from cpg_controller.core.cpg_core import (P_BETA as BETA, P_G_D as G_D, P_G_I as G_I,  # noqa: F401
                                           P_G_P as G_P, P_K_EE as K_EE, P_K_EF as K_EF,
@@ -21,6 +21,7 @@ from walker_sim.core.radau_status import ST_DONE, ST_EVENTS, ST_LOGFULL
 from walker_sim.core.walker_kernels import walker_rhs_core
 from walker_sim.core.walker_layout import OM_L, OM_R, TH_L, TH_R
 
+jitable.register_with_numba()     # the CPG's functions below, compiled unchanged
 rates = cpg_core.rates
 moment = cpg_core.moment
 

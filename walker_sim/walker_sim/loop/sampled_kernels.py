@@ -11,7 +11,7 @@ against the per-period Python path bit for bit.
 import numpy as np
 from numba import njit, types
 
-from cpg_controller.core import cpg_core, reflex
+from cpg_controller.core import cpg_core, jitable, reflex
 # offsets inside one CPG's parameter tuple and state (cpg_core.PARAM_NAMES, STATE_NAMES)
 from cpg_controller.core.cpg_core import (P_BETA as BETA, P_G_D as G_D, P_G_I as G_I,  # noqa: F401
                                           P_G_P as G_P, P_K_EE as K_EE, P_K_EF as K_EF,
@@ -22,6 +22,7 @@ from walker_sim.core.radau_kernels import EVENTS_T, F8A, KEY_T, RHS_T, integrate
 from walker_sim.core.radau_status import ST_DONE
 from walker_sim.core.walker_model import OM_R, P_TAU_L, P_TAU_R, TH_R
 
+jitable.register_with_numba()     # the CPG's functions below, compiled unchanged
 rk4_advance = cpg_core.rk4_advance
 moment = cpg_core.moment
 reflex_moment = reflex.reflex_moment
