@@ -98,21 +98,27 @@ if [[ "${CPGWALK_ENV_PATHS_ONLY:-0}" != 1 ]]; then
   # numba's on-disk cache is checked against the kernel's own file only, not against the
   # constants it takes from other modules (the state and parameter layouts): a layout
   # changed by an update would run stale machine code with the old offsets. So the cache
-  # folder is keyed by the sources the kernels are built from, and older ones are removed.
+  # folder is keyed by the sources the kernels are built from (and the venv, numba's
+  # version), in the user's cache beside the venv: every clone of the same sources shares
+  # it (cpgwalk_common.numba_cache files kernels by their path inside the workspace). The
+  # eight folders used last are kept; CPGWALK_NUMBA_CACHE=DIR puts it elsewhere.
   _cpgwalk_kernels="$(cat "$CPGWALK_ROOT"/walker_sim/walker_sim/core/*.py \
     "$CPGWALK_ROOT"/walker_sim/walker_sim/loop/*.py \
     "$CPGWALK_ROOT"/cpg_controller/cpg_controller/core/*.py 2>/dev/null \
     | sha1sum | cut -c1-12)"
-  export NUMBA_CACHE_DIR="$CPGWALK_ROOT/.cache/numba/$_cpgwalk_kernels"
-  if [[ -d "$CPGWALK_ROOT/.cache/numba" ]]; then
-    for _cpgwalk_d in "$CPGWALK_ROOT"/.cache/numba/*; do
-      # (the folders of other sources, and the flat cache of before this keying)
-      if [[ "$_cpgwalk_d" != "$NUMBA_CACHE_DIR" && -e "$_cpgwalk_d" ]]; then
-        rm -rf -- "$_cpgwalk_d" 2>/dev/null || true
-      fi
+  _cpgwalk_numba="${CPGWALK_NUMBA_CACHE:-$HOME/.cache/cpgwalk/numba}"
+  export NUMBA_CACHE_DIR="$_cpgwalk_numba/$(basename "$CPGWALK_VENV")-$_cpgwalk_kernels"
+  export NUMBA_CACHE_LOCATOR_CLASSES="cpgwalk_common.numba_cache.WorkspaceCacheLocator,UserProvidedCacheLocator,InTreeCacheLocator,UserWideCacheLocator,IPythonCacheLocator,ZipCacheLocator"
+  if mkdir -p "$NUMBA_CACHE_DIR" 2>/dev/null; then
+    touch "$NUMBA_CACHE_DIR" 2>/dev/null || true
+    # (ls -t: most recently used first; the ninth and later go)
+    ls -1dt "$_cpgwalk_numba"/*/ 2>/dev/null | tail -n +9 | while read -r _cpgwalk_d; do
+      rm -rf -- "$_cpgwalk_d" 2>/dev/null || true
     done
   fi
-  unset _cpgwalk_kernels _cpgwalk_d
+  # (the clone's own cache of before, .cache/numba, is no longer read)
+  rm -rf -- "$CPGWALK_ROOT/.cache/numba" 2>/dev/null || true
+  unset _cpgwalk_kernels _cpgwalk_d _cpgwalk_numba
   export ROS_LOG_DIR="${ROS_LOG_DIR:-$CPGWALK_ROOT/.cache/ros_log}"
   export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
   export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
