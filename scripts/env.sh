@@ -90,8 +90,15 @@ if [[ "${CPGWALK_ENV_PATHS_ONLY:-0}" != 1 ]]; then
     export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
   fi
 
-  # The workspace overlay (cpg_msgs, cpgwalk_common, cpg_controller, walker_sim), once built.
+  # The workspace overlay (cpgwalk_common, cpg_controller, walker_sim), once built; its
+  # setup.bash sources its underlay, the message packages' install in the user's cache
+  # (scripts/setup), named in build/.cpgwalk-msgs-prefix.
   if [[ "${CPGWALK_ENV_NO_OVERLAY:-0}" != 1 && -f "$CPGWALK_ROOT/install/setup.bash" ]]; then
+    if [[ -f "$CPGWALK_ROOT/build/.cpgwalk-msgs-prefix" ]]; then
+      CPGWALK_MSGS_PREFIX="$(cat "$CPGWALK_ROOT/build/.cpgwalk-msgs-prefix")"
+      export CPGWALK_MSGS_PREFIX
+      touch "$CPGWALK_MSGS_PREFIX" 2>/dev/null || true     # (used: kept by setup's pruning)
+    fi
     _cpgwalk_source "$CPGWALK_ROOT/install/setup.bash"
   fi
 

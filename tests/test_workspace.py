@@ -19,12 +19,19 @@ CONSOLE_SCRIPTS = {
 }
 
 
-def test_cpg_msgs_import_from_the_built_overlay():
+def test_cpg_msgs_import_from_the_message_packages_install_of_these_sources():
+    """cpg_msgs comes from the install scripts/setup built for this clone's message
+    sources (in the user's cache, named in build/.cpgwalk-msgs-prefix), a copy of them."""
     from cpg_msgs import msg
 
+    prefix = pathlib.Path((REPO / 'build' / '.cpgwalk-msgs-prefix').read_text().strip())
+    assert os.environ.get('CPGWALK_MSGS_PREFIX') == str(prefix)
     module_file = pathlib.Path(msg.__file__).resolve()
-    assert (INSTALL / 'cpg_msgs').resolve() in module_file.parents or \
-        (REPO / 'build' / 'cpg_msgs').resolve() in module_file.parents, module_file
+    assert (prefix / 'install' / 'cpg_msgs').resolve() in module_file.parents, module_file
+    assert (prefix / 'complete').exists()
+    for path in (REPO / 'cpg_msgs' / 'msg').glob('*.msg'):
+        assert (prefix / 'src' / 'cpg_msgs' / 'msg' / path.name).read_bytes() == \
+            path.read_bytes(), path.name
 
 
 def test_cpg_msgs_round_trip_through_cdr_and_document_their_units():
@@ -113,3 +120,37 @@ def test_the_kernel_cache_is_filled_once_per_kernel_source(tmp_path, monkeypatch
     # scripts/test runs scripts/setup first: the suite's own folder (scripts/env.sh) is filled
     monkeypatch.undo()
     assert os.path.exists(os.path.join(os.environ['NUMBA_CACHE_DIR'], kernel_cache.MARKER))
+
+
+def test_a_kernel_compiled_in_one_clone_is_loaded_in_another_and_a_changed_one_is_not(
+        tmp_path):
+    """numba's cache is shared by the clones of the same sources (scripts/env.sh points
+    NUMBA_CACHE_DIR at the user's cache, cpgwalk_common.numba_cache files kernels by
+    their path inside the workspace): the same module in a second clone at another path
+    loads the first one's machine code; an edited one compiles, not the stale code."""
+    import subprocess
+    import sys
+    src = ('from numba import njit\n'
+           '@njit(cache=True)\n'
+           'def twice(x):\n'
+           '    return %s\n')
+    probe = ('import sys; sys.path.insert(0, sys.argv[1]); import kmod\n'
+             'r = kmod.twice(21.0)\n'
+             'print(r, sum(kmod.twice.stats.cache_hits.values()))\n')
+    cache = tmp_path / 'numba'
+
+    def run(clone, body):
+        (clone / 'pkg').mkdir(parents=True, exist_ok=True)
+        (clone / 'pkg' / 'kmod.py').write_text(src % body)
+        env = dict(os.environ, CPGWALK_ROOT=str(clone), NUMBA_CACHE_DIR=str(cache))
+        assert env['NUMBA_CACHE_LOCATOR_CLASSES'].startswith(
+            'cpgwalk_common.numba_cache.WorkspaceCacheLocator,')
+        out = subprocess.run([sys.executable, '-c', probe, str(clone / 'pkg')], env=env,
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        value, hits = out.stdout.split()
+        return float(value), int(hits)
+    assert run(tmp_path / 'a', '2.0 * x') == (42.0, 0)      # compiled, written
+    assert run(tmp_path / 'b', '2.0 * x') == (42.0, 1)      # another clone: loaded
+    assert run(tmp_path / 'c', '3.0 * x') == (63.0, 0)      # edited: compiled, not stale
+    assert [p.name for p in cache.iterdir()] == ['ws_pkg']   # one folder for all clones
