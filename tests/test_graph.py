@@ -15,6 +15,7 @@ import time
 import pytest
 
 from helpers import CPGWALK, ROOT, Probe, Run, env_for, installed, node_pids, pid_of
+from helpers.graph import assert_lockstep_held_nothing_closed_loop
 from cpgwalk_common import exit_codes
 from cpg_controller.core.cpg_params import CpgParams
 from walker_sim.core.walker_params import WalkerParams
@@ -42,15 +43,7 @@ def test_lockstep_graph_equals_the_offline_sampled_loop(offline_closed_loop, dom
         assert a['index'] == b['index']
         for key in ('t_start', 't_end', 'T', 'S', 'W', 'E_exp', 'eta', 'E_m'):
             assert a[key] == pytest.approx(b[key], rel=1e-12, abs=0.0), key
-    assert g['walks'] and g['valid'], g['invalid_reason']
-    # no closed-loop period held a command (the strides' own counts); the walker's total
-    # includes the open-loop warm start, where a CPG process that a loaded host starves
-    # past stale_timeout at its start holds a command nobody applies: allowed there only
-    assert sum(s['deadline_misses'] for s in g['strides']) == 0
-    held = [d for d in g['diagnostics'] if 'stale command' in d]
-    assert held or g['deadline_misses'] == 0, g
-    for d in held:
-        assert float(d.split('(t = ')[1].split(' s)')[0]) < 3.0, d
+    assert_lockstep_held_nothing_closed_loop(g, warmup=3.0)
     assert 'domain %d' % run.domain in err      # the domain is printed (stderr with --json)
 
 

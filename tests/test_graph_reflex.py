@@ -8,7 +8,7 @@ import json
 import pytest
 
 from helpers import Run, leased_domain
-from helpers.graph import graph_slot
+from helpers.graph import assert_lockstep_held_nothing_closed_loop, graph_slot
 from cpg_controller.core import reflex as rx
 from walker_sim.bag.reader import BagReader
 from walker_sim.loop import closed_loop as cl
@@ -35,7 +35,7 @@ def reflex_run(tmp_path_factory):
 
 def test_lockstep_graph_with_the_reflex_equals_the_offline_loop(reflex_run):
     g, o, _ = reflex_run
-    assert g['walks'] and g['deadline_misses'] == 0
+    assert_lockstep_held_nothing_closed_loop(g, warmup=WARMUP)
     assert len(g['strides']) == len(o.strides) >= 6
     for a, b in zip(g['strides'], o.strides):
         b = b.as_dict()

@@ -7,6 +7,8 @@ import json
 
 import pytest
 
+from helpers.graph import assert_lockstep_held_nothing_closed_loop
+
 from cpgwalk_common import exit_codes
 from cpgwalk_common.ros.qos import latched_qos
 
@@ -211,7 +213,7 @@ def test_cpgwalk_run_lifecycle_walks_with_the_walker_active_and_deactivates_at_t
     res = json.loads(out)
     # driven through its lifecycle, the graph still equals the offline loop bit for bit
     offline = offline_closed_loop('--duration', '4', '--warmup', '3')['strides']
-    assert res['walks'] and res['deadline_misses'] == 0
+    assert_lockstep_held_nothing_closed_loop(res, warmup=3.0)
     assert len(res['strides']) == len(offline) >= 6
     for a, b in zip(res['strides'], offline):
         assert a['index'] == b['index']

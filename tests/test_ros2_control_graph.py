@@ -8,6 +8,7 @@ import json
 import pytest
 
 from helpers import Run
+from helpers.graph import assert_lockstep_held_nothing_closed_loop
 from cpgwalk_common import exit_codes
 
 pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph]
@@ -27,7 +28,7 @@ def test_the_ros2_control_graph_is_the_delayed_model_and_reports_its_delay(
     for a, b in zip(g['strides'], o['strides']):
         for key in ('t_start', 't_end', 'T', 'S', 'W', 'E_exp', 'eta', 'E_m'):
             assert a[key] == pytest.approx(b[key], rel=1e-12, abs=0.0), key
-    assert g['deadline_misses'] == 0 and g['walks']
+    assert_lockstep_held_nothing_closed_loop(g, warmup=3.0)
     # the effective delay: every closed-loop period of both hips acted on the sample of
     # exactly tau_c before it
     assert g['command_interface'] == 'ros2_control'

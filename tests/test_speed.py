@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from helpers import Run, passive_walk
+from helpers.graph import assert_lockstep_held_nothing_closed_loop
 from walker_sim.cli import composed
 from walker_sim.core import walker_model as wm
 from walker_sim.core.command_buffer import Latency
@@ -231,7 +232,7 @@ def test_composed_graph_equals_the_offline_sampled_loop(offline_closed_loop, dom
         for key in ('t_start', 't_end', 'T', 'S', 'W', 'E_exp', 'eta', 'E_m'):
             assert a[key] == b[key], key                # to the bit
         assert math.isfinite(a['round_trip_p99'])       # latencies from the crossings
-    assert g['deadline_misses'] == 0 and g['walks']
+    assert_lockstep_held_nothing_closed_loop(g, warmup=3.0)
 
 
 @pytest.mark.slow

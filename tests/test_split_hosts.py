@@ -18,6 +18,7 @@ from types import SimpleNamespace
 import pytest
 
 from helpers import Run, cli
+from helpers.graph import assert_lockstep_held_nothing_closed_loop
 from cpgwalk_common import exit_codes
 from walker_sim.cli.run import split_hosts as sh
 
@@ -168,7 +169,7 @@ def test_lockstep_over_a_slow_link_equals_the_offline_loop(offline_closed_loop, 
     for a, b in zip(g['strides'], o['strides']):
         for key in ('t_start', 't_end', 'T', 'S', 'W', 'E_exp', 'eta', 'E_m'):
             assert a[key] == pytest.approx(b[key], rel=1e-12, abs=0.0), key
-    assert g['deadline_misses'] == 0
+    assert_lockstep_held_nothing_closed_loop(g, warmup=3.0)
     relay = g['link']['relay']
     assert relay['held_ms']['p50'] == pytest.approx(5.0, abs=1.5)
     assert all(d['sent'] > 1000 for d in relay['directions'].values())

@@ -162,3 +162,19 @@ def graph_slot(exclusive, timeout=1200.0):
         yield
     finally:
         os.close(fd)
+
+
+def assert_lockstep_held_nothing_closed_loop(g, warmup):
+    """A lockstep run's result ``g`` (`cpgwalk run --json`) held no command in its closed
+    loop: the strides' own counts are zero, and every command held (walker_sim's total,
+    which includes the open-loop warm start) was reported stale before ``warmup`` [s].
+
+    In the warm start the moments are not applied, so a held command there changes
+    nothing; on a loaded host the first samples of a run can reach a CPG late (its
+    transport still connecting) by more than stale_timeout."""
+    assert g['walks'] and g.get('valid', True), g.get('invalid_reason')
+    assert sum(s['deadline_misses'] for s in g['strides']) == 0, g['strides']
+    held = [d for d in g['diagnostics'] if 'stale command' in d]
+    assert held or g['deadline_misses'] == 0, g
+    for d in held:
+        assert float(d.split('(t = ')[1].split(' s)')[0]) < warmup, (d, g['diagnostics'])
