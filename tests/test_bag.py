@@ -167,7 +167,7 @@ def test_killed_recorder_leaves_its_chunks_and_sigint_a_complete_bag(tmp_path, c
     probe = Probe(domain)
     recs = {}
     try:
-        probe.wait_strides(1, timeout=120)
+        probe.wait_strides(1, timeout=120, run=run)
         for name in ('killed', 'stopped'):
             recs[name] = subprocess.Popen(
                 [CPGWALK, 'record', str(tmp_path / name), '--topics', '/joint_states',

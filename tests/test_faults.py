@@ -47,7 +47,7 @@ def realtime_silence(domain, silence, resume):
               'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
     probe = SafetyProbe(domain)
     try:
-        probe.wait_strides(2, timeout=120)
+        probe.wait_strides(2, timeout=120, run=run)
         pid = pid_of(domain, 'cpg_left')
         silence(probe, pid)
         time.sleep(0.3)         # the fault: 0.3 s without commands (not a wait)
@@ -146,7 +146,7 @@ def test_a_rogue_publisher_is_refused_counted_and_the_walker_is_unharmed(domain)
               'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
     probe = SafetyProbe(domain)
     try:
-        probe.wait_strides(2, timeout=120)
+        probe.wait_strides(2, timeout=120, run=run)
         pub = probe.node.create_publisher(HipEffortCommand, '/cpg_left/command',
                                           latched_qos(100))
         k = max(s[0] for s in probe.states)
@@ -190,7 +190,7 @@ def test_emergency_stop_latches_zero_torque_and_reset_releases_it(domain):
     run = Run(domain, '--duration', '40', '--set', 'walker_sim.warmup=1.0', '--json')
     probe = SafetyProbe(domain)
     try:
-        probe.wait_strides(2, timeout=120)
+        probe.wait_strides(2, timeout=120, run=run)
         r = probe.trigger('/walker_sim/emergency_stop')
         assert r.success, r.message
         probe.wait_for(lambda: probe.event('emergency_stop'), 30, 'no emergency_stop event')
@@ -225,7 +225,7 @@ def test_a_controlled_stop_brakes_the_swinging_hip_to_rest_within_its_limit(doma
               'walker_sim.stop_category=1', '--set', 'walker_sim.brake_gain=0.5', '--json')
     probe = SafetyProbe(domain)
     try:
-        probe.wait_strides(2, timeout=120)
+        probe.wait_strides(2, timeout=120, run=run)
         assert probe.trigger('/walker_sim/emergency_stop').success
         probe.wait_for(lambda: probe.event('emergency_stop'), 30, 'no emergency_stop event')
         k_stop = int(probe.event('emergency_stop')['period'])

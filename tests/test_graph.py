@@ -64,7 +64,7 @@ def test_live_changes_are_refused_or_land_at_a_period_and_replay_offline(tmp_pat
               '--log-dir', str(tmp_path))
     probe = Probe(domain)
     try:
-        probe.wait_strides(8, timeout=120)
+        probe.wait_strides(8, timeout=120, run=run)
         # bad values: refused with a reason, nothing changes
         # (a range violation, NaN included, is refused by rcl with the descriptor's range)
         bad = [('cpg_left', {'u0': math.nan}, 'out of range'),
@@ -86,7 +86,7 @@ def test_live_changes_are_refused_or_land_at_a_period_and_replay_offline(tmp_pat
             res = probe.set(node, u0=3)
             assert res[0].successful, res[0].reason
         assert probe.get('cpg_left', 'u0') == [3.0]   # stored as the double it is
-        probe.wait_strides(len(probe.metrics) + 12, timeout=120)
+        probe.wait_strides(len(probe.metrics) + 12, timeout=120, run=run)
         longer = probe.metrics[-1].stride_length
         # both legs at one period
         r = subprocess.run([CPGWALK, 'param', 'set', 'cpg_left,cpg_right', 'u0', '2'],
@@ -102,7 +102,7 @@ def test_live_changes_are_refused_or_land_at_a_period_and_replay_offline(tmp_pat
         r = subprocess.run([CPGWALK, 'param', 'get', 'cpg_left', 'uo'],
                            capture_output=True, text=True, env=env_for(domain), timeout=60)
         assert r.returncode == 2 and "no parameter 'uo'; nearest: u0" in r.stderr
-        probe.wait_strides(len(probe.metrics) + 8, timeout=120)
+        probe.wait_strides(len(probe.metrics) + 8, timeout=120, run=run)
     finally:
         probe.close()
         code, out, err = run.wait(timeout=300)
@@ -130,11 +130,11 @@ def test_live_hip_stiffness_moves_the_stride_frequency_to_the_new_resonance(doma
     run = Run(domain, '--duration', '25', '--set', 'walker_sim.warmup=3.0', '--json')
     probe = Probe(domain)
     try:
-        probe.wait_strides(5, timeout=120)
+        probe.wait_strides(5, timeout=120, run=run)
         res = probe.set('walker_sim', hip_stiffness=20.0)
         assert res[0].successful, res[0].reason
         n0 = len(probe.metrics)
-        probe.wait_strides(n0 + 25, timeout=120)
+        probe.wait_strides(n0 + 25, timeout=120, run=run)
         f_before = probe.metrics[2].stride_frequency
         f_after = probe.metrics[-1].stride_frequency
     finally:
@@ -221,7 +221,7 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on(domain):
               '--json')
     probe = Probe(domain)
     try:
-        probe.wait_strides(2, timeout=120)
+        probe.wait_strides(2, timeout=120, run=run)
         pid = pid_of(domain, 'cpg_left')
         os.kill(pid, signal.SIGSTOP)
         time.sleep(2.0)         # the fault: stopped for 4 stale_timeouts (not a wait)

@@ -69,7 +69,7 @@ def disturbed(tmp_path_factory):
                                stderr=subprocess.PIPE, text=True, env=env_for(domain))
         probe = Probe(domain)
         try:
-            probe.wait_strides(1, timeout=240)      # stride 1 has begun
+            probe.wait_strides(1, timeout=240, run=run)      # stride 1 has begun
             live = _call(probe, **LIVE)
             for req, _ in BAD:
                 answers.append(_call(probe, **req))

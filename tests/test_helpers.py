@@ -94,3 +94,21 @@ def test_the_probes_state_decoder_reads_what_rclpy_serialises(frame_id):
         m.header.frame_id = frame_id
         assert state_fields(serialize_message(m)) == (2 ** 40 + 7, -1.25, 3.5, 0.0625,
                                                       -7.75, closed)
+
+
+def test_waiting_for_strides_of_a_run_that_ended_fails_at_once_with_its_reason(domain):
+    """Probe.wait_strides(..., run=run) does not wait out its timeout for a graph that is
+    gone: it fails with the run's exit code and the end of its stderr."""
+    import types
+    from helpers.ros import Probe
+    proc = subprocess.Popen([sys.executable, '-c', 'import sys; sys.stderr.write('
+                             '"cpgwalk: error: the graph did not connect\\n"); sys.exit(4)'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc.wait(timeout=60)
+    probe = Probe(domain)
+    try:
+        with pytest.raises(AssertionError, match=r'the run ended \(exit 4\) after 0 of 2 '
+                                                 r'strides: cpgwalk: error: the graph did'):
+            probe.wait_strides(2, timeout=600, run=types.SimpleNamespace(proc=proc))
+    finally:
+        probe.close()

@@ -200,7 +200,7 @@ def test_cpgwalk_run_lifecycle_walks_with_the_walker_active_and_deactivates_at_t
               'walker_sim.warmup=3.0', '--json')
     probe = Probe(domain)
     try:
-        probe.wait_strides(2, timeout=300)
+        probe.wait_strides(2, timeout=300, run=run)
         mgr = LifecycleManager(probe.node, lambda t: probe.ex.spin_once(timeout_sec=t),
                                20.0)
         assert mgr.get_state('walker_sim') == 'active'
@@ -261,7 +261,7 @@ def test_walker_sim_deactivated_while_walking_applies_no_torque_until_activated(
               'walker_sim.warmup=1.0', '--set', 'walker_sim.max_miss_fraction=1.0', '--json')
     probe = SafetyProbe(domain)
     try:
-        probe.wait_strides(2, timeout=120)
+        probe.wait_strides(2, timeout=120, run=run)
         mgr = LifecycleManager(probe.node, lambda t: probe.ex.spin_once(timeout_sec=t),
                                20.0)
         assert mgr.transition('walker_sim', 'deactivate').state == 'inactive'

@@ -68,7 +68,7 @@ def test_a_ramped_change_in_the_graph_replays_offline(domain):
               'cpg_left.ramp_time=0.5', '--set', 'cpg_right.ramp_time=0.5', '--json')
     probe = Probe(domain)
     try:
-        probe.wait_strides(4, timeout=120)
+        probe.wait_strides(4, timeout=120, run=run)
         r = subprocess.run([CPGWALK, 'param', 'set', 'cpg_left,cpg_right', 'u0', '3'],
                            capture_output=True, text=True, env=env_for(domain), timeout=60)
         assert r.returncode == 0, r.stderr

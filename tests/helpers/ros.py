@@ -72,11 +72,22 @@ class Probe(Ros):
         while time.monotonic() - t0 < seconds:
             self.ex.spin_once(timeout_sec=0.05)
 
-    def wait_strides(self, n, timeout):
-        """Until ``n`` strides' metrics have arrived."""
+    def wait_strides(self, n, timeout, run=None):
+        """Until ``n`` strides' metrics have arrived. With the graph's ``run``
+        (helpers.graph.Run): a run that ends first fails at once, with its exit code and
+        the end of its stderr (which says why), and a timeout says the run was still on."""
         t0 = time.monotonic()
         while len(self.metrics) < n:
-            assert time.monotonic() - t0 < timeout, 'only %d strides' % len(self.metrics)
+            if run is not None and run.proc.poll() is not None:
+                self.spin(2.0)          # (what was on its way when it ended)
+                if len(self.metrics) >= n:
+                    return
+                err = run.proc.stderr.read()       # (at its end: the process is gone)
+                raise AssertionError('the run ended (exit %d) after %d of %d strides: %s'
+                                     % (run.proc.returncode, len(self.metrics), n,
+                                        err[-2000:]))
+            assert time.monotonic() - t0 < timeout, 'only %d strides in %g s%s' % (
+                len(self.metrics), timeout, '' if run is None else ' (the run still on)')
             self.ex.spin_once(timeout_sec=0.05)
 
     def set(self, node, **values):
