@@ -6,6 +6,7 @@ import argparse
 import json
 import os
 import stat
+import types
 
 import pytest
 
@@ -55,7 +56,7 @@ def test_the_options_keep_their_names_defaults_and_errors(capsys):
 
 @pytest.mark.parametrize('argv, module', [
     ([], 'suite'), (['--bag', 'x'], 'suite'), (['--lockstep'], 'lockstep'),
-    (['--passive'], 'passive'), (['--figures'], 'figures'),
+    (['--passive'], 'passive'), (['--stepper'], 'stepper'), (['--figures'], 'figures'),
     (['realtime', '--lockstep'], 'realtime'), (['robustness', '--quick'], 'robustness'),
     (['robustness', '--whole', '--quick'], 'robustness_whole')])
 def test_run_hands_the_arguments_to_the_benchmark_they_name(monkeypatch, argv, module):
@@ -65,6 +66,15 @@ def test_run_hands_the_arguments_to_the_benchmark_they_name(monkeypatch, argv, m
     monkeypatch.setattr(mod, 'main', lambda args: seen.append(args) or 7)
     args = _parser().parse_args(argv)
     assert bench.run(args) == 7 and seen == [args]
+
+
+def test_a_result_is_one_json_object_with_json_and_the_table_without(capsys):
+    from walker_sim.bench.table import emit
+    res = {'rows': [{'x': float('nan'), 'n': 3}]}
+    emit(res, types.SimpleNamespace(json=True), lambda r: print('table'))
+    assert json.loads(capsys.readouterr().out) == {'rows': [{'x': None, 'n': 3}]}
+    emit(res, types.SimpleNamespace(json=False), lambda r: print('table', len(r['rows'])))
+    assert capsys.readouterr().out == 'table 1\n'
 
 
 def _stand_in(tmp_path, monkeypatch, code, stdout):

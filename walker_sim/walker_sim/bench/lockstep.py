@@ -30,14 +30,12 @@ Runs on a shared machine see different load; the layouts are run in turn (not at
 and ``--repeat`` runs the whole round more than once and keeps each layout's best.
 """
 
-import json
 import sys
 
 from walker_sim.bench import closed_loop
 from walker_sim.bench.graph_run import cpu_share_text, graph_run
-from walker_sim.bench.table import Column
+from walker_sim.bench.table import Column, emit
 from walker_sim.bench.table import print_table as print_rows
-from walker_sim.json_util import json_safe
 
 BEFORE = ['--set', 'monitor.latency_source=walker_state',
           '--set', 'walker_sim.min_state_subscribers=1',
@@ -164,8 +162,5 @@ def main(args):
         return 2
     res = run(quick=getattr(args, 'quick', False), repeat=getattr(args, 'repeat', 1),
               realtime_check=getattr(args, 'realtime_check', False), duration=duration)
-    if getattr(args, 'json', False):
-        print(json.dumps(json_safe(res)))
-    else:
-        print_table(res)
+    emit(res, args, print_table)
     return 0

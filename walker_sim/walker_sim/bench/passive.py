@@ -31,17 +31,15 @@ Alternatives measured and not kept
 are in the README's benchmark section.
 """
 
-import json
 
 from walker_sim.bench.integrator import last_stride, start_state
-from walker_sim.bench.table import Column
+from walker_sim.bench.table import Column, emit
 from walker_sim.bench.table import print_table as print_rows
 from walker_sim.bench.timing import best_cpu
 from walker_sim.core import walker_model as wm
 from walker_sim.core.radau import Radau
 from walker_sim.core.walker_model import WalkerModel
 from walker_sim.core.walker_params import DEFAULT_SLOPE, WalkerParams
-from walker_sim.json_util import json_safe
 
 #: (label, Radau options): each setting at a tolerance and at half of it, 'after' halved
 #: twice (rtol and the absolute tolerances rtol * atol_scale * model.atol both halved)
@@ -149,10 +147,7 @@ def print_table(res):
 
 def main(args):
     res = run(quick=getattr(args, 'quick', False))
-    if getattr(args, 'json', False):
-        print(json.dumps(json_safe(res)))
-    else:
-        print_table(res)
+    emit(res, args, print_table)
     return 0
 
 

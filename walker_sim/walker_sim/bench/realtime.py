@@ -22,7 +22,6 @@ start-up stall, such as the nodes locking their memory, is in neither); the load
 before and after is printed with them, since the machine may be shared.
 """
 
-import json
 import math
 import os
 import shutil
@@ -34,7 +33,7 @@ import tempfile
 import numpy as np
 
 from walker_sim.bench.graph_run import graph_run
-from walker_sim.bench.table import Column
+from walker_sim.bench.table import Column, emit
 from walker_sim.bench.table import lines as table_lines
 from walker_sim.core import loop_timing
 
@@ -241,7 +240,6 @@ def table(res) -> str:
 
 def main(args) -> int:
     from cpgwalk_common import exit_codes
-    from walker_sim.json_util import json_safe
     if args.duration is None:
         args.duration = 600.0
     if not (args.duration > 0 and args.warmup >= 0):
@@ -250,8 +248,5 @@ def main(args) -> int:
         return exit_codes.BAD_ARGUMENTS
     res = run(args.duration, args.rt_priority, args.warmup, args.host_tool, args.baseline,
               args.keep)
-    if args.json:
-        print(json.dumps(json_safe(res)))
-    else:
-        print(table(res))
+    emit(res, args, lambda r: print(table(r)))
     return 0

@@ -24,11 +24,9 @@ baseline is the best of several strides, a row the best of its repeats (1 with
 strides". Finding the gaits is not timed.
 """
 
-import json
 
-from walker_sim.bench.table import Column, print_table
+from walker_sim.bench.table import Column, emit, print_table
 from walker_sim.bench.timing import best_cpu
-from walker_sim.json_util import json_safe
 
 #: the passive gait (K_h, slope), the roughness of the Monte Carlo rows [m] and its seed
 HIP_STIFFNESS = 10.0
@@ -125,10 +123,7 @@ def show(res: dict) -> None:
 
 def main(args) -> int:
     res = run(quick=getattr(args, 'quick', False))
-    if getattr(args, 'json', False):
-        print(json.dumps(json_safe(res)))
-    else:
-        show(res)
+    emit(res, args, show)
     return 0
 
 

@@ -23,16 +23,14 @@ compilation is paid back by its cheaper calls against the compiled entry's
 (``walker_stepper.BOUND_MIN_PERIODS`` is set from it).
 """
 
-import json
 import math
 import time
 
 import numpy as np
 
-from walker_sim.bench.table import Column
+from walker_sim.bench.table import Column, emit
 from walker_sim.bench.table import print_table as print_rows
 from walker_sim.bench.timing import best_cpu
-from walker_sim.json_util import json_safe
 
 COLUMNS = (Column('call', -38), Column('us/period', 10), Column('vs before', 10),
            Column('first call s', 12), Column('same', 5), Column('pays after', 11))
@@ -115,8 +113,5 @@ def print_table(res):
 
 def main(args):
     res = run(quick=getattr(args, 'quick', False))
-    if getattr(args, 'json', False):
-        print(json.dumps(json_safe(res)))
-    else:
-        print_table(res)
+    emit(res, args, print_table)
     return 0 if all(r['same_state'] for r in res['rows']) else 1

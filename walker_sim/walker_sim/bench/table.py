@@ -7,7 +7,7 @@ column's width, right-aligned, or left-aligned when the width is negative (as pr
 cell wider than its column is printed whole, so a formatted number keeps every digit.
 """
 
-from typing import List, NamedTuple, Sequence
+from typing import Callable, List, NamedTuple, Sequence
 
 
 class Column(NamedTuple):
@@ -37,3 +37,14 @@ def print_table(columns: Sequence[Column], rows: Sequence[Sequence[str]],
     """Print :func:`lines` to stdout."""
     for text in lines(columns, rows, indent):
         print(text)
+
+
+def emit(res: dict, args, show: Callable[[dict], None]) -> None:
+    """A benchmark's result ``res`` on stdout: as one JSON object with ``--json``
+    (``args.json``), else as ``show(res)`` prints it."""
+    if getattr(args, 'json', False):
+        import json
+        from walker_sim.json_util import json_safe
+        print(json.dumps(json_safe(res)))
+    else:
+        show(res)
