@@ -210,9 +210,10 @@ class Radau:
         k = kernels()
         self.model = model
         # bound: call the model's own integrate (the same integrator compiled with the
-        # model's functions bound in): about 20 us per call instead of about 0.1 ms, for
-        # callers that advance in many short calls (the walker_sim node), at the price of
-        # compiling it once per process (about 1.5 s; numba cannot cache it)
+        # model's functions bound in): about 25 us per call against about 50 us at the
+        # cached integrator's compiled entry (_free), at the price of compiling it once
+        # per process (about 5 s of a core; numba cannot cache it): for long runs of short
+        # calls only (walker_stepper.pays_to_bind; `cpgwalk bench --stepper`)
         self._bound = getattr(model, 'integrate', None) if bound else None
         self.k = k
         self.rtol = float(rtol)

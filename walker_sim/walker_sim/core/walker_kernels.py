@@ -330,11 +330,11 @@ def walker_integrate(tv, y, p, s, atol, ev_kind, ev_dir, t_end, opt, mem, cnt, e
                      ev_d, ev_y, ts, ys, hl, io):
     """``radau_kernels.integrate`` with the walker's functions bound at compile time.
 
-    The same compiled integrator; only the Python call is cheaper: passing the three
-    model functions as first-class arguments costs numba's dispatcher about 0.1 ms per
-    call, which matters when the walker_sim node calls it once per 1 ms control period.
-    Not cached (numba cannot cache a function holding function pointers): it compiles on
-    the first call in each process, about 1.5 s.
+    The same compiled integrator; only the Python call is cheaper: about 25 us against
+    about 50 us for the cached integrator at its compiled entry with the three model
+    functions as arguments (``Radau._free``), which matters only over a long run of 1 ms
+    control periods. Not cached (numba cannot cache a function holding function
+    pointers): it compiles on the first call in each process, about 5 s of a core.
     """
     return integrate(walker_rhs, walker_events, walker_mode_key, tv, y, p, s, atol, ev_kind,
                      ev_dir, t_end, opt, mem, cnt, ev_t, ev_i, ev_d, ev_y, ts, ys, hl, io)
