@@ -164,3 +164,40 @@ def test_a_publisher_whose_node_is_not_known_yet_is_refused_until_its_name_comes
     graph['/cpg_left/command'] = [info('cpg_left'), info('probe')]
     assert not guard._publisher_trusted('left') and not guard._publisher_trusted('left')
     assert len(published) == 2 and 'has 2 publishers' in guard._why['left']
+
+
+def test_the_loop_waits_until_every_command_topic_has_its_one_known_publisher():
+    """publishers_ready (walker_sim's wait for the graph): a reason while a topic has no
+    publisher, one whose node name is not known yet, another node, or two; '' once each
+    has exactly its own. Waiting reports nothing on /diagnostics (a CI run refused a
+    lockstep run's first two arrays when the loop started before cpg_left's name came)."""
+    import types
+    from rclpy.clock import Clock
+    from walker_sim.nodes.safety_guard import UNKNOWN_NODE, SafetyGuard
+
+    def info(name):
+        return types.SimpleNamespace(node_name=name, node_namespace='/')
+    graph = {'/cpg_left/command': [], '/cpg_right/command': [info('cpg_right')]}
+    published = []
+    node = types.SimpleNamespace(
+        h=1e-3, walker=types.SimpleNamespace(k=0), get_clock=Clock,
+        create_service=lambda *a: None,
+        get_publishers_info_by_topic=lambda topic: graph[topic],
+        get_logger=lambda: types.SimpleNamespace(info=print),
+        pub_diag=types.SimpleNamespace(publish=published.append))
+    subs = [types.SimpleNamespace(topic_name='/cpg_%s/command' % leg,
+                                  get_publisher_count=lambda leg=leg: len(
+                                      graph['/cpg_%s/command' % leg]))
+            for leg in ('left', 'right')]
+    guard = SafetyGuard(node, ['left', 'right'], subs, 1.0, -1.0, SafetyParams())
+    for left, shown in (([], '-'), ([info(UNKNOWN_NODE)], UNKNOWN_NODE),
+                        ([info('probe')], 'probe'), ([info('cpg_left'), info('x')], 'x')):
+        graph['/cpg_left/command'] = left
+        why = guard.publishers_ready()
+        assert why.startswith('/cpg_left/command:') and shown in why, why
+        assert 'the node cpg_left' in why
+    graph['/cpg_left/command'] = [info('cpg_left')]
+    assert guard.publishers_ready() == ''
+    graph['/cpg_right/command'] = [info(UNKNOWN_NODE)]
+    assert guard.publishers_ready().startswith('/cpg_right/command:')
+    assert published == []

@@ -126,6 +126,21 @@ class SafetyGuard:
                                             % (sub.topic_name, names[0]))
         return self._trusted[leg]
 
+    def publishers_ready(self) -> str:
+        """'' once every command topic has exactly one publisher and it is the node
+        allowed (its name known), else what is missing. The loop starts only then: the
+        graph can learn an endpoint before its node's name, and a command arriving in
+        between would be refused (no diagnostics here: waiting is not a fault)."""
+        for leg in self.legs:
+            sub = self.subs[leg]
+            want = self.params.command_publisher.replace('{leg}', leg)
+            infos = self.node.get_publishers_info_by_topic(sub.topic_name)
+            names = [i.node_name for i in infos]
+            if len(infos) != 1 or UNKNOWN_NODE in names or (want and names[0] != want):
+                return '%s: publishers %s, waiting for exactly one, the node %s' % (
+                    sub.topic_name, ', '.join(names) or '-', want or '(any)')
+        return ''
+
     def admit(self, leg: str, m, commands, stamp_ns, h_ns) -> bool:
         """Whether the command message ``m`` for ``leg`` may go into the buffer."""
         trusted = self._publisher_trusted(leg)

@@ -206,6 +206,7 @@ class WalkerSimNode(ManagedController):
         self._want = 0
         self._executor = None       # what waiting spins (run, acquire)
         self._cpu0 = 0.0            # process CPU time when the loop started
+        self._untrusted = ''        # why the command publishers are not trusted yet
         self._make_topics(o)
         y0 = self._initial_state()
         start = (dataclasses.replace(self.walker_params, slope=o.warmup_slope)
@@ -471,6 +472,9 @@ class WalkerSimNode(ManagedController):
                   and self.pub_clock.get_subscription_count() >= o.min_clock_subscribers)
             if self.use_cpg:
                 ok = ok and all(s.get_publisher_count() >= 1 for s in self.subs[:2])
+                # (and the guard trusts them: no command refused for a name not yet known)
+                self._untrusted = self.guard.publishers_ready() if ok else ''
+                ok = ok and not self._untrusted
             if ok:
                 return True
         return False
@@ -522,6 +526,8 @@ class WalkerSimNode(ManagedController):
                'subscribers, command publishers right/left %d/%d'
                % (o.connect_timeout, self.pub_js.get_subscription_count(), o.min_subscribers,
                   self.subs[0].get_publisher_count(), self.subs[1].get_publisher_count()))
+        if self._untrusted:
+            msg += ' (%s)' % self._untrusted
         self.get_logger().error(msg)
         self.diagnose(DiagnosticStatus.ERROR, msg, outcome='not_connected')
         return exit_codes.NOT_CONNECTED
