@@ -21,6 +21,7 @@ memory locking, CPU affinity, garbage collection on a timer: ``ros.realtime``) b
 spins, so that everything after start-up runs with them.
 """
 
+import faulthandler
 import os
 import signal
 import sys
@@ -36,6 +37,13 @@ from cpgwalk_common.ros import realtime
 from cpgwalk_common.parent_pid import PARENT_PID_ENV
 
 PR_SET_PDEATHSIG = 1
+
+
+def crash_traces() -> None:
+    """A node ended by a fatal signal (SIGSEGV, SIGABRT, SIGBUS in an rmw or executor
+    thread) writes every thread's Python stack to stderr, which is its log, instead of
+    vanishing after its start-up lines."""
+    faulthandler.enable(all_threads=True)
 
 
 def die_with_parent(label: str):
@@ -142,6 +150,7 @@ def run_node(factory, label: str, run=None, on_exit=None, args=None, schemas=())
         except BrokenPipeError:      # `cpg --help | head`
             pass
         return exit_codes.OK
+    crash_traces()
     code = die_with_parent(label)      # first: before rclpy starts any thread
     if code is not None:
         return code

@@ -87,13 +87,14 @@ def main(argv=None) -> int:
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
 
-    from cpgwalk_common.ros.node_main import die_with_parent, warn_undeclared
+    from cpgwalk_common.ros.node_main import crash_traces, die_with_parent, warn_undeclared
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         blocks = parse_blocks(argv)
     except UsageError as e:
         print('%s: error: %s' % (PROG, e), file=sys.stderr)
         return exit_codes.BAD_ARGUMENTS
+    crash_traces()
     code = die_with_parent(PROG)          # first: before rclpy starts any thread
     if code is not None:
         return code
