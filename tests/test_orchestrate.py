@@ -112,6 +112,8 @@ def test_the_plan_translates_the_arguments(tmp_path):
     w = plan.sets['walker_sim']
     assert w[:6] == ['-p', 'autostart:=false', '-p', 'mode:=realtime', '-p', 'duration:=7.0']
     assert w[-2:] == ['-p', 'duration:=9'] and 'min_subscribers:=3' in w
+    # the loop waits for this run's own reader of /diagnostics (its report comes there)
+    assert 'min_diagnostics_subscribers:=1' in w
     # recorded: the run drives the lifecycle, so the recorder hears every transition
     assert plan.managed and not plan.lifecycle
     assert plan.sets['cpg_left'] == ['-p', 'autostart:=false', '-p', 'u0:=2.0']
@@ -406,6 +408,26 @@ def test_walker_sim_exit_codes_as_the_supervisor_reads_them():
     for rc in (exit_codes.BAD_ARGUMENTS, exit_codes.NOT_CONNECTED, -9):
         with pytest.raises(NodeDied):
             walker_exit(rc, fell)
+
+
+def test_a_walk_that_ends_before_its_node_names_come_is_followed_not_called_dead():
+    """A composed lockstep run can finish in a second, before this run's node has seen
+    the names of the nodes (a fresh-clone suite had `bench --lockstep` fail so: 'node
+    composed exited with code 0'). wait_connected hands the ended walker to follow(),
+    which reads its exit code; another node that ended then is still a node that died."""
+    names = []
+    watcher = types.SimpleNamespace(node_names=lambda: names)
+    plan = types.SimpleNamespace(expected=('monitor', 'cpg_left', 'cpg_right', 'walker_sim'),
+                                 connect_timeout=5.0)
+
+    def graph(name):
+        child = types.SimpleNamespace(name=name, proc=types.SimpleNamespace(returncode=0))
+        return types.SimpleNamespace(children=[child], dead=lambda: child)
+    for name in ('composed', 'walker_sim'):
+        Supervisor(plan, watcher, _Executor(), graph(name), print).wait_connected()
+    with pytest.raises(NodeDied) as e:
+        Supervisor(plan, watcher, _Executor(), graph('cpg_left'), print).wait_connected()
+    assert e.value.child.name == 'cpg_left'
 
 
 def test_recorder_writes_its_report_atomically(tmp_path):

@@ -75,8 +75,8 @@ def graph_run(mode, duration, warmup, extra=(), *, record=None, on_started=None,
     if (accept is not None and code not in accept) or not text.strip():
         # (the orchestrator's own error lines first: a node's log tail can push them out)
         errors = [ln for ln in log.splitlines() if ln.startswith('cpgwalk: error:')]
-        raise RuntimeError('%s failed (%d): %s\n%s' % (' '.join(cmd[1:]), code,
-                                                      '\n'.join(errors), log[-3000:]))
+        raise RuntimeError('%s failed (%d): %s' % (' '.join(cmd[1:]), code,
+                                                  '\n'.join(errors + [log[-3000:]])))
     return code, json.loads(text)
 
 

@@ -469,7 +469,9 @@ class WalkerSimNode(ManagedController):
             executor.spin_once(timeout_sec=0.02)
             ok = (self.pub_js.get_subscription_count() >= o.min_subscribers
                   and self.pub_ws.get_subscription_count() >= o.min_state_subscribers
-                  and self.pub_clock.get_subscription_count() >= o.min_clock_subscribers)
+                  and self.pub_clock.get_subscription_count() >= o.min_clock_subscribers
+                  and self.pub_diag.get_subscription_count()
+                  >= o.min_diagnostics_subscribers)
             if self.use_cpg:
                 ok = ok and all(s.get_publisher_count() >= 1 for s in self.subs[:2])
                 # (and the guard trusts them: no command refused for a name not yet known)
@@ -523,8 +525,9 @@ class WalkerSimNode(ManagedController):
     def _not_connected(self) -> int:
         o = self.opts
         msg = ('the graph did not connect within %g s: /joint_states has %d of %d '
-               'subscribers, command publishers right/left %d/%d'
+               'subscribers, /diagnostics %d of %d, command publishers right/left %d/%d'
                % (o.connect_timeout, self.pub_js.get_subscription_count(), o.min_subscribers,
+                  self.pub_diag.get_subscription_count(), o.min_diagnostics_subscribers,
                   self.subs[0].get_publisher_count(), self.subs[1].get_publisher_count()))
         if self._untrusted:
             msg += ' (%s)' % self._untrusted

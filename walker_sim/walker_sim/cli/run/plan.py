@@ -183,7 +183,9 @@ def _walker_args(args, record: Optional[str]) -> List[str]:
     if record:      # the walker starts once the recorder listens too
         ours += ['-p', 'min_subscribers:=3', '-p', 'min_state_subscribers:=1',
                  '-p', 'min_clock_subscribers:=1']
-    return ours
+    # the loop starts once this run's own node reads /diagnostics: a composed lockstep run
+    # can end within a second, its report gone before a late reader matched
+    return ours + ['-p', 'min_diagnostics_subscribers:=1']
 
 
 def _connect_timeout(args) -> float:

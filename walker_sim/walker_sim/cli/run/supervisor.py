@@ -228,6 +228,8 @@ class Supervisor:
                     '%s (pid %d)' % (c.name, c.proc.pid) for c in self.graph.children))
                 return
             dead = self.graph.dead()
+            if dead is not None and dead.name in ('walker_sim', COMPOSED):
+                return      # the walk ended before the names came: follow() judges it
             if dead is not None:
                 raise NodeDied(dead)
             if time.monotonic() - t0 > self.plan.connect_timeout:
