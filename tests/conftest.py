@@ -40,6 +40,37 @@ def pytest_configure(config):
     # the processes this pytest process starts carry its PID (no_leftover_nodes, and the
     # graph tests that look for their own nodes, tell them apart from another worker's)
     mark_owner()
+    config.pluginmanager.register(_GroupsReachXdist(), 'cpgwalk-groups-reach-xdist')
+
+
+class _GroupsReachXdist:
+    """In an xdist worker under --dist loadgroup, after xdist's own hook: every test with
+    an xdist_group mark must carry its group in its node id (``...@group``), which is how
+    xdist's scheduler learns it. With pytest 9.2 and pytest-xdist 3.8 it did not
+    (pytest-dev/pytest-xdist#1386: pytest's node ids became structured and xdist's suffix
+    no longer lands), so no group was kept: module fixtures were computed in both
+    workers and realtime tests ran beside the rest. requirements.txt pins a pytest that
+    works; this check fails the run should a pin move."""
+
+    @pytest.hookimpl(trylast=True)
+    def pytest_collection_modifyitems(self, config, items):
+        if not (os.environ.get('PYTEST_XDIST_WORKER') and config.getvalue('loadgroup')):
+            return
+        # (xdist's own reading: a group suffix is an '@' after the last ']')
+        lost = [it.nodeid for it in items
+                if _group(it) is not None and it.nodeid.rfind('@') <= it.nodeid.rfind(']')]
+        if lost:        # (an error raised here reaches the user as an INTERNALERROR
+            # without its text: every test fails with it instead)
+            self.lost = ('pytest-xdist does not see the xdist_group of %d tests (e.g. %s): '
+                         'this pytest and pytest-xdist do not work together (pytest-dev/'
+                         'pytest-xdist#1386); use the versions requirements.txt pins'
+                         % (len(lost), lost[0]))
+
+    lost = ''
+
+    def pytest_runtest_setup(self, item):
+        if self.lost:
+            pytest.fail(self.lost, pytrace=False)
 
 
 def _module_fixtures(item):
