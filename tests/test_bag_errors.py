@@ -5,6 +5,7 @@ small synthetic walks written here with BagWriter: no ROS graph is started."""
 import json
 import math
 import os
+import random
 import shutil
 
 import pytest
@@ -98,11 +99,13 @@ def one_error_line(err):
 
 
 @pytest.mark.parametrize('content, why', [
-    (os.urandom(4000), 'is not an MCAP file: it does not start with the MCAP magic'),
+    # (the same bytes in every xdist worker: they must collect the same tests)
+    (random.Random(4000).randbytes(4000),
+     'is not an MCAP file: it does not start with the MCAP magic'),
     (b'', 'is empty (0 bytes), not an MCAP file'),
     (MAGIC[:4], 'it ends after 4 bytes, within the magic'),
     (MAGIC + b'\x07' * 64, 'the magic is not followed by a header record'),
-])
+], ids=['random_bytes', 'empty', 'cut_in_the_magic', 'no_header'])
 def test_a_file_that_is_not_mcap_is_a_bad_argument(tmp_path, capsys, content, why):
     f = tmp_path / 'junk.mcap'
     f.write_bytes(content)
