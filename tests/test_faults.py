@@ -102,8 +102,9 @@ def test_a_stopped_cpg_trips_its_hip_to_zero_and_the_walker_goes_on_passively(do
     trip = check_silence(probe, first, last)
     waited = float(re.search(r'no fresh command for ([0-9.]+) s', trip['message'])[1])
     # the watchdog looks once per period: the trip comes at the first period past the
-    # timeout (0.01 s); a walker that is itself descheduled looks a little later
-    assert 0.01 < waited < 0.01 + 0.05, trip
+    # timeout (0.01 s); a walker that is itself descheduled looks a little later (the
+    # message rounds to 0.1 ms: a fresh-clone suite had a trip 'for 0.0100 s')
+    assert 0.01 <= waited < 0.01 + 0.05, trip
     assert int(g['walker_sim']['trips_left']) >= 1
 
 

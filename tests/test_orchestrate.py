@@ -113,7 +113,7 @@ def test_the_plan_translates_the_arguments(tmp_path):
     assert w[:6] == ['-p', 'autostart:=false', '-p', 'mode:=realtime', '-p', 'duration:=7.0']
     assert w[-2:] == ['-p', 'duration:=9'] and 'min_subscribers:=3' in w
     # the loop waits for this run's own reader of /diagnostics (its report comes there)
-    assert 'min_diagnostics_subscribers:=1' in w
+    assert 'report_reader:=cpgwalk_run' in w
     # recorded: the run drives the lifecycle, so the recorder hears every transition
     assert plan.managed and not plan.lifecycle
     assert plan.sets['cpg_left'] == ['-p', 'autostart:=false', '-p', 'u0:=2.0']

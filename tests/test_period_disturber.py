@@ -142,7 +142,7 @@ def test_run_gives_walker_sim_the_disturbance_only_when_one_is_on():
     from walker_sim.cli.run.plan import _walker_args
     p = build_parser()
     assert _walker_args(p.parse_args(['run', '--duration', '4']), None) == [
-        '-p', 'mode:=lockstep', '-p', 'duration:=4.0', '-p', 'min_diagnostics_subscribers:=1']
+        '-p', 'mode:=lockstep', '-p', 'duration:=4.0', '-p', 'report_reader:=cpgwalk_run']
     args = _walker_args(p.parse_args(['run', '--push', '5', '--push-at-stride', '3',
                                       '--rough', '0.001', '--seed', '7']), None)
     assert {'push:=5.0', 'push_at_stride:=3', 'rough_sigma:=0.001', 'rough_seed:=7'} <= set(

@@ -59,10 +59,9 @@ class SimNodeOptions:
                                        'with latency_source walker_state).', 0, 100)
     min_clock_subscribers: int = param(0, '-', 'Start once /clock has this many '
                                        'subscribers (1 with a recorder).', 0, 100)
-    min_diagnostics_subscribers: int = param(0, '-', 'Start once /diagnostics has this '
-                                             'many subscribers (cpgwalk run: 1, its own '
-                                             'node, which reads the run\'s report there).',
-                                             0, 100)
+    report_reader: str = param('', '-', 'Start once the node of this name reads '
+                               '/diagnostics, where the final report goes (cpgwalk run: '
+                               'its own node, cpgwalk_run); empty: do not wait.')
     max_miss_fraction: float = param(1e-3, '-', 'A run whose closed-loop leg-periods (one '
                                      'per hip and period) missed their command in more '
                                      'than this fraction is marked not valid (its numbers '

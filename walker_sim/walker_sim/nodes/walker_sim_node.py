@@ -20,17 +20,13 @@ Modes: ``lockstep`` never steps past a command it lacks (it waits; after ``stale
 seconds of steady-clock waiting it reports a stale command on ``/diagnostics`` and holds
 the previous one, counted as a deadline miss); ``realtime`` is paced by the wall clock
 (times ``speed_factor``) and holds the previous command when one is late (a deadline miss).
-With ``timing_file`` set it keeps the loop's per-period timing (``core.loop_timing``) for the
-realtime benchmark.
+``timing_file`` keeps the loop's per-period timing (``core.loop_timing``) for benchmarks.
 
 Start-up: the passive gait with the run's K_h on ``warmup_slope`` and ``warmup`` seconds
 of open loop (the CPGs are driven, their moments not applied), then the loop closes on
-``slope``: the same warm start as ``cpgwalk closed-loop`` (``loop.warm_start``). Exit codes
-(``cpgwalk_common.exit_codes``): OK when ``duration`` (closed-loop seconds, 0 = run
-until stopped) is done, NOT_VALID when it was done with more deadline misses than
-``max_miss_fraction`` allows, BAD_ARGUMENTS for bad parameters, NO_GAIT when the walker fell
-or stalled (a final ERROR status on /diagnostics carries ``outcome`` and ``reason``),
-NOT_CONNECTED when the graph did not connect.
+``slope``: the same warm start as ``cpgwalk closed-loop`` (``loop.warm_start``). Exit codes:
+``cpgwalk_common.exit_codes`` (``duration`` is closed-loop seconds, 0 = until stopped; a
+fall or stall is NO_GAIT, its final ERROR status on /diagnostics with ``outcome``, ``reason``).
 
 Lifecycle (``rclpy.lifecycle``, the standard ``~/change_state``, ``~/get_state`` services),
 as a hardware driver: the parameters are declared and checked at construction;
@@ -206,7 +202,7 @@ class WalkerSimNode(ManagedController):
         self._want = 0
         self._executor = None       # what waiting spins (run, acquire)
         self._cpu0 = 0.0            # process CPU time when the loop started
-        self._untrusted = ''        # why the command publishers are not trusted yet
+        self._missing = ''          # what the graph lacks for the loop to start
         self._make_topics(o)
         y0 = self._initial_state()
         start = (dataclasses.replace(self.walker_params, slope=o.warmup_slope)
@@ -463,23 +459,33 @@ class WalkerSimNode(ManagedController):
 
     # -- the loop -------------------------------------------------------------------------
     def wait_for_graph(self, executor) -> bool:
-        o = self.opts
         t0 = time.monotonic()
-        while time.monotonic() - t0 < o.connect_timeout:
+        while time.monotonic() - t0 < self.opts.connect_timeout:
             executor.spin_once(timeout_sec=0.02)
-            ok = (self.pub_js.get_subscription_count() >= o.min_subscribers
-                  and self.pub_ws.get_subscription_count() >= o.min_state_subscribers
-                  and self.pub_clock.get_subscription_count() >= o.min_clock_subscribers
-                  and self.pub_diag.get_subscription_count()
-                  >= o.min_diagnostics_subscribers)
-            if self.use_cpg:
-                ok = ok and all(s.get_publisher_count() >= 1 for s in self.subs[:2])
-                # (and the guard trusts them: no command refused for a name not yet known)
-                self._untrusted = self.guard.publishers_ready() if ok else ''
-                ok = ok and not self._untrusted
-            if ok:
+            self._missing = self._not_ready()
+            if not self._missing:
                 return True
         return False
+
+    def _not_ready(self) -> str:
+        """'' once the graph is there for the loop, else the first thing missing."""
+        o = self.opts
+        for pub, want in ((self.pub_js, o.min_subscribers), (self.pub_ws,
+                          o.min_state_subscribers), (self.pub_clock, o.min_clock_subscribers)):
+            if pub.get_subscription_count() < want:
+                return '%s has %d of %d subscribers' % (pub.topic_name,
+                                                        pub.get_subscription_count(), want)
+        # (by name: the monitor reads /diagnostics too, so a count would not say it is his)
+        if o.report_reader and not any(i.node_name == o.report_reader for i in
+                                       self.get_subscriptions_info_by_topic('/diagnostics')):
+            return '%s does not read /diagnostics' % o.report_reader
+        if not self.use_cpg:
+            return ''
+        for sub in self.subs[:2]:
+            if sub.get_publisher_count() < 1:
+                return '%s has no publisher' % sub.topic_name
+        # and the guard trusts them: no command refused for a node name not yet known
+        return self.guard.publishers_ready()
 
     def wait_active(self, executor) -> bool:
         """Serve the lifecycle services until the node is active (False: it was shut
@@ -523,14 +529,8 @@ class WalkerSimNode(ManagedController):
 
     # -- the end --------------------------------------------------------------------------
     def _not_connected(self) -> int:
-        o = self.opts
-        msg = ('the graph did not connect within %g s: /joint_states has %d of %d '
-               'subscribers, /diagnostics %d of %d, command publishers right/left %d/%d'
-               % (o.connect_timeout, self.pub_js.get_subscription_count(), o.min_subscribers,
-                  self.pub_diag.get_subscription_count(), o.min_diagnostics_subscribers,
-                  self.subs[0].get_publisher_count(), self.subs[1].get_publisher_count()))
-        if self._untrusted:
-            msg += ' (%s)' % self._untrusted
+        msg = 'the graph did not connect within %g s: %s' % (self.opts.connect_timeout,
+                                                             self._missing)
         self.get_logger().error(msg)
         self.diagnose(DiagnosticStatus.ERROR, msg, outcome='not_connected')
         return exit_codes.NOT_CONNECTED

@@ -28,6 +28,7 @@ NODES = (  # (name, package, executable, fixed arguments)
 NODE_NAMES = tuple(n[0] for n in NODES)
 RECORDER = ('recorder', 'walker_sim', 'recorder', [])
 FOXGLOVE = ('foxglove_bridge', 'walker_sim', 'foxglove_bridge', [])
+WATCHER_NODE = 'cpgwalk_run'  # the node of `cpgwalk run` itself (run.watcher)
 COMPOSED = 'composed'         # the process name (and executable) of --composed
 MAX_DOMAIN_ID = 232          # the largest ROS_DOMAIN_ID the DDS port mapping allows
 
@@ -185,7 +186,7 @@ def _walker_args(args, record: Optional[str]) -> List[str]:
                  '-p', 'min_clock_subscribers:=1']
     # the loop starts once this run's own node reads /diagnostics: a composed lockstep run
     # can end within a second, its report gone before a late reader matched
-    return ours + ['-p', 'min_diagnostics_subscribers:=1']
+    return ours + ['-p', 'report_reader:=%s' % WATCHER_NODE]
 
 
 def _connect_timeout(args) -> float:

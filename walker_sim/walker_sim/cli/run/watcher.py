@@ -15,6 +15,7 @@ from typing import Dict, List, Optional, Tuple
 
 from rclpy.node import Node
 
+from walker_sim.cli.run.plan import WATCHER_NODE
 from walker_sim.cli.run.report import disturbance_dict, metrics_dict, recovery_dict, stride_line
 
 WALKER_STOPPED = 'the walker stopped: '   # walker_sim's old diagnostic text (fallback)
@@ -54,7 +55,7 @@ class Watcher(Node):
     walker_sim's final report ('finished' key-values) or how its walk ended."""
 
     def __init__(self, context, say=None, mode='lockstep', clock=False):
-        super().__init__('cpgwalk_run', context=context)
+        super().__init__(WATCHER_NODE, context=context)
         self.say = say                  # prints progress (None: quiet, as with --json)
         self.mode = mode                # the stride line's latency part follows it
         self.strides: List[dict] = []
