@@ -25,6 +25,7 @@ from cpg_controller.core.cpg_params import CpgParams
 from cpgwalk_common.realtime_options import (RealtimeOptions, cpu_list_text,
                                                    parse_cpu_list)
 from cpgwalk_common import exit_codes
+from cpgwalk_common.realtime import RT_CPU_KILL, RT_CPU_LIMIT
 from walker_sim.cli.run import deploy, graph_config
 from walker_sim.core import loop_timing
 
@@ -85,6 +86,9 @@ class RefusingHost:
     def set_affinity(self, tid, cpus):
         self._maybe('affinity', tid, self.affinity)
 
+    def limit_rt_cpu(self, soft_s, hard_s):
+        self.calls.append(('rttime', soft_s, hard_s))
+
     def lock_all(self):
         if self.lock is not None:
             raise OSError(self.lock, os.strerror(self.lock))
@@ -108,6 +112,32 @@ def test_each_refused_setting_is_named_with_the_hosts_reason_and_nothing_raises(
     assert all(s.ok for s in ok.values())
     assert 'for 2 threads' in ok['rt_priority'].detail      # a thread that ended: skipped
     assert apply_host(RealtimeOptions()) == []              # nothing asked, nothing done
+    # the bound on a runaway realtime thread comes before the priority, for every thread
+    host = RefusingHost()
+    s = apply_host(RealtimeOptions(rt_priority=50), host)[0]
+    assert host.calls[0] == ('rttime', RT_CPU_LIMIT, RT_CPU_KILL) and host.calls[1][0] == 'fifo'
+    assert '%g s at it without blocking ends the node' % RT_CPU_LIMIT in s.detail
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason='SCHED_FIFO needs root (or CAP_SYS_NICE)')
+def test_a_realtime_thread_that_never_blocks_is_ended_by_the_kernel():
+    """What the limit does, in a real process: SCHED_FIFO (priority 1) with
+    RLIMIT_RTTIME at 0.2 s, then a loop without a system call: SIGXCPU ends it within
+    about that much CPU; the same process that sleeps now and then runs on."""
+    import subprocess
+    import sys
+    code = ('import os, time\n'
+            'from cpgwalk_common.realtime import HostOps\n'
+            'HostOps().limit_rt_cpu(0.2, 1.0)\n'
+            'os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))\n'
+            't0 = time.monotonic()\n'
+            'while time.monotonic() - t0 < %s:\n'
+            '    %s\n')
+    spin = subprocess.run([sys.executable, '-c', code % (5.0, 'pass')], timeout=60)
+    assert spin.returncode == -signal.SIGXCPU
+    sleeps = subprocess.run([sys.executable, '-c', code % (1.0, 'time.sleep(0.001)')],
+                            timeout=60)
+    assert sleeps.returncode == 0
 
 
 # -- re-synchronisation: the core and the node ------------------------------------------

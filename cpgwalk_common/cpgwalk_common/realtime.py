@@ -12,6 +12,13 @@ walker's compile and warm start, done) and its executor exists, just before it s
   executor, and a receiver left at normal priority delays the loop as much as a loop
   thread left there. Threads started later inherit the policy of the thread that starts
   them.
+  Before that, the process's RLIMIT_RTTIME is set to :data:`RT_CPU_LIMIT` (soft; the hard
+  limit :data:`RT_CPU_KILL`): a thread at SCHED_FIFO that runs that long without one
+  blocking system call ends the node (SIGXCPU, then SIGKILL), instead of holding a core
+  against everything below its priority for good. Every loop thread sleeps each period;
+  a thread that does not is a runaway, as Fast DDS's asynchronous writer thread was once
+  in the split-host cut test (12 minutes at 93 % of a core, no system call, the host's
+  other processes starved).
 * ``cpu_affinity``: the same threads restricted to those CPUs.
 * ``lock_memory``: ``mlockall(MCL_CURRENT | MCL_FUTURE)``.
 * ``gc_period`` > 0: one full collection, then ``gc.freeze()`` (the start-up objects are
@@ -37,6 +44,11 @@ from cpgwalk_common.realtime_options import RealtimeOptions
 
 MCL_CURRENT = 1
 MCL_FUTURE = 2
+#: [s] of CPU a SCHED_FIFO thread may run without blocking before the kernel sends
+#: SIGXCPU (RLIMIT_RTTIME, soft): far above any start-up work done at that priority (a
+#: lifecycle configure compiling the bound integrator: about 5 s)
+RT_CPU_LIMIT = 20.0
+RT_CPU_KILL = 25.0      # [s] the hard limit: SIGKILL
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,6 +68,10 @@ class HostOps:
 
     def set_fifo(self, tid: int, priority: int) -> None:
         os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+
+    def limit_rt_cpu(self, soft_s: float, hard_s: float) -> None:
+        import resource
+        resource.setrlimit(resource.RLIMIT_RTTIME, (int(soft_s * 1e6), int(hard_s * 1e6)))
 
     def set_affinity(self, tid: int, cpus: Sequence[int]) -> None:
         os.sched_setaffinity(tid, cpus)
@@ -109,10 +125,15 @@ def apply_host(opts: RealtimeOptions, ops: HostOps = None) -> List[Setting]:
                            else 'CPUs %s refused by the host (%s)' % (opts.cpu_affinity,
                                                                       _why(e))))
     if opts.rt_priority > 0:
+        try:
+            ops.limit_rt_cpu(RT_CPU_LIMIT, RT_CPU_KILL)
+            limit = '; a thread %g s at it without blocking ends the node' % RT_CPU_LIMIT
+        except (OSError, ValueError) as e:
+            limit = '; RLIMIT_RTTIME refused (%s): no bound on a runaway thread' % e
         done, e = _each_thread(ops, lambda t: ops.set_fifo(t, opts.rt_priority))
         if e is None:
-            out.append(Setting('rt_priority', True, 'SCHED_FIFO priority %d for %d threads'
-                               % (opts.rt_priority, done)))
+            out.append(Setting('rt_priority', True, 'SCHED_FIFO priority %d for %d threads%s'
+                               % (opts.rt_priority, done, limit)))
         else:
             out.append(Setting('rt_priority', False, 'SCHED_FIFO priority %d refused by the '
                                'host (%s)%s; normal scheduling' % (
