@@ -71,7 +71,10 @@ class RefusingHost:
         self.calls = []
 
     def thread_ids(self):
-        return [10, 11, 12]
+        return [10, 11, 12, 13]
+
+    def thread_name(self, tid):
+        return {10: 'cpg', 11: 'dds.ev.0', 12: 'dds.shm.7001', 13: 'dds.asyn.0.0'}[tid]
 
     def _maybe(self, what, tid, err):
         self.calls.append((what, tid))
@@ -111,6 +114,12 @@ def test_each_refused_setting_is_named_with_the_hosts_reason_and_nothing_raises(
     ok = {s.name: s for s in apply_host(opts, RefusingHost(vanish=(11,)))}
     assert all(s.ok for s in ok.values())
     assert 'for 2 threads' in ok['rt_priority'].detail      # a thread that ended: skipped
+    # Fast DDS's resend thread stays at normal scheduling (the affinity is every thread's)
+    host = RefusingHost()
+    apply_host(opts, host)
+    assert [c[1] for c in host.calls if c[0] == 'fifo'] == [10, 11, 12]
+    assert [c[1] for c in host.calls if c[0] == 'affinity'] == [10, 11, 12, 13]
+    assert 'dds.asyn.0.0 kept at normal scheduling' in ok['rt_priority'].detail
     assert apply_host(RealtimeOptions()) == []              # nothing asked, nothing done
     # the bound on a runaway realtime thread comes before the priority, for every thread
     host = RefusingHost()
@@ -371,6 +380,11 @@ def _threads(pid):
     return sorted(int(t) for t in os.listdir('/proc/%d/task' % pid))
 
 
+def _comm(pid, tid):
+    with open('/proc/%d/task/%d/comm' % (pid, tid)) as fh:
+        return fh.read().strip()
+
+
 def _chrt(tid):
     """(policy, priority) as `chrt -p` reports them (os.sched_* where chrt is missing)."""
     try:
@@ -426,8 +440,13 @@ def test_a_node_runs_its_threads_at_the_fifo_priority_and_cpus_it_was_given(tmp_
         assert 'realtime: rt_priority: SCHED_FIFO priority 7 for' in body
         tids = _threads(proc.pid)
         assert len(tids) > 5                     # the loop thread and the middleware's
+        names = {tid: _comm(proc.pid, tid) for tid in tids}
+        resends = [tid for tid in tids if names[tid].startswith('dds.asyn')]
+        assert len(resends) == 1, names          # Fast DDS's flow-controller sender
+        assert 'dds.asyn.0.0 kept at normal scheduling' in body
         for tid in tids:
-            assert _chrt(tid) == ('SCHED_FIFO', 7), tid
+            want = ('SCHED_OTHER', 0) if tid in resends else ('SCHED_FIFO', 7)
+            assert _chrt(tid) == want, (tid, names[tid])
             assert os.sched_getaffinity(tid) == {0}
         with open('/proc/%d/status' % proc.pid) as st:
             locked = int(re.search(r'VmLck:\s+(\d+)', st.read()).group(1))

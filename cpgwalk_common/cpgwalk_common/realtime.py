@@ -49,6 +49,13 @@ MCL_FUTURE = 2
 #: lifecycle configure compiling the bound integrator: about 5 s)
 RT_CPU_LIMIT = 20.0
 RT_CPU_KILL = 25.0      # [s] the hard limit: SIGKILL
+#: threads (by the start of their name) left at normal scheduling by ``rt_priority``: Fast
+#: DDS's sender thread of the participant's flow controllers, which with rmw_fastrtps's
+#: synchronous publication (Jazzy's default) sends no new sample, only the resends of
+#: reliable writers and the history a late-joining reader is owed. At SCHED_FIFO it spun
+#: for minutes without a system call after a link cut (the split-host test), holding its
+#: core against every other thread of its priority; at normal scheduling it cannot
+NORMAL_PRIORITY_THREADS = ('dds.asyn',)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,6 +72,14 @@ class HostOps:
 
     def thread_ids(self) -> List[int]:
         return sorted(int(t) for t in os.listdir('/proc/self/task'))
+
+    def thread_name(self, tid: int) -> str:
+        """The thread's name (its comm, as ps -L shows it); '' once it has ended."""
+        try:
+            with open('/proc/self/task/%d/comm' % tid) as fh:
+                return fh.read().strip()
+        except OSError:
+            return ''
 
     def set_fifo(self, tid: int, priority: int) -> None:
         os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
@@ -98,11 +113,11 @@ def _why(e: OSError) -> str:
     return '%s%s' % ('%s: ' % name if name else '', e.strerror or e)
 
 
-def _each_thread(ops: HostOps, call: Callable[[int], None]):
-    """call(tid) for every thread; (threads done, first refusal or None). A thread that
-    ended meanwhile does not count."""
+def _each_thread(ops: HostOps, call: Callable[[int], None], tids=None):
+    """call(tid) for every thread (or those of ``tids``); (threads done, first refusal or
+    None). A thread that ended meanwhile does not count."""
     done, refused = 0, None
-    for tid in ops.thread_ids():
+    for tid in ops.thread_ids() if tids is None else tids:
         try:
             call(tid)
             done += 1
@@ -111,6 +126,18 @@ def _each_thread(ops: HostOps, call: Callable[[int], None]):
         except OSError as e:
             refused = refused or e
     return done, refused
+
+
+def _fifo_threads(ops: HostOps):
+    """(the threads rt_priority moves to SCHED_FIFO, the names of those it leaves)."""
+    fifo, kept = [], set()
+    for tid in ops.thread_ids():
+        name = ops.thread_name(tid)
+        if name.startswith(NORMAL_PRIORITY_THREADS):
+            kept.add(name)
+        else:
+            fifo.append(tid)
+    return fifo, kept
 
 
 def apply_host(opts: RealtimeOptions, ops: HostOps = None) -> List[Setting]:
@@ -130,7 +157,10 @@ def apply_host(opts: RealtimeOptions, ops: HostOps = None) -> List[Setting]:
             limit = '; a thread %g s at it without blocking ends the node' % RT_CPU_LIMIT
         except (OSError, ValueError) as e:
             limit = '; RLIMIT_RTTIME refused (%s): no bound on a runaway thread' % e
-        done, e = _each_thread(ops, lambda t: ops.set_fifo(t, opts.rt_priority))
+        fifo, kept = _fifo_threads(ops)
+        done, e = _each_thread(ops, lambda t: ops.set_fifo(t, opts.rt_priority), fifo)
+        if kept:
+            limit += '; %s kept at normal scheduling (resends only)' % ', '.join(sorted(kept))
         if e is None:
             out.append(Setting('rt_priority', True, 'SCHED_FIFO priority %d for %d threads%s'
                                % (opts.rt_priority, done, limit)))
