@@ -1,8 +1,8 @@
 """The reflex in the running graph (`cpgwalk run --reflex`): a lockstep run equals the
 offline sampled loop with the same reflex and reference, and the bag holds the reflex's
-moment as its own signal on /cpg_left/reflex and /cpg_right/reflex. One recorded run."""
+moment as its own signal on /cpg_left/reflex and /cpg_right/reflex; a push the CPG alone
+falls on is walked. One recorded run, shared."""
 
-import dataclasses
 import json
 
 import pytest
@@ -11,32 +11,37 @@ from helpers import Run, leased_domain
 from helpers.graph import assert_lockstep_held_nothing_closed_loop, graph_slot
 from cpg_controller.core import reflex as rx
 from walker_sim.bag.reader import BagReader
+from walker_sim.core.disturbance import Disturbance
 from walker_sim.loop import closed_loop as cl
 from walker_sim.loop import reflex_reference as rr
 
 pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph]
 
-DURATION = 4.0
-WARMUP = 3.0
+#: the recorded run the tests share: docs/science/reflex.md's push, 6 N forward for 0.1 s
+#: at stride 60 (phase 0) after the default 20 s warm start, in the lockstep graph with the
+#: reflex on. Offline the CPG alone stalls on it.
+DURATION = 41.123
+PUSH = Disturbance(push=6.0, push_at_stride=60)
 
 
 @pytest.fixture(scope='module')
-def reflex_run(tmp_path_factory):
-    bag = tmp_path_factory.mktemp('reflex') / 'run'
+def push_run(tmp_path_factory):
+    bag = tmp_path_factory.mktemp('reflex') / 'push'
     with leased_domain() as domain, graph_slot(exclusive=False):
-        run = Run(domain, '--duration', repr(DURATION), '--reflex', '--set',
-                  'walker_sim.warmup=%r' % WARMUP, '--record', str(bag), '--json')
-        code, out, err = run.wait(timeout=300)
+        run = Run(domain, '--duration', repr(DURATION), '--reflex', '--push', '6',
+                  '--push-at-stride', '60', '--record', str(bag), '--json')
+        code, out, err = run.wait(timeout=900)
     assert code == 0, err
-    cfg = rr.with_reflex(dataclasses.replace(cl.LoopConfig(), warmup=WARMUP), rx.RECOMMENDED,
+    cfg = rr.with_reflex(cl.LoopConfig(), rx.RECOMMENDED,
                          (rx.paper_reference('right'), rx.paper_reference('left')))
-    return json.loads(out), cl.run_sampled(cfg, DURATION), bag
+    return json.loads(out), cl.run_sampled(cfg, DURATION, disturbance=PUSH), bag
 
 
-def test_lockstep_graph_with_the_reflex_equals_the_offline_loop(reflex_run):
-    g, o, _ = reflex_run
-    assert_lockstep_held_nothing_closed_loop(g, warmup=WARMUP)
-    assert len(g['strides']) == len(o.strides) >= 6
+@pytest.mark.slow
+def test_lockstep_graph_with_the_reflex_equals_the_offline_loop(push_run):
+    g, o, _ = push_run
+    assert_lockstep_held_nothing_closed_loop(g, warmup=cl.LoopConfig().warmup)
+    assert len(g['strides']) == len(o.strides) >= 81
     for a, b in zip(g['strides'], o.strides):
         b = b.as_dict()
         assert a['index'] == b['index']
@@ -44,8 +49,9 @@ def test_lockstep_graph_with_the_reflex_equals_the_offline_loop(reflex_run):
             assert a[key] == pytest.approx(b[key], rel=1e-12, abs=0.0), key
 
 
-def test_bag_shows_the_reflex_moment_beside_the_command(reflex_run):
-    _, _, bag = reflex_run
+@pytest.mark.slow
+def test_bag_shows_the_reflex_moment_beside_the_command(push_run):
+    _, _, bag = push_run
     topics = ['/cpg_left/reflex', '/cpg_left/command']
     got = {t: {} for t in topics}
     for topic, _, _, msg in BagReader(str(bag)).messages(topics):
@@ -53,38 +59,21 @@ def test_bag_shows_the_reflex_moment_beside_the_command(reflex_run):
     reflex, command = got['/cpg_left/reflex'], got['/cpg_left/command']
     assert len(reflex) > 1000
     assert set(reflex) <= set(command)
-    # it acts (3 s of warm start leave the gait far from the converged one) and stays
-    # inside its saturation
+    # it acts and stays inside its saturation
     assert max(abs(v) for v in reflex.values()) > 1e-3
     assert max(abs(v) for v in reflex.values()) <= rx.RECOMMENDED.reflex_max
 
 
 @pytest.mark.slow
-def test_a_push_the_cpg_alone_falls_on_is_walked_in_the_graph_with_the_reflex(tmp_path):
+def test_a_push_the_cpg_alone_falls_on_is_walked_in_the_graph_with_the_reflex(push_run):
     # issue 22's done-criterion: a recorded push that the CPG alone does not survive is
-    # survived with the reflex. docs/science/reflex.md's grid: 6 N forward for 0.1 s at
-    # stride 60 (phase 0) after the default 20 s warm start. Offline the CPG alone stalls
-    # on it; the lockstep graph with the reflex walks on, stride for stride the offline
-    # reflex loop's, and its bag holds the push and the reflex's moment answering it
-    from walker_sim.core.disturbance import Disturbance
-    duration = 41.123
-    dist = Disturbance(push=6.0, push_at_stride=60)
-    alone = cl.run_sampled(cl.LoopConfig(), duration, disturbance=dist)
+    # survived with the reflex: the lockstep graph with the reflex walks on, stride for
+    # stride the offline reflex loop's (above), and its bag holds the push and the reflex's
+    # moment answering it
+    g, o, bag = push_run
+    alone = cl.run_sampled(cl.LoopConfig(), DURATION, disturbance=PUSH)
     assert not alone.walks and len(alone.strides) < 81
-    bag = tmp_path / 'push'
-    with leased_domain() as domain, graph_slot(exclusive=False):
-        run = Run(domain, '--duration', repr(duration), '--reflex', '--push', '6',
-                  '--push-at-stride', '60', '--record', str(bag), '--json')
-        code, out, err = run.wait(timeout=900)
-    assert code == 0, err
-    g = json.loads(out)
-    cfg = rr.with_reflex(cl.LoopConfig(), rx.RECOMMENDED,
-                         (rx.paper_reference('right'), rx.paper_reference('left')))
-    o = cl.run_sampled(cfg, duration, disturbance=dist)
     assert g['walks'] and o.walks and len(g['strides']) == len(o.strides) >= 81
-    for a, b in zip(g['strides'], o.strides):
-        assert a['T'] == pytest.approx(b.T, rel=1e-12, abs=0.0)
-        assert a['S'] == pytest.approx(b.S, rel=1e-12, abs=0.0)
     # the bag: the push where the run put it, and the reflex acting after it
     pushes = [m for _, _, _, m in BagReader(str(bag)).messages(['/walker_sim/disturbance'])]
     assert [(m.kind, m.stride, m.magnitude, m.duration) for m in pushes] == [
