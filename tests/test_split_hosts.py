@@ -193,8 +193,10 @@ def test_realtime_over_a_10_ms_link_and_a_cut_trips_to_the_safe_state_and_resync
     cut = g['link']['cut']
     # the link's 2 x 10 ms in the round trip, judged on the strides before the cut (the
     # whole run's median moves with the outage's late backlog: 43 ms in one CI run)
+    # (a stride the busy host stalled through has no round trip: None)
     before = [x['round_trip_p50'] for x in g['strides']
-              if x['t_end'] - 2.0 < cut['down_at_closed_loop_s']]
+              if x['t_end'] - 2.0 < cut['down_at_closed_loop_s']
+              and x['round_trip_p50'] is not None]
     assert before, g['strides'][:3]
     assert 1e3 * sorted(before)[len(before) // 2] == pytest.approx(22.0, abs=6.0), before
     assert g['link']['relay']['held_ms']['p50'] == pytest.approx(10.0, abs=1.0)
