@@ -35,6 +35,12 @@ UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 REFUSAL_REPORT_PERIOD = 1.0
 
 
+def publisher_trusted(node_names, want: str) -> bool:
+    """The trust rule of a command topic: exactly one publisher, and (``want`` not empty)
+    its node is ``want``. A node not known yet (:data:`UNKNOWN_NODE`) is not ``want``."""
+    return len(node_names) == 1 and (not want or node_names[0] == want)
+
+
 class SafetyGuard:
     """The safety layer of one walker_sim node (see the module docstring).
 
@@ -109,7 +115,7 @@ class SafetyGuard:
             names = sorted('%s/%s' % (i.node_namespace.rstrip('/'), i.node_name)
                            for i in infos)
             self._unknown[leg] = any(i.node_name == UNKNOWN_NODE for i in infos)
-            if len(infos) == 1 and (not want or infos[0].node_name == want):
+            if publisher_trusted([i.node_name for i in infos], want):
                 self._trusted[leg], self._why[leg] = True, ''
             else:
                 self._trusted[leg] = False
@@ -127,8 +133,8 @@ class SafetyGuard:
         return self._trusted[leg]
 
     def publishers_ready(self) -> str:
-        """'' once every command topic has exactly one publisher and it is the node
-        allowed (its name known), else what is missing. The loop starts only then: the
+        """'' once every command topic's publisher is trusted (:func:`publisher_trusted`)
+        and its node's name known, else what is missing. The loop starts only then: the
         graph can learn an endpoint before its node's name, and a command arriving in
         between would be refused (no diagnostics here: waiting is not a fault)."""
         for leg in self.legs:
@@ -136,7 +142,7 @@ class SafetyGuard:
             want = self.params.command_publisher.replace('{leg}', leg)
             infos = self.node.get_publishers_info_by_topic(sub.topic_name)
             names = [i.node_name for i in infos]
-            if len(infos) != 1 or UNKNOWN_NODE in names or (want and names[0] != want):
+            if not publisher_trusted(names, want) or UNKNOWN_NODE in names:
                 return '%s: publishers %s, waiting for exactly one, the node %s' % (
                     sub.topic_name, ', '.join(names) or '-', want or '(any)')
         return ''
