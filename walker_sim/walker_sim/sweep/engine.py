@@ -245,8 +245,10 @@ class Sweep:
         import logging
         from distributed import Client, LocalCluster
         if self.scheduler == 'local':
+            # (the scheduler serves HTTP even without a dashboard: on a free port, so that
+            # a second sweep on the host, or anything on dask's 8787, gives no warning)
             self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                        processes=True, dashboard_address=None,
+                                        processes=True, dashboard_address=':0',
                                         silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
         else:
