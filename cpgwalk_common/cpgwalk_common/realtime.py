@@ -10,8 +10,9 @@ walker's compile and warm start, done) and its executor exists, just before it s
   walker_sim, the paced loop itself. The middleware's threads (Fast DDS's shared-memory and
   UDP receivers, its event thread) are included on purpose: they hand each message to the
   executor, and a receiver left at normal priority delays the loop as much as a loop
-  thread left there. Threads started later inherit the policy of the thread that starts
-  them.
+  thread left there. Left out: the threads of :data:`NORMAL_PRIORITY_THREADS` (Fast DDS's
+  resend thread), which stay at normal scheduling. Threads started later inherit the
+  policy of the thread that starts them.
   Before that, the process's RLIMIT_RTTIME is set to :data:`RT_CPU_LIMIT` (soft; the hard
   limit :data:`RT_CPU_KILL`): a thread at SCHED_FIFO that runs that long without one
   blocking system call ends the node (SIGXCPU, then SIGKILL), instead of holding a core
@@ -154,16 +155,16 @@ def apply_host(opts: RealtimeOptions, ops: HostOps = None) -> List[Setting]:
     if opts.rt_priority > 0:
         try:
             ops.limit_rt_cpu(RT_CPU_LIMIT, RT_CPU_KILL)
-            limit = '; a thread %g s at it without blocking ends the node' % RT_CPU_LIMIT
+            notes = '; a thread %g s at it without blocking ends the node' % RT_CPU_LIMIT
         except (OSError, ValueError) as e:
-            limit = '; RLIMIT_RTTIME refused (%s): no bound on a runaway thread' % e
+            notes = '; RLIMIT_RTTIME refused (%s): no bound on a runaway thread' % e
         fifo, kept = _fifo_threads(ops)
         done, e = _each_thread(ops, lambda t: ops.set_fifo(t, opts.rt_priority), fifo)
         if kept:
-            limit += '; %s kept at normal scheduling (resends only)' % ', '.join(sorted(kept))
+            notes += '; %s kept at normal scheduling (resends only)' % ', '.join(sorted(kept))
         if e is None:
             out.append(Setting('rt_priority', True, 'SCHED_FIFO priority %d for %d threads%s'
-                               % (opts.rt_priority, done, limit)))
+                               % (opts.rt_priority, done, notes)))
         else:
             out.append(Setting('rt_priority', False, 'SCHED_FIFO priority %d refused by the '
                                'host (%s)%s; normal scheduling' % (
