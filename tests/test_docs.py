@@ -192,3 +192,47 @@ def test_the_readme_links_to_files_that_exist():
     missing = [link for link in local if not os.path.exists(os.path.join(ROOT, link))]
     assert not missing, missing
     assert len(text.splitlines()) <= 300
+
+
+
+#: how the project's own tracker is referred to ("issue 20", "the issue's item 2", "the
+#: issue aimed for")
+_TRACKER = re.compile(r"(?<![\w_])(?:[Ii]ssue(?:'s)? \d+|the issue(?:'s)?\b)")
+#: an upstream project's bug named with its project is fine ("rmw_fastrtps issue 666")
+_UPSTREAM = ('rmw_fastrtps', 'Fast DDS', 'Fast-DDS', 'rclpy', 'numba', 'Sphinx')
+
+
+def _tracker_references(line):
+    return [m.group(0) for m in _TRACKER.finditer(line)
+            if not line[:m.start()].rstrip().endswith(_UPSTREAM)]
+
+
+def _user_pages():
+    for where, _, files in os.walk(DOCS):
+        if '_build' in where.split(os.sep):
+            continue
+        for f in files:
+            if f.endswith('.md'):
+                yield os.path.join(where, f)
+    yield os.path.join(ROOT, 'README.md')
+
+
+def test_tracker_references_are_found_and_upstream_ones_are_not():
+    assert _tracker_references('the robustness studies of issue 20 (the paper')
+    assert _tracker_references("is the ros2_control work of the issue's item 2")
+    assert _tracker_references('more than the third the issue aimed for')
+    assert not _tracker_references('It looks like rmw_fastrtps issue 666 (a busy loop')
+    assert not _tracker_references('a tissue 3 of the leg')
+
+
+def test_the_user_docs_speak_of_the_project_not_of_its_issues():
+    """A user reads what the project does; which issue asked for it belongs in the
+    tracker and the commit messages."""
+    found = []
+    for path in _user_pages():
+        with open(path) as fh:
+            for n, line in enumerate(fh, 1):
+                if _tracker_references(line):
+                    found.append('%s:%d: %s' % (os.path.relpath(path, ROOT), n,
+                                                line.strip()))
+    assert not found, '\n'.join(found)
