@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from helpers import CPGWALK, ROOT, Probe, Run, env_for, installed, node_pids, pid_of
+from helpers import CPGWALK, ROOT, Probe, Run, cli, env_for, installed, node_pids, pid_of
 from helpers.graph import assert_lockstep_held_nothing_closed_loop
 from cpgwalk_common import exit_codes
 from cpg_controller.core.cpg_params import CpgParams
@@ -239,10 +239,17 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on(domain):
         g['diagnostics']
 
 
-def test_param_command_sets_and_refuses_like_ros2_param(domain):
+def test_param_command_sets_and_refuses_like_ros2_param(domain, capsys, monkeypatch):
+    # in this process (a `cpgwalk param` call is a context and a discovery of its own; as
+    # a process it adds a Python start-up to each of the 18 calls): what the command
+    # prints and returns as a process would (test_ramp runs `cpgwalk param` as one)
+    for k, v in env_for(domain).items():
+        if os.environ.get(k) != v:
+            monkeypatch.setenv(k, v)
+
     def param(*args):
-        return subprocess.run([CPGWALK, 'param', *args], capture_output=True, text=True,
-                              env=env_for(domain), timeout=60)
+        code, out, err = cli(capsys, 'param', *args)
+        return subprocess.CompletedProcess(args, code, out, err)
 
     def refused(r, code=exit_codes.BAD_ARGUMENTS):
         lines = r.stderr.splitlines()
