@@ -262,6 +262,12 @@ def test_walker_sim_deactivated_while_walking_applies_no_torque_until_activated(
     probe = SafetyProbe(domain)
     try:
         probe.wait_strides(2, timeout=120, run=run)
+        # the strides are latched (a late reader gets them at once) but /walker/state is
+        # not: on a loaded host the probe's state reader matched when the walker was
+        # already past period 2400 (175 of the 500 states before the deactivation were
+        # seen). Judged below are the 500 before it: wait until the probe has them.
+        probe.wait_for(lambda: probe.states and probe.states[-1][0] - probe.states[0][0]
+                       >= 600, 60, 'the probe saw fewer than 600 periods of /walker/state')
         mgr = LifecycleManager(probe.node, lambda t: probe.ex.spin_once(timeout_sec=t),
                                20.0)
         assert mgr.transition('walker_sim', 'deactivate').state == 'inactive'
@@ -282,7 +288,8 @@ def test_walker_sim_deactivated_while_walking_applies_no_torque_until_activated(
     assert len(on) == 1, probe.events
     # the state of period k carries the moment applied over period k - 1
     during = [s for s in probe.states if off[0] + 2 <= s[0] <= on[0]]
-    assert len(during) > 100 and all(s[1] == 0.0 and s[2] == 0.0 for s in during)
+    assert len(during) > 100 and all(s[1] == 0.0 and s[2] == 0.0 for s in during), (
+        off, on, len(probe.states), probe.states[0][0], probe.states[-1][0])
     before = [s for s in probe.states if off[0] - 500 <= s[0] < off[0]]
     after = [s for s in probe.states if on[0] + 2 <= s[0] < on[0] + 1000]
     for states in (before, after):
