@@ -194,7 +194,6 @@ def test_the_readme_links_to_files_that_exist():
     assert len(text.splitlines()) <= 300
 
 
-
 #: how the project's own tracker is referred to ("issue 20", "the issue's item 2", "the
 #: issue aimed for")
 _TRACKER = re.compile(r"(?<![\w_])(?:[Ii]ssue(?:'s)? \d+|the issue(?:'s)?\b)")

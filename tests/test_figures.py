@@ -97,17 +97,19 @@ def test_sweep_on_a_local_cluster_caches_and_records_failures(tmp_path):
     import warnings
     taken = socket.socket()          # dask's default HTTP port in use (another sweep's)
     try:
-        taken.bind(('', 8787))
-        taken.listen()
-    except OSError:
-        pass                         # in use already: the same case
-    with warnings.catch_warnings(record=True) as said, \
-            Sweep(str(tmp_path), workers=2, progress=False) as sweep:
-        warnings.simplefilter('always')
-        chain, stall, bad = sweep.run(_sweep_items())
-        first = dict(sweep.stats)
-        assert sweep.client is not None and len(sweep.warm_seconds) == 2
-    taken.close()
+        try:
+            taken.bind(('', 8787))
+            taken.listen()
+        except OSError:
+            pass                     # in use already: the same case
+        with warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter('always')
+            with Sweep(str(tmp_path), workers=2, progress=False) as sweep:
+                chain, stall, bad = sweep.run(_sweep_items())
+                first = dict(sweep.stats)
+                assert sweep.client is not None and len(sweep.warm_seconds) == 2
+    finally:
+        taken.close()
     assert not [w for w in said if 'already in use' in str(w.message)], said
     assert first == {'computed': 5, 'cached': 0, 'failed': 2, 'skipped': 0}
     assert [r.ok for r in chain] == [True, True, True]
