@@ -201,3 +201,61 @@ def test_the_loop_waits_until_every_command_topic_has_its_one_known_publisher():
     graph['/cpg_right/command'] = [info(UNKNOWN_NODE)]
     assert guard.publishers_ready().startswith('/cpg_right/command:')
     assert published == []
+
+
+def test_commands_that_come_before_their_publishers_name_are_held_then_judged():
+    """The CPG sends its defined history once, when it sees the walker's subscription; the
+    walker may not know the publisher's node name yet. Those commands are held (not
+    refused: a lockstep walker once waited 5 s a period for ever for the history it had
+    refused), handed back in order once every name is known, and judged then: the node
+    allowed is admitted, another node refused."""
+    import types
+    from rclpy.clock import Clock
+    from walker_sim.nodes.safety_guard import UNKNOWN_NODE, SafetyGuard
+
+    def info(name):
+        return types.SimpleNamespace(node_name=name, node_namespace='/')
+
+    def stamp(ns):
+        return types.SimpleNamespace(ns=ns)
+
+    def command(step):
+        return types.SimpleNamespace(step=step, effort=0.01 * step, feedback_step=0,
+                                     header=types.SimpleNamespace(stamp=stamp(step * 10**6)),
+                                     sample_received=stamp(0))
+    graph = {'/cpg_left/command': [info(UNKNOWN_NODE)],
+             '/cpg_right/command': [info('cpg_right')]}
+    node = types.SimpleNamespace(
+        h=1e-3, walker=types.SimpleNamespace(k=0), get_clock=Clock,
+        create_service=lambda *a: None,
+        get_publishers_info_by_topic=lambda topic: graph[topic],
+        get_logger=lambda: types.SimpleNamespace(info=lambda *a: None,
+                                                 error=lambda *a: None),
+        pub_diag=types.SimpleNamespace(publish=lambda *a: None))
+    subs = [types.SimpleNamespace(topic_name='/cpg_%s/command' % leg,
+                                  get_publisher_count=lambda leg=leg: len(
+                                      graph['/cpg_%s/command' % leg]))
+            for leg in ('left', 'right')]
+    commands = types.SimpleNamespace(queued=lambda leg, step: False)
+    for allowed, admitted_at_end in ((True, [0, 1, 2]), (False, [])):
+        guard = SafetyGuard(node, ['left', 'right'], subs, 1.0, -1.0, SafetyParams())
+        graph['/cpg_left/command'] = [info(UNKNOWN_NODE)]
+        got = []
+
+        def on_command(leg, m):
+            if guard.admit(leg, m, commands, lambda s: s.ns, 10**6):
+                got.append(m.step)
+        for k in range(3):
+            on_command('left', command(k))
+        assert got == [] and guard.deferred == 3
+        assert guard.sup.counts()['refused'] == 0             # held, not refused
+        assert guard.publishers_ready(on_command).startswith('/cpg_left/command')
+        assert guard.deferred == 3                             # still no name: still held
+        graph['/cpg_left/command'] = [info('cpg_left' if allowed else 'probe')]
+        # the loop's wait hands them back once it is ready; with another node it is not,
+        # and the next command that arrives (walker_sim's _on_command) has them judged
+        assert (guard.publishers_ready(on_command) == '') is allowed
+        assert guard.deferred == (0 if allowed else 3)
+        guard.readmit(on_command)
+        assert got == admitted_at_end and guard.deferred == 0
+        assert guard.sup.counts()['refused'] == (0 if allowed else 3)

@@ -33,6 +33,9 @@ UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 
 #: at most one report per this many seconds of refused commands (steady clock) [s]
 REFUSAL_REPORT_PERIOD = 1.0
+#: commands held per hip while a publisher of its topic has no node name yet (the CPG's
+#: defined history, N of them, can arrive then); beyond these they are judged at once
+MAX_DEFERRED = 1000
 
 
 def publisher_trusted(node_names, want: str) -> bool:
@@ -63,6 +66,8 @@ class SafetyGuard:
         self._trusted = {leg: False for leg in self.legs}
         self._why = {leg: 'no publisher yet' for leg in self.legs}
         self._unknown = {leg: False for leg in self.legs}   # a publisher's node not known
+        self._deferred = {leg: [] for leg in self.legs}     # their commands, held (admit)
+        self.deferred = 0           # how many are held now (the node's cheap check)
         self._refusal_report = -1e9
         self._lockstep_wait = None      # leg list of a lockstep wait reported as a timeout
         self.srv_stop = node.create_service(Trigger, '~/emergency_stop', self._on_stop)
@@ -132,11 +137,12 @@ class SafetyGuard:
                                             % (sub.topic_name, names[0]))
         return self._trusted[leg]
 
-    def publishers_ready(self) -> str:
+    def publishers_ready(self, on_command=None) -> str:
         """'' once every command topic's publisher is trusted (:func:`publisher_trusted`)
         and its node's name known, else what is missing. The loop starts only then: the
-        graph can learn an endpoint before its node's name, and a command arriving in
-        between would be refused (no diagnostics here: waiting is not a fault)."""
+        graph can learn an endpoint before its node's name; a command arriving in between
+        is held (:meth:`admit`), and handed to ``on_command`` once all are ready
+        (:meth:`readmit`). No diagnostics here: waiting is not a fault."""
         for leg in self.legs:
             sub = self.subs[leg]
             want = self.params.command_publisher.replace('{leg}', leg)
@@ -145,11 +151,22 @@ class SafetyGuard:
             if not publisher_trusted(names, want) or UNKNOWN_NODE in names:
                 return '%s: publishers %s, waiting for exactly one, the node %s' % (
                     sub.topic_name, ', '.join(names) or '-', want or '(any)')
+        if on_command is not None:
+            self.readmit(on_command)
         return ''
 
     def admit(self, leg: str, m, commands, stamp_ns, h_ns) -> bool:
-        """Whether the command message ``m`` for ``leg`` may go into the buffer."""
+        """Whether the command message ``m`` for ``leg`` may go into the buffer. While a
+        publisher of the topic has no node name yet (the graph learns endpoints before
+        names), ``m`` is held instead, not refused: :meth:`readmit` hands it back to be
+        judged once the names are known (the CPG sends its defined history once, as
+        soon as it sees the walker's subscription; refused, a lockstep walker waited for
+        it for ever)."""
         trusted = self._publisher_trusted(leg)
+        if not trusted and self._unknown[leg] and len(self._deferred[leg]) < MAX_DEFERRED:
+            self._deferred[leg].append(m)
+            self.deferred += 1
+            return False
         from_sample = stamp_ns(m.sample_received) > 0
         why = self.sup.check_command(leg, int(m.step), float(m.effort),
                                      stamp_ns(m.header.stamp), h_ns, int(m.feedback_step),
@@ -159,6 +176,20 @@ class SafetyGuard:
             return True
         self._report_refusal(leg, why, m, self._why[leg] if why == 'wrong_publisher' else '')
         return False
+
+    def readmit(self, on_command) -> None:
+        """on_command(leg, message) for each held command whose topic's publishers all
+        have known node names now, in arrival order (it is judged by :meth:`admit` then)."""
+        if not self.deferred:
+            return
+        for leg in self.legs:
+            if self._deferred[leg]:
+                self._publisher_trusted(leg)
+                if not self._unknown[leg]:
+                    held, self._deferred[leg] = self._deferred[leg], []
+                    self.deferred -= len(held)
+                    for m in held:
+                        on_command(leg, m)
 
     def judge_effort(self, leg: str, values):
         """ros2_control (``nodes.forward_inputs``): None when the array ``values`` for

@@ -207,9 +207,8 @@ class WalkerSimNode(ManagedController):
         y0 = self._initial_state()
         start = (dataclasses.replace(self.walker_params, slope=o.warmup_slope)
                  if self.schedule.n_warm > 0 else self.walker_params)
-        # whichever costs less CPU over the run (pays_to_bind: an open-ended or long run
-        # binds), in either mode: the 25 us a call it saves is 2.5 % of a realtime
-        # period; the same numbers either way
+        # the cheaper over the run (pays_to_bind: an open-ended or long run binds), either
+        # mode (25 us a call saved: 2.5 % of a realtime period); the same numbers either way
         bound = pays_to_bind(None if n_end is None else n_end + 1)
         self.walker = WalkerStepper(start, self.h, y0, rtol=o.rtol, bound=bound)
         self.watchdog = GaitWatchdog(self.walker.model.fall_height)
@@ -347,6 +346,7 @@ class WalkerSimNode(ManagedController):
         self._on_command(leg, m)
 
     def _on_command(self, leg, m):
+        self.guard.readmit(self._on_command)    # (held: their publisher's name came late)
         try:
             admitted = self.guard.admit(leg, m, self.commands, stamp_ns, self.h_ns)
         except Exception:
@@ -484,8 +484,8 @@ class WalkerSimNode(ManagedController):
         for sub in self.subs[:2]:
             if sub.get_publisher_count() < 1:
                 return '%s has no publisher' % sub.topic_name
-        # and the guard trusts them: no command refused for a node name not yet known
-        return self.guard.publishers_ready()
+        # and the guard trusts them (commands that came before their node's name: judged now)
+        return self.guard.publishers_ready(on_command=self._on_command)
 
     def wait_active(self, executor) -> bool:
         """Serve the lifecycle services until the node is active (False: it was shut
