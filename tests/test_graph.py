@@ -60,9 +60,10 @@ def test_live_changes_are_refused_or_land_at_a_period_and_replay_offline(tmp_pat
     param set cpg_left,cpg_right u0 2`, both CPGs from one sample (reported on the run's
     console). The offline loop with the same three changes at the same samples computes
     the same strides."""
-    run = Run(domain, '--duration', '30', '--set', 'walker_sim.warmup=3.0', '--json',
+    run = Run(domain, '--duration', '34', '--set', 'walker_sim.warmup=3.0', '--json',
               '--log-dir', str(tmp_path))
     probe = Probe(domain)
+    h = 1e-3
     try:
         probe.wait_strides(8, timeout=120, run=run)
         # bad values: refused with a reason, nothing changes
@@ -102,7 +103,10 @@ def test_live_changes_are_refused_or_land_at_a_period_and_replay_offline(tmp_pat
         r = subprocess.run([CPGWALK, 'param', 'get', 'cpg_left', 'uo'],
                            capture_output=True, text=True, env=env_for(domain), timeout=60)
         assert r.returncode == 2 and "no parameter 'uo'; nearest: u0" in r.stderr
-        probe.wait_strides(len(probe.metrics) + 8, timeout=120, run=run)
+        # strides on u0 = 2 (how late k is depends on the host's load: a run that ends
+        # first fails here, saying so)
+        while probe.metrics[-1].t_start <= k * h + 1.0:
+            probe.wait_strides(len(probe.metrics) + 1, timeout=120, run=run)
     finally:
         probe.close()
         code, out, err = run.wait(timeout=300)
@@ -111,13 +115,12 @@ def test_live_changes_are_refused_or_land_at_a_period_and_replay_offline(tmp_pat
     assert longer > 1.1 * max(before)                 # more drive: longer strides
     both = [d for d in g['diagnostics'] if 'applied from sample %d' % k in d]
     assert len(both) == 2, g['diagnostics']
-    h = 1e-3
     c3, c2 = CpgParams(g_p=19.0, u0=3.0), CpgParams(g_p=19.0, u0=2.0)
     # the offline model with the same changes at the same samples
     (k_left, k2_left), (k_right, k2_right) = (applied_from(tmp_path / 'cpg_left.log'),
                                               applied_from(tmp_path / 'cpg_right.log'))
     assert k2_left == k2_right == k
-    o = offline(30.0, 3.0, changes=[(k_right * h, c3, None, None),
+    o = offline(34.0, 3.0, changes=[(k_right * h, c3, None, None),
                                      (k_left * h, None, c3, None), (k * h, c2, c2, None)])
     n = min(len(g['strides']), len(o.strides))
     assert n > 20 and g['strides'][n - 1]['t_start'] > k * h + 1.0

@@ -9,8 +9,39 @@ import pytest
 from helpers import CPGWALK, Probe, Run, env_for
 from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import CpgParams
-from cpg_controller.core.ramp import LiveParams, ramp_samples, sampled_changes, schedule
+from cpg_controller.core.ramp import (LiveParams, ramp_samples, sampled_changes, schedule,
+                                      stage)
 
+
+
+def test_a_change_for_a_later_sample_waits_joins_the_next_and_refuses_what_would_move_it():
+    """The rule of ``apply_from_sample`` (core.ramp.stage), on which changing both legs at
+    one period rests: a waiting change keeps its sample unless a request moves it."""
+    p1, p2 = CpgParams(u0=2.0), CpgParams(u0=2.0, g_p=20.0)
+    w, why = stage(None, 500, 100, [('u0', 2.0)], p1, None)
+    assert why == '' and (w.sample, w.params, w.text) == (500, p1, 'u0 = 2.0')
+    # a second request joins it and moves it to its own sample; a name again: its new value
+    w2, why = stage(w, 700, 120, [('g_p', 20.0), ('u0', 2.5)], p2, None)
+    assert why == '' and w2.sample == 700 and w2.params is p2
+    assert w2.changes == (('u0', 2.5), ('g_p', 20.0))
+    # apply_from_sample alone moves it, changing nothing else
+    w3, why = stage(w2, 900, 130, [], p2, None)
+    assert why == '' and w3.sample == 900 and w3.changes == w2.changes
+    # refused, each with its reason: a stepped sample (with the one allowed) ...
+    assert stage(w, 99, 100, [('u0', 3.0)], p1, None) == (
+        None, 'apply_from_sample = 99 is past: sample 100 is next; allowed: 100 or later, '
+              'or -1 (at once)')
+    # ... a move of nothing (the change applied already) ...
+    none, why = stage(None, 900, 600, [], p1, None, last_applied=500)
+    assert none is None and 'none waits (the last one applied from sample 500)' in why
+    # ... and a change at once that would take the waiting one off its sample
+    none, why = stage(w, -1, 120, [('g_p', 20.0)], p2, None)
+    assert none is None and 'a change waits for sample 500 (u0 = 2.0)' in why
+    # a request with nothing of its own at once (ramp_time alone) leaves it waiting
+    assert stage(w, -1, 120, [], p1, None) == (w, '')
+    # with nothing waiting, at once: from the next sample
+    now, why = stage(None, -1, 120, [('u0', 3.0)], p1, None)
+    assert why == '' and now.sample == 120
 
 def test_the_ramp_is_linear_ends_exactly_on_the_target_and_steps_other_fields():
     p0, p1 = CpgParams(u0=1.0, g_p=2.0), CpgParams(u0=3.0, g_p=4.0, beta=2.5)

@@ -30,7 +30,8 @@ class CpgNodeOptions:
                                    'apply that change from this sample (control period) '
                                    'on, so that several nodes change at one period '
                                    '(cpgwalk param set cpg_left,cpg_right ...); -1: from '
-                                   'the next sample.', -1, 1 << 62, live=True)
+                                   'the next sample. Alone: moves the change that waits '
+                                   'to this sample.', -1, 1 << 62, live=True)
     fast_codec: bool = param(True, '-', 'Read /joint_states and publish the commands as '
                              'CDR bytes packed by the workspace (cpgwalk_common.codec.cdr: the '
                              'same messages, about 3x cheaper per sample); false: through '

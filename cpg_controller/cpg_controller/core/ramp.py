@@ -15,6 +15,14 @@ in use at that sample. g_d and g_i follow g_p along the ramp when they follow it
 each sample, and :func:`schedule` replays a list of changes offline into the per-period
 changes ``loop.sampled.run_sampled(changes=...)`` applies, so the offline loop computes
 the same numbers as the graph.
+
+:func:`stage` is the rule for a change requested for a later sample (the node parameter
+``apply_from_sample``, which `cpgwalk param set cpg_left,cpg_right` uses to change both legs
+at one period): a change waits for its sample; a second request before that sample joins
+it (a name given again takes its new value) and the whole change moves to the second
+request's sample, so ``apply_from_sample`` alone moves a waiting change. Refused: a sample
+already stepped; ``apply_from_sample`` alone when no change waits; a change for the next
+sample while one waits (it would take the waiting one off its sample).
 """
 
 import dataclasses
@@ -110,3 +118,43 @@ def sampled_changes(h: float, right: Sequence[Tuple[int, CpgParams]],
         for k, p in sched:
             by_k.setdefault(k, [None, None])[leg] = p
     return [(k * h, r, lf, None) for k, (r, lf) in sorted(by_k.items())]
+
+
+@dataclasses.dataclass(frozen=True)
+class Staged:
+    """A live change waiting for its sample: the sample it applies from, the CPG and
+    reflex parameters it sets, and the names given with their values, in order."""
+    sample: int
+    params: object
+    rparams: object
+    changes: Tuple[Tuple[str, object], ...]
+
+    @property
+    def text(self) -> str:
+        return ', '.join('%s = %r' % nv for nv in self.changes)
+
+
+def stage(waiting: Optional[Staged], at: int, next_sample: int,
+          changes: Sequence[Tuple[str, object]], params, rparams,
+          last_applied: Optional[int] = None) -> Tuple[Optional[Staged], str]:
+    """(the change to wait for, '') or (None, the reason it is refused): a request with
+    ``changes`` [(name, value), ...] for sample ``at`` (-1: the next one), when
+    ``next_sample`` is the next sample to step and ``waiting`` the change not yet applied
+    (None: none). ``params``/``rparams``: the parameters with the request's values set.
+    ``last_applied``: the sample the last staged change applied from (for the reason)."""
+    if 0 <= at < next_sample:
+        return None, ('apply_from_sample = %d is past: sample %d is next; allowed: %d or '
+                      'later, or -1 (at once)' % (at, next_sample, next_sample))
+    if waiting is not None and at < 0:
+        if changes:         # it would take the waiting change with it, off its sample
+            return None, ('a change waits for sample %d (%s): give this one with '
+                          'apply_from_sample too, or set it after that sample'
+                          % (waiting.sample, waiting.text))
+        return waiting, ''  # nothing of its own (ramp_time alone): the change still waits
+    if at >= 0 and not changes and waiting is None:
+        return None, ('apply_from_sample = %d alone moves a waiting change, and none waits%s'
+                      % (at, '' if last_applied is None else
+                         ' (the last one applied from sample %d)' % last_applied))
+    merged = dict(waiting.changes) if waiting is not None else {}
+    merged.update(changes)
+    return Staged(max(at, next_sample), params, rparams, tuple(merged.items())), ''

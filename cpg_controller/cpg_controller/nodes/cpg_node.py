@@ -36,7 +36,7 @@ from cpg_controller.core import cpg_core
 from cpg_controller.core import reflex as rx
 from cpg_controller.core.cpg_core import CpgStepper
 from cpg_controller.core.cpg_params import PAPER_RUN, CpgParams
-from cpg_controller.core.ramp import LiveParams, ramp_samples
+from cpg_controller.core.ramp import LiveParams, ramp_samples, stage
 from cpg_controller.node_options import CpgNodeOptions
 from cpgwalk_common import realtime
 from cpgwalk_common.codec import cdr
@@ -100,7 +100,8 @@ class CpgNode(ManagedController):
             self.out = Ros2ControlOutput(self, depth)
         self._pre = list(self.stepper.pre_commands)
         self._pre_timer = self.create_timer(0.01, self._publish_pre_commands)
-        self._staged = None         # (sample, params, text, reflex params) of a change
+        self._staged = None         # the change waiting for its sample (ramp.Staged)
+        self._last_applied = None   # the sample the last change applied from
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.reports = EventReporter(self, self.pub_diag)   # the re-sync report waits for a reader
         self.add_on_set_parameters_callback(self._on_set)
@@ -138,43 +139,43 @@ class CpgNode(ManagedController):
             return ros_params.result(False, 'tau_c cannot change while running (it sets the '
                                      'pipeline depth N = %d); restart with the new tau_c'
                                      % self.stepper.n_delay)
-        if at >= 0 and at < self.stepper.next_sample:
-            return ros_params.result(False, 'apply_from_sample = %d is past: sample %d is '
-                                     'next; allowed: %d or later, or -1 (at once)' % (
-                                         at, self.stepper.next_sample,
-                                         self.stepper.next_sample))
-        changes = ', '.join('%s = %r' % (p.name, p.value) for p in params
-                            if p.name not in ('apply_from_sample', 'ramp_time'))
+        staged, reason = stage(self._staged, at, self.stepper.next_sample,
+                               [(p.name, p.value) for p in params
+                                if p.name not in ('apply_from_sample', 'ramp_time')],
+                               new, rnew, self._last_applied)
+        if staged is None:
+            return ros_params.result(False, reason)
         if opts.ramp_time != self.opts.ramp_time:
             self.live.n_ramp = ramp_samples(opts.ramp_time, self.opts.control_period)
         self.opts = opts
         self.params = new
         self.rparams = rnew
-        self._staged = (max(at, self.stepper.next_sample), new, changes, rnew)
+        self._staged = staged
         if at < 0:
             self._apply_staged()
         else:
             self.get_logger().info('parameters staged: %s; to be applied from sample %d'
-                                   % (changes, at))
+                                   % (staged.text, staged.sample))
         return ros_params.result(True)
 
     def _apply_staged(self):
         """Before each step: apply the staged change once its sample is the next one and
         report it (the first sample stepped with the new values, and the ramp's length:
         what an offline replay needs); then the parameters of this sample (a ramp's)."""
-        if self._staged is not None and self.stepper.next_sample >= self._staged[0]:
+        if self._staged is not None and self.stepper.next_sample >= self._staged.sample:
             self._report_staged()
         p = self.live.at(self.stepper.next_sample)
         if p is not self.stepper.params:
             self.stepper.set_params(p)
 
     def _report_staged(self):
-        k, new, changes, rnew = self._staged
-        self._staged = None
+        staged, self._staged = self._staged, None
+        new, rnew, changes = staged.params, staged.rparams, staged.text
         if rnew is not self.stepper.reflex.params:
             self.stepper.set_reflex(self.stepper.reflex.with_params(rnew))
         if not changes:
             return
+        self._last_applied = self.stepper.next_sample
         self.live.change(self.stepper.next_sample, new)
         ramp = self.live.n_ramp if self.live.ramping else 0
         msg = 'parameters set: %s; applied from sample %d (t = %.6f s)%s' % (

@@ -13,8 +13,12 @@ For machines without ros2cli (it is not on PyPI): the same parameter services th
 * ``set`` on several nodes at once (``cpg_left,cpg_right``) applies the change at one
   control period on all of them: it reads the walker's sim time from ``/clock``, picks a
   sample k far enough ahead for every node to receive the request (from the measured rate
-  of sim time), and sets NAME together with ``apply_from_sample = k`` on each node
-  atomically; a node that could not take it in time refuses, and all of them get a later k.
+  of sim time, and at least three times what one round of requests took), and sets NAME
+  together with ``apply_from_sample = k`` on each node atomically. A node that could not
+  take it in time refuses; then the others' waiting change moves to a later k and the late
+  ones get it for that k. Should a node have applied it from the first k before its change
+  could move, or the nodes run ahead of four k's, the value is still set on all (the late
+  ones at once) and the error (exit 4) names each node's sample.
 * ``describe`` prints a parameter's type, range, read-only flag and meaning; ``dump`` prints
   a parameter file of the running nodes that ``cpgwalk run --params`` accepts back.
 * A parameter the node does not declare is named, with the nearest declared names.
@@ -306,34 +310,61 @@ def _clock_samples(s, n=2, gap=0.1):
 def _set_together(s, targets, name, value):
     """The same change on several nodes from one sample k: see the module docstring."""
     from rclpy.parameter import Parameter, parameter_value_to_python
+    w0 = time.monotonic()
     hs = [parameter_value_to_python(s.answer(s.client(t).get_parameters(['control_period']),
                                              t, 'get').values[0]) for t in targets]
     if any(not isinstance(h, float) for h in hs) or len(set(hs)) != 1:
         raise _Failed('a change at one period needs nodes with the same control_period '
                       '(got %s)' % dict(zip(targets, hs)))
     h = hs[0]
+    # ahead by what one round of requests took here, three times over, and at least 1 s
+    margin = max(SCHEDULE_MARGIN, 3.0 * (time.monotonic() - w0))
     (t1, w1), (t2, w2) = _clock_samples(s)
     rate = max((t2 - t1) / max(w2 - w1, 1e-3), 0.0)      # sim seconds per wall second
-    margin = SCHEDULE_MARGIN
+    holding = {}        # node -> the sample its change waits for
     for _ in range(4):
         k = int(round((t2 + rate * (time.monotonic() - w2 + margin)) / h)) + 1
-        results = []
+        late, applied = [], {}
         for t in targets:
+            change = [] if t in holding else [Parameter(name, value=value)]
             res = s.answer(s.client(t).set_parameters_atomically(
-                [Parameter(name, value=value), Parameter('apply_from_sample', value=k)]),
-                t, 'set').result
-            results.append((t, res))
-        refused = [(t, r.reason) for t, r in results if not r.successful]
-        if not refused:
+                change + [Parameter('apply_from_sample', value=k)]), t, 'set').result
+            if res.successful:
+                holding[t] = k
+            elif t in holding:          # its change could not move: it applied already
+                applied[t] = holding.pop(t)
+            elif 'is past' in res.reason:
+                late.append(t)
+            else:
+                raise _Failed('setting %s failed: %s: %s' % (name, t, res.reason))
+        if applied:
+            return _split(s, targets, name, value, applied, holding, late)
+        if not late:
             print('Set parameter successful on %s: applied from sample %d (t = %.6f s)'
                   % (', '.join(t.lstrip('/') for t in targets), k, k * h))
             return exit_codes.OK
-        if not all('is past' in why for _, why in refused):
-            raise _Failed('setting %s failed: %s' % (name, '; '.join(
-                '%s: %s' % (t, why) for t, why in refused)))
         margin *= 3.0          # too late for one of them: all again, further ahead
-    raise _Failed('the nodes ran ahead of every scheduled sample; try again',
-                  exit_codes.NOT_CONNECTED)
+        (t1, w1), (t2, w2) = _clock_samples(s)
+        rate = max((t2 - t1) / max(w2 - w1, 1e-3), 0.0)
+    return _split(s, targets, name, value, {}, holding, late)  # late for every k tried
+
+
+def _split(s, targets, name, value, applied, holding, late):
+    """A node applied the change from an earlier k before the others could take it, or
+    some were late for every k tried: the value is set on all of them (the late ones at
+    once), and the error names each node's sample, since they did not change at one
+    period (exit 4, as for a graph that does not answer)."""
+    from rclpy.parameter import Parameter
+    for t in late:
+        s.answer(s.client(t).set_parameters([Parameter(name, value=value)]), t, 'set')
+    where = ['%s from sample %d' % (t.lstrip('/'), k) for t, k in applied.items()]
+    where += ['%s from sample %d' % (t.lstrip('/'), k) for t, k in holding.items()]
+    where += ['%s at once' % t.lstrip('/') for t in late]
+    raise _Failed('%s = %r is set on %s, but not at one period: %s (a node took the first '
+                  'sample before another could take it, or the nodes ran ahead of every sample '
+                  'tried)' % (
+                      name, value, ', '.join(t.lstrip('/') for t in targets),
+                      '; '.join(where)), exit_codes.NOT_CONNECTED)
 
 
 ACTIONS = {'get': _get, 'set': _set, 'list': _list, 'describe': _describe, 'dump': _dump}
