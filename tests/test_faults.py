@@ -23,13 +23,21 @@ pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph,
               pytest.mark.slow]
 
 
-def longest_zero_run(states, col):
+#: periods the probe may miss inside a run of zero moments without ending it: a Python
+#: subscriber on a loaded host loses states in bursts (two thirds of them in one run),
+#: which broke the 0.3 s silence into pieces of 20 periods
+MAX_GAP = 100
+
+
+def longest_zero_run(states, col, max_gap=MAX_GAP):
     """(first, last) period of the longest run of exactly zero applied moment in column
-    ``col`` (1: right, 2: left) of the closed loop's states, by period."""
+    ``col`` (1: right, 2: left) of the closed loop's states seen, by period: no non-zero
+    moment seen between first and last, and no more than ``max_gap`` periods unseen in a
+    row."""
     best, start, prev = (0, -1), None, None
     for k, *m, closed in sorted(set(states)):
         zero = closed and m[col - 1] == 0.0
-        if zero and (start is None or k != prev + 1):
+        if zero and (start is None or k - prev > max_gap):
             start = k
         elif not zero:
             start = None
@@ -38,6 +46,20 @@ def longest_zero_run(states, col):
         prev = k
     return best
 
+
+
+def test_a_zero_run_spans_the_states_the_probe_missed_but_no_non_zero_one():
+    zero = [(k, 1.0, 0.0, True) for k in range(100, 400) if k % 7 != 3]  # some unseen
+    zero = [s for s in zero if not 200 <= s[0] < 260]                 # 60 in a row
+    assert longest_zero_run(zero + [(99, 1.0, 2.0, True), (400, 1.0, 2.0, True)],
+                            2) == (100, 399)
+    # a moment seen inside ends it; so does a gap longer than MAX_GAP
+    cut = [s for s in zero if s[0] != 300] + [(300, 1.0, 2.0, True)]
+    assert longest_zero_run(cut, 2) == (100, 299)
+    far = [s for s in zero if not 200 <= s[0] < 200 + MAX_GAP + 2]
+    assert longest_zero_run(far, 2) == (100, 198)       # not across the gap
+    # the open loop (not closed) is no zero torque of the CPG's
+    assert longest_zero_run([(k, 1.0, 0.0, False) for k in range(50)], 2) == (0, -1)
 
 def realtime_silence(domain, silence, resume):
     """A realtime run in which ``silence(pid_of_cpg_left)`` makes cpg_left send nothing
