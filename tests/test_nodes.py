@@ -83,6 +83,41 @@ def test_cpg_node_commands_are_the_cpg_steppers(ros):
     assert 70 not in got and node.stepper.x == x and node.stepper.next_sample == 20
 
 
+
+def test_cpg_node_steps_a_waiting_change_from_its_sample_wherever_requests_move_it(ros):
+    """apply_from_sample in the node (core.ramp.stage): a change waits for its sample; a
+    request with apply_from_sample alone moves it (its values still step, from the new
+    sample); a change at once while one waits is refused and changes nothing."""
+    from sensor_msgs.msg import JointState
+    from cpg_controller.nodes.cpg_node import CpgNode
+    from cpgwalk_common.stamps import set_stamp
+
+    def atomically(**values):
+        return node.set_parameters_atomically([Parameter(k, value=v)
+                                               for k, v in values.items()])
+    node = ros.add(CpgNode(context=ros.ctx, cli_args=['--ros-args', '-r', '__node:=cpg_left'],
+                           parameter_overrides=[Parameter('leg', value='left')]))
+    assert atomically(u0=2.0, apply_from_sample=100).successful
+    assert atomically(ramp_time=0.0).successful          # nothing of its own: still waits
+    assert atomically(apply_from_sample=150).successful  # moved
+    r = atomically(g_p=20.0)
+    assert not r.successful and 'a change waits for sample 150 (u0 = 2.0)' in r.reason
+    assert node.get_parameter('g_p').value == 19.0
+    pub = ros.probe.create_publisher(JointState, '/joint_states', sample_qos(1000))
+    ros.spin_until(lambda: pub.get_subscription_count() > 0)
+    seen = {}
+    for k in range(200):
+        m = JointState(name=['left_hip'], position=[0.0], velocity=[0.0])
+        set_stamp(m.header.stamp, k * 1_000_000)
+        pub.publish(m)
+        if k in (149, 150):
+            ros.spin_until(lambda: node.stepper.next_sample == k + 1)
+            seen[k] = node.stepper.params.u0
+    ros.spin_until(lambda: node.stepper.next_sample == 200)
+    assert seen == {149: 1.0, 150: 2.0} and node._last_applied == 150
+    r = atomically(apply_from_sample=300)          # none waits now
+    assert not r.successful and 'the last one applied from sample 150' in r.reason
+
 @pytest.fixture
 def walker_node(ros):
     from walker_sim.nodes.walker_sim_node import WalkerSimNode

@@ -17,9 +17,10 @@ class Node:
     change applied from. ``jump``: samples it steps on receiving each request (how far it
     runs ahead while the tool talks to the other node)."""
 
-    def __init__(self, name, jump=0):
+    def __init__(self, name, jump=0, clock=None):
         self.name, self.jump = name, list(jump) if isinstance(jump, (list, tuple)) else [jump]
-        self.next_sample = 1000
+        self.clock = {'k': 1000} if clock is None else clock   # shared: one sim clock
+        self.next_sample = self.clock['k']
         self.waiting = None
         self.last_applied = None
         self.value = 1.0
@@ -32,9 +33,11 @@ class Node:
             self.applied.append((w.sample, dict(w.changes)['u0']))
             self.last_applied, self.waiting = w.sample, None
         self.next_sample = max(self.next_sample, k)
+        self.clock['k'] = max(self.clock['k'], self.next_sample)
 
     def request(self, params):
-        self.step_to(self.next_sample + (self.jump.pop(0) if self.jump else 0))
+        self.clock['k'] += self.jump.pop(0) if self.jump else 0
+        self.step_to(self.clock['k'])
         at = next((p.value for p in params if p.name == 'apply_from_sample'), -1)
         changes = [(p.name, p.value) for p in params if p.name != 'apply_from_sample']
         if changes:
@@ -124,7 +127,35 @@ def test_nodes_that_run_ahead_of_every_sample_tried_are_set_at_once_and_named(mo
 
 @pytest.mark.parametrize('reason', ['read-only', 'wrong parameter type'])
 def test_any_other_refusal_is_the_error(monkeypatch, capsys, reason):
-    left = Node('cpg_left')
+    left, right = Node('cpg_left'), Node('cpg_right')
     left.request = lambda params: types.SimpleNamespace(successful=False, reason=reason)
-    code, why = together(monkeypatch, capsys, left, Node('cpg_right'))
+    right.request = left.request
+    code, why = together(monkeypatch, capsys, left, right)
     assert code == 2 and why == 'setting u0 failed: cpg_left: %s' % reason
+
+
+def test_legs_on_one_clock_reached_too_late_are_reported_as_changed_apart(monkeypatch,
+                                                                         capsys):
+    """Both CPGs step from the walker's one clock: when the second is reached past k, the
+    first has applied k already, so the change cannot be made at one period. The tool
+    says so (exit 4, each leg's sample) instead of printing success."""
+    clock = {'k': 1000}
+    left = Node('cpg_left', clock=clock)
+    right = Node('cpg_right', jump=[5000], clock=clock)
+    code, why = together(monkeypatch, capsys, left, right)
+    assert code == 4 and 'successful' not in why
+    (k1, _), = left.applied
+    assert 'u0 = 2.0 not at one period: cpg_left from sample %d' % k1 in why
+    right.step_to(clock['k'] + 10 ** 6)
+    (k2, _), = right.applied
+    assert k2 > k1 and ('cpg_right from sample %d' % k2 in why
+                        or 'cpg_right at once' in why)
+
+
+def test_a_failure_after_one_node_took_the_change_says_where_it_still_waits(monkeypatch,
+                                                                           capsys):
+    left, right = Node('cpg_left'), Node('cpg_right')
+    right.request = lambda params: types.SimpleNamespace(successful=False, reason='boom')
+    code, why = together(monkeypatch, capsys, left, right)
+    assert code == 2 and why == ('setting u0 failed: cpg_right: boom; the change still '
+                                 'waits on cpg_left for sample %d' % left.waiting.sample)

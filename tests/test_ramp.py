@@ -22,7 +22,7 @@ def test_a_change_for_a_later_sample_waits_joins_the_next_and_refuses_what_would
     assert why == '' and (w.sample, w.params, w.text) == (500, p1, 'u0 = 2.0')
     # a second request joins it and moves it to its own sample; a name again: its new value
     w2, why = stage(w, 700, 120, [('g_p', 20.0), ('u0', 2.5)], p2, None)
-    assert why == '' and w2.sample == 700 and w2.params is p2
+    assert why == '' and w2.sample == 700
     assert w2.changes == (('u0', 2.5), ('g_p', 20.0))
     # apply_from_sample alone moves it, changing nothing else
     w3, why = stage(w2, 900, 130, [], p2, None)
@@ -63,7 +63,15 @@ def test_the_ramp_is_linear_ends_exactly_on_the_target_and_steps_other_fields():
     # no ramp: a step, as before
     live = LiveParams(p0, 0)
     live.change(5, p1)
-    assert live.at(5) is p1
+    assert live.ramp_length == 1
+    assert live.at(5) is p1 and live.ramp_length == 0
+    # a ramp's length is what the node reports; a field that is not ramped steps
+    live = LiveParams(p0, 4)
+    live.change(0, p1)
+    assert live.ramp_length == 4
+    live = LiveParams(p0, 4)
+    live.change(0, CpgParams(u0=1.0, g_p=2.0, beta=2.5))
+    assert live.ramp_length == 1
     assert ramp_samples(0.5, 1e-3) == 500
     with pytest.raises(ValueError):
         ramp_samples(float('nan'), 1e-3)

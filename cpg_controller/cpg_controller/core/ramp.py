@@ -58,6 +58,11 @@ class LiveParams:
     def ramping(self) -> bool:
         return self._ramp is not None
 
+    @property
+    def ramp_length(self) -> int:
+        """The samples of the ramp under way (1 for a step not yet applied), 0 if none."""
+        return self._ramp[3] if self._ramp is not None else 0
+
     def change(self, k0: int, target: CpgParams) -> None:
         """From sample ``k0`` on, go to ``target`` (ramped when a ramped field changes)."""
         self.target = target
@@ -152,7 +157,8 @@ def stage(waiting: Optional[Staged], at: int, next_sample: int,
                           % (waiting.sample, waiting.text))
         return waiting, ''  # nothing of its own (ramp_time alone): the change still waits
     if at >= 0 and not changes and waiting is None:
-        return None, ('apply_from_sample = %d alone moves a waiting change, and none waits%s'
+        return None, ('apply_from_sample = %d with no change of its own moves a waiting '
+                      'change, and none waits%s'
                       % (at, '' if last_applied is None else
                          ' (the last one applied from sample %d)' % last_applied))
     merged = dict(waiting.changes) if waiting is not None else {}

@@ -177,7 +177,7 @@ class CpgNode(ManagedController):
             return
         self._last_applied = self.stepper.next_sample
         self.live.change(self.stepper.next_sample, new)
-        ramp = self.live.n_ramp if self.live.ramping else 0
+        ramp = self.live.ramp_length if self.live.ramp_length > 1 else 0   # 0: a step
         msg = 'parameters set: %s; applied from sample %d (t = %.6f s)%s' % (
             changes, self.stepper.next_sample, self.stepper.next_sample * self.stepper.h,
             '; ramped over %d samples' % ramp if ramp > 1 else '')

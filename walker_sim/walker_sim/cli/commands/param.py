@@ -14,11 +14,12 @@ For machines without ros2cli (it is not on PyPI): the same parameter services th
   control period on all of them: it reads the walker's sim time from ``/clock``, picks a
   sample k far enough ahead for every node to receive the request (from the measured rate
   of sim time, and at least three times what one round of requests took), and sets NAME
-  together with ``apply_from_sample = k`` on each node atomically. A node that could not
-  take it in time refuses; then the others' waiting change moves to a later k and the late
-  ones get it for that k. Should a node have applied it from the first k before its change
-  could move, or the nodes run ahead of four k's, the value is still set on all (the late
-  ones at once) and the error (exit 4) names each node's sample.
+  together with ``apply_from_sample = k`` on each node atomically (every request sent
+  before any answer is awaited). A node that could not take it in time refuses; then the
+  others' waiting change moves to a later k and the late ones get it for that k. Should a
+  node have applied it from an earlier k before its change could move, or the nodes run
+  ahead of four k's, the late ones get the value at once and the error (exit 4) names each
+  node's sample; any other failure after a node took the change says where it waits.
 * ``describe`` prints a parameter's type, range, read-only flag and meaning; ``dump`` prints
   a parameter file of the running nodes that ``cpgwalk run --params`` accepts back.
 * A parameter the node does not declare is named, with the nearest declared names.
@@ -322,49 +323,72 @@ def _set_together(s, targets, name, value):
     (t1, w1), (t2, w2) = _clock_samples(s)
     rate = max((t2 - t1) / max(w2 - w1, 1e-3), 0.0)      # sim seconds per wall second
     holding = {}        # node -> the sample its change waits for
-    for _ in range(4):
-        k = int(round((t2 + rate * (time.monotonic() - w2 + margin)) / h)) + 1
-        late, applied = [], {}
-        for t in targets:
-            change = [] if t in holding else [Parameter(name, value=value)]
-            res = s.answer(s.client(t).set_parameters_atomically(
-                change + [Parameter('apply_from_sample', value=k)]), t, 'set').result
-            if res.successful:
-                holding[t] = k
-            elif t in holding:          # its change could not move: it applied already
-                applied[t] = holding.pop(t)
-            elif 'is past' in res.reason:
-                late.append(t)
-            else:
-                raise _Failed('setting %s failed: %s: %s' % (name, t, res.reason))
-        if applied:
-            return _split(s, targets, name, value, applied, holding, late)
-        if not late:
-            print('Set parameter successful on %s: applied from sample %d (t = %.6f s)'
-                  % (', '.join(t.lstrip('/') for t in targets), k, k * h))
-            return exit_codes.OK
-        margin *= 3.0          # too late for one of them: all again, further ahead
-        (t1, w1), (t2, w2) = _clock_samples(s)
-        rate = max((t2 - t1) / max(w2 - w1, 1e-3), 0.0)
-    return _split(s, targets, name, value, {}, holding, late)  # late for every k tried
+    k, ahead = 0, 0     # ahead: the furthest next sample a late node reported
+    try:
+        for _ in range(4):
+            # (k only grows: a waiting change that cannot move to a later k has applied)
+            k = max(k + 1, ahead + int(round(rate * margin / h)),
+                    int(round((t2 + rate * (time.monotonic() - w2 + margin)) / h)) + 1)
+            # every request sent before any answer is awaited: the nodes get them together
+            sent = [(t, s.client(t).set_parameters_atomically(
+                ([] if t in holding else [Parameter(name, value=value)])
+                + [Parameter('apply_from_sample', value=k)])) for t in targets]
+            late, applied = [], {}
+            for t, fut in sent:
+                res = s.answer(fut, t, 'set').result
+                if res.successful:
+                    holding[t] = k
+                elif t in holding:      # its change could not move: it applied already
+                    applied[t] = holding.pop(t)
+                elif 'is past' in res.reason:
+                    late.append(t)
+                    ahead = max(ahead, _next_sample(res.reason))
+                else:
+                    raise _Failed('setting %s failed: %s: %s' % (name, t, res.reason))
+            if applied:
+                return _split(s, targets, name, value, applied, holding, late)
+            if not late:
+                print('Set parameter successful on %s: applied from sample %d (t = %.6f s)'
+                      % (', '.join(t.lstrip('/') for t in targets), k, k * h))
+                return exit_codes.OK
+            margin *= 3.0      # too late for one of them: all again, further ahead
+        return _split(s, targets, name, value, {}, holding, late)  # late for every k
+    except _Failed as e:
+        if holding and not isinstance(e, _SplitFailed):
+            e.args = ('%s; the change still waits on %s' % (e, ', '.join(
+                '%s for sample %d' % (t.lstrip('/'), k) for t, k in holding.items())),)
+        raise
+
+
+def _next_sample(reason: str) -> int:
+    """The node's next sample from its refusal of a past one ('... is past: sample N is
+    next ...'); 0 if the reason does not say."""
+    import re
+    m = re.search(r'sample (\d+) is next', reason)
+    return int(m.group(1)) if m else 0
+
+
+class _SplitFailed(_Failed):
+    """The change was made, but not at one period (the message says where)."""
 
 
 def _split(s, targets, name, value, applied, holding, late):
     """A node applied the change from an earlier k before the others could take it, or
-    some were late for every k tried: the value is set on all of them (the late ones at
-    once), and the error names each node's sample, since they did not change at one
-    period (exit 4, as for a graph that does not answer)."""
+    some were late for every k tried: the value is set on the late ones at once, and the
+    error names each node's sample, since they did not change at one period (exit 4, as
+    for a graph that does not answer)."""
     from rclpy.parameter import Parameter
-    for t in late:
-        s.answer(s.client(t).set_parameters([Parameter(name, value=value)]), t, 'set')
     where = ['%s from sample %d' % (t.lstrip('/'), k) for t, k in applied.items()]
     where += ['%s from sample %d' % (t.lstrip('/'), k) for t, k in holding.items()]
-    where += ['%s at once' % t.lstrip('/') for t in late]
-    raise _Failed('%s = %r is set on %s, but not at one period: %s (a node took the first '
-                  'sample before another could take it, or the nodes ran ahead of every sample '
-                  'tried)' % (
-                      name, value, ', '.join(t.lstrip('/') for t in targets),
-                      '; '.join(where)), exit_codes.NOT_CONNECTED)
+    for t in late:
+        res = s.answer(s.client(t).set_parameters([Parameter(name, value=value)]), t,
+                       'set').results[0]
+        where.append('%s at once' % t.lstrip('/') if res.successful else
+                     '%s not set (%s)' % (t.lstrip('/'), res.reason))
+    raise _SplitFailed('%s = %r not at one period: %s (a node took an earlier sample '
+                       'before the others could take it, or the nodes ran ahead of every '
+                       'sample tried)' % (name, value, '; '.join(where)),
+                       exit_codes.NOT_CONNECTED)
 
 
 ACTIONS = {'get': _get, 'set': _set, 'list': _list, 'describe': _describe, 'dump': _dump}
