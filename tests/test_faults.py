@@ -23,21 +23,13 @@ pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph,
               pytest.mark.slow]
 
 
-#: periods the probe may miss inside a run of zero moments without ending it: a Python
-#: subscriber on a loaded host loses states in bursts (two thirds of them in one run),
-#: which broke the 0.3 s silence into pieces of 20 periods
-MAX_GAP = 100
-
-
-def longest_zero_run(states, col, max_gap=MAX_GAP):
+def longest_zero_run(states, col):
     """(first, last) period of the longest run of exactly zero applied moment in column
-    ``col`` (1: right, 2: left) of the closed loop's states seen, by period: no non-zero
-    moment seen between first and last, and no more than ``max_gap`` periods unseen in a
-    row."""
+    ``col`` (1: right, 2: left) of the closed loop's states, by period."""
     best, start, prev = (0, -1), None, None
     for k, *m, closed in sorted(set(states)):
         zero = closed and m[col - 1] == 0.0
-        if zero and (start is None or k - prev > max_gap):
+        if zero and (start is None or k != prev + 1):
             start = k
         elif not zero:
             start = None
@@ -47,19 +39,13 @@ def longest_zero_run(states, col, max_gap=MAX_GAP):
     return best
 
 
+def left_accepted_again(events):
+    """The periods at which the left hip was reported accepted again after a trip."""
+    tripped = [int(e['period']) for e in events
+               if e['event'] == 'tripped' and e['leg'] == 'left']
+    return [int(e['period']) for e in events if e['event'] == 'accepted_again'
+            and e['leg'] == 'left' and tripped and int(e['period']) >= min(tripped)]
 
-def test_a_zero_run_spans_the_states_the_probe_missed_but_no_non_zero_one():
-    zero = [(k, 1.0, 0.0, True) for k in range(100, 400) if k % 7 != 3]  # some unseen
-    zero = [s for s in zero if not 200 <= s[0] < 260]                 # 60 in a row
-    assert longest_zero_run(zero + [(99, 1.0, 2.0, True), (400, 1.0, 2.0, True)],
-                            2) == (100, 399)
-    # a moment seen inside ends it; so does a gap longer than MAX_GAP
-    cut = [s for s in zero if s[0] != 300] + [(300, 1.0, 2.0, True)]
-    assert longest_zero_run(cut, 2) == (100, 299)
-    far = [s for s in zero if not 200 <= s[0] < 200 + MAX_GAP + 2]
-    assert longest_zero_run(far, 2) == (100, 198)       # not across the gap
-    # the open loop (not closed) is no zero torque of the CPG's
-    assert longest_zero_run([(k, 1.0, 0.0, False) for k in range(50)], 2) == (0, -1)
 
 def realtime_silence(domain, silence, resume):
     """A realtime run in which ``silence(pid_of_cpg_left)`` makes cpg_left send nothing
@@ -71,12 +57,18 @@ def realtime_silence(domain, silence, resume):
     try:
         probe.wait_strides(2, timeout=120, run=run)
         pid = pid_of(domain, 'cpg_left')
+        n0 = len(probe.events)
         silence(probe, pid)
         time.sleep(0.3)         # the fault: 0.3 s without commands (not a wait)
         resume(probe, pid)
-        probe.spin(0.5)
-        k = max(s[0] for s in probe.states)
-        probe.wait_state(k + 1500)      # the probe lags: the whole silence and after
+        # The probe's states lag the walker, by seconds on a loaded host (it had period
+        # 1725 when the walker reported the hip accepted again at 3294), so its own
+        # latest state says nothing of where the walker is. The walker's reports do: wait
+        # for the left hip tripped and accepted again, then for the states a second past.
+        probe.wait_for(lambda: left_accepted_again(probe.events[n0:]), 60,
+                       'no trip and acceptance of the left hip reported')
+        probe.spin(0.5)                 # (reports of a trip before the silence, if late)
+        probe.wait_state(max(left_accepted_again(probe.events[n0:])) + 1100)
     finally:
         code, out, err = run.wait(timeout=300)
         probe.close()
