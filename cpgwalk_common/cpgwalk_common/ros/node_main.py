@@ -1,7 +1,8 @@
 """The `main()` every node of the workspace shares: build, spin, clean up (ROS layer).
 
 Jazzy idiom (ros2/examples): init, construct the node, spin an EventsExecutor, catch
-Ctrl-C / external shutdown, and always destroy the node and shut down. A node that refuses
+Ctrl-C / external shutdown, and always destroy the node and shut down. Ctrl-C raises
+inside a callback as usual, except in its ``interrupts.uninterrupted`` blocks. A node that refuses
 its start-up parameters (``ValueError`` from the cores' validation, or rclpy's
 ``ParameterException`` for a wrong type) exits with code 2 and one line on stderr.
 
@@ -32,6 +33,7 @@ from rclpy.executors import ExternalShutdownException
 
 from cpgwalk_common.schema import specs
 from cpgwalk_common import exit_codes
+from cpgwalk_common import interrupts
 from cpgwalk_common import params_file as overrides
 from cpgwalk_common.ros import realtime
 from cpgwalk_common.parent_pid import PARENT_PID_ENV
@@ -154,6 +156,7 @@ def run_node(factory, label: str, run=None, on_exit=None, args=None, schemas=())
     code = die_with_parent(label)      # first: before rclpy starts any thread
     if code is not None:
         return code
+    interrupts.install()               # before rclpy.init, which chains to it
     code = _init(label, args)
     if code != exit_codes.OK:
         return code

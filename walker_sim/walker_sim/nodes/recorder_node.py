@@ -9,7 +9,8 @@ with ``use_sim_time:=true`` the sim time of ``/clock`` (0 before the first), whi
 the message's header stamp where it has one, else the receive time. The bag is
 ``walker_sim.bag.writer``'s:
 chunks written when full and every ``flush_period`` s, so SIGKILL leaves everything up to
-the last chunk readable; SIGINT and SIGTERM finish the file and write metadata.yaml.
+the last chunk readable; SIGINT and SIGTERM finish the file and write metadata.yaml (a
+Ctrl-C waits for the message being written: metadata.yaml counts what the file holds).
 At the end it prints one JSON line with the message count per topic, and with
 ``report_file`` set it writes the same object to that file (atomically: a temporary file,
 then renamed), which `cpgwalk run --record` reads to compare the counts with what was
@@ -27,6 +28,7 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
+from cpgwalk_common.interrupts import uninterrupted
 from cpgwalk_common.ros import params as ros_params
 from walker_sim.node_options import RecorderOptions
 from cpgwalk_common.ros.node_main import run_node
@@ -99,7 +101,7 @@ class RecorderNode(Node):
         # the first /clock (and the walker waits for this recorder's subscriptions)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(self.opts.discovery_period, self._discover, clock=steady)
-        self.create_timer(min(0.1, self.opts.flush_period), self.bag.maybe_flush, clock=steady)
+        self.create_timer(min(0.1, self.opts.flush_period), self._maybe_flush, clock=steady)
         self._discover()
         self.get_logger().info('recording %s into %s' % (
             ', '.join(self.wanted) if self.wanted else 'every topic', self.bag.path))
@@ -146,7 +148,12 @@ class RecorderNode(Node):
         if stamped and len(data) >= 12:
             sec, nsec = struct.unpack_from('<iI', data, 4)   # after the CDR_LE encapsulation
             pub = sec * NS_PER_S + nsec
-        self.bag.write(topic, data, now, pub)
+        with uninterrupted():        # Ctrl-C: the message and its count, or neither
+            self.bag.write(topic, data, now, pub)
+
+    def _maybe_flush(self):
+        with uninterrupted():        # Ctrl-C: never half a chunk before the bag is finished
+            self.bag.maybe_flush()
 
     def finish(self) -> dict:
         meta = self.bag.close()
