@@ -18,10 +18,13 @@ from walker_sim.loop import reflex_reference as rr
 pytestmark = [pytest.mark.usefixtures('no_leftover_nodes'), pytest.mark.graph]
 
 #: the recorded run the tests share: docs/science/reflex.md's push, 6 N forward for 0.1 s
-#: at stride 60 (phase 0) after the default 20 s warm start, in the lockstep graph with the
-#: reflex on. Offline the CPG alone stalls on it.
-DURATION = 41.123
-PUSH = Disturbance(push=6.0, push_at_stride=60)
+#: (phase 0), in the lockstep graph with the reflex on, 20 closed-loop strides after an
+#: 8 s warm start (the docs' run: 20 strides after the default 20 s one, stride 60; the
+#: same push and outcome, in 13 s less sim time). Offline the CPG alone stalls on it.
+WARMUP = 8.0
+DURATION = 28.0
+PUSH = Disturbance(push=6.0, push_at_stride=36)
+STRIDES = 56           # the offline reflex loop's (the CPG alone: 39)
 
 
 @pytest.fixture(scope='module')
@@ -29,10 +32,11 @@ def push_run(tmp_path_factory):
     bag = tmp_path_factory.mktemp('reflex') / 'push'
     with leased_domain() as domain, graph_slot(exclusive=False):
         run = Run(domain, '--duration', repr(DURATION), '--reflex', '--push', '6',
-                  '--push-at-stride', '60', '--record', str(bag), '--json')
+                  '--push-at-stride', str(PUSH.push_at_stride), '--set',
+                  'walker_sim.warmup=%r' % WARMUP, '--record', str(bag), '--json')
         code, out, err = run.wait(timeout=900)
     assert code == 0, err
-    cfg = rr.with_reflex(cl.LoopConfig(), rx.RECOMMENDED,
+    cfg = rr.with_reflex(cl.LoopConfig(warmup=WARMUP), rx.RECOMMENDED,
                          (rx.paper_reference('right'), rx.paper_reference('left')))
     return json.loads(out), cl.run_sampled(cfg, DURATION, disturbance=PUSH), bag
 
@@ -40,8 +44,8 @@ def push_run(tmp_path_factory):
 @pytest.mark.slow
 def test_lockstep_graph_with_the_reflex_equals_the_offline_loop(push_run):
     g, o, _ = push_run
-    assert_lockstep_held_nothing_closed_loop(g, warmup=cl.LoopConfig().warmup)
-    assert len(g['strides']) == len(o.strides) >= 81
+    assert_lockstep_held_nothing_closed_loop(g, warmup=WARMUP)
+    assert len(g['strides']) == len(o.strides) >= STRIDES
     for a, b in zip(g['strides'], o.strides):
         b = b.as_dict()
         assert a['index'] == b['index']
@@ -71,13 +75,13 @@ def test_a_push_the_cpg_alone_falls_on_is_walked_in_the_graph_with_the_reflex(pu
     # stride the offline reflex loop's (above), and its bag holds the push and the reflex's
     # moment answering it
     g, o, bag = push_run
-    alone = cl.run_sampled(cl.LoopConfig(), DURATION, disturbance=PUSH)
-    assert not alone.walks and len(alone.strides) < 81
-    assert g['walks'] and o.walks and len(g['strides']) == len(o.strides) >= 81
+    alone = cl.run_sampled(cl.LoopConfig(warmup=WARMUP), DURATION, disturbance=PUSH)
+    assert not alone.walks and len(alone.strides) < STRIDES
+    assert g['walks'] and o.walks and len(g['strides']) == len(o.strides) >= STRIDES
     # the bag: the push where the run put it, and the reflex acting after it
     pushes = [m for _, _, _, m in BagReader(str(bag)).messages(['/walker_sim/disturbance'])]
     assert [(m.kind, m.stride, m.magnitude, m.duration) for m in pushes] == [
-        ('push', 60, 6.0, pytest.approx(0.1))]
+        ('push', PUSH.push_at_stride, 6.0, pytest.approx(0.1))]
     k_on = pushes[0].period
     reflex = {}
     for _, _, _, msg in BagReader(str(bag)).messages(['/cpg_left/reflex',
