@@ -30,7 +30,7 @@ import os
 
 import pytest
 
-from helpers import commands
+from helpers import commands, cpu_log
 from helpers.domains import lease_domain
 from helpers.graph import graph_slot, mark_owner, node_processes, wait_no_new_nodes
 from helpers.ros import Ros
@@ -41,6 +41,7 @@ def pytest_configure(config):
     # graph tests that look for their own nodes, tell them apart from another worker's)
     mark_owner()
     config.pluginmanager.register(_GroupsReachXdist(), 'cpgwalk-groups-reach-xdist')
+    cpu_log.register(config)            # CPGWALK_TEST_CPU_LOG=DIR: each test's CPU
 
 
 class _GroupsReachXdist:
