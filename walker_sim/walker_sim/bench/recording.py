@@ -62,7 +62,7 @@ def run(quick=False, plain=None):
                'overhead_ratio': x_plain / x_rec, 'bag_bytes': size,
                'bytes_per_sim_second': size / sim,
                'dropped': rec['recording']['dropped']}
-        long_s = 60.0 if quick else 600.0
+        long_s = 20.0 if quick else 600.0
         reps, long_size = build_long_bag(bag, os.path.join(tmp, 'long'),
                                          max(1, int(round(long_s / sim))))
         read = reading(os.path.join(tmp, 'long'), export=False)
