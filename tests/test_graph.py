@@ -200,7 +200,8 @@ def test_executables_run_from_install_with_ros_args(domain):
 
 
 def test_a_killed_cpg_ends_the_run_with_its_name_and_no_process_left(domain):
-    run = Run(domain, '--duration', '200')
+    # (a 1 s warm start: the first stride line, after it, comes 19 s of sim time sooner)
+    run = Run(domain, '--duration', '200', '--set', 'walker_sim.warmup=1.0')
     pids = node_pids(run)
     run.read_until('stride   0 ')       # walking: the kill comes after the start-up
     os.kill(pids['cpg_left'], signal.SIGKILL)
