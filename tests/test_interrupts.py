@@ -53,3 +53,12 @@ def test_outside_a_block_sigint_raises_at_once(installed):
             pass
         done.append('not reached')
     assert done == []
+
+
+def test_a_process_started_with_sigint_ignored_keeps_it_ignored():
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        interrupts.install()
+        assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, old)

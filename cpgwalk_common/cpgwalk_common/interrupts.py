@@ -25,8 +25,10 @@ def _on_sigint(signum, frame):
 
 
 def install() -> None:
-    """SIGINT raises KeyboardInterrupt, held back inside :func:`uninterrupted` blocks."""
-    signal.signal(signal.SIGINT, _on_sigint)
+    """SIGINT raises KeyboardInterrupt, held back inside :func:`uninterrupted` blocks. A
+    process started with SIGINT ignored (or handled otherwise) keeps that."""
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _on_sigint)
 
 
 @contextlib.contextmanager
