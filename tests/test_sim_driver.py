@@ -203,6 +203,21 @@ def test_lockstep_gives_up_after_stale_timeout_and_holds_the_previous_command(y0
     assert ('right',) in guard.waiting and set(guard.waiting) <= {('right',), ()}
 
 
+def test_a_command_that_comes_in_the_wait_past_stale_timeout_is_not_reported_stale(y0):
+    # the wait that crosses stale_timeout (0.2 s here) brings the command: it is applied
+    # fresh, and nothing is reported stale (a suite's walker reported "no command ... from
+    # cpg_ within 0.5 s", naming no leg, for a command it then applied)
+    d, net, guard = driver(y0, schedule(n_end=4, stale_timeout=0.2))
+    send_all(net, range(4), skip={('right', 2)})
+    net.send(0.22, 'right', 2, effort('right', 2))
+    net.poll()
+    end = d.run()
+    assert end.exit_code == exit_codes.OK and end.valid and d.walker.k == 4
+    assert net.clock.t > 0.2 and net.stale == [] and d.commands.misses == 0
+    right, _ = guard.applied[2]
+    assert (right.fresh, right.step) == (True, 2)
+
+
 # -- realtime -------------------------------------------------------------------------------
 
 

@@ -280,6 +280,8 @@ class SimDriver:
         while not self.commands.have(k):
             self._wait_until(k + max(0, self.commands.lookahead // 2 - 1),
                              self.clock() + LOCKSTEP_POLL)
+            if self.commands.have(k):       # came in this wait: not stale, however late
+                break
             if self.clock() - t_wait > self.schedule.stale_timeout:
                 self.host.stale_command(k, (
                     'stale command: no command for period %d (t = %.3f s) from cpg_%s '
