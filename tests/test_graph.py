@@ -218,14 +218,27 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on(domain):
     # reports it, holds the previous command (a deadline miss) and continues
     # max_miss_fraction 0: however many periods the stop costs (it depends on the
     # machine), any held command makes the run not the model's
-    # (30 s: a lockstep run is faster than real time, and one of 6 s was over before the
-    # probe's second stride arrived and the stop came, in a CI run)
+    # A lockstep run is faster than real time, and the stride metrics are latched: a
+    # probe that discovers the graph late gets the first strides at once, seconds after
+    # they were walked (a suite run stopped the CPG after this run had ended). So the stop
+    # is placed by the walker's own sim time as it is now: /clock, volatile, the latest.
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    probe = Probe(domain)           # (first: it discovers the nodes as they come up)
     run = Run(domain, '--duration', '30', '--set', 'walker_sim.warmup=1.0', '--set',
               'walker_sim.stale_timeout=0.5', '--set', 'walker_sim.max_miss_fraction=0.0',
               '--json')
-    probe = Probe(domain)
     try:
         probe.wait_strides(2, timeout=120, run=run)
+        now = []                    # (subscribed only now: 2,500 messages a second)
+        clock = probe.node.create_subscription(
+            Clock, '/clock', lambda m: now.append(m.clock.sec + 1e-9 * m.clock.nanosec),
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        probe.spin_until(lambda: now, timeout=60)      # (the walker's time as it is now)
+        probe.node.destroy_subscription(clock)
+        # in the closed loop (after the 1 s warm start), well before its end (31 s)
+        assert now[-1] < 20.0, 'the walker was at t = %.1f s when the probe got its ' \
+            'strides: too late to stop the CPG within the run' % now[-1]
         pid = pid_of(domain, 'cpg_left')
         os.kill(pid, signal.SIGSTOP)
         time.sleep(2.0)         # the fault: stopped for 4 stale_timeouts (not a wait)
