@@ -60,9 +60,9 @@ def test_live_changes_are_refused_or_land_at_a_period_and_replay_offline(tmp_pat
     param set cpg_left,cpg_right u0 2`, both CPGs from one sample (reported on the run's
     console). The offline loop with the same three changes at the same samples computes
     the same strides."""
+    probe = Probe(domain)           # (before the run: it discovers the nodes as they come)
     run = Run(domain, '--duration', '34', '--set', 'walker_sim.warmup=3.0', '--json',
               '--log-dir', str(tmp_path))
-    probe = Probe(domain)
     h = 1e-3
     try:
         probe.wait_strides(8, timeout=120, run=run)
@@ -130,8 +130,8 @@ def test_live_changes_are_refused_or_land_at_a_period_and_replay_offline(tmp_pat
 
 
 def test_live_hip_stiffness_moves_the_stride_frequency_to_the_new_resonance(domain):
+    probe = Probe(domain)           # (before the run: it discovers the nodes as they come)
     run = Run(domain, '--duration', '25', '--set', 'walker_sim.warmup=3.0', '--json')
-    probe = Probe(domain)
     try:
         probe.wait_strides(5, timeout=120, run=run)
         res = probe.set('walker_sim', hip_stiffness=20.0)

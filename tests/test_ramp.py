@@ -103,9 +103,9 @@ def test_schedule_replays_what_the_live_params_give_the_stepper():
 def test_a_ramped_change_in_the_graph_replays_offline(domain):
     from walker_sim.core.walker_params import WalkerParams
     from walker_sim.loop import closed_loop as cl
+    probe = Probe(domain)           # (before the run: it discovers the nodes as they come)
     run = Run(domain, '--duration', '20', '--set', 'walker_sim.warmup=3.0', '--set',
               'cpg_left.ramp_time=0.5', '--set', 'cpg_right.ramp_time=0.5', '--json')
-    probe = Probe(domain)
     try:
         probe.wait_strides(4, timeout=120, run=run)
         r = subprocess.run([CPGWALK, 'param', 'set', 'cpg_left,cpg_right', 'u0', '3'],
