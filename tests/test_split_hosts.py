@@ -145,8 +145,11 @@ def test_the_relay_delays_each_way_and_is_gone_afterwards(tmp_path):
         echo.wait()
     finally:
         stats = link.close()
-    # 2 x 15 ms a round trip (the first also waits for ARP's round trip over the link)
-    assert int(lost) == 0 and 0.030 <= float(lo) <= float(mid) < 0.040
+    # 2 x 15 ms a round trip (the first also waits for ARP's round trip over the link);
+    # the relay runs at SCHED_FIFO but these two Python ends do not, and on a busy host
+    # their wake-ups add milliseconds (a suite run had a median of 40.07 ms): below 60 ms,
+    # a relay that delayed a frame twice each way would not pass
+    assert int(lost) == 0 and 0.030 <= float(lo) <= float(mid) < 0.060
     assert stats['directions']['lp->lc']['sent'] >= 20
     names = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True).stdout
     assert not any(n in names for n in link.ns.values())
