@@ -11,7 +11,6 @@ raised when the outermost block ends.
 handler (which wakes the executors) calls the handler it found, which is then this one.
 """
 
-import contextlib
 import signal
 
 _state = {'depth': 0, 'held': False}
@@ -31,15 +30,25 @@ def install() -> None:
         signal.signal(signal.SIGINT, _on_sigint)
 
 
-@contextlib.contextmanager
-def uninterrupted():
-    """A block a SIGINT does not interrupt: a KeyboardInterrupt it would have raised inside
-    is raised as the (outermost) block ends, after its last statement."""
-    _state['depth'] += 1
-    try:
-        yield
-    finally:
+class _Uninterrupted:
+    """The block of :func:`uninterrupted` (one object, entered again and again: the
+    recorder enters one per message)."""
+
+    def __enter__(self):
+        _state['depth'] += 1
+
+    def __exit__(self, *exc):
         _state['depth'] -= 1
         if not _state['depth'] and _state['held']:
             _state['held'] = False
             raise KeyboardInterrupt
+        return False
+
+
+_BLOCK = _Uninterrupted()
+
+
+def uninterrupted() -> _Uninterrupted:
+    """A block a SIGINT does not interrupt: a KeyboardInterrupt it would have raised inside
+    is raised as the (outermost) block ends, after its last statement."""
+    return _BLOCK
