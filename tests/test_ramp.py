@@ -13,7 +13,6 @@ from cpg_controller.core.ramp import (LiveParams, ramp_samples, sampled_changes,
                                       stage)
 
 
-
 def test_a_change_for_a_later_sample_waits_joins_the_next_and_refuses_what_would_move_it():
     """The rule of ``apply_from_sample`` (core.ramp.stage), on which changing both legs at
     one period rests: a waiting change keeps its sample unless a request moves it."""
@@ -22,7 +21,7 @@ def test_a_change_for_a_later_sample_waits_joins_the_next_and_refuses_what_would
     assert why == '' and (w.sample, w.params, w.text) == (500, p1, 'u0 = 2.0')
     # a second request joins it and moves it to its own sample; a name again: its new value
     w2, why = stage(w, 700, 120, [('g_p', 20.0), ('u0', 2.5)], p2, None)
-    assert why == '' and w2.sample == 700
+    assert why == '' and w2.sample == 700 and w2.params is p2
     assert w2.changes == (('u0', 2.5), ('g_p', 20.0))
     # apply_from_sample alone moves it, changing nothing else
     w3, why = stage(w2, 900, 130, [], p2, None)
