@@ -83,7 +83,6 @@ def test_cpg_node_commands_are_the_cpg_steppers(ros):
     assert 70 not in got and node.stepper.x == x and node.stepper.next_sample == 20
 
 
-
 def test_cpg_node_steps_a_waiting_change_from_its_sample_wherever_requests_move_it(ros):
     """apply_from_sample in the node (core.ramp.stage): a change waits for its sample; a
     request with apply_from_sample alone moves it (its values still step, from the new
@@ -117,6 +116,7 @@ def test_cpg_node_steps_a_waiting_change_from_its_sample_wherever_requests_move_
     assert seen == {149: 1.0, 150: 2.0} and node._last_applied == 150
     r = atomically(apply_from_sample=300)          # none waits now
     assert not r.successful and 'the last one applied from sample 150' in r.reason
+
 
 @pytest.fixture
 def walker_node(ros):

@@ -180,7 +180,7 @@ class CpgNode(ManagedController):
         ramp = self.live.ramp_length if self.live.ramp_length > 1 else 0   # 0: a step
         msg = 'parameters set: %s; applied from sample %d (t = %.6f s)%s' % (
             changes, self.stepper.next_sample, self.stepper.next_sample * self.stepper.h,
-            '; ramped over %d samples' % ramp if ramp > 1 else '')
+            '; ramped over %d samples' % ramp if ramp else '')
         self.get_logger().info(msg)
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()

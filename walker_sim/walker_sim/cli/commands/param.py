@@ -25,6 +25,7 @@ For machines without ros2cli (it is not on PyPI): the same parameter services th
 * A parameter the node does not declare is named, with the nearest declared names.
 """
 
+import re
 import sys
 import time
 
@@ -363,7 +364,6 @@ def _set_together(s, targets, name, value):
 def _next_sample(reason: str) -> int:
     """The node's next sample from its refusal of a past one ('... is past: sample N is
     next ...'); 0 if the reason does not say."""
-    import re
     m = re.search(r'sample (\d+) is next', reason)
     return int(m.group(1)) if m else 0
 
