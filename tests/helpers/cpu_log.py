@@ -69,7 +69,9 @@ def report(folder: str, top: int = 25) -> str:
 
 if __name__ == '__main__':
     if len(sys.argv) != 2 or not os.path.isdir(sys.argv[1]):
-        print('usage: python tests/helpers/cpu_log.py DIR  (the folder CPGWALK_TEST_CPU_LOG '
-              'named)', file=sys.stderr)
+        got = ('%r is not a folder' % ' '.join(sys.argv[1:]) if sys.argv[1:]
+               else 'no folder given')
+        print('cpu_log: %s; allowed: one folder, the one CPGWALK_TEST_CPU_LOG named '
+              '(python tests/helpers/cpu_log.py DIR)' % got, file=sys.stderr)
         sys.exit(2)
     print(report(sys.argv[1]))
