@@ -234,9 +234,11 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on(domain):
         clock = probe.node.create_subscription(
             Clock, '/clock', lambda m: now.append(m.clock.sec + 1e-9 * m.clock.nanosec),
             QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-        probe.spin_until(lambda: now, timeout=60)      # (the walker's time as it is now)
+        # (the walker's time as it is now, in its closed loop: the strides alone did not
+        # say so in a suite run, whose stop left no trace in the walker's log)
+        probe.spin_until(lambda: now and now[-1] >= 2.0, timeout=60)
         probe.node.destroy_subscription(clock)
-        # in the closed loop (after the 1 s warm start), well before its end (31 s)
+        # well before the run's end (31 s)
         assert now[-1] < 20.0, 'the walker was at t = %.1f s when the probe got its ' \
             'strides: too late to stop the CPG within the run' % now[-1]
         pid = pid_of(domain, 'cpg_left')
@@ -248,7 +250,7 @@ def test_a_stalled_cpg_is_reported_stale_and_the_lockstep_run_goes_on(domain):
         code, out, err = run.wait(timeout=300)
     # it went on to the end; the held commands make it not the model's: exit NOT_VALID
     from cpgwalk_common import exit_codes
-    assert code == exit_codes.NOT_VALID, err
+    assert code == exit_codes.NOT_VALID, 'stopped at t = %.3f s: %s' % (now[-1], err)
     g = json.loads(out)
     assert g['walks'] and not g['valid'] and 'max_miss_fraction = 0' in g['invalid_reason']
     assert g['deadline_misses'] >= 2
